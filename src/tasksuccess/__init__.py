@@ -1,0 +1,28 @@
+"""tasksuccess: task-success classifiers for robot manipulation, learned from a few demonstrations.
+
+    import tasksuccess as ts
+    train = ts.read_demos("data/synth")
+    clf = ts.fit("t-fcn", train)
+    p = clf.predict_proba(train[0].frames)
+"""
+
+__version__ = "0.1.0"
+
+from tasksuccess.classifier import SuccessClassifier, load
+from tasksuccess.demos import Demo, read_demo, read_demos, write_demos
+from tasksuccess.errors import ConfigError, DataError, ModelFileError, TaskSuccessError
+from tasksuccess.models.registry import model_names
+from tasksuccess.training import TrainConfig, fit
+
+
+def evaluate(classifier, demos, **options):
+    """Metrics, per-demo results and timings of `classifier` on labelled `demos` (see tasksuccess.evaluation)."""
+    from tasksuccess.evaluation import evaluate as run_evaluation
+
+    return run_evaluation(classifier, demos, **options)
+
+
+__all__ = [
+    "ConfigError", "DataError", "Demo", "ModelFileError", "SuccessClassifier", "TaskSuccessError", "TrainConfig",
+    "evaluate", "fit", "load", "model_names", "read_demo", "read_demos", "write_demos",
+]

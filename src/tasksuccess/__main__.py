@@ -1,0 +1,5 @@
+import sys
+
+from tasksuccess.cli import main
+
+sys.exit(main())

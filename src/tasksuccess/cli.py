@@ -1,0 +1,254 @@
+"""`tasksuccess ...`: a thin command-line layer over the public API."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+from dataclasses import fields
+from pathlib import Path
+
+from tasksuccess.errors import ConfigError, DataError, TaskSuccessError
+
+
+def _refuse_non_empty(path: Path, flag: str, overwrite: bool = False) -> None:
+    if path.exists() and not path.is_dir():
+        raise DataError(f"{path}: exists and is not a folder; choose another {flag}")
+    if not overwrite and path.is_dir() and any(path.iterdir()):
+        raise DataError(f"{path}: already exists and is not empty; choose another {flag} (nothing was written)")
+
+
+def _format_rows(rows: list[dict], columns: list[str]) -> str:
+    cells = [[str(row.get(column, "")) for column in columns] for row in rows]
+    widths = [max(len(column), *(len(line[i]) for line in cells)) if cells else len(column) for i, column in enumerate(columns)]
+    lines = ["  ".join(column.ljust(width) for column, width in zip(columns, widths))]
+    lines.append("  ".join("-" * width for width in widths))
+    lines += ["  ".join(cell.ljust(width) for cell, width in zip(line, widths)) for line in cells]
+    return "\n".join(lines)
+
+
+# ---- demos -------------------------------------------------------------------------------------
+
+
+def demos_synth(args: argparse.Namespace) -> None:
+    from tasksuccess.demos import write_demos
+    from tasksuccess.demos.synthetic import synthesize
+
+    out = Path(args.out)
+    _refuse_non_empty(out, "--out")
+    demos = synthesize(args.demos, condition=args.condition, seed=args.seed, size=args.size)
+    write_demos(demos, out)
+    print(f"wrote {len(demos)} synthetic demos ({args.condition}, seed {args.seed}) to {out}")
+
+
+def demos_sim(args: argparse.Namespace) -> None:
+    from tasksuccess import sim
+
+    if args.list:
+        print(_format_rows([{"task": task} for task in sim.list_tasks()], ["task"]))
+        print()
+        rows = [{"condition": name, "look": description} for name, description in sim.list_conditions().items()]
+        print(_format_rows(rows, ["condition", "look"]))
+        return
+    if not args.task or not args.out:
+        raise ConfigError("demos sim needs --task and --out (or --list to see the tasks)")
+    out = Path(args.out)
+    _refuse_non_empty(out, "--out")
+    demos = sim.generate(
+        args.task, args.demos, condition=args.condition, seed=args.seed, size=args.size, fps=args.fps, failures=args.failures
+    )
+    from tasksuccess.demos import write_demos
+
+    write_demos(demos, out)
+    print(f"wrote {len(demos)} {args.task} demos ({args.condition}, seed {args.seed}) to {out}")
+
+
+def demos_show(args: argparse.Namespace) -> None:
+    from tasksuccess.demos import read_demos
+
+    demos = read_demos(args.path)
+    rows = []
+    for demo in demos:
+        labelled = demo.labelled
+        rows.append(
+            {
+                "demo": demo.name,
+                "frames": len(demo),
+                "success": int(demo.success.sum()) if labelled else "-",
+                "success %": f"{100 * demo.success.mean():.0f}" if labelled else "-",
+                "first success": demo.success_index if demo.success_index is not None else "-",
+                "size": f"{demo.frames.shape[2]}x{demo.frames.shape[1]}",
+                "fps": f"{demo.fps:g}",
+                "task": demo.task or "-",
+                "condition": demo.condition or "-",
+            }
+        )
+    print(_format_rows(rows, list(rows[0])))
+    frames = sum(len(demo) for demo in demos)
+    labelled = [demo for demo in demos if demo.labelled]
+    success = sum(int(demo.success.sum()) for demo in labelled)
+    labelled_frames = sum(len(demo) for demo in labelled)
+    fraction = f", {100 * success / labelled_frames:.1f}% success" if labelled_frames else ""
+    print(f"\n{len(demos)} demos, {frames} frames{fraction}")
+
+
+# ---- models ------------------------------------------------------------------------------------
+
+
+def list_models(args: argparse.Namespace) -> None:
+    from tasksuccess.models.registry import model_names, model_spec
+
+    rows = [{"model": name, "reads": model_spec(name).reads, "target data": "yes" if model_spec(name).needs_target else "no",
+             "what": model_spec(name).description} for name in model_names()]
+    print(_format_rows(rows, ["model", "reads", "target data", "what"]))
+
+
+def train(args: argparse.Namespace) -> None:
+    from tasksuccess.demos import read_demos
+    from tasksuccess.training import TrainConfig, fit
+
+    out = Path(args.out)
+    _refuse_non_empty(out, "--out", overwrite=args.overwrite)
+    options = {field.name: getattr(args, field.name) for field in fields(TrainConfig) if getattr(args, field.name, None) is not None}
+    options["progress"] = not args.no_progress
+    demos = read_demos(args.data)
+    target = read_demos(args.target) if args.target else None
+    classifier = fit(args.model, demos, target=target, **options)
+    classifier.save(out)
+    summary = classifier.training
+    print(
+        f"trained {args.model} on {len(demos)} demos: best epoch {summary['best_epoch']} of {summary['epochs_run']}, "
+        f"validation loss {summary['best_val_loss']:.4f}, {summary['seconds']:.0f} s; saved to {out}"
+    )
+
+
+def evaluate(args: argparse.Namespace) -> None:
+    from tasksuccess.classifier import load
+    from tasksuccess.demos import read_demos
+    from tasksuccess.evaluation import evaluate as run_evaluation
+
+    classifier = load(args.model_dir)
+    demos = read_demos(args.data)
+    report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report, progress=not args.no_progress)
+    print(report.table())
+    if args.report:
+        print(f"\nreport written to {args.report}")
+
+
+def predict(args: argparse.Namespace) -> None:
+    from tasksuccess.classifier import load
+    from tasksuccess.demos import read_demo
+
+    classifier = load(args.model_dir)
+    demo = read_demo(args.path)
+    probabilities = classifier.predict_proba(demo.frames, batch_size=args.batch_size)
+    output = open(args.out, "w", newline="") if args.out else sys.stdout
+    try:
+        writer = csv.writer(output)
+        writer.writerow(["frame", "p_success", "label"])
+        for index, probability in enumerate(probabilities):
+            writer.writerow([index, f"{probability:.6f}", int(probability >= classifier.threshold)])
+    finally:
+        if args.out:
+            output.close()
+
+
+# ---- parser ------------------------------------------------------------------------------------
+
+
+def _add_train_options(parser: argparse.ArgumentParser) -> None:
+    from tasksuccess.training import TrainConfig
+
+    defaults = TrainConfig()
+    for field in fields(TrainConfig):
+        if field.name == "progress":
+            continue
+        flag = "--" + field.name.replace("_", "-")
+        default = getattr(defaults, field.name)
+        if isinstance(default, bool):
+            parser.add_argument(flag, action="store_true", default=None, help=f"(default: off)")
+        else:
+            parser.add_argument(flag, type=type(default), default=None, help=f"(default: {default})")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from tasksuccess import __version__
+
+    parser = argparse.ArgumentParser(prog="tasksuccess", description="Task-success classifiers for robot manipulation.")
+    parser.add_argument("--version", action="version", version=f"tasksuccess {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show a full traceback on errors")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    demos = commands.add_parser("demos", help="make or inspect demonstrations").add_subparsers(dest="demos_command", required=True, metavar="ACTION")
+    synth = demos.add_parser("synth", help="write synthetic demos (no simulator) in the Kitchen folder format")
+    synth.add_argument("--out", required=True, help="folder to write; must not exist or be empty")
+    synth.add_argument("--demos", type=int, default=10, help="number of demos (default: 10)")
+    synth.add_argument("--condition", default="train", help="train, unseen or random:SEED (default: train)")
+    synth.add_argument("--seed", type=int, default=0)
+    synth.add_argument("--size", type=int, default=96, help="frame width and height in pixels (default: 96)")
+    synth.set_defaults(handler=demos_synth)
+
+    sim = demos.add_parser("sim", help="record Meta-World expert demos with simulator labels")
+    sim.add_argument("--task", help="Meta-World task, e.g. drawer-close (see --list)")
+    sim.add_argument("--demos", type=int, default=5, help="number of successful demos (default: 5)")
+    sim.add_argument("--condition", default="train", help="train, unseen, a preset or random:SEED (default: train)")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--out", help="folder to write; must not exist or be empty")
+    sim.add_argument("--failures", type=int, default=0, help="extra failure demos: the expert stops part-way")
+    sim.add_argument("--size", type=int, default=160, help="frame width and height (default: 160)")
+    sim.add_argument("--fps", type=float, default=10.0, help="recorded frames per second (default: 10)")
+    sim.add_argument("--list", action="store_true", help="list the tasks and conditions")
+    sim.set_defaults(handler=demos_sim)
+
+    show = demos.add_parser("show", help="summarise a folder of demos")
+    show.add_argument("path")
+    show.set_defaults(handler=demos_show)
+
+    models = commands.add_parser("models", help="list the model names")
+    models.set_defaults(handler=list_models)
+
+    train_parser = commands.add_parser("train", help="train a success classifier on a folder of demos")
+    train_parser.add_argument("data", help="folder of labelled demos")
+    train_parser.add_argument("--model", default="t-fcn", help="model name (see `tasksuccess models`; default: t-fcn)")
+    train_parser.add_argument("--out", required=True, help="folder to save the model in")
+    train_parser.add_argument("--target", help="folder of target-domain demos for domain adaptation (labels unused)")
+    train_parser.add_argument("--overwrite", action="store_true", help="replace a model already saved in --out")
+    train_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_train_options(train_parser)
+    train_parser.set_defaults(handler=train)
+
+    evaluate_parser = commands.add_parser("evaluate", help="metrics, plots and timings on labelled demos")
+    evaluate_parser.add_argument("model_dir")
+    evaluate_parser.add_argument("data", help="folder of labelled test demos")
+    evaluate_parser.add_argument("--report", help="folder for metrics.json and plots")
+    evaluate_parser.add_argument("--batch-size", type=int, default=64, help="inference batch size (default: 64)")
+    evaluate_parser.add_argument("--no-progress", action="store_true")
+    evaluate_parser.set_defaults(handler=evaluate)
+
+    predict_parser = commands.add_parser("predict", help="P(success) per frame of a demo or a folder of frames, as CSV")
+    predict_parser.add_argument("model_dir")
+    predict_parser.add_argument("path", help="a demo folder or a folder of frames")
+    predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
+    predict_parser.add_argument("--batch-size", type=int, default=64)
+    predict_parser.set_defaults(handler=predict)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.handler(args)
+    except TaskSuccessError as error:
+        if args.debug:
+            raise
+        print(f"tasksuccess: error: {error}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("tasksuccess: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

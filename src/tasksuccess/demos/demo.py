@@ -1,0 +1,80 @@
+"""`Demo`: one demonstration, the unit every reader produces and training consumes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from tasksuccess.errors import DataError
+
+
+@dataclass(eq=False)
+class Demo:
+    """Frames in time order with a per-frame success label.
+
+    `frames` is uint8 T x H x W x 3 (RGB). `success` is bool T, or None when the
+    labels are unknown (unlabelled target data, or frames a user wants scored).
+    """
+
+    frames: np.ndarray
+    success: np.ndarray | None
+    fps: float = 10.0
+    task: str = ""
+    condition: str = ""
+    name: str = ""
+    source: str = ""
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        where = self.source or self.name or "demo"
+        frames = np.asarray(self.frames)
+        if frames.ndim != 4 or frames.shape[-1] != 3:
+            raise DataError(f"{where}: frames must be T x H x W x 3 RGB, got shape {frames.shape}")
+        if frames.shape[0] == 0:
+            raise DataError(f"{where}: a demo needs at least one frame")
+        if frames.dtype != np.uint8:
+            raise DataError(f"{where}: frames must be uint8, got {frames.dtype}")
+        self.frames = frames
+        if self.success is not None:
+            success = np.asarray(self.success)
+            if success.shape != (frames.shape[0],):
+                raise DataError(
+                    f"{where}: {success.shape[0] if success.ndim else 0} labels for {frames.shape[0]} frames"
+                )
+            self.success = success.astype(bool)
+        if not self.fps > 0:
+            raise DataError(f"{where}: fps must be positive, got {self.fps}")
+
+    def __len__(self) -> int:
+        return int(self.frames.shape[0])
+
+    def __repr__(self) -> str:
+        labels = "unlabelled" if self.success is None else f"{int(self.success.sum())} success"
+        return (
+            f"Demo(name={self.name!r}, task={self.task!r}, condition={self.condition!r}, "
+            f"frames={len(self)}x{self.frames.shape[1]}x{self.frames.shape[2]}, {labels}, fps={self.fps:g})"
+        )
+
+    @property
+    def labelled(self) -> bool:
+        return self.success is not None
+
+    @property
+    def success_index(self) -> int | None:
+        """First frame labelled success; None when the demo never succeeds or is unlabelled."""
+        if self.success is None or not self.success.any():
+            return None
+        return int(np.argmax(self.success))
+
+    @property
+    def progress(self) -> np.ndarray:
+        """Task-completion proportion t / (T - 1): 0 at the first frame, 1 at the last."""
+        n = len(self)
+        if n == 1:
+            return np.zeros(1, dtype=np.float32)
+        return np.arange(n, dtype=np.float32) / np.float32(n - 1)
+
+    def without_labels(self) -> Demo:
+        """A copy whose labels are gone, so they cannot reach training by accident."""
+        return replace(self, success=None, metadata=dict(self.metadata))

@@ -1,0 +1,17 @@
+"""Errors a user can act on. The CLI prints them as one line; anything else is a bug."""
+
+
+class TaskSuccessError(Exception):
+    """Base class of every error caused by the user's input rather than by a bug."""
+
+
+class DataError(TaskSuccessError, ValueError):
+    """A demonstration, image or data folder is missing, empty or malformed."""
+
+
+class ModelFileError(TaskSuccessError):
+    """A saved model folder is missing, incomplete or from an incompatible version."""
+
+
+class ConfigError(TaskSuccessError, ValueError):
+    """An option or model name that does not exist or does not fit the data."""

@@ -1,0 +1,313 @@
+"""Score a trained classifier on labelled demos: metrics, timings, tables and plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import DataError
+from tasksuccess.evaluation.metrics import binary_metrics
+from tasksuccess.evaluation.report import format_table, format_value, write_json
+
+METRICS_FILE = "metrics.json"
+PROBABILITIES_FILE = "probabilities.csv"
+TABLE_FILE = "table.txt"
+PROBABILITIES_PLOT = "probabilities.png"
+ROC_PR_PLOT = "roc_pr.png"
+
+# (key in a metrics dict, column label). "ROC-AUC" and "AP (PR-AUC)" are two
+# different areas; the paper's "AUC" is the second one.
+METRIC_COLUMNS = (
+    ("accuracy", "ACC"),
+    ("precision", "Precision"),
+    ("recall", "Recall"),
+    ("f1", "F1"),
+    ("roc_auc", "ROC-AUC"),
+    ("average_precision", "AP (PR-AUC)"),
+    ("tpr", "TPR"),
+    ("tnr", "TNR"),
+)
+POOLED_ROW_NAME = "all frames (pooled)"
+
+
+@dataclass
+class EvaluationReport:
+    """What `evaluate` measured, with the per-frame probabilities kept for plots.
+
+    `pooled` holds `binary_metrics` over every frame of every demo, as the paper
+    reports them. Each `per_demo` entry holds the same metrics for one demo plus
+    name, task, condition, frames, success_index (first labelled success),
+    predicted_success_index (first frame with p >= threshold) and
+    detection_delay (predicted minus true first success, in frames and seconds;
+    None when either is missing).
+    """
+
+    model_name: str
+    threshold: float
+    pooled: dict
+    per_demo: list[dict]
+    timing: dict
+    probabilities: list[np.ndarray] = field(repr=False)
+    labels: list[np.ndarray] = field(repr=False)
+    demo_names: list[str]
+
+    def to_dict(self) -> dict:
+        """Everything but the per-frame arrays (those go to probabilities.csv), JSON-safe."""
+        return {
+            "model_name": self.model_name,
+            "threshold": float(self.threshold),
+            "pooled": self.pooled,
+            "per_demo": self.per_demo,
+            "timing": self.timing,
+            "demo_names": list(self.demo_names),
+        }
+
+    def table(self) -> str:
+        """The report as a person reads it in a terminal."""
+        metric_rows = [[POOLED_ROW_NAME, self.pooled["n_frames"]] + [self.pooled[key] for key, _ in METRIC_COLUMNS]]
+        metric_rows += [
+            [demo["name"], demo["frames"]] + [demo[key] for key, _ in METRIC_COLUMNS] for demo in self.per_demo
+        ]
+        metrics = format_table(
+            metric_rows,
+            ["Demo", "Frames"] + [label for _, label in METRIC_COLUMNS],
+            title=f"Model {self.model_name}: success when P(success) >= {self.threshold:g}",
+        )
+        detection = format_table(
+            [
+                [
+                    demo["name"],
+                    demo["success_index"],
+                    demo["predicted_success_index"],
+                    demo["detection_delay"],
+                    demo["detection_delay_seconds"],
+                ]
+                for demo in self.per_demo
+            ],
+            ["Demo", "First success", "First predicted", "Delay (frames)", "Delay (s)"],
+            digits=2,
+            title="First success frame, labelled and predicted (a negative delay is an early call)",
+        )
+        confusion = self.pooled["confusion"]
+        confusion_table = format_table(
+            [
+                ["labelled not success", confusion["tn"], confusion["fp"]],
+                ["labelled success", confusion["fn"], confusion["tp"]],
+            ],
+            ["", "predicted not success", "predicted success"],
+            title="Confusion matrix, all frames",
+        )
+        test_time = self.timing.get("test_seconds_per_image")
+        train_time = self.timing.get("train_seconds_per_image")
+        timings = [
+            f"Test time: {_seconds(test_time)} per image "
+            f"(batch size {self.timing.get('batch_size')}, {self.timing.get('test_frames')} frames)",
+            f"Training time: {_seconds(train_time)} per image"
+            + (
+                f" ({self.timing['train_image_passes']} images through the network)"
+                if self.timing.get("train_image_passes")
+                else ""
+            )
+            if train_time is not None
+            else "Training time: not recorded",
+        ]
+        note = (
+            "ROC-AUC is the area under the ROC curve. AP (PR-AUC) is average precision, the area\n"
+            "under the precision-recall curve; the paper's \"AUC\" column is AP (PR-AUC)."
+        )
+        return "\n\n".join([metrics, note, detection, confusion_table, "\n".join(timings)])
+
+    def save(self, directory: str | Path) -> Path:
+        """Write metrics.json, probabilities.csv, table.txt, probabilities.png and roc_pr.png."""
+        from tasksuccess.evaluation.plots import plot_probabilities_over_time, plot_roc_pr
+
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        write_json(self.to_dict(), directory / METRICS_FILE)
+        with open(directory / PROBABILITIES_FILE, "w", newline="", encoding="utf-8") as file:
+            writer = csv.writer(file)
+            writer.writerow(["demo_index", "demo", "frame", "label", "probability"])
+            for index, (name, labels, probabilities) in enumerate(
+                zip(self.demo_names, self.labels, self.probabilities)
+            ):
+                for frame, (label, probability) in enumerate(zip(labels, probabilities)):
+                    writer.writerow([index, name, frame, int(label), f"{float(probability):.6g}"])
+        (directory / TABLE_FILE).write_text(self.table() + "\n", encoding="utf-8")
+        plot_probabilities_over_time(self, directory / PROBABILITIES_PLOT)
+        plot_roc_pr(self, directory / ROC_PR_PLOT)
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | Path) -> EvaluationReport:
+        """Read back a report that `save` wrote, so plots and tables can be remade later."""
+        directory = Path(directory)
+        metrics_path = directory / METRICS_FILE
+        if not metrics_path.is_file():
+            raise DataError(f"{metrics_path}: no such file; is {directory} an evaluation report folder?")
+        try:
+            data = json.loads(metrics_path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as error:
+            raise DataError(f"{metrics_path}: not valid JSON ({error})") from None
+        count = len(data["demo_names"])
+        labels: list[list[bool]] = [[] for _ in range(count)]
+        probabilities: list[list[float]] = [[] for _ in range(count)]
+        probabilities_path = directory / PROBABILITIES_FILE
+        if probabilities_path.is_file():
+            with open(probabilities_path, newline="", encoding="utf-8") as file:
+                for row in csv.DictReader(file):
+                    index = int(row["demo_index"])
+                    labels[index].append(row["label"] == "1")
+                    probabilities[index].append(float(row["probability"]))
+        return cls(
+            model_name=data["model_name"],
+            threshold=float(data["threshold"]),
+            pooled=data["pooled"],
+            per_demo=data["per_demo"],
+            timing=data["timing"],
+            probabilities=[np.asarray(values, dtype=np.float64) for values in probabilities],
+            labels=[np.asarray(values, dtype=bool) for values in labels],
+            demo_names=list(data["demo_names"]),
+        )
+
+
+def _seconds(value: float | None) -> str:
+    if value is None:
+        return format_value(None)
+    if value >= 1.0:
+        return f"{value:.3g} s"
+    if value >= 1e-3:
+        return f"{value * 1e3:.3g} ms"
+    return f"{value * 1e6:.3g} µs"
+
+
+def _demo_names(demos: Sequence[Demo]) -> list[str]:
+    """A distinct, readable name per demo, so rows, plots and CSV lines can be told apart."""
+    names: list[str] = []
+    seen: dict[str, int] = {}
+    for index, demo in enumerate(demos):
+        name = demo.name or (Path(demo.source).name if demo.source else "") or f"demo {index + 1}"
+        seen[name] = seen.get(name, 0) + 1
+        names.append(name if seen[name] == 1 else f"{name} ({seen[name]})")
+    return names
+
+
+def _training_seconds_per_image(training: dict) -> tuple[float | None, int | None, float | None]:
+    """Training wall time per image passed through the network, when training recorded it."""
+    seconds = training.get("seconds")
+    image_passes = training.get("image_passes")
+    if seconds is not None and image_passes:
+        return float(seconds) / int(image_passes), int(image_passes), float(seconds)
+    per_image = training.get("time_per_image")
+    return (
+        float(per_image) if per_image is not None else None,
+        int(image_passes) if image_passes else None,
+        float(seconds) if seconds is not None else None,
+    )
+
+
+def evaluate(
+    classifier,
+    demos: Sequence[Demo],
+    batch_size: int = 64,
+    report_dir: str | Path | None = None,
+    progress: bool = True,
+) -> EvaluationReport:
+    """Score `classifier` on labelled `demos`, pooled over all frames and per demo.
+
+    The classifier needs `predict_proba(frames, batch_size) -> (T,) probabilities`,
+    `threshold` and `model_name` (and optionally a `training` dict with "seconds"
+    and "image_passes"). predict_proba is called once per demo, from its first
+    frame, so sequence models see each demo as they would live. Test time per
+    image is the wall time of those calls over the number of frames. When
+    `report_dir` is given the report is saved there as well.
+    """
+    demos = list(demos)
+    if not demos:
+        raise DataError("evaluate() needs at least one labelled demo, got none")
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+    names = _demo_names(demos)
+    unlabelled = [name for name, demo in zip(names, demos) if not demo.labelled]
+    if unlabelled:
+        raise DataError(
+            f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
+            + ", ".join(unlabelled[:10])
+            + (" ..." if len(unlabelled) > 10 else "")
+        )
+
+    model_name = str(getattr(classifier, "model_name", type(classifier).__name__))
+    threshold = float(getattr(classifier, "threshold", 0.5))
+    training = getattr(classifier, "training", None) or {}
+
+    all_probabilities: list[np.ndarray] = []
+    predict_seconds = 0.0
+    for name, demo in zip(
+        names, tqdm(demos, desc=f"Evaluating {model_name}", unit="demo", disable=not progress)
+    ):
+        start = time.perf_counter()
+        probabilities = classifier.predict_proba(demo.frames, batch_size=batch_size)
+        predict_seconds += time.perf_counter() - start
+        probabilities = np.asarray(probabilities, dtype=np.float64).reshape(-1)
+        if probabilities.shape != (len(demo),):
+            raise ValueError(
+                f"{model_name}.predict_proba returned {probabilities.size} probabilities "
+                f"for the {len(demo)} frames of demo {name}"
+            )
+        if not np.isfinite(probabilities).all():
+            raise ValueError(f"{model_name}.predict_proba returned NaN or infinity for demo {name}")
+        all_probabilities.append(probabilities)
+
+    all_labels = [demo.success.copy() for demo in demos]
+    pooled = binary_metrics(np.concatenate(all_labels), np.concatenate(all_probabilities), threshold)
+    per_demo = []
+    for name, demo, probabilities in zip(names, demos, all_probabilities):
+        predicted = np.flatnonzero(probabilities >= threshold)
+        predicted_index = int(predicted[0]) if predicted.size else None
+        true_index = demo.success_index
+        delay = predicted_index - true_index if predicted_index is not None and true_index is not None else None
+        per_demo.append(
+            {
+                "name": name,
+                "task": demo.task,
+                "condition": demo.condition,
+                "frames": len(demo),
+                "success_index": true_index,
+                "predicted_success_index": predicted_index,
+                "detection_delay": delay,
+                "detection_delay_seconds": None if delay is None else delay / float(demo.fps),
+                **binary_metrics(demo.success, probabilities, threshold),
+            }
+        )
+
+    total_frames = int(sum(len(demo) for demo in demos))
+    train_per_image, train_image_passes, train_seconds = _training_seconds_per_image(training)
+    timing = {
+        "test_seconds_per_image": predict_seconds / total_frames,
+        "test_seconds": predict_seconds,
+        "test_frames": total_frames,
+        "batch_size": int(batch_size),
+        "train_seconds_per_image": train_per_image,
+        "train_seconds": train_seconds,
+        "train_image_passes": train_image_passes,
+    }
+    report = EvaluationReport(
+        model_name=model_name,
+        threshold=threshold,
+        pooled=pooled,
+        per_demo=per_demo,
+        timing=timing,
+        probabilities=all_probabilities,
+        labels=all_labels,
+        demo_names=names,
+    )
+    if report_dir is not None:
+        report.save(report_dir)
+    return report

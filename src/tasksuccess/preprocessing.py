@@ -1,0 +1,59 @@
+"""How frames become network input; saved with every model so that inference matches training."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from tasksuccess.errors import ConfigError, DataError
+
+
+@dataclass(frozen=True)
+class Preprocessing:
+    """Resize to image_size x image_size (bilinear, antialiased) and scale to [0, 1], as the paper."""
+
+    image_size: int = 160
+
+    def __post_init__(self) -> None:
+        if self.image_size < 64:
+            raise ConfigError(f"image_size must be at least 64 (the networks pool six times), got {self.image_size}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def resize(self, frames: np.ndarray) -> torch.Tensor:
+        """uint8 T x H x W x 3 -> uint8 T x 3 x S x S, the compact form training keeps in memory."""
+        frames = as_frame_batch(frames)
+        tensor = torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2)
+        if tensor.shape[-2:] == (self.image_size, self.image_size):
+            return tensor.contiguous()
+        resized = []
+        for start in range(0, len(tensor), 256):
+            chunk = tensor[start : start + 256].float()
+            chunk = F.interpolate(chunk, size=(self.image_size, self.image_size), mode="bilinear", antialias=True, align_corners=False)
+            resized.append(chunk.round_().clamp_(0, 255).to(torch.uint8))
+        return torch.cat(resized)
+
+    @staticmethod
+    def scale(resized: torch.Tensor) -> torch.Tensor:
+        """uint8 -> float in [0, 1], channels-last (faster convolutions on CPU)."""
+        return (resized.float() / 255.0).contiguous(memory_format=torch.channels_last)
+
+
+def as_frame_batch(frames) -> np.ndarray:
+    """Accept one frame (H x W x 3), a list of frames or a T x H x W x 3 array."""
+    if isinstance(frames, (list, tuple)):
+        frames = np.stack([np.asarray(frame) for frame in frames]) if frames else np.zeros((0,))
+    frames = np.asarray(frames)
+    if frames.ndim == 3:
+        frames = frames[None]
+    if frames.ndim != 4 or frames.shape[-1] != 3:
+        raise DataError(f"frames must be H x W x 3 or T x H x W x 3 RGB, got shape {frames.shape}")
+    if frames.dtype != np.uint8:
+        if np.issubdtype(frames.dtype, np.floating) and frames.size and frames.max() <= 1.0 and frames.min() >= 0.0:
+            raise DataError("frames must be uint8 in 0..255; got floats in [0, 1] (multiply by 255 and cast to uint8)")
+        raise DataError(f"frames must be uint8 in 0..255, got {frames.dtype}")
+    return frames

@@ -1,0 +1,106 @@
+"""Training frames in memory, and how they are split into training and validation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import DataError
+from tasksuccess.preprocessing import Preprocessing
+
+WHOLE_DEMO_VALIDATION_MINIMUM = 5  # with fewer demos, hold out stratified frames instead
+
+
+@dataclass
+class FrameSet:
+    """Every frame of some demos, resized once and kept as uint8 to save memory.
+
+    `labels` is None for unlabelled (target-domain) frames; `demo_index` and
+    `frame_index` say where each frame came from.
+    """
+
+    images: torch.Tensor  # uint8 N x 3 x S x S
+    labels: torch.Tensor | None  # int64 N
+    progress: torch.Tensor  # float32 N, t / (T - 1) within its demo
+    demo_index: torch.Tensor  # int64 N
+    frame_index: torch.Tensor  # int64 N
+
+    @classmethod
+    def from_demos(cls, demos: list[Demo], preprocessing: Preprocessing, labelled: bool = True) -> FrameSet:
+        images = torch.cat([preprocessing.resize(demo.frames) for demo in demos])
+        labels = None
+        if labelled:
+            labels = torch.from_numpy(np.concatenate([demo.success for demo in demos]).astype(np.int64))
+        return cls(
+            images=images,
+            labels=labels,
+            progress=torch.from_numpy(np.concatenate([demo.progress for demo in demos])),
+            demo_index=torch.cat([torch.full((len(demo),), index, dtype=torch.int64) for index, demo in enumerate(demos)]),
+            frame_index=torch.cat([torch.arange(len(demo), dtype=torch.int64) for demo in demos]),
+        )
+
+    def __len__(self) -> int:
+        return int(self.images.shape[0])
+
+
+def check_labelled(demos: list[Demo], role: str) -> None:
+    if not demos:
+        raise DataError(f"no {role} demos given")
+    for demo in demos:
+        if not isinstance(demo, Demo):
+            raise DataError(f"{role} demos must be Demo objects, got {type(demo).__name__}")
+        if not demo.labelled:
+            raise DataError(f"{demo.source or demo.name}: {role} demo has no success labels")
+    labels = np.concatenate([demo.success for demo in demos])
+    if labels.all() or not labels.any():
+        which = "success" if not labels.any() else "non-success"
+        raise DataError(f"the {role} demos hold no {which} frames; a classifier needs both classes")
+
+
+def split_validation(demos: list[Demo], fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Indices (into `FrameSet.from_demos(demos)`) of training and validation frames.
+
+    With 5 or more demos whole demos are held out, so validation sees episodes the
+    network never saw; with fewer, frames are held out stratified by label.
+    """
+    rng = np.random.default_rng(seed)
+    demo_of_frame = np.concatenate([np.full(len(demo), index) for index, demo in enumerate(demos)])
+    if len(demos) >= WHOLE_DEMO_VALIDATION_MINIMUM:
+        count = max(1, int(round(fraction * len(demos))))
+        held_out = np.sort(rng.choice(len(demos), size=count, replace=False))
+        is_validation = np.isin(demo_of_frame, held_out)
+        summary = {"mode": "whole demos", "demos": [demos[index].name for index in held_out]}
+    else:
+        labels = np.concatenate([demo.success for demo in demos])
+        is_validation = np.zeros(len(labels), dtype=bool)
+        for label in (False, True):
+            members = np.flatnonzero(labels == label)
+            count = max(1, int(round(fraction * len(members)))) if len(members) > 1 else 0
+            is_validation[rng.choice(members, size=count, replace=False)] = True
+        summary = {"mode": "stratified frames"}
+    train_indices, validation_indices = np.flatnonzero(~is_validation), np.flatnonzero(is_validation)
+    summary["train_frames"], summary["validation_frames"] = len(train_indices), len(validation_indices)
+    return train_indices, validation_indices, summary
+
+
+def epoch_batches(
+    labels: torch.Tensor, indices: np.ndarray, batch_size: int, generator: torch.Generator, balanced: bool
+) -> list[torch.Tensor]:
+    """One epoch of batches of frame indices; balanced draws both classes equally often.
+
+    A last batch of a single frame joins the one before it (BatchNorm needs two).
+    """
+    indices = torch.as_tensor(indices, dtype=torch.int64)
+    if balanced:
+        chosen = labels[indices]
+        weights = torch.where(chosen == 1, 1.0 / chosen.sum().clamp(min=1), 1.0 / (chosen == 0).sum().clamp(min=1))
+        order = indices[torch.multinomial(weights.double(), len(indices), replacement=True, generator=generator)]
+    else:
+        order = indices[torch.randperm(len(indices), generator=generator)]
+    batches = list(order.split(batch_size))
+    if len(batches) > 1 and len(batches[-1]) == 1:
+        batches[-2] = torch.cat([batches[-2], batches.pop()])
+    return batches

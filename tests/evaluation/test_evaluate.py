@@ -1,0 +1,183 @@
+"""evaluate() with a stand-in classifier that returns fixed probabilities."""
+
+import json
+
+import numpy as np
+import pytest
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import DataError
+from tasksuccess.evaluation import EvaluationReport, binary_metrics, evaluate
+
+PROBABILITIES = {
+    # first predicted success at frame 2, labelled success from frame 3: delay -1
+    "early": ([0, 0, 0, 1, 1, 1], [0.1, 0.2, 0.6, 0.7, 0.8, 0.9]),
+    # never predicted success: no delay
+    "missed": ([0, 0, 0, 0, 1], [0.1, 0.1, 0.2, 0.3, 0.4]),
+    # first predicted success at frame 3, labelled success from frame 2: delay +1
+    "late": ([0, 0, 1, 1], [0.2, 0.3, 0.4, 0.9]),
+}
+
+
+class FixedClassifier:
+    """Returns the probabilities stored for each demo, found by its frame count."""
+
+    model_name = "fixed"
+    threshold = 0.5
+
+    def __init__(self, training=None):
+        self.training = training if training is not None else {"seconds": 12.0, "image_passes": 600}
+        self.calls = []
+
+    def predict_proba(self, frames, batch_size):
+        self.calls.append((frames.shape, frames.dtype, batch_size))
+        for _, probabilities in PROBABILITIES.values():
+            if len(probabilities) == len(frames):
+                return np.array(probabilities, dtype=np.float32)
+        raise AssertionError("unexpected demo")
+
+
+def make_demos():
+    return [
+        Demo(
+            frames=np.zeros((len(labels), 4, 4, 3), dtype=np.uint8),
+            success=np.array(labels, dtype=bool),
+            fps=10.0,
+            task="close-drawer",
+            condition="unseen",
+            name=name,
+        )
+        for name, (labels, _) in PROBABILITIES.items()
+    ]
+
+
+def test_pooled_metrics_are_those_of_all_frames_together():
+    classifier = FixedClassifier()
+    report = evaluate(classifier, make_demos(), batch_size=8, progress=False)
+    labels = np.concatenate([labels for labels, _ in PROBABILITIES.values()]).astype(bool)
+    probabilities = np.concatenate([p for _, p in PROBABILITIES.values()])
+    expected = binary_metrics(labels, probabilities, 0.5)
+    for key, value in expected.items():
+        assert report.pooled[key] == (pytest.approx(value) if isinstance(value, float) else value), key
+    assert report.pooled["n_frames"] == 15
+    assert report.model_name == "fixed" and report.threshold == 0.5
+    assert report.demo_names == ["early", "missed", "late"]
+    # One call per demo, with the whole demo and the batch size asked for.
+    assert [shape[0] for shape, _, _ in classifier.calls] == [6, 5, 4]
+    assert all(dtype == np.uint8 and batch == 8 for _, dtype, batch in classifier.calls)
+    assert [len(p) for p in report.probabilities] == [6, 5, 4]
+    assert [labels.dtype for labels in report.labels] == [bool, bool, bool]
+
+
+def test_per_demo_metrics_and_detection_delay():
+    report = evaluate(FixedClassifier(), make_demos(), progress=False)
+    early, missed, late = report.per_demo
+    assert early["name"] == "early" and early["frames"] == 6
+    assert early["success_index"] == 3
+    assert early["predicted_success_index"] == 2
+    assert early["detection_delay"] == -1
+    assert early["detection_delay_seconds"] == pytest.approx(-0.1)
+    assert early["confusion"] == {"tn": 2, "fp": 1, "fn": 0, "tp": 3}
+    assert early["accuracy"] == pytest.approx(5 / 6)
+    assert early["roc_auc"] == pytest.approx(1.0)
+
+    assert missed["success_index"] == 4
+    assert missed["predicted_success_index"] is None
+    assert missed["detection_delay"] is None and missed["detection_delay_seconds"] is None
+    assert missed["recall"] == 0.0 and missed["precision"] == 0.0
+
+    assert late["success_index"] == 2 and late["predicted_success_index"] == 3
+    assert late["detection_delay"] == 1
+    assert late["task"] == "close-drawer" and late["condition"] == "unseen"
+
+
+def test_timing():
+    report = evaluate(FixedClassifier(), make_demos(), batch_size=16, progress=False)
+    assert report.timing["batch_size"] == 16
+    assert report.timing["test_frames"] == 15
+    assert report.timing["test_seconds_per_image"] == pytest.approx(report.timing["test_seconds"] / 15)
+    assert report.timing["train_seconds_per_image"] == pytest.approx(12.0 / 600)
+
+    assert evaluate(FixedClassifier({}), make_demos(), progress=False).timing["train_seconds_per_image"] is None
+    recorded = evaluate(FixedClassifier({"time_per_image": 0.5}), make_demos(), progress=False)
+    assert recorded.timing["train_seconds_per_image"] == 0.5
+
+
+def test_table_names_the_model_and_tells_the_two_areas_apart():
+    table = evaluate(FixedClassifier(), make_demos(), progress=False).table()
+    for text in ["fixed", "ACC", "Precision", "Recall", "F1", "ROC-AUC", "AP (PR-AUC)", "TPR", "TNR"]:
+        assert text in table, text
+    for text in ["all frames (pooled)", "early", "missed", "late", "Confusion matrix", "batch size 64"]:
+        assert text in table, text
+    assert "paper's \"AUC\" column is AP (PR-AUC)" in table
+    assert "Training time: 20 ms per image" in table
+
+
+def test_saves_json_table_and_plots(tmp_path):
+    report_dir = tmp_path / "report"
+    report = evaluate(FixedClassifier(), make_demos(), report_dir=report_dir, progress=False)
+    metrics = json.loads((report_dir / "metrics.json").read_text())
+    assert metrics["model_name"] == "fixed"
+    assert metrics["pooled"]["average_precision"] == pytest.approx(report.pooled["average_precision"])
+    assert [demo["name"] for demo in metrics["per_demo"]] == ["early", "missed", "late"]
+    assert metrics["per_demo"][1]["detection_delay"] is None
+    for name in ["probabilities.png", "roc_pr.png"]:
+        data = (report_dir / name).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) > 1000, name
+    assert (report_dir / "table.txt").read_text().strip() == report.table()
+
+    loaded = EvaluationReport.load(report_dir)
+    assert loaded.to_dict() == json.loads(json.dumps(report.to_dict()))
+    for ours, theirs in zip(loaded.probabilities, report.probabilities):
+        np.testing.assert_allclose(ours, theirs, rtol=1e-5)
+    for ours, theirs in zip(loaded.labels, report.labels):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+def test_plots_cope_with_a_single_class(tmp_path):
+    demo = Demo(np.zeros((3, 4, 4, 3), dtype=np.uint8), np.zeros(3, dtype=bool), name="never")
+
+    class Constant(FixedClassifier):
+        def predict_proba(self, frames, batch_size):
+            return np.full(len(frames), 0.2)
+
+    report = evaluate(Constant(), [demo], report_dir=tmp_path, progress=False)
+    assert report.pooled["roc_auc"] is None and report.pooled["average_precision"] is None
+    assert (tmp_path / "roc_pr.png").stat().st_size > 1000
+    assert "n/a" in report.table()
+
+
+def test_unlabelled_demo_is_named():
+    demos = make_demos() + [make_demos()[0].without_labels()]
+    demos[-1].name = "target-demo-7"
+    with pytest.raises(DataError, match="target-demo-7"):
+        evaluate(FixedClassifier(), demos, progress=False)
+
+
+def test_no_demos():
+    with pytest.raises(DataError, match="at least one"):
+        evaluate(FixedClassifier(), [], progress=False)
+
+
+def test_wrong_number_of_probabilities_names_the_demo():
+    class Short(FixedClassifier):
+        def predict_proba(self, frames, batch_size):
+            return np.zeros(len(frames) - 1)
+
+    with pytest.raises(ValueError, match="5 frames of demo missed"):
+        evaluate(Short(), make_demos()[1:], progress=False)
+
+
+def test_unnamed_and_repeated_demos_get_distinct_names():
+    demos = make_demos()
+    demos[0].name = ""
+    demos[2].name = "missed"
+    report = evaluate(FixedClassifier(), demos, progress=False)
+    assert report.demo_names == ["demo 1", "missed", "missed (2)"]
+
+
+def test_progress_bar(capsys):
+    evaluate(FixedClassifier(), make_demos(), progress=True)
+    assert "Evaluating fixed" in capsys.readouterr().err
+    evaluate(FixedClassifier(), make_demos(), progress=False)
+    assert "Evaluating" not in capsys.readouterr().err
