@@ -9,6 +9,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from tasksuccess.errors import ConfigError, DataError, TaskSuccessError
+from tasksuccess.evaluation.report import format_table
 
 
 def _refuse_non_empty(path: Path, flag: str, overwrite: bool = False) -> None:
@@ -16,15 +17,6 @@ def _refuse_non_empty(path: Path, flag: str, overwrite: bool = False) -> None:
         raise DataError(f"{path}: exists and is not a folder; choose another {flag}")
     if not overwrite and path.is_dir() and any(path.iterdir()):
         raise DataError(f"{path}: already exists and is not empty; choose another {flag} (nothing was written)")
-
-
-def _format_rows(rows: list[dict], columns: list[str]) -> str:
-    cells = [[str(row.get(column, "")) for column in columns] for row in rows]
-    widths = [max(len(column), *(len(line[i]) for line in cells)) if cells else len(column) for i, column in enumerate(columns)]
-    lines = ["  ".join(column.ljust(width) for column, width in zip(columns, widths))]
-    lines.append("  ".join("-" * width for width in widths))
-    lines += ["  ".join(cell.ljust(width) for cell, width in zip(line, widths)) for line in cells]
-    return "\n".join(lines)
 
 
 # ---- demos -------------------------------------------------------------------------------------
@@ -45,10 +37,10 @@ def demos_sim(args: argparse.Namespace) -> None:
     from tasksuccess import sim
 
     if args.list:
-        print(_format_rows([{"task": task} for task in sim.list_tasks()], ["task"]))
+        print(format_table([{"task": task} for task in sim.list_tasks()], ["task"]))
         print()
         rows = [{"condition": name, "look": description} for name, description in sim.list_conditions().items()]
-        print(_format_rows(rows, ["condition", "look"]))
+        print(format_table(rows, ["condition", "look"]))
         return
     if not args.task or not args.out:
         raise ConfigError("demos sim needs --task and --out (or --list to see the tasks)")
@@ -83,7 +75,7 @@ def demos_show(args: argparse.Namespace) -> None:
                 "condition": demo.condition or "-",
             }
         )
-    print(_format_rows(rows, list(rows[0])))
+    print(format_table(rows, list(rows[0])))
     frames = sum(len(demo) for demo in demos)
     labelled = [demo for demo in demos if demo.labelled]
     success = sum(int(demo.success.sum()) for demo in labelled)
@@ -100,7 +92,7 @@ def list_models(args: argparse.Namespace) -> None:
 
     rows = [{"model": name, "reads": model_spec(name).reads, "target data": "yes" if model_spec(name).needs_target else "no",
              "what": model_spec(name).description} for name in model_names()]
-    print(_format_rows(rows, ["model", "reads", "target data", "what"]))
+    print(format_table(rows, ["model", "reads", "target data", "what"]))
 
 
 def train(args: argparse.Namespace) -> None:
@@ -166,7 +158,7 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
         flag = "--" + field.name.replace("_", "-")
         default = getattr(defaults, field.name)
         if isinstance(default, bool):
-            parser.add_argument(flag, action="store_true", default=None, help=f"(default: off)")
+            parser.add_argument(flag, action="store_true", default=None, help="(default: off)")
         else:
             parser.add_argument(flag, type=type(default), default=None, help=f"(default: {default})")
 

@@ -9,7 +9,7 @@ from PIL import Image, UnidentifiedImageError
 
 from tasksuccess.errors import DataError
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")
 
 
 def is_image_file(path: Path) -> bool:

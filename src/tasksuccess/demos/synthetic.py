@@ -199,10 +199,10 @@ def random_look(look_seed: int) -> Look:
         table_colours = (look.table_colour, look.texture_colour)
         distinct = (
             all(_colour_distance(object_colour, colour) >= 100 for colour in table_colours)
-            and all(_colour_distance(goal_colour, colour) >= 90 for colour in table_colours)
+            and all(_colour_distance(goal_colour, colour) >= 110 for colour in table_colours)
             and _colour_distance(object_colour, goal_colour) >= 120
             and _colour_distance(gripper_colour, object_colour) >= 80
-            and all(_colour_distance(gripper_colour, colour) >= 60 for colour in table_colours)
+            and all(_colour_distance(gripper_colour, colour) >= 70 for colour in table_colours)
         )
         shifted = float(np.abs(_mean_table_colour(look) - train_table).mean()) >= 50
         if distinct and shifted:
@@ -316,8 +316,11 @@ def _distance_to_square(points: np.ndarray, centre: np.ndarray, half_size: float
 
 def place_distractors(
     styles: tuple[DistractorStyle, ...], trajectory: Trajectory, rng: np.random.Generator
-) -> list[np.ndarray]:
-    """Centres (T, 2) per distractor, on the table and clear of the goal in every frame."""
+) -> list[tuple[DistractorStyle, np.ndarray]]:
+    """Centres (T, 2) per distractor, on the table and clear of the goal in every frame.
+
+    A distractor with no such place (very unlikely) is left out rather than let into the goal.
+    """
     size = trajectory.size
     times = np.arange(len(trajectory.object_centres), dtype=np.float64)[:, None]
     placed = []
@@ -335,7 +338,7 @@ def place_distractors(
                 _distance_to_square(centres, trajectory.goal_centre, trajectory.goal_half_size) > radius + 2
             )
             if on_table and clear_of_goal:
-                placed.append(centres)
+                placed.append((style, centres))
                 break
     return placed
 
@@ -371,46 +374,31 @@ def _lighting(look: Look, size: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Stage:
-    """What every demo of one synthesize() call shares: the lit, textured table."""
+    """What every demo of one synthesize() call shares: the look, the textured table and its lighting."""
 
     look: Look
     table: np.ndarray  # (size, size, 3), before lighting
     lighting: np.ndarray  # (size, size, 3)
-    pixel_centres: np.ndarray  # (size,)
 
 
 def _stage(look: Look, size: int) -> _Stage:
     share = _texture(look, size)[..., None]
     table = np.asarray(look.table_colour, np.float32) * (1 - share) + np.asarray(look.texture_colour, np.float32) * share
-    return _Stage(look, table.astype(np.float32), _lighting(look, size), np.arange(size, dtype=np.float32) + 0.5)
+    return _Stage(look, table.astype(np.float32), _lighting(look, size))
 
 
-def _blend(image: np.ndarray, alpha: np.ndarray, colour) -> None:
-    image += alpha[..., None] * (np.asarray(colour, np.float32) - image)
+def _square_alpha(across: np.ndarray, down: np.ndarray, half_size: float) -> np.ndarray:
+    """Anti-aliased cover of an axis-aligned square, from pixel-centre offsets to its centre."""
 
+    def along(offset: np.ndarray) -> np.ndarray:
+        return np.clip(np.minimum(offset + 0.5, half_size) - np.maximum(offset - 0.5, -half_size), 0, 1)
 
-def _square_coverage(pixel_centres: np.ndarray, centres: np.ndarray, half_size: float) -> np.ndarray:
-    """Anti-aliased cover of axis-aligned squares: (N, size, size) for N centres (x, y)."""
-    low = pixel_centres - 0.5
-    centres = np.atleast_2d(centres).astype(np.float32)
-
-    def along(axis: int) -> np.ndarray:
-        start = centres[:, axis, None] - half_size
-        stop = centres[:, axis, None] + half_size
-        return np.clip(np.minimum(low + 1, stop) - np.maximum(low, start), 0, 1)
-
-    return along(1)[:, :, None] * along(0)[:, None, :]
-
-
-def _offsets(pixel_centres: np.ndarray, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    centres = np.atleast_2d(centres).astype(np.float32)
-    across = pixel_centres[None, None, :] - centres[:, 0, None, None]
-    down = pixel_centres[None, :, None] - centres[:, 1, None, None]
-    return np.broadcast_arrays(across, down)
+    return along(across) * along(down)
 
 
 def _shape_alpha(shape: str, across: np.ndarray, down: np.ndarray, radius: float) -> np.ndarray:
     """Anti-aliased cover from a signed distance (negative inside)."""
+    across, down = np.broadcast_arrays(across, down)
     if shape == "disc":
         distance = np.hypot(across, down) - radius
     elif shape == "ring":
@@ -434,38 +422,74 @@ def _shape_alpha(shape: str, across: np.ndarray, down: np.ndarray, radius: float
     return np.clip(0.5 - distance, 0, 1).astype(np.float32)
 
 
-def _render(stage: _Stage, trajectory: Trajectory, distractors: list[np.ndarray], noise_rng) -> np.ndarray:
-    look, size, centres = stage.look, trajectory.size, stage.pixel_centres
-    table = stage.table.copy()
-    goal = trajectory.goal_centre
-    border = max(1.0, GOAL_BORDER_WIDTH * size)
-    goal_outer = _square_coverage(centres, goal, trajectory.goal_half_size)[0]
-    goal_inner = _square_coverage(centres, goal, trajectory.goal_half_size - border)[0]
-    _blend(table, 0.45 * goal_inner, look.goal_colour)
-    _blend(table, goal_outer - goal_inner, np.multiply(look.goal_colour, 0.65))
+def _paint(frames: np.ndarray, centres: np.ndarray, reach: float, alpha_of, colour) -> None:
+    """Blend one shape into each frame (centres: one (x, y) per frame), touching only a window around it.
 
-    frame_count = len(trajectory.object_centres)
-    frames = np.broadcast_to(table, (frame_count, size, size, 3)).copy()
-    for style, path in zip(look.distractors, distractors):
-        across, down = _offsets(centres, path if style.moving else path[:1])
-        _blend(frames, _shape_alpha(style.shape, across, down, style.radius * size), style.colour)
+    Painting whole frames would be several times slower; `reach` bounds the shape's extent from its centre.
+    """
+    count, size = frames.shape[0], frames.shape[1]
+    width = min(size, int(math.ceil(2 * reach)) + 3)
+    centres = np.asarray(centres, np.float32).reshape(count, 2)
+    origin = np.clip(np.floor(centres - reach).astype(np.int64) - 1, 0, size - width)
+    steps = np.arange(width)
+    columns = origin[:, 0, None] + steps
+    rows = origin[:, 1, None] + steps
+    where = (np.arange(count)[:, None, None], rows[:, :, None], columns[:, None, :])
+    window = frames[where]
+    across = (columns + np.float32(0.5) - centres[:, 0, None])[:, None, :]
+    down = (rows + np.float32(0.5) - centres[:, 1, None])[:, :, None]
+    alpha = alpha_of(across, down).astype(np.float32)
+    window += alpha[..., None] * (np.asarray(colour, np.float32) - window)
+    frames[where] = window
+
+
+def _render(
+    stage: _Stage,
+    trajectory: Trajectory,
+    distractors: list[tuple[DistractorStyle, np.ndarray]],
+    noise_rng: np.random.Generator,
+) -> np.ndarray:
+    look, size = stage.look, trajectory.size
+    table = stage.table.copy()[None]
+    goal_half = trajectory.goal_half_size
+    inner_half = goal_half - max(1.0, GOAL_BORDER_WIDTH * size)
+    goal_centre = trajectory.goal_centre[None]
+    goal_darker = np.multiply(look.goal_colour, 0.65)
+    _paint(table, goal_centre, goal_half, lambda a, d: 0.45 * _square_alpha(a, d, inner_half), look.goal_colour)
+    border = lambda a, d: _square_alpha(a, d, goal_half) - _square_alpha(a, d, inner_half)  # noqa: E731
+    _paint(table, goal_centre, goal_half, border, goal_darker)
+    for style, path in distractors:
+        if not style.moving:
+            radius = style.radius * size
+            _paint(table, path[:1], radius + 1, lambda a, d: _shape_alpha(style.shape, a, d, radius), style.colour)
+
+    frames = np.repeat(table, len(trajectory.object_centres), axis=0)
+    for style, path in distractors:
+        if style.moving:
+            radius = style.radius * size
+            _paint(frames, path, radius + 1, lambda a, d: _shape_alpha(style.shape, a, d, radius), style.colour)
 
     object_half = trajectory.object_half_size
-    edge = max(1.0, 0.02 * size)
-    _blend(frames, _square_coverage(centres, trajectory.object_centres, object_half), np.multiply(look.object_colour, 0.7))
-    _blend(frames, _square_coverage(centres, trajectory.object_centres, object_half - edge), look.object_colour)
+    top_half = object_half - max(1.0, 0.02 * size)
+    centres = trajectory.object_centres
+    _paint(frames, centres, object_half, lambda a, d: _square_alpha(a, d, object_half), np.multiply(look.object_colour, 0.7))
+    _paint(frames, centres, object_half, lambda a, d: _square_alpha(a, d, top_half), look.object_colour)
 
-    across, down = _offsets(centres, trajectory.gripper_centres)
-    reach = np.hypot(across, down)
     radius = trajectory.gripper_radius
-    _blend(frames, np.clip(radius + 0.5 - reach, 0, 1), look.gripper_colour)
     hub_colour = np.clip(np.multiply(look.gripper_colour, 0.6) + 40.0, 0, 255)
-    _blend(frames, np.clip(0.45 * radius + 0.5 - reach, 0, 1), hub_colour)
+    for part_radius, colour in ((radius, look.gripper_colour), (0.45 * radius, hub_colour)):
+        _paint(
+            frames,
+            trajectory.gripper_centres,
+            part_radius + 1,
+            lambda a, d: np.clip(part_radius + 0.5 - np.hypot(a, d), 0, 1),
+            colour,
+        )
 
     frames *= stage.lighting
     frames += noise_rng.standard_normal(frames.shape, dtype=np.float32) * np.float32(SENSOR_NOISE)
     np.clip(frames, 0, 255, out=frames)
-    return np.rint(frames).astype(np.uint8)
+    return np.rint(frames, out=frames).astype(np.uint8)
 
 
 def _require_integer(name: str, value, smallest: int) -> int:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from tasksuccess.evaluation.metrics import precision_recall_curve, roc_curve
 
@@ -53,17 +54,27 @@ def plot_probabilities_over_time(report: EvaluationReport, path: str | Path) -> 
         probabilities = report.probabilities[index]
         labels = report.labels[index]
         frames = np.arange(len(probabilities))
-        axes.step(frames, labels.astype(float), where="post", color="tab:green", linewidth=1.5, label="labelled success")
-        axes.plot(frames, probabilities, color="tab:blue", linewidth=1.5, label="P(success)")
-        axes.axhline(report.threshold, color="tab:red", linestyle="--", linewidth=1.0, label=f"threshold {report.threshold:g}")
+        # Each frame's label spans [i - 0.5, i + 0.5], so a lone last success frame still shows.
+        edges = np.arange(len(labels) + 1) - 0.5
+        axes.step(edges, np.r_[labels, labels[-1:]].astype(float), where="post", color="tab:green",
+                  linewidth=1.5, label="labelled success")
+        axes.plot(frames, probabilities, color="tab:blue", linewidth=1.5, marker="." if len(frames) < 30 else None,
+                  label="P(success)")
+        axes.axhline(report.threshold, color="tab:red", linestyle="--", linewidth=1.0,
+                     label=f"threshold {report.threshold:g}")
         axes.set_ylim(-0.05, 1.05)
-        axes.set_xlim(0, max(len(probabilities) - 1, 1))
+        axes.set_xlim(-0.5, len(probabilities) - 0.5)
+        axes.xaxis.set_major_locator(MaxNLocator(integer=True))
         axes.set_title(report.demo_names[index], fontsize=9)
         if index % columns == 0:
             axes.set_ylabel("P(success)")
         if index >= count - columns:
             axes.set_xlabel("frame")
-    axes_grid.flat[0].legend(loc="center left", fontsize=7, framealpha=0.8)
+    handles, legend_labels = axes_grid.flat[0].get_legend_handles_labels()
+    try:
+        figure.legend(handles, legend_labels, loc="outside upper right", ncols=3, fontsize=8)
+    except ValueError:  # matplotlib before 3.7 has no "outside" legends
+        axes_grid.flat[0].legend(handles, legend_labels, loc="upper left", fontsize=7)
     shown = "" if count == len(report.probabilities) else f" (first {count} of {len(report.probabilities)} demos)"
     figure.suptitle(f"{report.model_name}: P(success) over time{shown}", x=0.01, ha="left", fontsize=11)
     return _save(figure, path)

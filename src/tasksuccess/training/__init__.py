@@ -1,6 +1,6 @@
 """Training: `fit()` runs one loop for every model; objectives plug into it."""
 
 from tasksuccess.training.config import TrainConfig
-from tasksuccess.training.fit import fit
+from tasksuccess.training.loop import fit
 
 __all__ = ["TrainConfig", "fit"]

@@ -102,5 +102,6 @@ def epoch_batches(
         order = indices[torch.randperm(len(indices), generator=generator)]
     batches = list(order.split(batch_size))
     if len(batches) > 1 and len(batches[-1]) == 1:
-        batches[-2] = torch.cat([batches[-2], batches.pop()])
+        last = batches.pop()
+        batches[-1] = torch.cat([batches[-1], last])
     return batches

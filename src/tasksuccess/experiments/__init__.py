@@ -1,0 +1,1 @@
+"""The paper's protocol and the end-to-end jobs built on the public API."""

@@ -1,0 +1,148 @@
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tasksuccess.demos.folder import natural_key, read_demo, read_demos, write_demos
+from tasksuccess.errors import DataError
+
+
+def save_frame(path, value, size=(12, 10), mode="RGB"):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    Image.new("RGB", size, (value, value, value)).convert(mode).save(path)
+
+
+def test_natural_key_orders_numbers_by_value():
+    names = ["Im10.png", "Im2.png", "Im1.png", "im11.png"]
+    assert sorted(names, key=natural_key) == ["Im1.png", "Im2.png", "Im10.png", "im11.png"]
+
+
+def test_frames_follow_natural_order_across_both_folders(tmp_path):
+    demo = tmp_path / "demo1"
+    for index in (1, 2, 9, 10):
+        save_frame(demo / "Non-success" / f"Im{index}.png", index)
+    for index in (11, 100):
+        save_frame(demo / "Success" / f"Im{index}.png", index)
+    result = read_demo(demo)
+    assert list(result.frames[:, 0, 0, 0]) == [1, 2, 9, 10, 11, 100]
+    assert list(result.success) == [False] * 4 + [True] * 2
+    assert result.success_index == 4
+
+
+def test_numbering_that_restarts_per_folder_puts_non_success_first(tmp_path):
+    demo = tmp_path / "demo1"
+    for index in range(1, 4):
+        save_frame(demo / "Non-success" / f"Im{index}.png", index)
+        save_frame(demo / "Success" / f"Im{index}.png", 100 + index)
+    result = read_demo(demo)
+    assert list(result.frames[:, 0, 0, 0]) == [1, 2, 3, 101, 102, 103]
+    assert list(result.success) == [False] * 3 + [True] * 3
+
+
+@pytest.mark.parametrize("mode", ["RGB", "RGBA", "L", "P", "LA", "I;16", "I", "CMYK", "1"])
+def test_every_image_mode_becomes_uint8_rgb(tmp_path, mode):
+    path = tmp_path / "demo1" / "Non-success" / "Im1.png"
+    path.parent.mkdir(parents=True)
+    if mode == "CMYK":
+        Image.new("RGB", (7, 5), (200, 200, 200)).convert("CMYK").save(path.with_suffix(".jpg"))
+    elif mode in ("I;16", "I"):
+        if mode == "I;16":
+            Image.fromarray(np.full((5, 7), 30000, np.uint16)).save(path)
+        else:
+            Image.new("I", (7, 5), 30000).save(path.with_suffix(".tif"))
+    else:
+        Image.new("RGB", (7, 5), (200, 200, 200)).convert(mode).save(path)
+    save_frame(tmp_path / "demo1" / "Success" / "Im2.png", 10, size=(7, 5))
+    demo = read_demo(tmp_path / "demo1")
+    assert demo.frames.shape == (2, 5, 7, 3)
+    assert demo.frames.dtype == np.uint8
+    assert demo.frames[0].max() > 0
+
+
+def test_demo_json_sets_fps_task_and_condition(tmp_path):
+    save_frame(tmp_path / "d" / "Non-success" / "Im1.png", 1)
+    save_frame(tmp_path / "d" / "Success" / "Im2.png", 2)
+    (tmp_path / "d" / "demo.json").write_text(json.dumps({"fps": 15, "task": "pour", "condition": "unseen", "seed": 3}))
+    demo = read_demo(tmp_path / "d")
+    assert (demo.fps, demo.task, demo.condition) == (15.0, "pour", "unseen")
+    assert demo.metadata["seed"] == 3
+
+
+def test_write_then_read_gives_same_frames_labels_and_metadata(tmp_path, square_demos):
+    write_demos(square_demos, tmp_path / "out")
+    again = read_demos(tmp_path / "out")
+    assert [demo.name for demo in again] == [demo.name for demo in square_demos]
+    for original, loaded in zip(square_demos, again):
+        np.testing.assert_array_equal(original.frames, loaded.frames)
+        np.testing.assert_array_equal(original.success, loaded.success)
+        assert (loaded.fps, loaded.task, loaded.condition) == (original.fps, original.task, original.condition)
+        assert loaded.metadata["success_index"] == original.success_index
+
+
+def test_writing_refuses_to_overwrite_a_users_folder(tmp_path, square_demos):
+    keep = tmp_path / "out" / square_demos[0].name / "mine.txt"
+    keep.parent.mkdir(parents=True)
+    keep.write_text("precious")
+    with pytest.raises(DataError, match="refusing to overwrite"):
+        write_demos(square_demos, tmp_path / "out")
+    assert keep.read_text() == "precious"
+
+
+def test_folder_of_plain_frames_reads_as_unlabelled_demo(tmp_path):
+    for index in (10, 2, 1):
+        save_frame(tmp_path / "frames" / f"f{index}.jpg", index * 10)
+    demo = read_demo(tmp_path / "frames")
+    assert demo.success is None
+    assert demo.frames.shape[0] == 3
+
+
+def test_root_of_splits_names_the_folders_to_pass(tmp_path):
+    save_frame(tmp_path / "pour" / "Train" / "demo1" / "Success" / "Im1.png", 1)
+    save_frame(tmp_path / "pour" / "unseen" / "demo1" / "Success" / "Im1.png", 1)
+    with pytest.raises(DataError, match="holds splits") as error:
+        read_demos(tmp_path / "pour")
+    assert str(tmp_path / "pour" / "Train") in str(error.value)
+
+
+def test_missing_folder_is_named(tmp_path):
+    with pytest.raises(DataError, match="no such folder") as error:
+        read_demos(tmp_path / "nowhere")
+    assert "nowhere" in str(error.value)
+
+
+def test_empty_folder_is_refused(tmp_path):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DataError, match="no demos found"):
+        read_demos(tmp_path / "empty")
+
+
+def test_demo_with_empty_label_folders_is_refused(tmp_path):
+    (tmp_path / "root" / "d1" / "Non-success").mkdir(parents=True)
+    (tmp_path / "root" / "d1" / "Success").mkdir()
+    with pytest.raises(DataError, match="hold no images"):
+        read_demos(tmp_path / "root")
+
+
+def test_corrupt_image_is_named(tmp_path):
+    save_frame(tmp_path / "d" / "Non-success" / "Im1.png", 1)
+    broken = tmp_path / "d" / "Success" / "Im2.png"
+    broken.parent.mkdir()
+    broken.write_bytes(b"\x89PNG not really")
+    with pytest.raises(DataError, match="not a readable image") as error:
+        read_demo(tmp_path / "d")
+    assert "Im2.png" in str(error.value)
+
+
+def test_frames_of_different_sizes_are_refused_with_both_sizes(tmp_path):
+    save_frame(tmp_path / "d" / "Non-success" / "Im1.png", 1, size=(12, 10))
+    save_frame(tmp_path / "d" / "Success" / "Im2.png", 1, size=(8, 8))
+    with pytest.raises(DataError, match="8x8.*12x10"):
+        read_demo(tmp_path / "d")
+
+
+def test_invalid_demo_json_is_named(tmp_path):
+    save_frame(tmp_path / "d" / "Success" / "Im1.png", 1)
+    (tmp_path / "d" / "demo.json").write_text("{not json")
+    with pytest.raises(DataError, match="demo.json: not valid JSON"):
+        read_demo(tmp_path / "d")

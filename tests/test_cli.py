@@ -1,0 +1,94 @@
+import csv
+import io
+import json
+
+import pytest
+
+from tasksuccess.cli import build_parser, main
+from tasksuccess.demos import read_demos, write_demos
+
+from conftest import square_demo
+
+
+@pytest.fixture
+def data_folder(tmp_path, square_demos):
+    write_demos(square_demos, tmp_path / "data")
+    return tmp_path / "data"
+
+
+def run_cli(capsys, *argv):
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def test_every_command_has_help(capsys):
+    for command in (["demos", "synth"], ["demos", "sim"], ["demos", "show"], ["train"], ["evaluate"], ["predict"], ["models"]):
+        with pytest.raises(SystemExit) as exit_info:
+            build_parser().parse_args([*command, "--help"])
+        assert exit_info.value.code == 0
+        assert "usage: tasksuccess" in capsys.readouterr().out
+
+
+def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_folder):
+    code, out, _ = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
+                           "--epochs", "1", "--image-size", "64", "--no-progress")
+    assert code == 0 and "trained fcn on 5 demos" in out
+    assert json.loads((tmp_path / "model" / "model.json").read_text())["training"]["config"]["epochs"] == 1
+
+    code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report", str(tmp_path / "eval"),
+                           "--no-progress")
+    assert code == 0 and "ROC-AUC" in out
+    assert (tmp_path / "eval" / "metrics.json").exists() and (tmp_path / "eval" / "probabilities.png").exists()
+
+    csv_path = tmp_path / "p.csv"
+    code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out", str(csv_path))
+    rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label"}
+    assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
+
+
+def test_train_refuses_to_overwrite_a_model_folder(tmp_path, capsys, data_folder):
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "notes.txt").write_text("mine")
+    code, _, err = run_cli(capsys, "train", str(data_folder), "--out", str(tmp_path / "model"))
+    assert code == 1 and "not empty" in err
+    assert (tmp_path / "model" / "notes.txt").read_text() == "mine"
+
+
+def test_demos_show_summarises_a_folder(capsys, data_folder):
+    code, out, _ = run_cli(capsys, "demos", "show", str(data_folder))
+    assert code == 0
+    assert "demo_004" in out and "5 demos, 120 frames, 25.0% success" in out
+
+
+def test_demos_synth_writes_readable_demos(tmp_path, capsys):
+    code, out, _ = run_cli(capsys, "demos", "synth", "--out", str(tmp_path / "s"), "--demos", "2", "--size", "64")
+    demos = read_demos(tmp_path / "s")
+    assert code == 0 and len(demos) == 2 and demos[0].frames.shape[1:] == (64, 64, 3)
+
+
+def test_models_lists_the_registry(capsys):
+    code, out, _ = run_cli(capsys, "models")
+    assert code == 0 and "t-fcn" in out and "fcn" in out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["demos", "show", "/nonexistent/folder"], "no such folder"),
+        (["evaluate", "/nonexistent/model", "/nonexistent/data"], "no such model folder"),
+        (["train", "/nonexistent/data", "--out", "/tmp/unused-model-folder"], "no such folder"),
+        (["demos", "synth", "--out", "/tmp/unused", "--condition", "moon"], "condition"),
+    ],
+)
+def test_user_errors_give_one_line_and_non_zero_exit(capsys, argv, message):
+    code, _, err = run_cli(capsys, *argv)
+    assert code == 1
+    assert err.startswith("tasksuccess: error:") and message in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_debug_shows_the_traceback(capsys):
+    with pytest.raises(Exception, match="no such folder"):
+        main(["--debug", "demos", "show", "/nonexistent/folder"])
