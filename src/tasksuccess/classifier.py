@@ -110,7 +110,7 @@ class SuccessClassifier:
             preprocessing = Preprocessing(**description["preprocessing"])
         except (KeyError, TypeError) as error:
             raise ModelFileError(f"{config_path}: incomplete model description ({error})") from None
-        network = build_network(spec.name)
+        network = build_network(spec.name, preprocessing.image_size)
         try:
             state = load_file(str(weights_path))
             network.load_state_dict(state, strict=True)

@@ -105,7 +105,8 @@ def train(args: argparse.Namespace) -> None:
     options["progress"] = not args.no_progress
     demos = read_demos(args.data)
     target = read_demos(args.target) if args.target else None
-    classifier = fit(args.model, demos, target=target, **options)
+    target_validation = read_demos(args.target_val) if args.target_val else None
+    classifier = fit(args.model, demos, target=target, target_validation=target_validation, **options)
     classifier.save(out)
     summary = classifier.training
     print(
@@ -160,7 +161,8 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
         if isinstance(default, bool):
             parser.add_argument(flag, action="store_true", default=None, help="(default: off)")
         else:
-            parser.add_argument(flag, type=type(default), default=None, help=f"(default: {default})")
+            kind = float if default is None else type(default)
+            parser.add_argument(flag, type=kind, default=None, help=f"(default: {default})")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -204,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
     train_parser.add_argument("--model", default="t-fcn", help="model name (see `tasksuccess models`; default: t-fcn)")
     train_parser.add_argument("--out", required=True, help="folder to save the model in")
     train_parser.add_argument("--target", help="folder of target-domain demos for domain adaptation (labels unused)")
+    train_parser.add_argument(
+        "--target-val", help="labelled target-domain demos for early stopping instead of the source validation set"
+    )
     train_parser.add_argument("--overwrite", action="store_true", help="replace a model already saved in --out")
     train_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_train_options(train_parser)

@@ -8,6 +8,7 @@ import pytest
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.synthetic import (
     CONDITIONS,
+    DISTRACTOR_REACH,
     UNSEEN_LOOK,
     ParsedCondition,
     object_inside_goal,
@@ -153,7 +154,7 @@ def test_distractors_never_enter_the_goal():
         assert len(placed) == len(UNSEEN_LOOK.distractors)
         for style, centres in placed:
             outside = np.maximum(np.abs(centres - trajectory.goal_centre) - trajectory.goal_half_size, 0)
-            assert (np.hypot(outside[:, 0], outside[:, 1]) > style.radius * SIZE).all()
+            assert (np.hypot(outside[:, 0], outside[:, 1]) > DISTRACTOR_REACH * style.radius * SIZE).all()
 
 
 @pytest.mark.parametrize("condition", ["sunny", "random:", "random:abc", "-3", "random:-1", ""])

@@ -6,7 +6,7 @@ import tasksuccess.training.loop as fit_module
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.training import fit
 from tasksuccess.training.frames import split_validation
-from tasksuccess.training.objectives import Batch, TimingObjective
+from tasksuccess.training.objectives import Batch, SupervisedObjective
 
 from conftest import square_demo
 
@@ -53,7 +53,7 @@ def test_training_stops_early_when_validation_loss_stalls(monkeypatch, square_de
 
 
 def test_timing_loss_is_mse_on_task_completion_proportion():
-    objective = TimingObjective(torch.nn.Linear(1, 1), fit_module.TrainConfig(), None, torch.no_grad)
+    objective = SupervisedObjective(torch.nn.Linear(1, 1), fit_module.TrainConfig(), None, torch.no_grad)
     outputs = {"logits": torch.tensor([[0.0, 0.0], [0.0, 0.0]]), "timing": torch.tensor([0.5, 0.5])}
     batch = Batch(images=torch.zeros(2), labels=torch.tensor([0, 1]), progress=torch.tensor([0.0, 1.0]))
     loss, logs = objective.supervised_loss(outputs, batch)

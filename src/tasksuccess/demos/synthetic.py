@@ -39,6 +39,7 @@ GOAL_BORDER_WIDTH = 0.025
 GRIPPER_RADIUS = 0.065
 EDGE_MARGIN = 0.04
 SENSOR_NOISE = 3.0  # standard deviation, 0-255 scale
+DISTRACTOR_REACH = 1.2  # every distractor shape fits in a circle of this many radii (a triangle's tip: 1.155)
 
 SUCCESS_FRACTION_RANGE = (0.18, 0.27)
 APPROACH_FRACTION_RANGE = (0.10, 0.50)
@@ -176,7 +177,8 @@ def random_look(look_seed: int) -> Look:
     while True:  # each try passes with a good chance; the seed makes the result fixed
         texture = str(rng.choice(["plain", "stripes", "checker", "noise"]))
         table = rng.uniform(15, 240, 3)
-        texture_colour = np.clip(table + rng.choice([-1.0, 1.0]) * rng.uniform(25, 70) + rng.uniform(-15, 15, 3), 0, 255)
+        contrast = rng.choice([-1.0, 1.0]) * rng.uniform(25, 70) + rng.uniform(-15, 15, 3)
+        texture_colour = np.clip(table + contrast, 0, 255)
         object_colour = _vivid_colour(rng)
         goal_colour = _vivid_colour(rng)
         gripper_colour = tuple(rng.uniform(20, 235, 3))
@@ -333,9 +335,10 @@ def place_distractors(
                 angle = rng.uniform(0, 2 * math.pi)
                 velocity = rng.uniform(0.001, 0.004) * size * np.array([math.cos(angle), math.sin(angle)])
             centres = start + times * velocity
-            on_table = np.all((centres >= radius) & (centres <= size - radius))
+            on_table = np.all((centres >= radius) & (centres <= size - radius))  # a tip may leave the image
             clear_of_goal = np.all(
-                _distance_to_square(centres, trajectory.goal_centre, trajectory.goal_half_size) > radius + 2
+                _distance_to_square(centres, trajectory.goal_centre, trajectory.goal_half_size)
+                > DISTRACTOR_REACH * radius + 1
             )
             if on_table and clear_of_goal:
                 placed.append((style, centres))
@@ -383,7 +386,8 @@ class _Stage:
 
 def _stage(look: Look, size: int) -> _Stage:
     share = _texture(look, size)[..., None]
-    table = np.asarray(look.table_colour, np.float32) * (1 - share) + np.asarray(look.texture_colour, np.float32) * share
+    first, second = np.asarray(look.table_colour, np.float32), np.asarray(look.texture_colour, np.float32)
+    table = first * (1 - share) + second * share
     return _Stage(look, table.astype(np.float32), _lighting(look, size))
 
 
@@ -458,21 +462,25 @@ def _render(
     _paint(table, goal_centre, goal_half, lambda a, d: 0.45 * _square_alpha(a, d, inner_half), look.goal_colour)
     border = lambda a, d: _square_alpha(a, d, goal_half) - _square_alpha(a, d, inner_half)  # noqa: E731
     _paint(table, goal_centre, goal_half, border, goal_darker)
-    for style, path in distractors:
-        if not style.moving:
-            radius = style.radius * size
-            _paint(table, path[:1], radius + 1, lambda a, d: _shape_alpha(style.shape, a, d, radius), style.colour)
 
+    def paint_distractor(images: np.ndarray, style: DistractorStyle, path: np.ndarray) -> None:
+        radius = style.radius * size
+        shape = lambda a, d: _shape_alpha(style.shape, a, d, radius)  # noqa: E731
+        _paint(images, path, DISTRACTOR_REACH * radius + 1, shape, style.colour)
+
+    for style, path in distractors:
+        if not style.moving:  # drawn once, on the table every frame shares
+            paint_distractor(table, style, path[:1])
     frames = np.repeat(table, len(trajectory.object_centres), axis=0)
     for style, path in distractors:
         if style.moving:
-            radius = style.radius * size
-            _paint(frames, path, radius + 1, lambda a, d: _shape_alpha(style.shape, a, d, radius), style.colour)
+            paint_distractor(frames, style, path)
 
     object_half = trajectory.object_half_size
     top_half = object_half - max(1.0, 0.02 * size)
     centres = trajectory.object_centres
-    _paint(frames, centres, object_half, lambda a, d: _square_alpha(a, d, object_half), np.multiply(look.object_colour, 0.7))
+    object_edge_colour = np.multiply(look.object_colour, 0.7)
+    _paint(frames, centres, object_half, lambda a, d: _square_alpha(a, d, object_half), object_edge_colour)
     _paint(frames, centres, object_half, lambda a, d: _square_alpha(a, d, top_half), look.object_colour)
 
     radius = trajectory.gripper_radius

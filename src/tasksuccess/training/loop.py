@@ -82,6 +82,7 @@ def fit(
     train: list[Demo],
     *,
     target: list[Demo] | None = None,
+    target_validation: list[Demo] | None = None,
     config: TrainConfig | None = None,
     **options,
 ) -> SuccessClassifier:
@@ -89,7 +90,10 @@ def fit(
 
     A validation set is held out of `train` (whole demos when there are 5 or more);
     training stops when its loss has not improved for `patience` epochs, and the
-    weights of the best epoch are restored.
+    weights of the best epoch are restored. Domain-adaptation models also read
+    `target` demos, whose labels are dropped before anything sees them. Only when
+    `target_validation` (labelled target-domain demos) is passed explicitly does it
+    replace the source validation set for early stopping; all source demos then train.
     """
     config = TrainConfig.from_options(**{**(config.to_dict() if config else {}), **options})
     spec = model_spec(model_name)
@@ -99,6 +103,8 @@ def fit(
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
     if target and not spec.needs_target:
         raise ConfigError(f"{model_name} does not use target demos; choose a domain-adaptation model or drop --target")
+    if target_validation:
+        check_labelled(target_validation, "target-validation")
 
     seed_everything(config.seed)
     generator = torch.Generator().manual_seed(config.seed)
@@ -107,54 +113,67 @@ def fit(
     preprocessing = Preprocessing(config.image_size)
 
     frames = FrameSet.from_demos(train, preprocessing)
-    train_indices, validation_indices, validation_summary = split_validation(train, config.validation_fraction, config.seed)
-    train_labels = frames.labels[train_indices]
-    class_counts = torch.bincount(train_labels, minlength=2).float()
+    if target_validation:
+        train_indices = np.arange(len(frames))
+        validation_frames = FrameSet.from_demos(target_validation, preprocessing)
+        validation_indices = np.arange(len(validation_frames))
+        validation_summary = {"mode": "labelled target-validation demos", "demos": [demo.name for demo in target_validation],
+                              "train_frames": len(frames), "validation_frames": len(validation_frames)}
+    else:
+        train_indices, validation_indices, validation_summary = split_validation(train, config.validation_fraction, config.seed)
+        validation_frames = frames
+    class_counts = torch.bincount(frames.labels[train_indices], minlength=2).float()
     if (class_counts == 0).any():
         raise DataError("after holding out validation demos, the training frames lack one class; add demos")
-    class_weights = None
-    if config.class_balance == "weight":
-        class_weights = (class_counts.sum() / (2 * class_counts)).to(device)
-    target_frames = FrameSet.from_demos([demo.without_labels() for demo in target], preprocessing, labelled=False) if target else None
+    class_weights = (class_counts.sum() / (2 * class_counts)).to(device) if config.class_balance == "weight" else None
+    target_frames = None
+    if target:
+        target_frames = FrameSet.from_demos([demo.without_labels() for demo in target], preprocessing, labelled=False)
 
-    network = build_network(spec.name).to(device).to(memory_format=torch.channels_last)
+    network = build_network(spec.name, config.image_size).to(device).to(memory_format=torch.channels_last)
     objective = OBJECTIVES[spec.objective](network, config, class_weights, partial(autocast, device, dtype))
 
-    best = {"val_loss": float("inf"), "epoch": 0, "state": copy.deepcopy(network.state_dict())}
-    history, image_passes, epochs_without_improvement = [], 0, 0
+    history, image_passes = [], 0
+    best = {"val_loss": float("inf"), "epoch": 0}
     started = time.perf_counter()
-    progress = tqdm(range(1, config.epochs + 1), desc=f"training {model_name}", unit="epoch", disable=not config.progress)
-    for epoch in progress:
-        network.train()
-        sums: dict[str, float] = {}
-        batches = epoch_batches(frames.labels, train_indices, config.batch_size, generator, config.class_balance == "sample")
-        for indices in batches:
-            batch = make_batch(frames, indices, device)
-            if config.augment:
-                batch.images = augment(batch.images, generator)
-            target_images = None
-            if target_frames is not None:
-                chosen = torch.randint(len(target_frames), (len(indices),), generator=generator)
-                target_images = Preprocessing.scale(target_frames.images[chosen]).to(device)
+    for stage in objective.stages:
+        objective.begin_stage(stage)
+        epochs = config.adaptation_epochs if stage.name == "adapt" else config.epochs
+        selects = stage.selects_on_validation or target_validation is not None
+        best = {"val_loss": float("inf"), "epoch": 0, "state": copy.deepcopy(network.state_dict())}
+        epochs_without_improvement = 0
+        label = model_name if len(objective.stages) == 1 else f"{model_name} ({stage.name})"
+        progress = tqdm(range(1, epochs + 1), desc=f"training {label}", unit="epoch", disable=not config.progress)
+        for epoch in progress:
+            network.train()
+            sums: dict[str, float] = {}
+            batches = epoch_batches(frames.labels, train_indices, config.batch_size, generator, config.class_balance == "sample")
+            for number, indices in enumerate(batches):
+                batch = make_batch(frames, indices, device)
                 if config.augment:
-                    target_images = augment(target_images, generator)
-            logs = objective.train_step(batch, target_images)
-            image_passes += len(indices) + (0 if target_images is None else len(target_images))
-            for key, value in logs.items():
-                sums[key] = sums.get(key, 0.0) + value
-        record = {"epoch": epoch, **{key: value / len(batches) for key, value in sums.items()}}
-        record.update(validate(objective, frames, validation_indices, device))
-        history.append(record)
-        if record["val_loss"] < best["val_loss"] - 1e-6:
-            best = {"val_loss": record["val_loss"], "epoch": epoch, "state": copy.deepcopy(network.state_dict())}
-            epochs_without_improvement = 0
-        else:
-            epochs_without_improvement += 1
-        progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if key != "epoch"})
-        if epochs_without_improvement >= config.patience:
-            break
+                    batch.images = augment(batch.images, generator)
+                target_images = None
+                if target_frames is not None:
+                    chosen = torch.randint(len(target_frames), (len(indices),), generator=generator)
+                    target_images = Preprocessing.scale(target_frames.images[chosen]).to(device)
+                    if config.augment:
+                        target_images = augment(target_images, generator)
+                logs = objective.train_step(batch, target_images, progress=(epoch - 1 + number / len(batches)) / epochs)
+                image_passes += len(indices) + (0 if target_images is None else len(target_images))
+                for key, value in logs.items():
+                    sums[key] = sums.get(key, 0.0) + value
+            record = {"stage": stage.name, "epoch": epoch, **{key: value / len(batches) for key, value in sums.items()}}
+            record.update(validate(objective, validation_frames, validation_indices, device))
+            history.append(record)
+            improved = record["val_loss"] < best["val_loss"] - 1e-6
+            if improved or not selects:
+                best = {"val_loss": record["val_loss"], "epoch": epoch, "state": copy.deepcopy(network.state_dict())}
+            epochs_without_improvement = 0 if improved else epochs_without_improvement + 1
+            progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if isinstance(value, float)})
+            if selects and epochs_without_improvement >= config.patience:
+                break
+        network.load_state_dict(best["state"])
     seconds = time.perf_counter() - started
-    network.load_state_dict(best["state"])
 
     training = {
         "config": config.to_dict(),

@@ -1,12 +1,15 @@
 """Training objectives: what one optimisation step does, keyed by the registry's `objective`.
 
 Every objective owns its optimiser(s) and exposes `supervised_loss`, the loss on
-labelled source frames that validation (early stopping) also uses. Domain-
-adaptation objectives add a step on unlabelled target frames.
+labelled source frames that validation (early stopping) also uses: cross-entropy
+on the class logits, plus the timing MSE when the network predicts timing (T-FCN).
+Domain-adaptation objectives also take a batch of unlabelled target frames.
+Objectives trained in stages (canonical ADDA) list them in `stages`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, ContextManager
 
@@ -14,6 +17,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
 from tasksuccess.training.config import TrainConfig
 
 
@@ -21,11 +25,33 @@ from tasksuccess.training.config import TrainConfig
 class Batch:
     images: torch.Tensor  # float B x 3 x S x S on the training device
     labels: torch.Tensor  # int64 B
-    progress: torch.Tensor  # float32 B
+    progress: torch.Tensor  # float32 B, the timing target t / (T - 1)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A phase of training with its own epoch budget and model selection."""
+
+    name: str
+    selects_on_validation: bool = True  # False: keep the last epoch (no early stopping)
+
+
+def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
+    source, target = (TARGET_DOMAIN, SOURCE_DOMAIN) if inverted else (SOURCE_DOMAIN, TARGET_DOMAIN)
+    return torch.cat([
+        torch.full((source_count,), source, dtype=torch.int64, device=device),
+        torch.full((target_count,), target, dtype=torch.int64, device=device),
+    ])
+
+
+def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
+    return (logits.argmax(dim=1) == labels).float().mean().item()
 
 
 class SupervisedObjective:
-    """Class-weighted cross-entropy on the class logits."""
+    """Class-weighted cross-entropy, plus timing MSE (weight `timing_weight`) for T-FCN."""
+
+    stages = (Stage("train"),)
 
     def __init__(
         self,
@@ -36,33 +62,167 @@ class SupervisedObjective:
     ) -> None:
         self.network, self.config, self.autocast = network, config, autocast
         self.class_weights = class_weights
-        self.optimizer = torch.optim.Adam(network.parameters(), lr=config.learning_rate)
+        self.optimizer = torch.optim.Adam(self.trained_parameters(), lr=config.learning_rate)
+
+    def trained_parameters(self):
+        return self.network.parameters()
+
+    def begin_stage(self, stage: Stage) -> None:
+        """Called before each stage's first epoch."""
 
     def supervised_loss(self, outputs: dict[str, torch.Tensor], batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
-        class_loss = F.cross_entropy(outputs["logits"].float(), batch.labels, weight=self.class_weights)
-        return class_loss, {"class_loss": class_loss.item()}
+        loss = F.cross_entropy(outputs["logits"].float(), batch.labels, weight=self.class_weights)
+        logs = {"class_loss": loss.item()}
+        if "timing" in outputs:
+            timing_loss = F.mse_loss(outputs["timing"].float(), batch.progress)
+            logs["timing_loss"] = timing_loss.item()
+            loss = loss + self.config.timing_weight * timing_loss
+        return loss, logs
 
-    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None) -> dict[str, float]:
+    def step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+
+    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         with self.autocast():
             outputs = self.network(batch.images)
         loss, logs = self.supervised_loss(outputs, batch)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
+        self.step(self.optimizer, loss)
         return logs
 
 
-class TimingObjective(SupervisedObjective):
-    """T-FCN: cross-entropy plus MSE of the predicted task-completion proportion (1:1 by default)."""
+def _source_part(outputs: dict[str, torch.Tensor], count: int) -> dict[str, torch.Tensor]:
+    return {key: value[:count] for key, value in outputs.items()}
 
-    def supervised_loss(self, outputs: dict[str, torch.Tensor], batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
-        class_loss, logs = super().supervised_loss(outputs, batch)
-        timing_loss = F.mse_loss(outputs["timing"].float(), batch.progress)
-        logs["timing_loss"] = timing_loss.item()
-        return class_loss + self.config.timing_weight * timing_loss, logs
+
+class DannObjective(SupervisedObjective):
+    """Ganin & Lempitsky: the domain head learns through a gradient reversal layer.
+
+    The reversal strength follows lambda_p = 2 / (1 + exp(-10 p)) - 1 over training
+    progress p, unless `domain_lambda` fixes it.
+    """
+
+    def reversal_strength(self, progress: float) -> float:
+        if self.config.domain_lambda is not None:
+            return self.config.domain_lambda
+        return 2.0 / (1.0 + math.exp(-10.0 * progress)) - 1.0
+
+    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
+        count = len(batch.images)
+        labels = domain_labels(count, len(target_images), batch.images.device)
+        strength = self.reversal_strength(progress)
+        with self.autocast():
+            outputs = self.network(torch.cat([batch.images, target_images]))
+            domain_logits = self.network.domain_head(reverse_gradient(outputs["features"], strength))
+        loss, logs = self.supervised_loss(_source_part(outputs, count), batch)
+        domain_loss = F.cross_entropy(domain_logits.float(), labels)
+        self.step(self.optimizer, loss + domain_loss)
+        logs.update(domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels), reversal=strength)
+        return logs
+
+
+class AddaObjective(SupervisedObjective):
+    """The paper's adversarial scheme, without a reversal layer; two updates per step.
+
+    (1) Trunk and heads learn to classify the source frames and to fool the domain
+    head, which is held fixed: it is not in this step's optimiser and runs in eval
+    mode, so neither its weights nor its BatchNorm statistics move. The domain
+    labels are inverted and the fooling loss weighs `domain_weight` (2).
+    (2) Only the domain head learns, with the true domain labels, on the features
+    of step (1) detached from the trunk.
+    """
+
+    def __init__(self, network, config, class_weights, autocast) -> None:
+        super().__init__(network, config, class_weights, autocast)
+        self.domain_optimizer = torch.optim.Adam(network.domain_head.parameters(), lr=config.learning_rate)
+
+    def trained_parameters(self):
+        return self.network.classifier.parameters()
+
+    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
+        count, device = len(batch.images), batch.images.device
+        domain_head = self.network.domain_head
+        domain_head.eval()
+        with self.autocast():
+            outputs = self.network(torch.cat([batch.images, target_images]))
+            fooled_logits = domain_head(outputs["features"])
+        loss, logs = self.supervised_loss(_source_part(outputs, count), batch)
+        fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target_images), device, inverted=True))
+        self.step(self.optimizer, loss + self.config.domain_weight * fooling_loss)
+
+        domain_head.train()
+        labels = domain_labels(count, len(target_images), device)
+        with self.autocast():
+            domain_logits = domain_head(outputs["features"].detach())
+        domain_loss = F.cross_entropy(domain_logits.float(), labels)
+        self.step(self.domain_optimizer, domain_loss)
+        logs.update(fooling_loss=fooling_loss.item(), domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels))
+        return logs
+
+
+class CanonicalAddaObjective(SupervisedObjective):
+    """Tzeng et al. 2017: train a source FCN, freeze it, then adapt a separate target encoder.
+
+    Stage "source" is plain supervised training with early stopping. Stage "adapt"
+    copies the trunk into a frozen source encoder; the discriminator learns to tell
+    source-encoder features of source frames from target-encoder features of target
+    frames, and the target encoder (initialised from the source one) learns to fool
+    it. The class head is reused unchanged. With no labelled target data the
+    adaptation stage cannot be selected on, so it runs `adaptation_epochs` epochs.
+    """
+
+    stages = (Stage("source"), Stage("adapt", selects_on_validation=False))
+
+    def __init__(self, network, config, class_weights, autocast) -> None:
+        super().__init__(network, config, class_weights, autocast)
+        self.adapting = False
+
+    def trained_parameters(self):
+        return self.network.classifier.parameters()
+
+    def begin_stage(self, stage: Stage) -> None:
+        if stage.name != "adapt":
+            return
+        self.adapting = True
+        self.network.freeze_source_encoder()
+        self.network.classifier.requires_grad_(False)
+        self.network.classifier.trunk.requires_grad_(True)
+        self.optimizer = torch.optim.Adam(self.network.classifier.trunk.parameters(), lr=self.config.learning_rate)
+        self.domain_optimizer = torch.optim.Adam(self.network.domain_head.parameters(), lr=self.config.learning_rate)
+
+    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
+        if not self.adapting:
+            return super().train_step(batch, target_images, progress)
+        count, device = len(batch.images), batch.images.device
+        network, domain_head = self.network, self.network.domain_head
+        network.source_trunk.eval()
+        with torch.no_grad(), self.autocast():
+            source_features = network.source_trunk(batch.images)
+        with self.autocast():
+            target_features = network.classifier.trunk(target_images)
+
+        domain_head.train()
+        labels = domain_labels(count, len(target_images), device)
+        with self.autocast():
+            domain_logits = domain_head(torch.cat([source_features, target_features.detach()]))
+        domain_loss = F.cross_entropy(domain_logits.float(), labels)
+        self.step(self.domain_optimizer, domain_loss)
+
+        domain_head.eval()
+        with self.autocast():
+            fooled_logits = domain_head(target_features)
+        fooling_loss = F.cross_entropy(
+            fooled_logits.float(), torch.full((len(target_images),), SOURCE_DOMAIN, dtype=torch.int64, device=device)
+        )
+        self.step(self.optimizer, fooling_loss)
+        return {"fooling_loss": fooling_loss.item(), "domain_loss": domain_loss.item(),
+                "domain_accuracy": domain_accuracy(domain_logits, labels)}
 
 
 OBJECTIVES: dict[str, type[SupervisedObjective]] = {
     "supervised": SupervisedObjective,
-    "timing": TimingObjective,
+    "dann": DannObjective,
+    "adda": AddaObjective,
+    "adda-canonical": CanonicalAddaObjective,
 }
