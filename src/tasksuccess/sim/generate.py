@@ -1,0 +1,268 @@
+"""Demonstrations from Meta-World's scripted experts, labelled by the simulator at every frame.
+
+Frame j shows the scene after environment step (j + 1) * stride, and its label
+is that step's info["success"]. Each demo draws its own placement, expert
+speed and success share from (seed, demo index), never from the condition, so
+the same seed gives the same trajectories under every look.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import ConfigError
+from tasksuccess.sim.camera import CameraPose
+from tasksuccess.sim.conditions import Look, list_conditions, look_for
+from tasksuccess.sim.environment import (
+    MAX_STEPS,
+    control_rate,
+    expert_action,
+    make_environment,
+    make_expert,
+    reset_to_placement,
+)
+from tasksuccess.sim.render import OffscreenRenderer, settle_backend
+from tasksuccess.sim.scene import LookScene
+from tasksuccess.sim.tasks import SimTask, list_tasks, task_named
+
+__all__ = ["generate", "list_tasks", "list_conditions"]
+
+SUCCESS_SHARE = (0.15, 0.30)  # share of success frames per demo, as in the paper's Kitchen data
+FAILURE_STOP = (0.25, 0.75)  # where the expert is stopped, as a share of its steps to success
+PLACEMENT_ATTEMPTS = 5
+_DEMO_STREAM, _FAILURE_STREAM = 1, 2
+_EXPECTED_STEPS_TO_SUCCESS = 150  # stands in when a stopped expert would never have succeeded
+
+
+@dataclass
+class _Plan:
+    """The random choices of one demo, all drawn before anything is simulated."""
+
+    placement_seed: int
+    speed: float
+    success_share: float
+    stop_share: float
+
+
+def _plan(seed: int, stream: int, index: int, attempt: int, task: SimTask) -> _Plan:
+    rng = np.random.default_rng([int(seed), stream, index, attempt])
+    return _Plan(
+        placement_seed=int(rng.integers(0, 2**31 - 1)),
+        speed=float(rng.uniform(task.slowest_speed, 1.0)),
+        success_share=float(rng.uniform(*SUCCESS_SHARE)),
+        stop_share=float(rng.uniform(*FAILURE_STOP)),
+    )
+
+
+@dataclass
+class _Recording:
+    frames: list[np.ndarray] = field(default_factory=list)
+    labels: list[bool] = field(default_factory=list)
+    expert_first_success_step: int | None = None
+    render_seconds: float = 0.0
+
+
+class _Simulator:
+    """One environment, expert, dressed scene and renderer, reused for every demo of a call."""
+
+    def __init__(self, task: SimTask, look: Look, size: int, fps: float) -> None:
+        self.task = task
+        self.environment = make_environment(task.env_name)
+        self.expert = make_expert(task.env_name)
+        self.stride = max(1, round(control_rate(self.environment) / fps))
+        self.fps = control_rate(self.environment) / self.stride
+        self.scene = LookScene(self.environment.model_name, self.environment.model, look)
+        self.camera = task.camera.moved(look.camera_shift).to_mujoco()
+        self.renderer = OffscreenRenderer(self.scene.model, size, size)
+
+    def close(self) -> None:
+        self.renderer.close()
+        self.environment.close()
+
+    def _frame(self, recording: _Recording) -> np.ndarray:
+        start = time.perf_counter()
+        self.scene.follow(self.environment.model, self.environment.data)
+        frame = self.renderer.render(self.scene.data, self.camera)
+        recording.render_seconds += time.perf_counter() - start
+        return frame
+
+    def roll_out(self, plan: _Plan, *, stop_expert_at: int | None = None, frames_wanted=None,
+                 render: bool = True) -> _Recording:
+        """Run the expert; record a frame every `stride` steps until `frames_wanted(recording)` is met.
+
+        After `stop_expert_at` steps the hand holds still and keeps its grip: a
+        demonstrator who gave up. Labels stay the simulator's either way.
+        """
+        environment = self.environment
+        observation = reset_to_placement(environment, plan.placement_seed)
+        recording = _Recording()
+        grip = -1.0
+        for step in range(1, MAX_STEPS + 1):
+            if stop_expert_at is not None and step > stop_expert_at:
+                action = np.array([0.0, 0.0, 0.0, grip])
+            else:
+                action = expert_action(self.expert, observation)
+                action[:3] = np.clip(action[:3], -1.0, 1.0) * plan.speed
+                grip = float(action[3])
+            observation, _, _, _, info = environment.step(action)
+            success = bool(info["success"])
+            if success and recording.expert_first_success_step is None:
+                recording.expert_first_success_step = step
+                if not render:
+                    return recording
+            if render and step % self.stride == 0:
+                recording.frames.append(self._frame(recording))
+                recording.labels.append(success)
+                if frames_wanted is not None and len(recording.frames) >= frames_wanted(recording):
+                    return recording
+        return recording
+
+
+def _frames_after_success(first_success_frame: int, share: float, success_frames: int | None) -> int:
+    if success_frames is not None:
+        return success_frames
+    return max(1, round(first_success_frame * share / (1.0 - share)))
+
+
+def _length_once_successful(success_frames: int | None, share: float):
+    """Stop rule for a successful demo: a fixed number of frames from the first success frame on."""
+
+    def wanted(recording: _Recording) -> int:
+        if True not in recording.labels:
+            return MAX_STEPS + 1
+        first = recording.labels.index(True)
+        return first + _frames_after_success(first, share, success_frames)
+
+    return wanted
+
+
+def _demo(recording: _Recording, simulator: _Simulator, look: Look, name: str, plan: _Plan, metadata: dict) -> Demo:
+    labels = np.array(recording.labels, dtype=bool)
+    first = int(np.argmax(labels)) if labels.any() else None
+    return Demo(
+        frames=np.stack(recording.frames),
+        success=labels,
+        fps=simulator.fps,
+        task=simulator.task.name,
+        condition=look.condition,
+        name=name,
+        source="metaworld",
+        metadata={
+            "env_name": simulator.task.env_name,
+            "first_success": first,
+            "expert_first_success_step": recording.expert_first_success_step,
+            "placement_seed": plan.placement_seed,
+            "action_scale": round(plan.speed, 4),
+            "stride": simulator.stride,
+            "frame_steps": f"frame j shows the state after step (j + 1) * {simulator.stride}",
+            "size": simulator.renderer.width,
+            "look": look.describe(),
+            **metadata,
+        },
+    )
+
+
+def _successful_demo(simulator: _Simulator, look: Look, seed: int, index: int, success_frames: int | None):
+    for attempt in range(PLACEMENT_ATTEMPTS):
+        plan = _plan(seed, _DEMO_STREAM, index, attempt, simulator.task)
+        recording = simulator.roll_out(plan, frames_wanted=_length_once_successful(success_frames, plan.success_share))
+        if True in recording.labels:
+            demo = _demo(recording, simulator, look, f"demo_{index:03d}", plan,
+                         {"seed": seed, "failure": False, "placement_attempt": attempt})
+            return demo, recording.render_seconds
+    raise RuntimeError(
+        f"{simulator.task.name}: the scripted expert failed on {PLACEMENT_ATTEMPTS} placements in a row "
+        f"(seed {seed}, demo {index}); this task should not be in the task table"
+    )
+
+
+def _failure_demo(simulator: _Simulator, look: Look, seed: int, index: int, success_frames: int | None):
+    plan = _plan(seed, _FAILURE_STREAM, index, 0, simulator.task)
+    unstopped = simulator.roll_out(plan, render=False)
+    steps_to_success = unstopped.expert_first_success_step or _EXPECTED_STEPS_TO_SUCCESS
+    stop_at = max(1, round(plan.stop_share * steps_to_success))
+    frames_before = max(1, steps_to_success // simulator.stride)
+    length = frames_before + _frames_after_success(frames_before, plan.success_share, success_frames)
+    recording = simulator.roll_out(plan, stop_expert_at=stop_at, frames_wanted=lambda _: length)
+    recording.expert_first_success_step = unstopped.expert_first_success_step
+    demo = _demo(recording, simulator, look, f"failure_{index:03d}", plan,
+                 {"seed": seed, "failure": True, "expert_stopped_at_step": stop_at})
+    return demo, recording.render_seconds
+
+
+def _check_arguments(num_demos: int, size: int, fps: float, failures: int, success_frames: int | None) -> None:
+    if num_demos < 0 or failures < 0:
+        raise ConfigError(f"the numbers of demos and failures must not be negative (got {num_demos} and {failures})")
+    if num_demos + failures == 0:
+        raise ConfigError("asked for no demos: give num_demos or failures above 0")
+    if not 16 <= size <= 2048:
+        raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
+    if not 0 < fps <= 80:
+        raise ConfigError(f"fps must be above 0 and at most 80 (the simulator's control rate), got {fps}")
+    if success_frames is not None and success_frames < 1:
+        raise ConfigError(f"success_frames must be at least 1, got {success_frames}")
+
+
+def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0, size: int = 160,
+             fps: float = 10.0, failures: int = 0, progress: bool = True,
+             success_frames: int | None = None) -> list[Demo]:
+    """Successful expert demos (then `failures` stopped-part-way demos) of `task` under `condition`.
+
+    `success_frames` fixes how many frames a demo keeps from its first success
+    on; by default it is drawn per demo so that 15-30% of the frames are
+    successes. The achieved rendering speed is printed when `progress` is on.
+    """
+    sim_task = task_named(task)
+    look = look_for(condition, sim_task.name, seed)
+    _check_arguments(num_demos, size, fps, failures, success_frames)
+    backend = settle_backend()
+    simulator = _Simulator(sim_task, look, size, fps)
+    demos: list[Demo] = []
+    render_seconds = 0.0
+    bar = _progress_bar(num_demos + failures, f"{sim_task.name} [{look.condition}]", progress)
+    try:
+        jobs = [(_successful_demo, index) for index in range(num_demos)]
+        jobs += [(_failure_demo, index) for index in range(failures)]
+        for make_demo, index in jobs:
+            demo, seconds = make_demo(simulator, look, seed, index, success_frames)
+            demos.append(demo)
+            render_seconds += seconds
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"{_frame_rate(demos, render_seconds):.0f} frames/s rendered")
+    finally:
+        if bar is not None:
+            bar.close()
+        simulator.close()
+    if progress:
+        frames = sum(len(demo) for demo in demos)
+        print(
+            f"{sim_task.name} [{look.condition}]: {len(demos)} demos, {frames} frames of {size}x{size} "
+            f"rendered at {_frame_rate(demos, render_seconds):.0f} frames/s (MUJOCO_GL={backend}), "
+            f"{simulator.fps:g} fps",
+            file=sys.stderr,
+        )
+    return demos
+
+
+def _frame_rate(demos: list[Demo], seconds: float) -> float:
+    return sum(len(demo) for demo in demos) / seconds if seconds > 0 else 0.0
+
+
+def _progress_bar(total: int, description: str, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=description, unit="demo", file=sys.stderr)
+
+
+def camera_of(task: str, condition: str = "train", seed: int = 0) -> CameraPose:
+    """The camera pose a condition gives a task (for people checking a view)."""
+    sim_task = task_named(task)
+    return sim_task.camera.moved(look_for(condition, sim_task.name, seed).camera_shift)

@@ -1,0 +1,75 @@
+"""The Meta-World tasks we generate demos for, and what each needs.
+
+Only tasks whose success a camera can see (a drawer open, a ball in the net)
+and whose scripted expert succeeded on every placement and speed we tried
+(6 placements x 3 speeds, the success flag staying up afterwards). Tasks whose
+goal is only a floating marker (reach, pick-place) are left out: markers are
+hidden, as a real scene has none.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tasksuccess.errors import ConfigError
+from tasksuccess.sim.camera import CameraPose
+
+
+@dataclass(frozen=True)
+class SimTask:
+    """One task: its Meta-World environment, its camera and how slow its expert may go.
+
+    `slowest_speed` is the smallest factor on the expert's hand speed at which it
+    still succeeds; grasping experts lose their grip when slowed much.
+    """
+
+    name: str
+    env_name: str
+    success_looks_like: str
+    camera: CameraPose = field(default_factory=CameraPose)
+    slowest_speed: float = 0.4
+
+
+TASKS: dict[str, SimTask] = {
+    task.name: task
+    for task in (
+        SimTask("drawer-open", "drawer-open-v3", "the drawer stands open",
+                CameraPose(lookat=(0.0, 0.78, 0.08), distance=1.0, azimuth=140.0, elevation=-30.0)),
+        SimTask("drawer-close", "drawer-close-v3", "the drawer is shut",
+                CameraPose(lookat=(0.0, 0.78, 0.08), distance=1.0, azimuth=140.0, elevation=-30.0)),
+        SimTask("window-open", "window-open-v3", "the window is slid open",
+                CameraPose(lookat=(0.0, 0.78, 0.12), distance=1.0, azimuth=125.0, elevation=-25.0)),
+        SimTask("window-close", "window-close-v3", "the window is slid shut",
+                CameraPose(lookat=(0.0, 0.78, 0.12), distance=1.0, azimuth=125.0, elevation=-25.0)),
+        SimTask("door-close", "door-close-v3", "the door is shut",
+                CameraPose(lookat=(0.0, 0.75, 0.12), distance=1.05, azimuth=140.0, elevation=-30.0)),
+        SimTask("door-lock", "door-lock-v3", "the lock's lever is turned down",
+                CameraPose(lookat=(0.0, 0.75, 0.12), distance=1.0, azimuth=140.0, elevation=-25.0)),
+        SimTask("button-press-topdown", "button-press-topdown-v3", "the button is pushed into its box",
+                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.9, azimuth=150.0, elevation=-20.0)),
+        SimTask("handle-pull", "handle-pull-v3", "the handle is pulled up",
+                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.9, azimuth=150.0, elevation=-20.0), slowest_speed=0.5),
+        SimTask("bin-picking", "bin-picking-v3", "the cube sits in the blue bin",
+                CameraPose(lookat=(0.0, 0.7, 0.05), distance=1.0, azimuth=140.0, elevation=-40.0), slowest_speed=0.5),
+        SimTask("plate-slide", "plate-slide-v3", "the puck is inside the goal frame",
+                CameraPose(lookat=(0.0, 0.75, 0.05), distance=1.0, azimuth=140.0, elevation=-35.0)),
+        SimTask("soccer", "soccer-v3", "the ball is in the net",
+                CameraPose(lookat=(0.0, 0.75, 0.05), distance=1.0, azimuth=140.0, elevation=-35.0), slowest_speed=0.5),
+        SimTask("hammer", "hammer-v3", "the nail is driven into the box",
+                CameraPose(lookat=(0.1, 0.7, 0.08), distance=1.0, azimuth=140.0, elevation=-30.0), slowest_speed=0.7),
+    )
+}
+
+
+def list_tasks() -> list[str]:
+    return list(TASKS)
+
+
+def task_named(name: str) -> SimTask:
+    """The task called `name`; Meta-World's own spelling ('drawer-open-v3') works too."""
+    key = name.strip().lower()
+    if key.endswith("-v3"):
+        key = key[: -len("-v3")]
+    if key not in TASKS:
+        raise ConfigError(f"unknown simulator task {name!r}; choose one of: {', '.join(TASKS)}")
+    return TASKS[key]

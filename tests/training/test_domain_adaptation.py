@@ -1,0 +1,105 @@
+import contextlib
+import copy
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from tasksuccess.errors import ConfigError
+from tasksuccess.models import build_network
+from tasksuccess.training import TrainConfig, fit
+from tasksuccess.training.objectives import AddaObjective, Batch, CanonicalAddaObjective, DannObjective
+
+from conftest import square_demo
+
+FAST = dict(epochs=2, adaptation_epochs=1, image_size=64, progress=False)
+
+
+def target_demos(flip: bool = False):
+    demos = [square_demo(index, seed=7) for index in range(2)]
+    if flip:
+        for demo in demos:
+            demo.success = ~demo.success
+    return demos
+
+
+@pytest.mark.parametrize("model", ["dann", "adda", "adda-canonical", "t-fcn-adda"])
+def test_target_labels_cannot_change_the_trained_weights(square_demos, model):
+    first = fit(model, square_demos, target=target_demos(), **FAST).network.state_dict()
+    flipped = fit(model, square_demos, target=target_demos(flip=True), **FAST).network.state_dict()
+    assert all(torch.equal(first[key], flipped[key]) for key in first)
+
+
+def test_domain_adaptation_without_target_data_is_refused(square_demos):
+    with pytest.raises(ConfigError, match="pass unlabelled target demos"):
+        fit("t-fcn-adda", square_demos, **FAST)
+
+
+def test_dann_follows_ganins_schedule_unless_lambda_is_fixed():
+    network = build_network("dann", 64)
+    scheduled = DannObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    assert scheduled.reversal_strength(0.0) == 0.0
+    assert scheduled.reversal_strength(1.0) == pytest.approx(2 / (1 + math.exp(-10)) - 1)
+    fixed = DannObjective(network, TrainConfig(image_size=64, domain_lambda=1.0), None, contextlib.nullcontext)
+    assert fixed.reversal_strength(0.3) == 1.0
+
+
+def source_and_target_batch(size: int = 64):
+    generator = torch.Generator().manual_seed(0)
+    batch = Batch(torch.rand(6, 3, size, size, generator=generator), torch.tensor([0, 1] * 3), torch.linspace(0, 1, 6))
+    return batch, torch.rand(6, 3, size, size, generator=generator)
+
+
+def test_adda_holds_the_domain_head_fixed_while_the_classifier_learns():
+    network = build_network("t-fcn-adda", 64)
+    objective = AddaObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    head_parameters = {id(parameter) for parameter in network.domain_head.parameters()}
+    assert head_parameters.isdisjoint(id(p) for group in objective.optimizer.param_groups for p in group["params"])
+
+    objective.domain_optimizer.step = lambda *args, **kwargs: None  # leave only step (1) able to move things
+    head_before = copy.deepcopy(network.domain_head.state_dict())
+    trunk_before = network.classifier.trunk[0][0].weight.detach().clone()
+    logs = objective.train_step(*source_and_target_batch())
+    head_after = network.domain_head.state_dict()
+    for key in head_before:
+        if key.endswith(("weight", "bias")):
+            assert torch.equal(head_before[key], head_after[key]), key
+        if key.endswith("num_batches_tracked"):  # BatchNorm statistics moved in step (2) only
+            assert head_after[key].item() == head_before[key].item() + 1, key
+    assert not torch.equal(trunk_before, network.classifier.trunk[0][0].weight)
+    assert {"class_loss", "timing_loss", "fooling_loss", "domain_loss", "domain_accuracy"} <= set(logs)
+
+
+def test_adda_trains_the_domain_head_in_its_second_update():
+    network = build_network("adda", 64)
+    objective = AddaObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    before = network.domain_head[1].weight.detach().clone()
+    objective.train_step(*source_and_target_batch())
+    assert not torch.equal(before, network.domain_head[1].weight)
+
+
+def test_canonical_adda_adapts_only_the_target_encoder():
+    network = build_network("adda-canonical", 64)
+    objective = CanonicalAddaObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    objective.train_step(*source_and_target_batch())  # a source-stage step
+    objective.begin_stage(objective.stages[1])
+    head_before = copy.deepcopy(network.classifier.head.state_dict())
+    source_before = copy.deepcopy(network.source_trunk.state_dict())
+    objective.train_step(*source_and_target_batch())
+    assert all(torch.equal(head_before[key], value) for key, value in network.classifier.head.state_dict().items())
+    assert all(torch.equal(source_before[key], value) for key, value in network.source_trunk.state_dict().items())
+    assert not torch.equal(source_before["0.0.weight"], network.classifier.trunk.state_dict()["0.0.weight"])
+
+
+def test_a_labelled_target_validation_set_replaces_source_validation_only_when_passed(square_demos):
+    plain = fit("adda", square_demos, target=target_demos(), **FAST).training
+    assert plain["validation"]["mode"] == "whole demos"
+    chosen = fit("adda", square_demos, target=target_demos(), target_validation=target_demos(), **FAST).training
+    assert chosen["validation"]["mode"] == "labelled target-validation demos"
+    assert chosen["validation"]["train_frames"] == sum(len(demo) for demo in square_demos)
+
+
+def test_domain_accuracy_is_logged_per_epoch(square_demos):
+    history = fit("t-fcn-adda", square_demos, target=target_demos(), **FAST).training["history"]
+    assert all(0.0 <= record["domain_accuracy"] <= 1.0 for record in history)
