@@ -7,7 +7,10 @@ and centimetres for an unseen condition.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+FIELD_OF_VIEW_DEGREES = 45.0  # MuJoCo's default vertical field of view; frames are square
 
 
 @dataclass(frozen=True)
@@ -30,6 +33,24 @@ class CameraPose:
             azimuth=self.azimuth + shift.azimuth,
             elevation=self.elevation + shift.elevation,
         )
+
+    def image_position(self, point: tuple[float, float, float]) -> tuple[float, float] | None:
+        """Where a world point lands in the frame: (-1, -1) bottom left to (1, 1) top right; None if behind."""
+        azimuth, elevation = math.radians(self.azimuth), math.radians(self.elevation)
+        forward = (math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth), math.sin(elevation))
+        right = (math.sin(azimuth), -math.cos(azimuth), 0.0)
+        up = (
+            right[1] * forward[2] - right[2] * forward[1],
+            right[2] * forward[0] - right[0] * forward[2],
+            right[0] * forward[1] - right[1] * forward[0],
+        )
+        eye = tuple(centre - self.distance * direction for centre, direction in zip(self.lookat, forward))
+        offset = tuple(p - e for p, e in zip(point, eye))
+        depth = sum(o * f for o, f in zip(offset, forward))
+        if depth <= 0:
+            return None
+        scale = depth * math.tan(math.radians(FIELD_OF_VIEW_DEGREES) / 2)
+        return (sum(o * r for o, r in zip(offset, right)) / scale, sum(o * u for o, u in zip(offset, up)) / scale)
 
     def to_mujoco(self):
         import mujoco

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from tasksuccess.errors import ConfigError
-from tasksuccess.sim.camera import CameraShift
+from tasksuccess.sim.camera import CameraPose, CameraShift
 
 Colour = tuple[float, float, float]
 
@@ -28,12 +28,12 @@ UNSEEN_FLOOR_TEXTURES = ("wood4", "darkwood", "brick1", "light_wood", "marble", 
 DISTRACTOR_TEXTURES = ("tennis", "brick1", "metal2", "wood4", "granite", "navy_blue")
 DISTRACTOR_SHAPES = ("box", "sphere", "cylinder", "capsule", "ellipsoid")
 
-# Table-top spots (x, y) at the table's edges, clear of every task's objects and of
-# the robot's usual path, yet inside the task cameras' view.
-DISTRACTOR_SPOTS = (
-    (0.42, 0.50), (0.45, 0.78), (0.36, 0.98), (-0.40, 0.98),
-    (0.30, 0.38), (-0.45, 0.80), (0.55, 0.64), (0.18, 1.00),
-)
+# Table-top spots (x, y) towards the table's ends, clear of every task's objects and of
+# the robot's path; each look keeps those its camera sees away from the frame's centre.
+DISTRACTOR_SPOTS = tuple((x, y) for x in (-0.6, -0.48, -0.36, 0.36, 0.48, 0.6) for y in (0.3, 0.45, 0.6, 0.75, 0.9))
+SPOT_HEIGHT = 0.04
+FRAME_MARGIN = 0.12  # keep a distractor this far (of the half-frame) inside the edge
+CLEAR_CENTRE = 0.3  # and this far from the centre, where the task happens
 
 
 @dataclass(frozen=True)
@@ -92,11 +92,33 @@ class Look:
         }
 
 
-def _fixed_distractors() -> tuple[Distractor, ...]:
-    return (
-        Distractor("box", (0.04, 0.04, 0.04), (0.42, 0.50, 0.04), (0.9, 0.2, 0.2, 1.0)),
-        Distractor("cylinder", (0.035, 0.06, 0.0), (0.45, 0.78, 0.06), (0.2, 0.4, 0.9, 1.0)),
-        Distractor("sphere", (0.045, 0.0, 0.0), (-0.40, 0.98, 0.045), (0.95, 0.85, 0.2, 1.0)),
+def visible_spots(camera: CameraPose) -> list[tuple[float, float]]:
+    """Distractor spots inside the frame and off its centre; every spot when the camera sees none."""
+    seen = []
+    for x, y in DISTRACTOR_SPOTS:
+        where = camera.image_position((x, y, SPOT_HEIGHT))
+        if where is None:
+            continue
+        inside = max(abs(where[0]), abs(where[1])) <= 1.0 - FRAME_MARGIN
+        if inside and (where[0] ** 2 + where[1] ** 2) ** 0.5 >= CLEAR_CENTRE:
+            seen.append((x, y))
+    return seen or list(DISTRACTOR_SPOTS)
+
+
+_FIXED_DISTRACTORS = (
+    Distractor("box", (0.04, 0.04, 0.04), (0.0, 0.0, 0.04), (0.9, 0.2, 0.2, 1.0)),
+    Distractor("cylinder", (0.035, 0.06, 0.0), (0.0, 0.0, 0.06), (0.2, 0.4, 0.9, 1.0)),
+    Distractor("sphere", (0.045, 0.0, 0.0), (0.0, 0.0, 0.045), (0.95, 0.85, 0.2, 1.0)),
+)
+
+
+def _fixed_distractors(camera: CameraPose) -> tuple[Distractor, ...]:
+    """The preset's three objects, on spots spread over what this task's camera sees."""
+    spots = visible_spots(camera)
+    picks = [spots[index] for index in sorted({round(k * (len(spots) - 1) / 2) for k in range(3)})]
+    return tuple(
+        replace(distractor, position=(x, y, distractor.position[2]))
+        for distractor, (x, y) in zip(_FIXED_DISTRACTORS, picks)
     )
 
 
@@ -120,8 +142,8 @@ PRESETS: dict[str, tuple[str, Look]] = {
                                                 azimuth=6.0, elevation=-4.0)),
     ),
     "distractors": (
-        "only three distractor objects are added on the table",
-        Look("distractors", distractors=_fixed_distractors()),
+        "only three distractor objects are added on the table (placed where the task's camera sees them)",
+        Look("distractors"),  # the objects are placed per task camera in look_for
     ),
 }
 
@@ -130,7 +152,7 @@ CONDITIONS = {
     "unseen": "for each task and seed a clearly different look: textures, colours, lights, "
               "camera moved a few degrees and centimetres, 1-4 distractor objects",
     **{name: description for name, (description, _) in PRESETS.items()},
-    "random:SEED": "a look drawn at random like 'unseen', from SEED alone (the same for every task and seed)",
+    "random:SEED": "a look drawn at random like 'unseen', from SEED alone (the same whatever the generation seed)",
 }
 
 
@@ -152,12 +174,13 @@ def _resting_height(shape: str, size: tuple[float, float, float]) -> float:
     return {"box": third, "ellipsoid": third, "sphere": radius, "cylinder": second, "capsule": radius + second}[shape]
 
 
-def _random_distractors(rng: np.random.Generator) -> tuple[Distractor, ...]:
-    count = int(rng.integers(1, 5))
-    spots = rng.choice(len(DISTRACTOR_SPOTS), size=count, replace=False)
+def _random_distractors(rng: np.random.Generator, camera: CameraPose) -> tuple[Distractor, ...]:
+    spots = visible_spots(camera)
+    count = min(int(rng.integers(1, 5)), len(spots))
+    chosen = rng.choice(len(spots), size=count, replace=False)
     distractors = []
-    for spot in spots:
-        x, y = DISTRACTOR_SPOTS[int(spot)]
+    for spot in chosen:
+        x, y = spots[int(spot)]
         shape = str(rng.choice(DISTRACTOR_SHAPES))
         radius = float(rng.uniform(0.025, 0.045))
         height = float(rng.uniform(0.03, 0.07))
@@ -176,10 +199,10 @@ def _random_distractors(rng: np.random.Generator) -> tuple[Distractor, ...]:
     return tuple(distractors)
 
 
-def random_look(condition: str, rng: np.random.Generator) -> Look:
-    """A look unlike the train look in every visual factor at once."""
+def random_look(condition: str, rng: np.random.Generator, camera: CameraPose) -> Look:
+    """A look unlike the train look in every visual factor at once; `camera` is the task's own."""
     top = _colour(rng, 0.05, 0.9)
-    return Look(
+    look = Look(
         condition=condition,
         table_texture=str(rng.choice(UNSEEN_TABLE_TEXTURES)),
         table_tint=_colour(rng, 0.55, 1.0),
@@ -200,8 +223,8 @@ def random_look(condition: str, rng: np.random.Generator) -> Look:
             azimuth=_signed(rng, 3.0, 8.0),
             elevation=_signed(rng, 2.0, 5.0),
         ),
-        distractors=_random_distractors(rng),
     )
+    return replace(look, distractors=_random_distractors(rng, camera.moved(look.camera_shift)))
 
 
 def _stable_hash(text: str) -> int:
@@ -211,15 +234,18 @@ def _stable_hash(text: str) -> int:
 _LOOK_STREAM = 7  # keeps look draws apart from placement draws that use the same seed
 
 
-def look_for(condition: str, task: str, seed: int) -> Look:
-    """The look of `condition`; 'unseen' differs per task and seed, the others do not."""
+def look_for(condition: str, task: str, seed: int, camera: CameraPose) -> Look:
+    """The look of `condition` for a task seen by `camera`; only 'unseen' also depends on the seed."""
     name = condition.strip().lower()
     if name == "train":
         return Look("train")
     if name == "unseen":
-        return random_look("unseen", np.random.default_rng([_LOOK_STREAM, _stable_hash(task), int(seed)]))
+        rng = np.random.default_rng([_LOOK_STREAM, _stable_hash(task), int(seed)])
+        return random_look("unseen", rng, camera)
+    if name == "distractors":
+        return replace(PRESETS[name][1], distractors=_fixed_distractors(camera))
     if name in PRESETS:
-        return replace(PRESETS[name][1])
+        return PRESETS[name][1]
     if name.startswith("random:"):
         text = name.split(":", 1)[1]
         try:
@@ -228,6 +254,6 @@ def look_for(condition: str, task: str, seed: int) -> Look:
             raise ConfigError(f"condition {condition!r}: the part after 'random:' must be an integer seed") from None
         if look_seed < 0:
             raise ConfigError(f"condition {condition!r}: the seed must not be negative")
-        return random_look(f"random:{look_seed}", np.random.default_rng([_LOOK_STREAM, look_seed]))
+        return random_look(f"random:{look_seed}", np.random.default_rng([_LOOK_STREAM, look_seed]), camera)
     options = ", ".join(CONDITIONS)
     raise ConfigError(f"unknown condition {condition!r}; choose one of: {options}")

@@ -14,7 +14,7 @@ import numpy as np
 from tasksuccess.sim.errors import SimulatorUnavailableError
 from tasksuccess.sim.render import settle_backend
 
-MAX_STEPS = 2000
+MAX_STEPS = 1000  # 12.5 simulated seconds: three times what the slowest allowed expert needs
 
 
 def _metaworld():

@@ -16,7 +16,6 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError
-from tasksuccess.sim.camera import CameraPose
 from tasksuccess.sim.conditions import Look, list_conditions, look_for
 from tasksuccess.sim.environment import (
     MAX_STEPS,
@@ -64,7 +63,6 @@ class _Recording:
     frames: list[np.ndarray] = field(default_factory=list)
     labels: list[bool] = field(default_factory=list)
     expert_first_success_step: int | None = None
-    render_seconds: float = 0.0
 
 
 class _Simulator:
@@ -73,22 +71,34 @@ class _Simulator:
     def __init__(self, task: SimTask, look: Look, size: int, fps: float) -> None:
         self.task = task
         self.environment = make_environment(task.env_name)
-        self.expert = make_expert(task.env_name)
-        self.stride = max(1, round(control_rate(self.environment) / fps))
-        self.fps = control_rate(self.environment) / self.stride
-        self.scene = LookScene(self.environment.model_name, self.environment.model, look)
-        self.camera = task.camera.moved(look.camera_shift).to_mujoco()
-        self.renderer = OffscreenRenderer(self.scene.model, size, size)
+        try:
+            self.expert = make_expert(task.env_name)
+            self.stride = max(1, round(control_rate(self.environment) / fps))
+            self.fps = control_rate(self.environment) / self.stride
+            self.scene = LookScene(self.environment.model_name, self.environment.model, look)
+            self.camera = task.camera.moved(look.camera_shift).to_mujoco()
+            self.renderer = OffscreenRenderer(self.scene.model, size, size)
+        except BaseException:
+            self.environment.close()
+            raise
+        self.frames_rendered = 0
+        self.render_seconds = 0.0
+
+    @property
+    def frame_rate(self) -> float:
+        """Frames rendered per second of rendering (scene update, draw and read-back)."""
+        return self.frames_rendered / self.render_seconds if self.render_seconds > 0 else 0.0
 
     def close(self) -> None:
         self.renderer.close()
         self.environment.close()
 
-    def _frame(self, recording: _Recording) -> np.ndarray:
+    def _frame(self) -> np.ndarray:
         start = time.perf_counter()
         self.scene.follow(self.environment.model, self.environment.data)
         frame = self.renderer.render(self.scene.data, self.camera)
-        recording.render_seconds += time.perf_counter() - start
+        self.render_seconds += time.perf_counter() - start
+        self.frames_rendered += 1
         return frame
 
     def roll_out(self, plan: _Plan, *, stop_expert_at: int | None = None, frames_wanted=None,
@@ -116,7 +126,7 @@ class _Simulator:
                 if not render:
                     return recording
             if render and step % self.stride == 0:
-                recording.frames.append(self._frame(recording))
+                recording.frames.append(self._frame())
                 recording.labels.append(success)
                 if frames_wanted is not None and len(recording.frames) >= frames_wanted(recording):
                     return recording
@@ -157,9 +167,8 @@ def _demo(recording: _Recording, simulator: _Simulator, look: Look, name: str, p
             "first_success": first,
             "expert_first_success_step": recording.expert_first_success_step,
             "placement_seed": plan.placement_seed,
-            "action_scale": round(plan.speed, 4),
+            "action_scale": plan.speed,  # full precision, so a replay is exact
             "stride": simulator.stride,
-            "frame_steps": f"frame j shows the state after step (j + 1) * {simulator.stride}",
             "size": simulator.renderer.width,
             "look": look.describe(),
             **metadata,
@@ -172,9 +181,8 @@ def _successful_demo(simulator: _Simulator, look: Look, seed: int, index: int, s
         plan = _plan(seed, _DEMO_STREAM, index, attempt, simulator.task)
         recording = simulator.roll_out(plan, frames_wanted=_length_once_successful(success_frames, plan.success_share))
         if True in recording.labels:
-            demo = _demo(recording, simulator, look, f"demo_{index:03d}", plan,
+            return _demo(recording, simulator, look, f"demo_{index:03d}", plan,
                          {"seed": seed, "failure": False, "placement_attempt": attempt})
-            return demo, recording.render_seconds
     raise RuntimeError(
         f"{simulator.task.name}: the scripted expert failed on {PLACEMENT_ATTEMPTS} placements in a row "
         f"(seed {seed}, demo {index}); this task should not be in the task table"
@@ -190,12 +198,14 @@ def _failure_demo(simulator: _Simulator, look: Look, seed: int, index: int, succ
     length = frames_before + _frames_after_success(frames_before, plan.success_share, success_frames)
     recording = simulator.roll_out(plan, stop_expert_at=stop_at, frames_wanted=lambda _: length)
     recording.expert_first_success_step = unstopped.expert_first_success_step
-    demo = _demo(recording, simulator, look, f"failure_{index:03d}", plan,
+    return _demo(recording, simulator, look, f"failure_{index:03d}", plan,
                  {"seed": seed, "failure": True, "expert_stopped_at_step": stop_at})
-    return demo, recording.render_seconds
 
 
-def _check_arguments(num_demos: int, size: int, fps: float, failures: int, success_frames: int | None) -> None:
+def _check_arguments(num_demos: int, seed: int, size: int, fps: float, failures: int,
+                     success_frames: int | None) -> None:
+    if seed < 0:
+        raise ConfigError(f"seed must not be negative, got {seed}")
     if num_demos < 0 or failures < 0:
         raise ConfigError(f"the numbers of demos and failures must not be negative (got {num_demos} and {failures})")
     if num_demos + failures == 0:
@@ -215,26 +225,25 @@ def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0,
 
     `success_frames` fixes how many frames a demo keeps from its first success
     on; by default it is drawn per demo so that 15-30% of the frames are
-    successes. The achieved rendering speed is printed when `progress` is on.
+    successes. Frames are taken every round(80 / fps) control steps, so the
+    demos' fps is 80 divided by a whole number (10 stays 10). The achieved
+    rendering speed is printed when `progress` is on.
     """
     sim_task = task_named(task)
-    look = look_for(condition, sim_task.name, seed)
-    _check_arguments(num_demos, size, fps, failures, success_frames)
-    backend = settle_backend()
+    look = look_for(condition, sim_task.name, seed, sim_task.camera)
+    _check_arguments(num_demos, seed, size, fps, failures, success_frames)
+    settle_backend()
     simulator = _Simulator(sim_task, look, size, fps)
     demos: list[Demo] = []
-    render_seconds = 0.0
     bar = _progress_bar(num_demos + failures, f"{sim_task.name} [{look.condition}]", progress)
     try:
         jobs = [(_successful_demo, index) for index in range(num_demos)]
         jobs += [(_failure_demo, index) for index in range(failures)]
         for make_demo, index in jobs:
-            demo, seconds = make_demo(simulator, look, seed, index, success_frames)
-            demos.append(demo)
-            render_seconds += seconds
+            demos.append(make_demo(simulator, look, seed, index, success_frames))
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix_str(f"{_frame_rate(demos, render_seconds):.0f} frames/s rendered")
+                bar.set_postfix_str(f"{simulator.frame_rate:.0f} frames/s rendered")
     finally:
         if bar is not None:
             bar.close()
@@ -243,15 +252,11 @@ def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0,
         frames = sum(len(demo) for demo in demos)
         print(
             f"{sim_task.name} [{look.condition}]: {len(demos)} demos, {frames} frames of {size}x{size} "
-            f"rendered at {_frame_rate(demos, render_seconds):.0f} frames/s (MUJOCO_GL={backend}), "
+            f"rendered at {simulator.frame_rate:.0f} frames/s ({simulator.renderer.backend}), "
             f"{simulator.fps:g} fps",
             file=sys.stderr,
         )
     return demos
-
-
-def _frame_rate(demos: list[Demo], seconds: float) -> float:
-    return sum(len(demo) for demo in demos) / seconds if seconds > 0 else 0.0
 
 
 def _progress_bar(total: int, description: str, enabled: bool):
@@ -260,9 +265,3 @@ def _progress_bar(total: int, description: str, enabled: bool):
     from tqdm import tqdm
 
     return tqdm(total=total, desc=description, unit="demo", file=sys.stderr)
-
-
-def camera_of(task: str, condition: str = "train", seed: int = 0) -> CameraPose:
-    """The camera pose a condition gives a task (for people checking a view)."""
-    sim_task = task_named(task)
-    return sim_task.camera.moved(look_for(condition, sim_task.name, seed).camera_shift)

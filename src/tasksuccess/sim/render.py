@@ -2,9 +2,9 @@
 
 MuJoCo picks its OpenGL backend from MUJOCO_GL once, when `mujoco` is first
 imported, and PyOpenGL cannot switch platforms afterwards. So the backend is
-settled before the first import: EGL by default, tried in a throw-away child
-process (a broken driver can crash the process that tries it), then OSMesa.
-Both give byte-identical frames on llvmpipe.
+settled before the first import: the one asked for (EGL by default), tried in
+a throw-away child process (a broken driver can crash the process that tries
+it), then the other. Both give byte-identical frames on llvmpipe.
 """
 
 from __future__ import annotations
@@ -19,10 +19,37 @@ from tasksuccess.sim.errors import SimulatorUnavailableError
 
 BACKENDS = ("egl", "osmesa")
 SYSTEM_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6"
-_USER_BACKEND = os.environ.get("MUJOCO_GL")
 _settled = False
 
-_PROBE = "import mujoco; c = mujoco.GLContext(8, 8); c.make_current(); c.free()"
+_PROBE = """
+import sys
+try:
+    import mujoco
+    context = mujoco.GLContext(8, 8)
+    context.make_current()
+    context.free()
+except Exception as error:
+    print(f"probe failed: {type(error).__name__}: {error}", file=sys.stderr)
+    sys.exit(1)
+"""
+
+# Libraries that carry their own copy of LLVM. Mesa's llvmpipe loads the system
+# LLVM; any of these imported afterwards crashes the process (PyTorch imports
+# Triton on its first optimiser step), while imported first they coexist.
+LLVM_CARRIERS = ("triton",)
+
+
+def load_llvm_carriers_first() -> None:
+    """Import the LLVM-carrying libraries now, before Mesa's LLVM is loaded (see LLVM_CARRIERS)."""
+    import importlib
+
+    for name in LLVM_CARRIERS:
+        if name in sys.modules:
+            continue
+        try:
+            importlib.import_module(name)
+        except Exception:  # not installed, or broken: then it cannot clash either
+            pass
 
 
 def set_default_backend() -> None:
@@ -30,52 +57,86 @@ def set_default_backend() -> None:
     os.environ.setdefault("MUJOCO_GL", BACKENDS[0])
 
 
-def _backend_works(backend: str) -> bool:
+def _probe_failure(backend: str) -> str | None:
+    """Why `backend` cannot render in a fresh process, or None when it can."""
     environment = {**os.environ, "MUJOCO_GL": backend}
     environment.pop("PYOPENGL_PLATFORM", None)
     try:
-        probe = subprocess.run(
-            [sys.executable, "-c", _PROBE], env=environment, capture_output=True, timeout=60
-        )
-    except (OSError, subprocess.TimeoutExpired):
-        return False
-    return probe.returncode == 0
+        probe = subprocess.run([sys.executable, "-c", _PROBE], env=environment, capture_output=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        return str(error)
+    if probe.returncode == 0:
+        return None
+    lines = probe.stderr.decode(errors="replace").splitlines()
+    reasons = [line.removeprefix("probe failed: ") for line in lines if line.startswith("probe failed: ")]
+    return reasons[0] if reasons else f"the probe crashed (exit status {probe.returncode})"
 
 
 def _unavailable(tried: str) -> SimulatorUnavailableError:
     return SimulatorUnavailableError(
         f"no offscreen OpenGL renderer works (tried {tried}); install the system packages "
         f"{SYSTEM_PACKAGES} (Debian/Ubuntu: sudo apt-get install {SYSTEM_PACKAGES}) "
-        "and set MUJOCO_GL=egl (or MUJOCO_GL=osmesa)"
+        "and set MUJOCO_GL=egl (or MUJOCO_GL=osmesa) before anything imports mujoco"
     )
 
 
 def settle_backend() -> str:
-    """Choose a working MUJOCO_GL before mujoco is imported; returns the backend in use."""
+    """Make MUJOCO_GL name a backend that works, before mujoco is imported; returns it.
+
+    The backend asked for (EGL by default) is tried first, then the other one,
+    with a warning. A backend other than EGL and OSMesa (say GLFW with a
+    display) is the user's business and is left alone.
+    """
     global _settled
-    if _settled or "mujoco" in sys.modules:
+    load_llvm_carriers_first()
+    requested = os.environ.get("MUJOCO_GL", "").lower()
+    if _settled or "mujoco" in sys.modules or requested not in BACKENDS:
         _settled = True
-        return os.environ.get("MUJOCO_GL", "")
-    if _USER_BACKEND:
-        chosen = _USER_BACKEND.lower()
-    else:
-        chosen = next((backend for backend in BACKENDS if _backend_works(backend)), None)
-        if chosen is None:
-            raise _unavailable(" and ".join(BACKENDS))
-        os.environ["MUJOCO_GL"] = chosen
-    _settled = True
-    return chosen
+        return requested
+    failures = []
+    for backend in sorted(BACKENDS, key=lambda name: name != requested):
+        failure = _probe_failure(backend)
+        if failure is None:
+            if backend != requested:
+                print(f"MUJOCO_GL={requested} cannot render here ({failures[-1]}); using {backend}", file=sys.stderr)
+                os.environ["PYOPENGL_PLATFORM"] = backend
+            os.environ["MUJOCO_GL"] = backend
+            _settled = True
+            return backend
+        failures.append(f"{backend}: {failure}")
+    raise _unavailable("; ".join(failures))
 
 
 def _gl_context(width: int, height: int):
+    """An offscreen GL context: the backend MUJOCO_GL names first, then EGL, then OSMesa.
+
+    Trying a backend in-process works while PyOpenGL has not yet bound itself
+    to another platform, as when mujoco was imported before MUJOCO_GL was set
+    and picked GLFW, which needs a display.
+    """
+    import importlib
+
+    load_llvm_carriers_first()
     import mujoco
 
-    try:
-        context = mujoco.GLContext(width, height)
-        context.make_current()
-    except Exception as error:  # any driver failure means the same thing to the user
-        raise _unavailable(f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')}: {error}") from error
-    return context
+    chosen = os.environ.get("MUJOCO_GL", "").lower()
+    failures = []
+    if chosen and chosen not in BACKENDS and getattr(mujoco, "GLContext", None) is not None:
+        try:
+            context = mujoco.GLContext(width, height)
+            context.make_current()
+            return context
+        except Exception as error:
+            failures.append(f"{chosen}: {error}")
+    for backend in sorted(BACKENDS, key=lambda name: name != chosen):
+        try:
+            module = importlib.import_module(f"mujoco.{backend}")
+            context = module.GLContext(width, height)
+            context.make_current()
+            return context
+        except Exception as error:  # any driver failure means the same thing to the user
+            failures.append(f"{backend}: {error}")
+    raise _unavailable("; ".join(failures))
 
 
 class OffscreenRenderer:
@@ -91,6 +152,7 @@ class OffscreenRenderer:
         import mujoco
 
         self._mujoco = mujoco
+        self._gl = self._context = None  # so close() works however far __init__ got
         model.vis.quality.shadowsize = 0
         model.vis.quality.offsamples = 0
         model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
@@ -99,13 +161,13 @@ class OffscreenRenderer:
         self.width = width
         self.height = height
         self._gl = _gl_context(width, height)
-        self._context = None
+        self.backend = type(self._gl).__module__.rsplit(".", 1)[-1]  # "egl", "osmesa" ...
         try:
             self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
-        except Exception:
+        except Exception as error:
             self.close()
-            raise
+            raise _unavailable(f"MUJOCO_GL={os.environ.get('MUJOCO_GL', '')}: {error}") from error
         self._scene = mujoco.MjvScene(model, maxgeom=max(1000, 2 * model.ngeom))
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         self._scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
@@ -145,5 +207,5 @@ class OffscreenRenderer:
     def __del__(self) -> None:
         try:
             self.close()
-        except Exception:
+        except Exception:  # at interpreter exit the GL library may already be gone
             pass

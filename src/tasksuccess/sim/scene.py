@@ -38,17 +38,22 @@ def _tint(rgba, tint) -> list[float]:
     return [float(rgba[0]) * tint[0], float(rgba[1]) * tint[1], float(rgba[2]) * tint[2], float(rgba[3])]
 
 
-def _retexture(spec, material_name: str, texture: str | None, tint, texture_type) -> None:
+def _set_colour_texture(material, texture_name: str) -> None:
+    """Point the material's colour (RGB) texture slot at `texture_name` ('' for none)."""
     import mujoco
 
+    textures = list(material.textures)
+    textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = texture_name
+    material.textures = textures
+
+
+def _retexture(spec, material_name: str, texture: str | None, tint, texture_type) -> None:
     material = spec.material(material_name)
     if material is None:
         return
     if texture is not None:
         added = spec.add_texture(name=f"look_{material_name}", type=texture_type, file=str(texture_file(texture)))
-        textures = list(material.textures)
-        textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = added.name
-        material.textures = textures
+        _set_colour_texture(material, added.name)
     material.rgba = _tint(material.rgba, tint)
 
 
@@ -61,18 +66,15 @@ def _turned(direction, yaw_degrees: float, tilt: float) -> list[float]:
     return [value / norm for value in turned]
 
 
-_GEOM_TYPES = {"box": "mjGEOM_BOX", "sphere": "mjGEOM_SPHERE", "cylinder": "mjGEOM_CYLINDER",
-               "capsule": "mjGEOM_CAPSULE", "ellipsoid": "mjGEOM_ELLIPSOID"}
-
-
 def _add_distractors(spec, look: Look) -> None:
+    """Static bodies appended to the world: no joint, no collision, so nothing can touch them."""
     import mujoco
 
     for index, distractor in enumerate(look.distractors):
         body = spec.worldbody.add_body(name=f"look_distractor_{index}", pos=list(distractor.position))
         geom = body.add_geom(
             name=f"look_distractor_{index}_geom",
-            type=getattr(mujoco.mjtGeom, _GEOM_TYPES[distractor.shape]),
+            type=getattr(mujoco.mjtGeom, f"mjGEOM_{distractor.shape.upper()}"),
             size=list(distractor.size),
             rgba=list(distractor.rgba),
             contype=0,
@@ -86,9 +88,7 @@ def _add_distractors(spec, look: Look) -> None:
                 file=str(texture_file(distractor.texture)),
             )
             material = spec.add_material(name=f"look_distractor_{index}_material", rgba=list(distractor.rgba))
-            textures = list(material.textures)
-            textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = texture.name
-            material.textures = textures
+            _set_colour_texture(material, texture.name)
             geom.material = material.name
 
 
@@ -101,9 +101,7 @@ def dress(spec, look: Look) -> None:
     if look.wall_colour is not None:
         wall = spec.material(WALL_MATERIAL)
         if wall is not None:
-            textures = list(wall.textures)
-            textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = ""
-            wall.textures = textures
+            _set_colour_texture(wall, "")
             wall.rgba = [*look.wall_colour, 1.0]
     if look.background is not None:
         for texture in spec.textures:

@@ -2,7 +2,8 @@
 
 Only tasks whose success a camera can see (a drawer open, a ball in the net)
 and whose scripted expert succeeded on every placement and speed we tried
-(6 placements x 3 speeds, the success flag staying up afterwards). Tasks whose
+(6 placements x 3 speeds from the slowest allowed up, the success flag
+staying up for as long as a demo lasts after it). Tasks whose
 goal is only a floating marker (reach, pick-place) are left out: markers are
 hidden, as a real scene has none.
 """
@@ -37,26 +38,30 @@ TASKS: dict[str, SimTask] = {
                 CameraPose(lookat=(0.0, 0.78, 0.08), distance=1.0, azimuth=140.0, elevation=-30.0)),
         SimTask("drawer-close", "drawer-close-v3", "the drawer is shut",
                 CameraPose(lookat=(0.0, 0.78, 0.08), distance=1.0, azimuth=140.0, elevation=-30.0)),
-        SimTask("window-open", "window-open-v3", "the window is slid open",
-                CameraPose(lookat=(0.0, 0.78, 0.12), distance=1.0, azimuth=125.0, elevation=-25.0)),
-        SimTask("window-close", "window-close-v3", "the window is slid shut",
-                CameraPose(lookat=(0.0, 0.78, 0.12), distance=1.0, azimuth=125.0, elevation=-25.0)),
+        # Seen from beyond the window, so the pane slides across the image, not towards the camera.
+        SimTask("window-open", "window-open-v3", "the pane is slid aside",
+                CameraPose(lookat=(0.0, 0.75, 0.15), distance=1.0, azimuth=250.0, elevation=-35.0)),
+        SimTask("window-close", "window-close-v3", "the pane is slid shut",
+                CameraPose(lookat=(0.0, 0.75, 0.15), distance=1.0, azimuth=250.0, elevation=-35.0)),
         SimTask("door-close", "door-close-v3", "the door is shut",
                 CameraPose(lookat=(0.0, 0.75, 0.12), distance=1.05, azimuth=140.0, elevation=-30.0)),
         SimTask("door-lock", "door-lock-v3", "the lock's lever is turned down",
-                CameraPose(lookat=(0.0, 0.75, 0.12), distance=1.0, azimuth=140.0, elevation=-25.0)),
+                CameraPose(lookat=(0.0, 0.8, 0.12), distance=0.9, azimuth=160.0, elevation=-20.0)),
         SimTask("button-press-topdown", "button-press-topdown-v3", "the button is pushed into its box",
-                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.9, azimuth=150.0, elevation=-20.0)),
+                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.85, azimuth=170.0, elevation=-15.0)),
         SimTask("handle-pull", "handle-pull-v3", "the handle is pulled up",
-                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.9, azimuth=150.0, elevation=-20.0), slowest_speed=0.5),
+                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.85, azimuth=170.0, elevation=-15.0),
+                slowest_speed=0.5),
+        SimTask("faucet-close", "faucet-close-v3", "the faucet's handle is turned shut",
+                CameraPose(lookat=(0.0, 0.8, 0.1), distance=0.9, azimuth=140.0, elevation=-35.0)),
         SimTask("bin-picking", "bin-picking-v3", "the cube sits in the blue bin",
-                CameraPose(lookat=(0.0, 0.7, 0.05), distance=1.0, azimuth=140.0, elevation=-40.0), slowest_speed=0.5),
+                CameraPose(lookat=(0.0, 0.7, 0.05), distance=1.0, azimuth=140.0, elevation=-40.0)),
         SimTask("plate-slide", "plate-slide-v3", "the puck is inside the goal frame",
                 CameraPose(lookat=(0.0, 0.75, 0.05), distance=1.0, azimuth=140.0, elevation=-35.0)),
+        # From beyond the goal's corner: from the side the arm hides the goal mouth.
         SimTask("soccer", "soccer-v3", "the ball is in the net",
-                CameraPose(lookat=(0.0, 0.75, 0.05), distance=1.0, azimuth=140.0, elevation=-35.0), slowest_speed=0.5),
-        SimTask("hammer", "hammer-v3", "the nail is driven into the box",
-                CameraPose(lookat=(0.1, 0.7, 0.08), distance=1.0, azimuth=140.0, elevation=-30.0), slowest_speed=0.7),
+                CameraPose(lookat=(0.0, 0.8, 0.05), distance=0.9, azimuth=200.0, elevation=-35.0),
+                slowest_speed=0.5),
     )
 }
 
