@@ -35,6 +35,7 @@ def demos_synth(args: argparse.Namespace) -> None:
 
 def demos_sim(args: argparse.Namespace) -> None:
     from tasksuccess import sim
+    from tasksuccess.demos import write_demos
 
     if args.list:
         print(format_table([{"task": task} for task in sim.list_tasks()], ["task"]))
@@ -47,10 +48,9 @@ def demos_sim(args: argparse.Namespace) -> None:
     out = Path(args.out)
     _refuse_non_empty(out, "--out")
     demos = sim.generate(
-        args.task, args.demos, condition=args.condition, seed=args.seed, size=args.size, fps=args.fps, failures=args.failures
+        args.task, args.demos, condition=args.condition, seed=args.seed, size=args.size, fps=args.fps,
+        failures=args.failures, success_frames=args.success_frames,
     )
-    from tasksuccess.demos import write_demos
-
     write_demos(demos, out)
     print(f"wrote {len(demos)} {args.task} demos ({args.condition}, seed {args.seed}) to {out}")
 
@@ -191,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--failures", type=int, default=0, help="extra failure demos: the expert stops part-way")
     sim.add_argument("--size", type=int, default=160, help="frame width and height (default: 160)")
     sim.add_argument("--fps", type=float, default=10.0, help="recorded frames per second (default: 10)")
+    sim.add_argument("--success-frames", type=int, help="frames kept after the first success (default: 15-30%% of a demo)")
     sim.add_argument("--list", action="store_true", help="list the tasks and conditions")
     sim.set_defaults(handler=demos_sim)
 

@@ -146,3 +146,12 @@ def test_invalid_demo_json_is_named(tmp_path):
     (tmp_path / "d" / "demo.json").write_text("{not json")
     with pytest.raises(DataError, match="demo.json: not valid JSON"):
         read_demo(tmp_path / "d")
+
+
+def test_demo_folders_named_like_labels_are_still_demos(tmp_path):
+    for name in ("failure_000", "success_1"):
+        save_frame(tmp_path / "root" / name / "Non-success" / "Im1.png", 1)
+        save_frame(tmp_path / "root" / name / "Success" / "Im2.png", 2)
+    demos = read_demos(tmp_path / "root")
+    assert [demo.name for demo in demos] == ["failure_000", "success_1"]
+    assert all(list(demo.success) == [False, True] for demo in demos)

@@ -35,13 +35,16 @@ def natural_key(name: str) -> tuple:
 
 
 def _label_folders(folder: Path) -> tuple[Path | None, Path | None]:
-    """Non-success and Success sub-folders, matched case- and punctuation-insensitively."""
+    """Non-success and Success sub-folders, matched ignoring case, spaces, '-' and '_'.
+
+    Digits count, so a demo folder named failure_000 or success_2 is not taken for one.
+    """
     non_success = success = None
     for child in folder.iterdir() if folder.is_dir() else ():
         if not child.is_dir():
             continue
-        squashed = re.sub(r"[^a-z]", "", child.name.lower())
-        if squashed in ("nonsuccess", "notsuccess", "failure", "fail"):
+        squashed = re.sub(r"[\s_-]", "", child.name.lower())
+        if squashed in ("nonsuccess", "notsuccess"):
             non_success = child
         elif squashed == "success":
             success = child

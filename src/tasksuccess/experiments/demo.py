@@ -1,9 +1,11 @@
-"""`make demo`: the main job end to end on built-in data.
+"""`make demo`: the main job end to end on the built-in simulator.
 
-Generate train-condition demos and unseen-condition test demos, train a
-classifier on the train demos, evaluate it on the unseen ones, print the
-results table and write the report (metrics.json, plots) next to the data and
-the model, so a newcomer can open every step's output.
+Record Meta-World expert demos of one task: train-condition demos to learn from,
+and unseen-condition demos (a new look: textures, colours, lights, camera,
+distractors) split into test demos and, for domain-adaptation models, different
+unlabelled target episodes of the same scene. Train on the train demos, evaluate
+on the unseen test demos, print the results table and write the report next to
+the data and the model, so a newcomer can open every step's output.
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ from pathlib import Path
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.demos import write_demos
-from tasksuccess.demos.synthetic import synthesize
 from tasksuccess.errors import DataError, TaskSuccessError
 from tasksuccess.evaluation import evaluate
+from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
 
 MARKER = ".tasksuccess-demo"
@@ -34,16 +36,27 @@ def prepare_output(out: Path) -> None:
     (out / MARKER).write_text("made by tasksuccess.experiments.demo; rerunning replaces this folder\n")
 
 
-def run(out: Path, model: str, demos: int, image_size: int, epochs: int, seed: int) -> SuccessClassifier:
+def run(out: Path, task: str, model: str, demos: int, size: int, fps: float, epochs: int, seed: int) -> SuccessClassifier:
+    from tasksuccess import sim
+
     started = time.perf_counter()
     prepare_output(out)
-    train = synthesize(demos, condition="train", seed=seed)
-    test = synthesize(demos, condition="unseen", seed=seed + 1)
+    needs_target = model_spec(model).needs_target
+    train = sim.generate(task, demos, condition="train", seed=seed, size=size, fps=fps)
+    unseen = sim.generate(task, demos * (2 if needs_target else 1), condition="unseen", seed=seed + 1, size=size, fps=fps)
+    test, target = unseen[:demos], unseen[demos:]
     write_demos(train, out / "data" / "train")
     write_demos(test, out / "data" / "unseen-test")
-    print(f"{len(train)} train-condition demos and {len(test)} unseen-condition test demos in {out / 'data'}")
+    if target:
+        write_demos(target, out / "data" / "unseen-target")
+    print(
+        f"{task}: {len(train)} train-condition demos, {len(test)} unseen-condition test demos"
+        + (f" and {len(target)} unlabelled unseen-condition target demos" if target else "")
+        + f" in {out / 'data'}"
+    )
 
-    classifier = fit(model, train, image_size=image_size, epochs=epochs, seed=seed)
+    options = {"target": [demo.without_labels() for demo in target]} if target else {}
+    classifier = fit(model, train, image_size=size, epochs=epochs, seed=seed, augment=True, **options)
     classifier.save(out / "model")
     report = evaluate(classifier, test, report_dir=out / "report")
     print()
@@ -55,14 +68,16 @@ def run(out: Path, model: str, demos: int, image_size: int, epochs: int, seed: i
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/demo", help="folder for data, model and report (default: runs/demo)")
-    parser.add_argument("--model", default="t-fcn")
+    parser.add_argument("--task", default="drawer-close", help="simulator task (default: drawer-close)")
+    parser.add_argument("--model", default="t-fcn", help="model name (default: t-fcn)")
     parser.add_argument("--demos", type=int, default=5, help="demos per split (default: 5, as the paper)")
-    parser.add_argument("--image-size", type=int, default=96)
+    parser.add_argument("--size", type=int, default=96, help="rendered and trained image size (default: 96)")
+    parser.add_argument("--fps", type=float, default=20.0, help="recorded frames per second (default: 20)")
     parser.add_argument("--epochs", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     try:
-        run(Path(args.out), args.model, args.demos, args.image_size, args.epochs, args.seed)
+        run(Path(args.out), args.task, args.model, args.demos, args.size, args.fps, args.epochs, args.seed)
     except TaskSuccessError as error:
         print(f"tasksuccess demo: error: {error}", file=sys.stderr)
         return 1

@@ -137,7 +137,7 @@ PRESETS: dict[str, tuple[str, Look]] = {
                                            brightness=0.8, ambient=(0.18, 0.15, 0.12))),
     ),
     "camera": (
-        "only the camera moves: 6 degrees round, 4 degrees down, 4 cm aside",
+        "only the camera moves: 6 degrees round, 4 degrees down, 5 cm aside and 5 cm back",
         Look("camera", camera_shift=CameraShift(lookat=(0.04, -0.03, 0.0), distance=0.05,
                                                 azimuth=6.0, elevation=-4.0)),
     ),

@@ -1,0 +1,16 @@
+"""The seeded end-to-end checks: what a user gets from five demonstrations."""
+
+import pytest
+
+from tasksuccess.demos.synthetic import synthesize
+from tasksuccess.evaluation import evaluate
+from tasksuccess.training import fit
+
+
+@pytest.mark.slow
+def test_t_fcn_from_five_demos_is_accurate_on_held_out_demos_of_the_same_condition():
+    train = synthesize(5, condition="train", seed=0, size=64)
+    held_out = synthesize(5, condition="train", seed=100, size=64)
+    classifier = fit("t-fcn", train, image_size=64, epochs=30, augment=True, seed=0, progress=False)
+    report = evaluate(classifier, held_out, progress=False)
+    assert report.pooled["accuracy"] > 0.9
