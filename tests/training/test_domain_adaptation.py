@@ -41,8 +41,9 @@ def test_dann_follows_ganins_schedule_unless_lambda_is_fixed():
     scheduled = DannObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
     assert scheduled.reversal_strength(0.0) == 0.0
     assert scheduled.reversal_strength(1.0) == pytest.approx(2 / (1 + math.exp(-10)) - 1)
-    fixed = DannObjective(network, TrainConfig(image_size=64, domain_lambda=1.0), None, contextlib.nullcontext)
-    assert fixed.reversal_strength(0.3) == 1.0
+    fixed = DannObjective(network, TrainConfig(image_size=64, domain_lambda=0.7, domain_schedule="constant"), None,
+                          contextlib.nullcontext)
+    assert fixed.reversal_strength(0.3) == 0.7
 
 
 def source_and_target_batch(size: int = 64):

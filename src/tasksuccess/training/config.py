@@ -21,7 +21,8 @@ class TrainConfig:
     class_balance: str = "weight"  # "weight" (weighted loss), "sample" (balanced sampling) or "none"
     timing_weight: float = 1.0  # weight of the timing MSE against cross-entropy (T-FCN)
     domain_weight: float = 2.0  # ADDA: weight of the loss for fooling the domain head
-    domain_lambda: float | None = None  # DANN: fixed reversal strength; None follows Ganin's schedule
+    domain_lambda: float = 1.0  # DANN: strength of the gradient reversal
+    domain_schedule: str = "ramp"  # "ramp": domain terms grow as 2/(1+exp(-10p))-1 (Ganin); "constant"
     adaptation_epochs: int = 20  # canonical ADDA: epochs of target-encoder adaptation
     precision: str = "auto"  # "auto", "fp32" or "bf16"
     device: str = "auto"  # "auto", "cpu" or "cuda"
@@ -39,7 +40,8 @@ class TrainConfig:
             "class_balance": self.class_balance in ("weight", "sample", "none"),
             "timing_weight": self.timing_weight >= 0,
             "domain_weight": self.domain_weight >= 0,
-            "domain_lambda": self.domain_lambda is None or self.domain_lambda >= 0,
+            "domain_lambda": self.domain_lambda >= 0,
+            "domain_schedule": self.domain_schedule in ("ramp", "constant"),
             "adaptation_epochs": self.adaptation_epochs >= 1,
             "precision": self.precision in ("auto", "fp32", "bf16"),
             "device": self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:"),

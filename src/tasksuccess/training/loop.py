@@ -17,6 +17,7 @@ from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training.augmentation import augment
+from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
@@ -173,6 +174,8 @@ def fit(
             if selects and epochs_without_improvement >= config.patience:
                 break
         network.load_state_dict(best["state"])
+    if target_frames is not None:
+        recalibrate_batch_norm(network, target_frames.images, np.arange(len(target_frames)), device, objective.autocast)
     seconds = time.perf_counter() - started
 
     training = {
@@ -186,6 +189,7 @@ def fit(
         "best_epoch": best["epoch"],
         "best_val_loss": best["val_loss"],
         "validation": validation_summary,
+        "batch_norm_statistics": "target frames (AdaBN)" if target_frames is not None else "running averages in training",
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
         "target_data": summarise_demos(target) if target else None,

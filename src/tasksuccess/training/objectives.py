@@ -44,6 +44,11 @@ def domain_labels(source_count: int, target_count: int, device, inverted: bool =
     ])
 
 
+def domain_ramp(progress: float) -> float:
+    """Ganin & Lempitsky's schedule: 0 at the start of training, near 1 at the end."""
+    return 2.0 / (1.0 + math.exp(-10.0 * progress)) - 1.0
+
+
 def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
     return (logits.argmax(dim=1) == labels).float().mean().item()
 
@@ -92,30 +97,37 @@ class SupervisedObjective:
         return logs
 
 
-def _source_part(outputs: dict[str, torch.Tensor], count: int) -> dict[str, torch.Tensor]:
-    return {key: value[:count] for key, value in outputs.items()}
+def source_and_target_outputs(network: nn.Module, source: torch.Tensor, target: torch.Tensor, autocast):
+    """Source outputs, and trunk features of source then target frames.
+
+    The domains pass separately, so BatchNorm normalises each with its own
+    statistics, as inference does once the statistics are the target's (AdaBN).
+    """
+    with autocast():
+        source_outputs = network(source)
+        target_features = network(target)["features"]
+    return source_outputs, torch.cat([source_outputs["features"], target_features])
 
 
 class DannObjective(SupervisedObjective):
     """Ganin & Lempitsky: the domain head learns through a gradient reversal layer.
 
-    The reversal strength follows lambda_p = 2 / (1 + exp(-10 p)) - 1 over training
-    progress p, unless `domain_lambda` fixes it.
+    The reversal strength is `domain_lambda` times Ganin's lambda_p = 2 / (1 + exp(-10 p)) - 1
+    over training progress p, or `domain_lambda` alone with domain_schedule="constant".
     """
 
     def reversal_strength(self, progress: float) -> float:
-        if self.config.domain_lambda is not None:
-            return self.config.domain_lambda
-        return 2.0 / (1.0 + math.exp(-10.0 * progress)) - 1.0
+        ramp = domain_ramp(progress) if self.config.domain_schedule == "ramp" else 1.0
+        return self.config.domain_lambda * ramp
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         count = len(batch.images)
         labels = domain_labels(count, len(target_images), batch.images.device)
         strength = self.reversal_strength(progress)
+        outputs, features = source_and_target_outputs(self.network, batch.images, target_images, self.autocast)
         with self.autocast():
-            outputs = self.network(torch.cat([batch.images, target_images]))
-            domain_logits = self.network.domain_head(reverse_gradient(outputs["features"], strength))
-        loss, logs = self.supervised_loss(_source_part(outputs, count), batch)
+            domain_logits = self.network.domain_head(reverse_gradient(features, strength))
+        loss, logs = self.supervised_loss(outputs, batch)
         domain_loss = F.cross_entropy(domain_logits.float(), labels)
         self.step(self.optimizer, loss + domain_loss)
         logs.update(domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels), reversal=strength)
@@ -128,7 +140,8 @@ class AddaObjective(SupervisedObjective):
     (1) Trunk and heads learn to classify the source frames and to fool the domain
     head, which is held fixed: it is not in this step's optimiser and runs in eval
     mode, so neither its weights nor its BatchNorm statistics move. The domain
-    labels are inverted and the fooling loss weighs `domain_weight` (2).
+    labels are inverted and the fooling loss weighs `domain_weight` (2), grown from 0
+    with Ganin's schedule unless domain_schedule="constant" (the paper's code).
     (2) Only the domain head learns, with the true domain labels, on the features
     of step (1) detached from the trunk.
     """
@@ -144,17 +157,18 @@ class AddaObjective(SupervisedObjective):
         count, device = len(batch.images), batch.images.device
         domain_head = self.network.domain_head
         domain_head.eval()
+        outputs, features = source_and_target_outputs(self.network, batch.images, target_images, self.autocast)
         with self.autocast():
-            outputs = self.network(torch.cat([batch.images, target_images]))
-            fooled_logits = domain_head(outputs["features"])
-        loss, logs = self.supervised_loss(_source_part(outputs, count), batch)
+            fooled_logits = domain_head(features)
+        loss, logs = self.supervised_loss(outputs, batch)
         fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target_images), device, inverted=True))
-        self.step(self.optimizer, loss + self.config.domain_weight * fooling_loss)
+        weight = self.config.domain_weight * (domain_ramp(progress) if self.config.domain_schedule == "ramp" else 1.0)
+        self.step(self.optimizer, loss + weight * fooling_loss)
 
         domain_head.train()
         labels = domain_labels(count, len(target_images), device)
         with self.autocast():
-            domain_logits = domain_head(outputs["features"].detach())
+            domain_logits = domain_head(features.detach())
         domain_loss = F.cross_entropy(domain_logits.float(), labels)
         self.step(self.domain_optimizer, domain_loss)
         logs.update(fooling_loss=fooling_loss.item(), domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels))

@@ -1,0 +1,52 @@
+"""BatchNorm statistics of the target domain for domain-adaptation models (AdaBN).
+
+In training, the adaptation objectives pass target frames through the network
+apart from source frames, so BatchNorm normalises them with target statistics;
+the running averages, though, mix both domains. Once training is done, one pass
+over the unlabelled target frames sets the statistics that inference uses to the
+target's (Li et al. 2016), so target frames are normalised at test time as they
+were in training. Without it the networks' eval-mode output on target frames
+often collapses to one class.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, ContextManager
+
+import numpy as np
+import torch
+from torch import nn
+
+from tasksuccess.preprocessing import Preprocessing
+
+CHUNK = 64
+
+
+def recalibrate_batch_norm(
+    network: nn.Module, images: torch.Tensor, indices: np.ndarray, device: torch.device, autocast: Callable[[], ContextManager]
+) -> None:
+    """Set every BatchNorm layer's running statistics to those of images[indices] (uint8 N x 3 x S x S).
+
+    Each chunk of 64 frames counts equally (a cumulative average of chunk statistics).
+    """
+    layers = [module for module in network.modules() if isinstance(module, nn.modules.batchnorm._BatchNorm)]
+    if not layers or len(indices) < 2:
+        return
+    momenta = [layer.momentum for layer in layers]
+    was_training = network.training
+    for layer in layers:
+        layer.reset_running_stats()
+        layer.momentum = None  # a cumulative average over the pass
+    network.train()
+    try:
+        with torch.no_grad():
+            chunks = list(torch.as_tensor(indices, dtype=torch.int64).split(CHUNK))
+            if len(chunks) > 1 and len(chunks[-1]) == 1:
+                chunks[-2:] = [torch.cat(chunks[-2:])]
+            for chunk in chunks:
+                with autocast():
+                    network(Preprocessing.scale(images[chunk]).to(device))
+    finally:
+        for layer, momentum in zip(layers, momenta):
+            layer.momentum = momentum
+        network.train(was_training)
