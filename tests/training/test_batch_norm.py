@@ -12,7 +12,7 @@ from conftest import square_demo
 
 
 def test_recalibration_sets_statistics_of_the_given_frames():
-    network = nn.Sequential(nn.Conv2d(3, 4, 3), nn.ReLU(), nn.BatchNorm2d(4))
+    network = nn.Sequential(nn.Conv2d(3, 4, 3), nn.ReLU(), nn.BatchNorm2d(4)).eval()
     images = torch.randint(0, 256, (130, 3, 8, 8), dtype=torch.uint8)
     chosen = np.arange(10, 130)
     recalibrate_batch_norm(network, images, chosen, torch.device("cpu"), contextlib.nullcontext)
