@@ -15,3 +15,7 @@ class ModelFileError(TaskSuccessError):
 
 class ConfigError(TaskSuccessError, ValueError):
     """An option or model name that does not exist or does not fit the data."""
+
+
+class SimulatorUnavailableError(TaskSuccessError, RuntimeError):
+    """Meta-World, MuJoCo or an offscreen OpenGL library is missing; the message says what to install."""

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from tasksuccess.sim.errors import SimulatorUnavailableError
+from tasksuccess.errors import SimulatorUnavailableError
 
 BACKENDS = ("egl", "osmesa")
 SYSTEM_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6"
