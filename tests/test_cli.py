@@ -92,3 +92,29 @@ def test_user_errors_give_one_line_and_non_zero_exit(capsys, argv, message):
 def test_debug_shows_the_traceback(capsys):
     with pytest.raises(Exception, match="no such folder"):
         main(["--debug", "demos", "show", "/nonexistent/folder"])
+
+
+def test_demos_sim_writes_simulator_demos_and_lists_tasks(tmp_path, capsys):
+    code, out, _ = run_cli(capsys, "demos", "sim", "--list")
+    assert code == 0 and "drawer-close" in out and "random:SEED" in out
+    code, out, _ = run_cli(capsys, "demos", "sim", "--task", "drawer-close", "--demos", "1", "--size", "64",
+                           "--out", str(tmp_path / "sim"))
+    demos = read_demos(tmp_path / "sim")
+    assert code == 0 and len(demos) == 1 and demos[0].task == "drawer-close"
+    assert demos[0].frames.shape[1:] == (64, 64, 3) and demos[0].success.any()
+
+
+def test_train_with_target_and_target_validation_folders(tmp_path, capsys, data_folder):
+    write_demos([square_demo(index, seed=3) for index in range(2)], tmp_path / "target")
+    code, out, err = run_cli(capsys, "train", str(data_folder), "--model", "adda", "--target", str(tmp_path / "target"),
+                             "--target-val", str(tmp_path / "target"), "--out", str(tmp_path / "model"),
+                             "--epochs", "1", "--image-size", "64", "--no-progress")
+    assert code == 0, err
+    training = json.loads((tmp_path / "model" / "model.json").read_text())["training"]
+    assert training["target_data"]["demos"] == 2
+    assert training["validation"]["mode"] == "labelled target-validation demos"
+
+
+def test_domain_adaptation_without_target_folder_is_a_one_line_error(tmp_path, capsys, data_folder):
+    code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn-adda", "--out", str(tmp_path / "model"))
+    assert code == 1 and "--target DIR" in err and len(err.strip().splitlines()) == 1

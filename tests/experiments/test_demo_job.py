@@ -1,0 +1,37 @@
+import json
+
+import pytest
+
+from tasksuccess.errors import DataError
+from tasksuccess.experiments.demo import MARKER, run
+
+
+def test_demo_job_writes_data_model_and_report_and_can_rerun(tmp_path, capsys):
+    out = tmp_path / "demo"
+    for _ in range(2):  # idempotent: the second run replaces the first
+        run(out, task="drawer-close", model="fcn", demos=2, size=64, fps=10, epochs=1, seed=0)
+    printed = capsys.readouterr().out
+    assert "all frames (pooled)" in printed
+    assert (out / MARKER).exists()
+    assert len(list((out / "data" / "train").iterdir())) == 2
+    assert len(list((out / "data" / "unseen-test").iterdir())) == 2
+    metrics = json.loads((out / "report" / "metrics.json").read_text())
+    assert 0.0 <= metrics["pooled"]["accuracy"] <= 1.0
+    assert (out / "report" / "probabilities.png").exists() and (out / "model" / "model.safetensors").exists()
+
+
+def test_demo_job_writes_separate_target_episodes_for_domain_adaptation(tmp_path, capsys):
+    out = tmp_path / "demo"
+    run(out, task="drawer-close", model="adda", demos=2, size=64, fps=10, epochs=1, seed=0)
+    test_names = {path.name for path in (out / "data" / "unseen-test").iterdir()}
+    target_names = {path.name for path in (out / "data" / "unseen-target").iterdir()}
+    assert len(target_names) == 2 and test_names.isdisjoint(target_names)
+
+
+def test_demo_job_refuses_a_folder_it_did_not_make(tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("keep")
+    with pytest.raises(DataError, match="not made by `make demo`"):
+        run(mine, task="drawer-close", model="fcn", demos=2, size=64, fps=10, epochs=1, seed=0)
+    assert (mine / "thesis.tex").read_text() == "keep"
