@@ -78,6 +78,37 @@ def validate(objective, frames: FrameSet, indices: np.ndarray, device: torch.dev
     }
 
 
+def train_one_epoch(
+    objective, frames: FrameSet, train_indices: np.ndarray, target_frames: FrameSet | None, config: TrainConfig,
+    generator: torch.Generator, device: torch.device, progress_at,
+) -> tuple[dict[str, float], int]:
+    """One pass over the training frames; returns the mean of each logged loss and the images passed.
+
+    Each source batch is paired with as many target frames drawn at random, for
+    the objectives that adapt; `progress_at(fraction of this epoch)` is the
+    training progress that schedules (DANN's lambda) follow.
+    """
+    objective.network.train()
+    sums: dict[str, float] = {}
+    image_passes = 0
+    batches = epoch_batches(frames.labels, train_indices, config.batch_size, generator, config.class_balance == "sample")
+    for number, indices in enumerate(batches):
+        batch = make_batch(frames, indices, device)
+        if config.augment:
+            batch.images = augment(batch.images, generator)
+        target_images = None
+        if target_frames is not None:
+            chosen = torch.randint(len(target_frames), (len(indices),), generator=generator)
+            target_images = Preprocessing.scale(target_frames.images[chosen]).to(device)
+            if config.augment:
+                target_images = augment(target_images, generator)
+        logs = objective.train_step(batch, target_images, progress=progress_at(number / len(batches)))
+        image_passes += len(indices) + (0 if target_images is None else len(target_images))
+        for key, value in logs.items():
+            sums[key] = sums.get(key, 0.0) + value
+    return {key: value / len(batches) for key, value in sums.items()}, image_passes
+
+
 def fit(
     model_name: str,
     train: list[Demo],
@@ -135,35 +166,20 @@ def fit(
     objective = OBJECTIVES[spec.objective](network, config, class_weights, partial(autocast, device, dtype))
 
     history, image_passes = [], 0
-    best = {"val_loss": float("inf"), "epoch": 0}
     started = time.perf_counter()
     for stage in objective.stages:
         objective.begin_stage(stage)
-        epochs = config.adaptation_epochs if stage.name == "adapt" else config.epochs
+        epochs = getattr(config, stage.epochs_option)
         selects = stage.selects_on_validation or target_validation is not None
         best = {"val_loss": float("inf"), "epoch": 0, "state": copy.deepcopy(network.state_dict())}
         epochs_without_improvement = 0
         label = model_name if len(objective.stages) == 1 else f"{model_name} ({stage.name})"
         progress = tqdm(range(1, epochs + 1), desc=f"training {label}", unit="epoch", disable=not config.progress)
         for epoch in progress:
-            network.train()
-            sums: dict[str, float] = {}
-            batches = epoch_batches(frames.labels, train_indices, config.batch_size, generator, config.class_balance == "sample")
-            for number, indices in enumerate(batches):
-                batch = make_batch(frames, indices, device)
-                if config.augment:
-                    batch.images = augment(batch.images, generator)
-                target_images = None
-                if target_frames is not None:
-                    chosen = torch.randint(len(target_frames), (len(indices),), generator=generator)
-                    target_images = Preprocessing.scale(target_frames.images[chosen]).to(device)
-                    if config.augment:
-                        target_images = augment(target_images, generator)
-                logs = objective.train_step(batch, target_images, progress=(epoch - 1 + number / len(batches)) / epochs)
-                image_passes += len(indices) + (0 if target_images is None else len(target_images))
-                for key, value in logs.items():
-                    sums[key] = sums.get(key, 0.0) + value
-            record = {"stage": stage.name, "epoch": epoch, **{key: value / len(batches) for key, value in sums.items()}}
+            logs, passes = train_one_epoch(objective, frames, train_indices, target_frames, config, generator, device,
+                                           progress_at=lambda fraction: (epoch - 1 + fraction) / epochs)
+            image_passes += passes
+            record = {"stage": stage.name, "epoch": epoch, **logs}
             record.update(validate(objective, validation_frames, validation_indices, device))
             history.append(record)
             improved = record["val_loss"] < best["val_loss"] - 1e-6

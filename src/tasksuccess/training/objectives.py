@@ -34,6 +34,7 @@ class Stage:
 
     name: str
     selects_on_validation: bool = True  # False: keep the last epoch (no early stopping)
+    epochs_option: str = "epochs"  # the TrainConfig field that sets its epoch budget
 
 
 def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
@@ -186,7 +187,7 @@ class CanonicalAddaObjective(SupervisedObjective):
     adaptation stage cannot be selected on, so it runs `adaptation_epochs` epochs.
     """
 
-    stages = (Stage("source"), Stage("adapt", selects_on_validation=False))
+    stages = (Stage("source"), Stage("adapt", selects_on_validation=False, epochs_option="adaptation_epochs"))
 
     def __init__(self, network, config, class_weights, autocast) -> None:
         super().__init__(network, config, class_weights, autocast)
