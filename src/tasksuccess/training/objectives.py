@@ -45,8 +45,14 @@ def domain_labels(source_count: int, target_count: int, device, inverted: bool =
     ])
 
 
-def domain_ramp(progress: float) -> float:
-    """Ganin & Lempitsky's schedule: 0 at the start of training, near 1 at the end."""
+def domain_ramp(progress: float, schedule: str = "ramp") -> float:
+    """How much of the domain term applies at training progress p in [0, 1].
+
+    "ramp" is Ganin & Lempitsky's 2 / (1 + exp(-10 p)) - 1: 0 at the start, near 1
+    at the end; "constant" is always 1.
+    """
+    if schedule == "constant":
+        return 1.0
     return 2.0 / (1.0 + math.exp(-10.0 * progress)) - 1.0
 
 
@@ -118,8 +124,7 @@ class DannObjective(SupervisedObjective):
     """
 
     def reversal_strength(self, progress: float) -> float:
-        ramp = domain_ramp(progress) if self.config.domain_schedule == "ramp" else 1.0
-        return self.config.domain_lambda * ramp
+        return self.config.domain_lambda * domain_ramp(progress, self.config.domain_schedule)
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         count = len(batch.images)
@@ -163,7 +168,7 @@ class AddaObjective(SupervisedObjective):
             fooled_logits = domain_head(features)
         loss, logs = self.supervised_loss(outputs, batch)
         fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target_images), device, inverted=True))
-        weight = self.config.domain_weight * (domain_ramp(progress) if self.config.domain_schedule == "ramp" else 1.0)
+        weight = self.config.domain_weight * domain_ramp(progress, self.config.domain_schedule)
         self.step(self.optimizer, loss + weight * fooling_loss)
 
         domain_head.train()
