@@ -1,15 +1,17 @@
 """Synthetic push-block demonstrations, drawn with numpy alone: no simulator needed.
 
 A fixed camera looks down on a table. A round gripper comes to a square block
-and pushes it in a straight line into a marked square goal. A frame is a success
+and pushes it in a straight line into a marked square goal near the table's
+centre (the goal moves a little between demos, the start a lot). A frame is a success
 from the first frame at which the block lies wholly inside the goal; the block
 stays there and the demo runs on, so 15-30% of each demo's frames are success
 frames, as in the paper's Kitchen data.
 
-The condition changes only the look (table texture, colours, lighting, distractor
-objects), never the motion or the labels: `train` and `unseen` demos made with
-one seed are the same episodes seen in two scenes, which is the setting domain
-adaptation is meant for. Every random choice is seeded, and the motion is drawn
+The condition changes only the look, never the motion or the labels. `unseen`
+is the paper's unseen split: another table, light and distractors around the
+same block, goal and gripper. `random:N` looks recolour those too, a harder
+shift than any of the paper's. Demos made with one seed are the same episodes
+seen in every condition, which is the setting domain adaptation is meant for. Every random choice is seeded, and the motion is drawn
 from its own stream, so it does not depend on the condition.
 """
 
@@ -38,6 +40,7 @@ GOAL_HALF_SIZE = 0.15
 GOAL_BORDER_WIDTH = 0.025
 GRIPPER_RADIUS = 0.065
 EDGE_MARGIN = 0.04
+GOAL_JITTER = 0.08  # the goal sits near the table's centre, as a task's goal does in its workspace
 SENSOR_NOISE = 3.0  # standard deviation, 0-255 scale
 DISTRACTOR_REACH = 1.2  # every distractor shape fits in a circle of this many radii (a triangle's tip: 1.155)
 
@@ -131,23 +134,22 @@ TRAIN_LOOK = Look(
     distractors=(),
 )
 
-UNSEEN_LOOK = Look(
+UNSEEN_LOOK = Look(  # the Kitchen data's unseen split: new table, light and distractors, the same task objects
     table_colour=(46.0, 60.0, 92.0),
     texture_colour=(84.0, 102.0, 142.0),
     texture="checker",
     texture_scale=8.0,
     texture_angle=0.0,
     texture_seed=0,
-    object_colour=(236.0, 196.0, 44.0),
-    goal_colour=(222.0, 84.0, 206.0),
-    gripper_colour=(205.0, 205.0, 215.0),
+    object_colour=TRAIN_LOOK.object_colour,
+    goal_colour=TRAIN_LOOK.goal_colour,
+    gripper_colour=TRAIN_LOOK.gripper_colour,
     brightness=1.0,
     colour_cast=(1.10, 1.0, 0.88),
     gradient_strength=0.35,
     gradient_angle=math.pi,  # light from the left
     distractors=(
-        # The train block's colour on another shape: a classifier that learnt "red blob" is misled.
-        DistractorStyle("disc", (200.0, 40.0, 40.0), 0.06, moving=True),
+        DistractorStyle("disc", (236.0, 196.0, 44.0), 0.06, moving=True),
         DistractorStyle("triangle", (60.0, 200.0, 205.0), 0.07, moving=False),
         DistractorStyle("ring", (232.0, 232.0, 232.0), 0.06, moving=True),
     ),
@@ -275,7 +277,7 @@ def plan_trajectory(seed: int, demo_index: int, size: int, min_frames: int, max_
     goal_half = GOAL_HALF_SIZE * size
     gripper_radius = GRIPPER_RADIUS * size
     edge = EDGE_MARGIN * size
-    goal_centre = rng.uniform(goal_half + edge, size - goal_half - edge, 2)
+    goal_centre = size * (0.5 + rng.uniform(-GOAL_JITTER, GOAL_JITTER, 2))
     while True:  # a start outside the goal with room for the gripper behind the block
         start = rng.uniform(object_half + edge, size - object_half - edge, 2)
         travel = goal_centre - start
