@@ -111,7 +111,8 @@ def train(args: argparse.Namespace) -> None:
     summary = classifier.training
     print(
         f"trained {args.model} on {len(demos)} demos: best epoch {summary['best_epoch']} of {summary['epochs_run']}, "
-        f"validation loss {summary['best_val_loss']:.4f}, {summary['seconds']:.0f} s; saved to {out}"
+        f"validation loss {summary['best_val_loss']:.4f}, threshold {classifier.threshold:.3f} "
+        f"({summary['threshold']['rule']}), {summary['seconds']:.0f} s; saved to {out}"
     )
 
 

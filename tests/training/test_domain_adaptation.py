@@ -25,10 +25,12 @@ def target_demos(flip: bool = False):
 
 
 @pytest.mark.parametrize("model", ["dann", "adda", "adda-canonical", "t-fcn-adda"])
-def test_target_labels_cannot_change_the_trained_weights(square_demos, model):
-    first = fit(model, square_demos, target=target_demos(), **FAST).network.state_dict()
-    flipped = fit(model, square_demos, target=target_demos(flip=True), **FAST).network.state_dict()
-    assert all(torch.equal(first[key], flipped[key]) for key in first)
+def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model):
+    first = fit(model, square_demos, target=target_demos(), **FAST)
+    flipped = fit(model, square_demos, target=target_demos(flip=True), **FAST)
+    weights, flipped_weights = first.network.state_dict(), flipped.network.state_dict()
+    assert all(torch.equal(weights[key], flipped_weights[key]) for key in weights)
+    assert first.threshold == flipped.threshold
 
 
 def test_domain_adaptation_without_target_data_is_refused(square_demos):
@@ -104,3 +106,25 @@ def test_a_labelled_target_validation_set_replaces_source_validation_only_when_p
 def test_domain_accuracy_is_logged_per_epoch(square_demos):
     history = fit("t-fcn-adda", square_demos, target=target_demos(), **FAST).training["history"]
     assert all(0.0 <= record["domain_accuracy"] <= 1.0 for record in history)
+
+
+def test_source_validation_frames_are_normalised_with_source_statistics(square_demos, monkeypatch):
+    """Training normalises each domain apart, so validation must not use running averages of both."""
+    import tasksuccess.training.loop as loop
+    from tasksuccess.training.batch_norm import recalibrate_batch_norm
+
+    checked = []
+    original = loop.validate
+
+    def checking_validate(objective, frames, indices, device):
+        source_only = copy.deepcopy(objective.network)
+        training_indices = np.setdiff1d(np.arange(len(frames)), indices)
+        recalibrate_batch_norm(source_only, frames.images, training_indices, device, objective.autocast)
+        for used, expected in zip(objective.network.modules(), source_only.modules()):
+            if isinstance(used, torch.nn.BatchNorm2d):
+                checked.append(torch.allclose(used.running_mean, expected.running_mean, atol=1e-5))
+        return original(objective, frames, indices, device)
+
+    monkeypatch.setattr(loop, "validate", checking_validate)
+    fit("adda", square_demos, target=target_demos(), **FAST)
+    assert checked and all(checked)

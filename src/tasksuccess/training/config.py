@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 from tasksuccess.errors import ConfigError
+from tasksuccess.training.threshold import parse_threshold
 
 
 @dataclass
@@ -24,6 +25,8 @@ class TrainConfig:
     domain_lambda: float = 1.0  # DANN: strength of the gradient reversal
     domain_schedule: str = "ramp"  # "ramp": domain terms grow as 2/(1+exp(-10p))-1 (Ganin); "constant"
     adaptation_epochs: int = 20  # canonical ADDA: epochs of target-encoder adaptation
+    threshold: str | float = "auto"  # "target-prior" (match the training success share on target frames), a number, or
+    # "auto": target-prior for domain-adaptation models, 0.5 for the others (training/threshold.py)
     precision: str = "auto"  # "auto", "fp32" or "bf16"
     device: str = "auto"  # "auto", "cpu" or "cuda"
     seed: int = 0
@@ -46,6 +49,7 @@ class TrainConfig:
             "precision": self.precision in ("auto", "fp32", "bf16"),
             "device": self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:"),
         }
+        self.threshold = parse_threshold(self.threshold)
         for name, valid in checks.items():
             if not valid:
                 raise ConfigError(f"invalid training option {name}={getattr(self, name)!r}")

@@ -22,6 +22,7 @@ from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.training.objectives import OBJECTIVES, Batch
+from tasksuccess.training.threshold import choose_threshold
 
 VALIDATION_BATCH_SIZE = 64
 
@@ -109,6 +110,17 @@ def train_one_epoch(
     return {key: value / len(batches) for key, value in sums.items()}, image_passes
 
 
+def normalise_like_training(network, validation_frames, validation_indices, frames, train_indices, target_frames,
+                            validates_on_target: bool, device, autocast) -> None:
+    """BatchNorm statistics of the validation frames' own domain, as training normalised each domain apart.
+
+    The running averages mix source and target frames, which neither domain ever saw in training;
+    validating with them picks epochs by a network no one will run.
+    """
+    images, indices = (target_frames.images, np.arange(len(target_frames))) if validates_on_target else (frames.images, train_indices)
+    recalibrate_batch_norm(network, images, indices, device, autocast)
+
+
 def fit(
     model_name: str,
     train: list[Demo],
@@ -135,6 +147,8 @@ def fit(
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
     if target and not spec.needs_target:
         raise ConfigError(f"{model_name} does not use target demos; choose a domain-adaptation model or drop --target")
+    if config.threshold == "target-prior" and not target:
+        raise ConfigError("threshold=target-prior needs target demos; pass target=... (--target DIR) or a number")
     if target_validation:
         check_labelled(target_validation, "target-validation")
 
@@ -179,6 +193,9 @@ def fit(
             logs, passes = train_one_epoch(objective, frames, train_indices, target_frames, config, generator, device,
                                            progress_at=lambda fraction: (epoch - 1 + fraction) / epochs)
             image_passes += passes
+            if target_frames is not None:
+                normalise_like_training(network, validation_frames, validation_indices, frames, train_indices,
+                                        target_frames, target_validation is not None, device, objective.autocast)
             record = {"stage": stage.name, "epoch": epoch, **logs}
             record.update(validate(objective, validation_frames, validation_indices, device))
             history.append(record)
@@ -211,4 +228,6 @@ def fit(
         "target_data": summarise_demos(target) if target else None,
         "history": history,
     }
-    return SuccessClassifier(network=network, model_name=model_name, preprocessing=preprocessing, training=training, device=str(device))
+    classifier = SuccessClassifier(network=network, model_name=model_name, preprocessing=preprocessing, training=training, device=str(device))
+    classifier.threshold, training["threshold"] = choose_threshold(config.threshold, classifier, train, target)
+    return classifier
