@@ -110,17 +110,6 @@ def train_one_epoch(
     return {key: value / len(batches) for key, value in sums.items()}, image_passes
 
 
-def normalise_like_training(network, validation_frames, validation_indices, frames, train_indices, target_frames,
-                            validates_on_target: bool, device, autocast) -> None:
-    """BatchNorm statistics of the validation frames' own domain, as training normalised each domain apart.
-
-    The running averages mix source and target frames, which neither domain ever saw in training;
-    validating with them picks epochs by a network no one will run.
-    """
-    images, indices = (target_frames.images, np.arange(len(target_frames))) if validates_on_target else (frames.images, train_indices)
-    recalibrate_batch_norm(network, images, indices, device, autocast)
-
-
 def fit(
     model_name: str,
     train: list[Demo],
@@ -172,9 +161,14 @@ def fit(
     if (class_counts == 0).any():
         raise DataError("after holding out validation demos, the training frames lack one class; add demos")
     class_weights = (class_counts.sum() / (2 * class_counts)).to(device) if config.class_balance == "weight" else None
-    target_frames = None
+    target_frames = validation_statistics = None
     if target:
         target_frames = FrameSet.from_demos([demo.without_labels() for demo in target], preprocessing, labelled=False)
+        # Training normalises source and target frames apart, so the running averages of BatchNorm
+        # mix two domains that no frame ever saw together: before each validation, set them from
+        # the frames of the validation set's own domain (the source training frames, or the target's).
+        validation_statistics = ((target_frames.images, np.arange(len(target_frames))) if target_validation
+                                 else (frames.images, train_indices))
 
     network = build_network(spec.name, config.image_size).to(device).to(memory_format=torch.channels_last)
     objective = OBJECTIVES[spec.objective](network, config, class_weights, partial(autocast, device, dtype))
@@ -193,9 +187,8 @@ def fit(
             logs, passes = train_one_epoch(objective, frames, train_indices, target_frames, config, generator, device,
                                            progress_at=lambda fraction: (epoch - 1 + fraction) / epochs)
             image_passes += passes
-            if target_frames is not None:
-                normalise_like_training(network, validation_frames, validation_indices, frames, train_indices,
-                                        target_frames, target_validation is not None, device, objective.autocast)
+            if validation_statistics is not None:
+                recalibrate_batch_norm(network, *validation_statistics, device, objective.autocast)
             record = {"stage": stage.name, "epoch": epoch, **logs}
             record.update(validate(objective, validation_frames, validation_indices, device))
             history.append(record)
