@@ -11,6 +11,7 @@ often collapses to one class.
 
 from __future__ import annotations
 
+import copy
 from typing import Callable, ContextManager
 
 import numpy as np
@@ -25,7 +26,9 @@ CHUNK = 64
 def recalibrate_batch_norm(
     network: nn.Module, images: torch.Tensor, indices: np.ndarray, device: torch.device, autocast: Callable[[], ContextManager]
 ) -> None:
-    """Set every BatchNorm layer's running statistics to those of images[indices] (uint8 N x 3 x S x S).
+    """Set the running statistics of every BatchNorm layer the forward pass reaches to those of images[indices].
+
+    Images are uint8 N x 3 x S x S. Layers off that path (the domain head, a frozen source encoder) keep theirs.
 
     Each chunk of 64 frames counts equally (a cumulative average of chunk statistics).
     """
@@ -33,6 +36,7 @@ def recalibrate_batch_norm(
     if not layers or len(indices) < 2:
         return
     momenta = [layer.momentum for layer in layers]
+    kept = [copy.deepcopy(layer.state_dict()) for layer in layers]
     was_training = network.training
     for layer in layers:
         layer.reset_running_stats()
@@ -47,6 +51,8 @@ def recalibrate_batch_norm(
                 with autocast():
                     network(Preprocessing.scale(images[chunk]).to(device))
     finally:
-        for layer, momentum in zip(layers, momenta):
+        for layer, momentum, state in zip(layers, momenta, kept):
             layer.momentum = momentum
+            if int(layer.num_batches_tracked) == 0:  # not on the forward path (canonical ADDA's source encoder)
+                layer.load_state_dict(state)
         network.train(was_training)
