@@ -53,6 +53,6 @@ def recalibrate_batch_norm(
     finally:
         for layer, momentum, state in zip(layers, momenta, kept):
             layer.momentum = momentum
-            if int(layer.num_batches_tracked) == 0:  # not on the forward path (canonical ADDA's source encoder)
+            if int(layer.num_batches_tracked) == 0:  # off the forward path: nothing was measured
                 layer.load_state_dict(state)
         network.train(was_training)
