@@ -2,17 +2,18 @@
 
 A fixed camera looks down on a table. A round gripper comes to a square block
 and pushes it in a straight line into a marked square goal near the table's
-centre (the goal moves a little between demos, the start a lot). A frame is a success
-from the first frame at which the block lies wholly inside the goal; the block
-stays there and the demo runs on, so 15-30% of each demo's frames are success
-frames, as in the paper's Kitchen data.
+centre (the goal moves a little between demos, the start a lot). A frame is a
+success from the first frame at which the block lies wholly inside the goal; the
+block stays there and the demo runs on, so 15-30% of each demo's frames are
+success frames, as in the paper's Kitchen data.
 
 The condition changes only the look, never the motion or the labels. `unseen`
 is the paper's unseen split: another table, light and distractors around the
 same block, goal and gripper. `random:N` looks recolour those too, a harder
 shift than any of the paper's. Demos made with one seed are the same episodes
-seen in every condition, which is the setting domain adaptation is meant for. Every random choice is seeded, and the motion is drawn
-from its own stream, so it does not depend on the condition.
+seen in every condition, which is the setting domain adaptation is meant for.
+Every random choice is seeded, and the motion is drawn from its own stream, so
+it does not depend on the condition.
 """
 
 from __future__ import annotations
