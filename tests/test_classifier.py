@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import torch
 import pytest
 
 from tasksuccess.classifier import CONFIG_FILE, WEIGHTS_FILE, SuccessClassifier, load
@@ -69,7 +70,7 @@ def test_weights_that_do_not_fit_the_network_are_refused(tmp_path, classifier):
     description = json.loads(path.read_text())
     description["model_name"] = "fcn"
     path.write_text(json.dumps(description))
-    with pytest.raises(ModelFileError, match="do not fit a fcn network"):
+    with pytest.raises(ModelFileError, match="does not fit a fcn network"):
         load(tmp_path / "model")
 
 
@@ -77,4 +78,61 @@ def test_corrupt_weights_file_is_named(tmp_path, classifier):
     classifier.save(tmp_path / "model")
     (tmp_path / "model" / WEIGHTS_FILE).write_bytes(b"garbage")
     with pytest.raises(ModelFileError, match=WEIGHTS_FILE):
+        load(tmp_path / "model")
+
+
+@pytest.fixture
+def ensemble():
+    from tasksuccess.decision import Calibration, TemporalFilter
+
+    networks = []
+    for seed in range(3):
+        torch.manual_seed(seed)
+        networks.append(build_network("fcn"))
+    return SuccessClassifier(networks, "fcn", Preprocessing(64), thresholds={"frame": 0.45, "filter": 0.6},
+                             calibration=Calibration("platt", 0.8, -0.3),
+                             temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25), decode="filter")
+
+
+def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_demos):
+    frames = square_demos[1].frames
+    ensemble.save(tmp_path / "model")
+    loaded = load(tmp_path / "model")
+    assert len(loaded.networks) == 3 and loaded.decode == "filter" and loaded.thresholds == ensemble.thresholds
+    assert loaded.calibration == ensemble.calibration and loaded.temporal_filter == ensemble.temporal_filter
+    np.testing.assert_array_equal(loaded.predict_proba(frames), ensemble.predict_proba(frames))
+    np.testing.assert_array_equal(loaded.predict_uncertainty(frames), ensemble.predict_uncertainty(frames))
+    assert ensemble.predict_uncertainty(frames).max() > 0
+    assert sorted((tmp_path / "model").iterdir()) == [tmp_path / "model" / CONFIG_FILE, tmp_path / "model" / WEIGHTS_FILE]
+
+
+def test_ensemble_probability_is_the_members_mean_of_calibrated_probabilities(ensemble, square_demos):
+    frames = square_demos[0].frames
+    members = ensemble.member_probabilities(frames)
+    np.testing.assert_allclose(ensemble.predict_proba(frames, decode="frame"), members.mean(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(ensemble.predict_uncertainty(frames), members.std(axis=0), rtol=1e-5)
+    filtered = ensemble.temporal_filter.filter(members.mean(axis=0))
+    np.testing.assert_allclose(ensemble.predict_proba(frames), filtered, rtol=1e-6)
+    np.testing.assert_array_equal(ensemble.predict(frames), ensemble.predict_proba(frames) >= 0.6)
+
+
+@pytest.mark.parametrize("decode", ["frame", "filter"])
+def test_streaming_gives_the_numbers_of_the_whole_episode(ensemble, square_demos, decode):
+    ensemble.decode = decode
+    stream = ensemble.stream()
+    for demo in square_demos[:2]:  # reset() starts a new episode
+        stream.reset()
+        live = [stream.update(frame) for frame in demo.frames]
+        np.testing.assert_allclose(live, ensemble.predict_proba(demo.frames), rtol=1e-5, atol=1e-7)
+        assert stream.uncertainty == pytest.approx(float(ensemble.predict_uncertainty(demo.frames)[-1]), abs=1e-6)
+        assert stream.success == bool(live[-1] >= ensemble.threshold)
+
+
+def test_a_saved_model_with_a_broken_decision_part_is_refused(tmp_path, ensemble):
+    ensemble.save(tmp_path / "model")
+    path = tmp_path / "model" / CONFIG_FILE
+    description = json.loads(path.read_text())
+    description["calibration"]["scale"] = -2
+    path.write_text(json.dumps(description))
+    with pytest.raises(ModelFileError, match="calibration scale"):
         load(tmp_path / "model")

@@ -23,7 +23,8 @@ def run_cli(capsys, *argv):
 
 
 def test_every_command_has_help(capsys):
-    for command in (["demos", "synth"], ["demos", "sim"], ["demos", "show"], ["train"], ["evaluate"], ["predict"], ["models"]):
+    for command in (["demos", "synth"], ["demos", "sim"], ["demos", "show"], ["train"], ["adapt"], ["evaluate"], ["predict"],
+                    ["models"]):
         with pytest.raises(SystemExit) as exit_info:
             build_parser().parse_args([*command, "--help"])
         assert exit_info.value.code == 0
@@ -44,7 +45,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     csv_path = tmp_path / "p.csv"
     code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out", str(csv_path))
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label", "uncertainty"}
     assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
 
 
@@ -118,3 +119,37 @@ def test_train_with_target_and_target_validation_folders(tmp_path, capsys, data_
 def test_domain_adaptation_without_target_folder_is_a_one_line_error(tmp_path, capsys, data_folder):
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn-adda", "--out", str(tmp_path / "model"))
     assert code == 1 and "--target DIR" in err and len(err.strip().splitlines()) == 1
+
+
+def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, capsys, data_folder):
+    code, out, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
+                             "--epochs", "1", "--image-size", "64", "--folds", "2", "--threshold", "balanced",
+                             "--decode", "filter", "--calibration", "temperature", "--augment", "--no-progress")
+    assert code == 0, err
+    description = json.loads((tmp_path / "model" / "model.json").read_text())
+    assert description["members"] == 2 and description["decode"] == "filter"
+    assert description["calibration"]["method"] == "temperature" and description["training"]["config"]["augment"] == "on"
+    assert description["training"]["threshold"]["rule"] == "balanced"
+    code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"),
+                           "--out", str(tmp_path / "p.csv"), "--decode", "frame")
+    rows = list(csv.DictReader(open(tmp_path / "p.csv")))
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label", "uncertainty"}
+    threshold = description["thresholds"]["frame"]
+    assert all(int(row["label"]) == (float(row["p_success"]) >= threshold) for row in rows)
+
+
+def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys, data_folder):
+    run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"), "--epochs", "1",
+            "--image-size", "64", "--folds", "2", "--no-progress")
+    before = {path.name: path.read_bytes() for path in (tmp_path / "model").iterdir()}
+    write_demos([square_demo(index, seed=3) for index in range(2)], tmp_path / "scene")  # labels go unread
+    code, out, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
+                             "--out", str(tmp_path / "adapted"))
+    assert code == 0, err
+    adapted = json.loads((tmp_path / "adapted" / "model.json").read_text())
+    assert adapted["training"]["batch_norm_statistics"] == "target frames (AdaBN)"
+    assert adapted["training"]["threshold"]["rule"] == "f1"
+    assert before == {path.name: path.read_bytes() for path in (tmp_path / "model").iterdir()}
+    code, _, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
+                           "--out", str(tmp_path / "adapted"))
+    assert code == 1 and "not empty" in err

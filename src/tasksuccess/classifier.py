@@ -1,22 +1,24 @@
-"""`SuccessClassifier`: what training returns and what users keep and ship."""
+"""`SuccessClassifier`: what training returns and what users keep and ship (+ its stream)."""
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
-from tasksuccess.errors import ModelFileError
+from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch
+from tasksuccess.decision.calibration import Calibration, success_logits
+from tasksuccess.decision.temporal_filter import TemporalFilter
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
+DECODES = ("frame", "filter")
 
 
 def package_version() -> str:
@@ -25,60 +27,140 @@ def package_version() -> str:
     return __version__
 
 
-@dataclass(eq=False)
 class SuccessClassifier:
-    """A trained network with its preprocessing, decision threshold and provenance.
+    """Trained networks (one, or the members of an ensemble) with everything needed to decide.
 
+    P(success) of a frame is the members' mean of their calibrated probabilities;
+    their spread is the uncertainty. `decode="filter"` passes those probabilities
+    through a causal two-state filter over the episode. `thresholds` holds the
+    decision threshold of each decode; `threshold` is the one in use.
     `training` is a JSON-safe summary of how it was trained (options, data, time).
     """
 
-    network: nn.Module
-    model_name: str
-    preprocessing: Preprocessing = field(default_factory=Preprocessing)
-    threshold: float = 0.5
-    training: dict = field(default_factory=dict)
-    device: str = "cpu"
+    def __init__(
+        self,
+        networks: nn.Module | list[nn.Module],
+        model_name: str,
+        preprocessing: Preprocessing | None = None,
+        threshold: float = 0.5,
+        *,
+        thresholds: dict[str, float] | None = None,
+        calibration: Calibration | None = None,
+        temporal_filter: TemporalFilter | None = None,
+        decode: str = "frame",
+        training: dict | None = None,
+        device: str = "cpu",
+    ) -> None:
+        self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
+        if not self.networks:
+            raise ConfigError("a classifier needs at least one network")
+        if decode not in DECODES:
+            raise ConfigError(f"decode must be one of {', '.join(DECODES)}, got {decode!r}")
+        if decode == "filter" and temporal_filter is None:
+            raise ConfigError("decode='filter' needs a temporal filter")
+        self.model_name = model_name
+        self.preprocessing = preprocessing or Preprocessing()
+        self.calibration = calibration or Calibration()
+        self.temporal_filter = temporal_filter
+        self.decode = decode
+        self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in DECODES}
+        self.training = training or {}
+        self.device = device
+        for network in self.networks:
+            network.to(self.device).to(memory_format=torch.channels_last).eval()
 
-    def __post_init__(self) -> None:
-        self.network.to(self.device).to(memory_format=torch.channels_last).eval()
+    @property
+    def network(self) -> nn.Module:
+        """The first (or only) member."""
+        return self.networks[0]
 
-    def predict_proba(self, frames, batch_size: int = 64) -> np.ndarray:
-        """P(success) per frame, as float32 (T,)."""
+    @property
+    def threshold(self) -> float:
+        return self.thresholds[self.decode]
+
+    @threshold.setter
+    def threshold(self, value: float) -> None:
+        self.thresholds[self.decode] = float(value)
+
+    def threshold_for(self, decode: str) -> float:
+        return self.thresholds[decode]
+
+    def member_logits(self, frames, batch_size: int = 64) -> np.ndarray:
+        """Raw success logits (logit[1] - logit[0]) of every member, float64 members x T."""
+        if batch_size < 1:
+            raise ConfigError(f"batch_size must be at least 1, got {batch_size}")
         frames = as_frame_batch(frames)
-        self.network.eval()
-        probabilities = []
+        logits = [[] for _ in self.networks]
         with torch.inference_mode():
             for start in range(0, len(frames), batch_size):
-                batch = Preprocessing.scale(self.preprocessing.resize(frames[start : start + batch_size]))
-                logits = self.network(batch.to(self.device))["logits"].float()
-                probabilities.append(torch.softmax(logits, dim=1)[:, 1].cpu())
-        if not probabilities:
-            return np.zeros(0, dtype=np.float32)
-        return torch.cat(probabilities).numpy().astype(np.float32)
+                batch = Preprocessing.scale(self.preprocessing.resize(frames[start : start + batch_size])).to(self.device)
+                for member, network in zip(logits, self.networks):
+                    network.eval()
+                    member.append(network(batch)["logits"].float().cpu().numpy())
+        if not len(frames):
+            return np.zeros((len(self.networks), 0))
+        return np.stack([success_logits(np.concatenate(member)) for member in logits])
 
-    def predict(self, frames, batch_size: int = 64) -> np.ndarray:
-        """Success decision per frame: P(success) >= threshold."""
-        return self.predict_proba(frames, batch_size) >= self.threshold
+    def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
+        """Calibrated P(success) of every member, float64 members x T."""
+        return self.calibration.probability(self.member_logits(frames, batch_size))
+
+    def predict_proba(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
+        """P(success) per frame, as float32 (T,); frames are one episode in time order when filtering."""
+        return self._decoded(self.member_probabilities(frames, batch_size).mean(axis=0), decode).astype(np.float32)
+
+    def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
+        """The members' spread (standard deviation) of P(success) per frame; zeros for one network."""
+        return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
+
+    def predict(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
+        """Success decision per frame: P(success) >= the threshold of the decode used."""
+        decode = decode or self.decode
+        return self.predict_proba(frames, batch_size, decode) >= self.thresholds[decode]
+
+    def _decoded(self, probabilities: np.ndarray, decode: str | None) -> np.ndarray:
+        decode = decode or self.decode
+        if decode not in DECODES:
+            raise ConfigError(f"decode must be one of {', '.join(DECODES)}, got {decode!r}")
+        if decode == "filter":
+            if self.temporal_filter is None:
+                raise ConfigError("this classifier has no temporal filter; use decode='frame'")
+            return self.temporal_filter.filter(probabilities)
+        return probabilities
+
+    def stream(self) -> SuccessStream:
+        """A live view, one frame at a time, giving the same numbers as predict_proba on the episode."""
+        return SuccessStream(self)
 
     def describe(self) -> dict:
         return {
             "format_version": FORMAT_VERSION,
             "package_version": package_version(),
             "model_name": self.model_name,
+            "members": len(self.networks),
             "preprocessing": self.preprocessing.to_dict(),
+            "decode": self.decode,
             "threshold": float(self.threshold),
+            "thresholds": {name: float(value) for name, value in self.thresholds.items()},
+            "calibration": self.calibration.to_dict(),
+            "temporal_filter": self.temporal_filter.to_dict() if self.temporal_filter else None,
             "parameters": int(sum(parameter.numel() for parameter in self.network.parameters())),
             "training": self.training,
         }
 
     def save(self, directory: str | Path) -> Path:
-        """Weights as safetensors plus model.json, which a person can read."""
+        """Weights of every member in one safetensors file, plus model.json, which a person can read."""
         from safetensors.torch import save_file
 
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        state = {key: value.detach().cpu().contiguous() for key, value in self.network.state_dict().items()}
-        save_file(state, str(directory / WEIGHTS_FILE), metadata={"model_name": self.model_name})
+        state = {
+            f"members.{index}.{key}": value.detach().cpu().contiguous()
+            for index, network in enumerate(self.networks)
+            for key, value in network.state_dict().items()
+        }
+        save_file(state, str(directory / WEIGHTS_FILE), metadata={"model_name": self.model_name,
+                                                                  "members": str(len(self.networks))})
         (directory / CONFIG_FILE).write_text(json.dumps(self.describe(), indent=2, default=_json_default) + "\n")
         return directory
 
@@ -108,23 +190,69 @@ class SuccessClassifier:
             model_name = description["model_name"]
             spec = model_spec(model_name)
             preprocessing = Preprocessing(**description["preprocessing"])
-        except (KeyError, TypeError) as error:
-            raise ModelFileError(f"{config_path}: incomplete model description ({error})") from None
-        network = build_network(spec.name, preprocessing.image_size)
+            members = int(description["members"])
+            calibration = Calibration.from_dict(description["calibration"])
+            temporal_filter = (TemporalFilter.from_dict(description["temporal_filter"])
+                               if description.get("temporal_filter") else None)
+            thresholds = {name: float(description["thresholds"][name]) for name in DECODES}
+            decode = description["decode"]
+        except (KeyError, TypeError, ValueError, ConfigError) as error:
+            raise ModelFileError(f"{config_path}: incomplete or invalid model description ({error})") from None
         try:
             state = load_file(str(weights_path))
-            network.load_state_dict(state, strict=True)
-        except (SafetensorError, RuntimeError, OSError) as error:
-            first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-            raise ModelFileError(f"{weights_path}: weights do not fit a {model_name} network ({first_line})") from None
-        return cls(
-            network=network,
-            model_name=model_name,
-            preprocessing=preprocessing,
-            threshold=float(description.get("threshold", 0.5)),
-            training=description.get("training", {}),
-            device=device,
-        )
+        except (SafetensorError, OSError) as error:
+            raise ModelFileError(f"{weights_path}: not a readable safetensors file ({error})") from None
+        networks = []
+        for index in range(members):
+            prefix = f"members.{index}."
+            network = build_network(spec.name, preprocessing.image_size)
+            try:
+                network.load_state_dict({key[len(prefix):]: value for key, value in state.items()
+                                         if key.startswith(prefix)}, strict=True)
+            except RuntimeError as error:
+                first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+                raise ModelFileError(f"{weights_path}: member {index} does not fit a {model_name} network "
+                                     f"({first_line})") from None
+            networks.append(network)
+        try:
+            return cls(networks, model_name, preprocessing, thresholds=thresholds, calibration=calibration,
+                       temporal_filter=temporal_filter, decode=decode, training=description.get("training", {}),
+                       device=device)
+        except ConfigError as error:
+            raise ModelFileError(f"{config_path}: {error}") from None
+
+
+class SuccessStream:
+    """P(success) of a live episode, frame by frame; `reset()` at the start of each episode.
+
+    With the filter decode it carries the filter's belief from frame to frame, so
+    its numbers equal `predict_proba` over the whole episode.
+    """
+
+    def __init__(self, classifier: SuccessClassifier) -> None:
+        self.classifier = classifier
+        self.reset()
+
+    def reset(self) -> None:
+        self.belief = float("nan")
+        self.probability: float | None = None
+        self.uncertainty: float | None = None
+        self.frames_seen = 0
+
+    def update(self, frame) -> float:
+        members = self.classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
+        probability = float(members.mean())
+        if self.classifier.decode == "filter":
+            self.belief = self.classifier.temporal_filter.update(self.belief, probability)
+            probability = self.belief
+        self.probability, self.uncertainty = probability, float(members.std())
+        self.frames_seen += 1
+        return probability
+
+    @property
+    def success(self) -> bool | None:
+        """Whether the last frame was called success (None before the first frame)."""
+        return None if self.probability is None else self.probability >= self.classifier.threshold
 
 
 def _json_default(value):

@@ -9,7 +9,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from tasksuccess.errors import ConfigError, DataError, TaskSuccessError
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.report import format_table, format_value
 
 
 def _refuse_non_empty(path: Path, flag: str, overwrite: bool = False) -> None:
@@ -109,11 +109,30 @@ def train(args: argparse.Namespace) -> None:
     classifier = fit(args.model, demos, target=target, target_validation=target_validation, **options)
     classifier.save(out)
     summary = classifier.training
+    held_out = summary["out_of_fold"]
     print(
-        f"trained {args.model} on {len(demos)} demos: best epoch {summary['best_epoch']} of {summary['epochs_run']}, "
-        f"validation loss {summary['best_val_loss']:.4f}, threshold {classifier.threshold:.3f} "
-        f"({summary['threshold']['rule']}), {summary['seconds']:.0f} s; saved to {out}"
+        f"trained {args.model} on {len(demos)} demos ({summary['validation']['mode']}, {summary['members']} "
+        f"network{'s' if summary['members'] > 1 else ''}): epoch {summary['best_epoch']} chosen, held-out ROC-AUC "
+        f"{format_value(held_out['roc_auc'])}, log-loss {held_out['log_loss_raw']:.3f} raw / "
+        f"{held_out['log_loss_calibrated']:.3f} calibrated; threshold {classifier.threshold:.3f} "
+        f"({summary['threshold']['rule']}, {classifier.decode} decode), {summary['seconds']:.0f} s; saved to {out}"
     )
+
+
+def adapt(args: argparse.Namespace) -> None:
+    from tasksuccess.classifier import load
+    from tasksuccess.demos import read_demos
+    from tasksuccess.training.adapt import adapt_to_target
+
+    out = Path(args.out)
+    _refuse_non_empty(out, "--out")
+    classifier = load(args.model_dir)
+    target = read_demos(args.target)
+    adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold=args.threshold)
+    adapted.save(out)
+    print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
+          f"{adapted.threshold:.3f} ({adapted.training['threshold']['rule']}), BatchNorm statistics from "
+          f"{'the model' if args.keep_batch_norm else 'the target frames'}; saved to {out}")
 
 
 def evaluate(args: argparse.Namespace) -> None:
@@ -134,14 +153,18 @@ def predict(args: argparse.Namespace) -> None:
     from tasksuccess.demos import read_demo
 
     classifier = load(args.model_dir)
+    decode = args.decode or classifier.decode
     demo = read_demo(args.path)
-    probabilities = classifier.predict_proba(demo.frames, batch_size=args.batch_size)
+    probabilities = classifier.predict_proba(demo.frames, batch_size=args.batch_size, decode=decode)
+    spread = classifier.predict_uncertainty(demo.frames, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
+    threshold = classifier.threshold_for(decode)
     output = open(args.out, "w", newline="") if args.out else sys.stdout
     try:
         writer = csv.writer(output)
-        writer.writerow(["frame", "p_success", "label"])
+        writer.writerow(["frame", "p_success", "label"] + (["uncertainty"] if spread is not None else []))
         for index, probability in enumerate(probabilities):
-            writer.writerow([index, f"{probability:.6f}", int(probability >= classifier.threshold)])
+            writer.writerow([index, f"{probability:.6f}", int(probability >= threshold)]
+                            + ([f"{spread[index]:.6f}"] if spread is not None else []))
     finally:
         if args.out:
             output.close()
@@ -159,11 +182,14 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
             continue
         flag = "--" + field.name.replace("_", "-")
         default = getattr(defaults, field.name)
-        if isinstance(default, bool):
-            parser.add_argument(flag, action="store_true", default=None, help="(default: off)")
+        text = f"{field.metadata.get('help', '')} (default: {default})".replace("%", "%%")
+        choices = field.metadata.get("choices")
+        if field.name == "augment":  # a bare --augment means "on"
+            parser.add_argument(flag, nargs="?", const="on", default=None, choices=choices, help=text)
+        elif isinstance(default, (int, float)) and not isinstance(default, bool) and field.name != "threshold":
+            parser.add_argument(flag, type=type(default), default=None, help=text)
         else:
-            kind = float if default is None else type(default)
-            parser.add_argument(flag, type=kind, default=None, help=f"(default: {default})")
+            parser.add_argument(flag, default=None, choices=choices, help=text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -216,6 +242,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_train_options(train_parser)
     train_parser.set_defaults(handler=train)
 
+    adapt_parser = commands.add_parser(
+        "adapt", help="fit a saved model to a new scene from unlabelled demos (BatchNorm statistics, threshold)")
+    adapt_parser.add_argument("model_dir")
+    adapt_parser.add_argument("target", help="folder of demos of the new scene (labels unused)")
+    adapt_parser.add_argument("--out", required=True, help="folder for the adapted model; must not exist or be empty")
+    adapt_parser.add_argument("--threshold", default="auto", help="rule for the new threshold (default: auto)")
+    adapt_parser.add_argument("--keep-batch-norm", action="store_true",
+                              help="keep the model's BatchNorm statistics (only the threshold changes)")
+    adapt_parser.set_defaults(handler=adapt)
+
     evaluate_parser = commands.add_parser("evaluate", help="metrics, plots and timings on labelled demos")
     evaluate_parser.add_argument("model_dir")
     evaluate_parser.add_argument("data", help="folder of labelled test demos")
@@ -229,6 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
     predict_parser.add_argument("path", help="a demo folder or a folder of frames")
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
     predict_parser.add_argument("--batch-size", type=int, default=64)
+    predict_parser.add_argument("--decode", choices=("frame", "filter"), help="default: the model's own")
     predict_parser.set_defaults(handler=predict)
     return parser
 

@@ -28,9 +28,10 @@ def target_demos(flip: bool = False):
 def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model):
     first = fit(model, square_demos, target=target_demos(), **FAST)
     flipped = fit(model, square_demos, target=target_demos(flip=True), **FAST)
-    weights, flipped_weights = first.network.state_dict(), flipped.network.state_dict()
-    assert all(torch.equal(weights[key], flipped_weights[key]) for key in weights)
-    assert first.threshold == flipped.threshold
+    for network, flipped_network in zip(first.networks, flipped.networks, strict=True):
+        weights, flipped_weights = network.state_dict(), flipped_network.state_dict()
+        assert all(torch.equal(weights[key], flipped_weights[key]) for key in weights)
+    assert first.thresholds == flipped.thresholds and first.calibration == flipped.calibration
 
 
 def test_domain_adaptation_without_target_data_is_refused(square_demos):
@@ -97,10 +98,10 @@ def test_canonical_adda_adapts_only_the_target_encoder():
 
 def test_a_labelled_target_validation_set_replaces_source_validation_only_when_passed(square_demos):
     plain = fit("adda", square_demos, target=target_demos(), **FAST).training
-    assert plain["validation"]["mode"] == "whole demos"
+    assert plain["validation"]["mode"] == "out-of-fold over demos"
     chosen = fit("adda", square_demos, target=target_demos(), target_validation=target_demos(), **FAST).training
     assert chosen["validation"]["mode"] == "labelled target-validation demos"
-    assert chosen["validation"]["train_frames"] == sum(len(demo) for demo in square_demos)
+    assert chosen["validation"]["folds"][0]["train_frames"] == sum(len(demo) for demo in square_demos)
 
 
 def test_domain_accuracy_is_logged_per_epoch(square_demos):
@@ -116,14 +117,14 @@ def test_source_validation_frames_are_normalised_with_source_statistics(square_d
     checked = []
     original = loop.validate
 
-    def checking_validate(objective, frames, indices, device):
-        source_only = copy.deepcopy(objective.network)
-        training_indices = np.setdiff1d(np.arange(len(frames)), indices)
-        recalibrate_batch_norm(source_only, frames.images, training_indices, device, objective.autocast)
-        for used, expected in zip(objective.network.modules(), source_only.modules()):
+    def checking_validate(run, frames, device):
+        source_only = copy.deepcopy(run.evaluated)
+        training_indices = np.setdiff1d(np.arange(len(frames)), run.split.validation_indices)
+        recalibrate_batch_norm(source_only, frames.images, training_indices, device, run.objective.autocast)
+        for used, expected in zip(run.evaluated.modules(), source_only.modules()):
             if isinstance(used, torch.nn.BatchNorm2d):
                 checked.append(torch.allclose(used.running_mean, expected.running_mean, atol=1e-5))
-        return original(objective, frames, indices, device)
+        return original(run, frames, device)
 
     monkeypatch.setattr(loop, "validate", checking_validate)
     fit("adda", square_demos, target=target_demos(), **FAST)

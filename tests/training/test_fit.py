@@ -23,10 +23,11 @@ def test_validation_frames_are_never_trained_on(monkeypatch, square_demos):
         return batches
 
     monkeypatch.setattr(fit_module, "epoch_batches", recording)
-    classifier = fit("fcn", square_demos, seed=5, **FAST)
+    classifier = fit("fcn", square_demos, seed=5, validation="holdout", **FAST)
     _, validation, summary = split_validation(square_demos, 0.2, seed=5)
     assert trained and set(trained).isdisjoint(validation.tolist())
-    assert classifier.training["validation"]["demos"] == summary["demos"]
+    assert classifier.training["validation"]["folds"][0]["held_out"] == summary["demos"]
+    assert len(classifier.networks) == 1
 
 
 def test_same_seed_gives_same_probabilities(square_demos):
@@ -38,16 +39,20 @@ def test_same_seed_gives_same_probabilities(square_demos):
     assert not np.array_equal(first, other)
 
 
-def test_best_epoch_weights_are_restored(square_demos):
-    classifier = fit("fcn", square_demos, epochs=4, image_size=64, progress=False, seed=0)
+@pytest.mark.parametrize("validation", ["folds", "holdout"])
+def test_best_epoch_weights_are_restored(square_demos, validation):
+    classifier = fit("fcn", square_demos, epochs=4, image_size=64, progress=False, seed=0, validation=validation)
     history = classifier.training["history"]
-    best = min(history, key=lambda record: record["val_loss"])
+    best = min(history, key=lambda record: record["score"])
     assert classifier.training["best_epoch"] == best["epoch"]
-    assert classifier.training["best_val_loss"] == pytest.approx(best["val_loss"])
+    assert best["score"] == pytest.approx(best["val_log_loss" if validation == "folds" else "val_loss"])
+    again = fit("fcn", square_demos, epochs=best["epoch"], image_size=64, progress=False, seed=0, validation=validation)
+    frames = square_demos[0].frames
+    np.testing.assert_allclose(classifier.member_logits(frames), again.member_logits(frames), atol=1e-5)
 
 
 def test_training_stops_early_when_validation_loss_stalls(monkeypatch, square_demos):
-    monkeypatch.setattr(fit_module, "validate", lambda *args: {"val_loss": 1.0, "val_accuracy": 0.5, "val_f1": 0.0})
+    monkeypatch.setattr(fit_module, "selection_score", lambda *args: {"score": 1.0})
     classifier = fit("fcn", square_demos, epochs=50, patience=3, image_size=64, progress=False)
     assert classifier.training["epochs_run"] == 4  # epoch 1 sets the best, 3 more without improvement
 
@@ -64,15 +69,27 @@ def test_timing_loss_is_mse_on_task_completion_proportion():
 def test_training_records_what_it_did(square_demos):
     training = fit("t-fcn", square_demos, **FAST).training
     assert training["data"]["demos"] == 5 and training["data"]["frames"] == 120
-    assert training["image_passes"] == training["validation"]["train_frames"] * training["epochs_run"]
+    trained_frames = sum(fold["train_frames"] for fold in training["validation"]["folds"])
+    assert training["image_passes"] == trained_frames * training["epochs_run"]
+    assert trained_frames == 4 * 120  # five folds, each training on four demos of 24 frames
     assert training["config"]["image_size"] == 64
-    assert {"class_loss", "timing_loss", "val_loss", "val_accuracy", "val_f1"} <= set(training["history"][0])
+    assert {"class_loss", "timing_loss", "val_loss", "val_log_loss", "val_roc_auc", "score"} <= set(training["history"][0])
+    assert training["members"] == 5 and len(training["out_of_fold"]["logits"]) == 120
 
 
-@pytest.mark.parametrize("balance", ["sample", "none"])
-def test_other_class_balancing_and_augmentation_train(square_demos, balance):
-    classifier = fit("fcn", square_demos, class_balance=balance, augment=True, epochs=1, image_size=64, progress=False)
+@pytest.mark.parametrize("balance, augment", [("sample", True), ("none", "strong")])
+def test_other_class_balancing_and_augmentation_train(square_demos, balance, augment):
+    classifier = fit("fcn", square_demos, class_balance=balance, augment=augment, epochs=1, image_size=64, progress=False)
     assert classifier.training["epochs_run"] == 1
+    assert classifier.training["config"]["augment"] == ("on" if augment is True else augment)
+
+
+def test_retrained_ensembles_and_weight_averages_train(square_demos):
+    retrained = fit("fcn", square_demos, ensemble=2, folds=2, ema_decay=0.9, **FAST)
+    assert len(retrained.networks) == 2 and retrained.training["members"] == 2
+    frames = square_demos[0].frames
+    logits = retrained.member_logits(frames)
+    assert logits.shape == (2, len(frames)) and not np.allclose(logits[0], logits[1])
 
 
 def test_unlabelled_training_demo_is_named(square_demos):
@@ -96,6 +113,13 @@ def test_unknown_option_and_model_are_refused(square_demos):
         fit("fcn", square_demos, precision="fp8")
 
 
-def test_target_demos_are_refused_by_a_model_that_does_not_adapt(square_demos):
-    with pytest.raises(ConfigError, match="does not use target demos"):
-        fit("fcn", square_demos, target=square_demos, **FAST)
+def test_a_plain_model_takes_batch_norm_statistics_and_threshold_from_target_demos(square_demos):
+    target = [square_demo(index, seed=8) for index in range(2)]
+    plain = fit("fcn", square_demos, **FAST)
+    adapted = fit("fcn", square_demos, target=target, threshold="target-prior", **FAST)
+    assert adapted.training["batch_norm_statistics"] == "target frames (AdaBN)"
+    assert adapted.training["threshold"]["rule"] == "target-prior"
+    running = [key for key in plain.network.state_dict() if key.endswith("running_mean")]
+    assert not all(torch.equal(plain.network.state_dict()[key], adapted.network.state_dict()[key]) for key in running)
+    kept = fit("fcn", square_demos, target=target, target_batch_norm="off", **FAST)
+    assert all(torch.equal(plain.network.state_dict()[key], kept.network.state_dict()[key]) for key in running)

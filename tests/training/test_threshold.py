@@ -3,39 +3,48 @@ import pytest
 
 from tasksuccess.errors import ConfigError
 from tasksuccess.training import TrainConfig, fit
-from tasksuccess.training.threshold import choose_threshold, parse_threshold
+from tasksuccess.training.threshold import best_threshold, choose_threshold, parse_threshold, target_prior_threshold
 
 from conftest import square_demo
 
 
-class FixedProbabilities:
-    """Stands in for a classifier: P(success) is the frame's mean pixel value over 255."""
-
-    def predict_proba(self, frames):
-        return np.asarray(frames, np.float32).mean(axis=(1, 2, 3)) / 255.0
-
-
 def test_numbers_and_rules_are_accepted_and_anything_else_is_refused():
     assert parse_threshold("0.3") == 0.3 and parse_threshold(0.7) == 0.7
-    assert parse_threshold("auto") == "auto" and parse_threshold("target-prior") == "target-prior"
+    for rule in ("auto", "f1", "balanced", "target-prior"):
+        assert parse_threshold(rule) == rule
     for bad in ("1.0", 0, "high", True):
         with pytest.raises(ConfigError, match="threshold"):
             TrainConfig(threshold=bad)
 
 
-def test_target_prior_calls_success_on_the_training_share_of_target_frames():
-    train = [square_demo(index, frames=40, success_from=30) for index in range(3)]  # a quarter success
-    target = [square_demo(index, frames=40, success_from=10, seed=5) for index in range(3)]
-    value, record = choose_threshold("auto", FixedProbabilities(), train, target)
-    probabilities = np.concatenate([FixedProbabilities().predict_proba(demo.frames) for demo in target])
+def test_separated_classes_get_the_threshold_half_way_between_them_in_logit_space():
+    labels = np.array([0, 0, 0, 1, 1], bool)
+    probabilities = np.array([0.1, 0.2, 0.3, 0.7, 0.9])
+    for rule in ("f1", "balanced"):
+        value = best_threshold(labels, probabilities, rule)
+        assert 0.3 < value <= 0.7
+        assert value == pytest.approx(0.5)  # logit(0.3) and logit(0.7) are symmetric around 0
+
+
+def test_f1_and_balanced_rules_trade_errors_differently():
+    # Two success frames (0.9 and 0.35) among twenty others, three of which score 0.4-0.5.
+    labels = np.r_[np.ones(2, bool), np.zeros(20, bool)]
+    probabilities = np.r_[0.9, 0.35, 0.5, 0.45, 0.4, np.full(17, 0.1)]
+    # F1: one hit, no false alarm (2/3) beats two hits and three false alarms (4/7).
+    assert 0.5 < best_threshold(labels, probabilities, "f1") <= 0.9
+    # Youden's J: recall 1 at a false-positive rate of 3/20 (J 0.85) beats recall 1/2 (J 0.5).
+    assert 0.1 < best_threshold(labels, probabilities, "balanced") <= 0.35
+
+
+def test_target_prior_calls_the_training_success_share_of_target_frames():
+    target = np.linspace(0.0, 1.0, 101)
+    value = target_prior_threshold(target, 0.25)
+    assert (target >= value).mean() == pytest.approx(0.25, abs=0.011)
+    value, record = choose_threshold("target-prior", None, None, target, 0.25)
     assert record["rule"] == "target-prior" and record["training_success_fraction"] == 0.25
-    assert (probabilities >= value).mean() == pytest.approx(0.25, abs=1 / len(probabilities))
-
-
-def test_without_target_demos_auto_is_one_half_and_a_number_is_kept():
-    train = [square_demo(index) for index in range(2)]
-    assert choose_threshold("auto", FixedProbabilities(), train, None) == (0.5, {"rule": "fixed", "value": 0.5})
-    assert choose_threshold(0.8, FixedProbabilities(), train, train)[0] == 0.8
+    with pytest.raises(ConfigError, match="target-prior needs target demos"):
+        choose_threshold("target-prior", None, None, None, 0.25)
+    assert choose_threshold(0.8, None, None) == (0.8, {"rule": "fixed", "value": 0.8})
 
 
 def test_target_prior_without_target_demos_is_refused_before_training(square_demos):
@@ -43,10 +52,14 @@ def test_target_prior_without_target_demos_is_refused_before_training(square_dem
         fit("fcn", square_demos, threshold="target-prior", epochs=1000, image_size=64, progress=False)
 
 
-def test_the_chosen_threshold_is_saved_with_the_model(square_demos, tmp_path):
+def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):
     from tasksuccess.classifier import load
 
     classifier = fit("adda", square_demos, target=[square_demo(9, seed=3)], epochs=1, image_size=64, progress=False)
     assert classifier.training["threshold"]["rule"] == "target-prior"
-    classifier.save(tmp_path / "model")
-    assert load(tmp_path / "model").threshold == classifier.threshold
+    plain = fit("fcn", square_demos, epochs=1, image_size=64, progress=False, decode="filter")
+    assert plain.training["threshold"]["rule"] == "f1" and set(plain.training["thresholds"]) == {"frame", "filter"}
+    for model in (classifier, plain):
+        model.save(tmp_path / model.model_name)
+        loaded = load(tmp_path / model.model_name)
+        assert loaded.thresholds == model.thresholds and loaded.threshold == model.threshold

@@ -14,7 +14,7 @@ from tqdm.auto import tqdm
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import DataError
-from tasksuccess.evaluation.metrics import binary_metrics
+from tasksuccess.evaluation.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
 from tasksuccess.evaluation.report import format_table, format_value, write_json
 
 METRICS_FILE = "metrics.json"
@@ -22,6 +22,7 @@ PROBABILITIES_FILE = "probabilities.csv"
 TABLE_FILE = "table.txt"
 PROBABILITIES_PLOT = "probabilities.png"
 ROC_PR_PLOT = "roc_pr.png"
+RELIABILITY_PLOT = "reliability.png"
 
 # (key in a metrics dict, column label). "ROC-AUC" and "AP (PR-AUC)" are two
 # different areas; the paper's "AUC" is the second one.
@@ -58,6 +59,11 @@ class EvaluationReport:
     probabilities: list[np.ndarray] = field(repr=False)
     labels: list[np.ndarray] = field(repr=False)
     demo_names: list[str]
+    decode: str = "frame"
+    decoding: dict = field(default_factory=dict)  # decode -> threshold, pooled metrics, detection delays
+    calibration: dict = field(default_factory=dict)  # ECE, Brier score and reliability bins
+    uncertainty: dict = field(default_factory=dict)  # members' spread, and how well it flags errors
+    uncertainties: list[np.ndarray] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """Everything but the per-frame arrays (those go to probabilities.csv), JSON-safe."""
@@ -68,6 +74,10 @@ class EvaluationReport:
             "per_demo": self.per_demo,
             "timing": self.timing,
             "demo_names": list(self.demo_names),
+            "decode": self.decode,
+            "decoding": self.decoding,
+            "calibration": self.calibration,
+            "uncertainty": self.uncertainty,
         }
 
     def table(self) -> str:
@@ -79,7 +89,7 @@ class EvaluationReport:
         metrics = format_table(
             metric_rows,
             ["Demo", "Frames"] + [label for _, label in METRIC_COLUMNS],
-            title=f"Model {self.model_name}: success when P(success) >= {self.threshold:g}",
+            title=f"Model {self.model_name}: success when P(success) >= {self.threshold:g} ({self.decode} decode)",
         )
         detection = format_table(
             [
@@ -123,26 +133,59 @@ class EvaluationReport:
             "ROC-AUC is the area under the ROC curve. AP (PR-AUC) is average precision, the area\n"
             "under the precision-recall curve; the paper's \"AUC\" column is AP (PR-AUC)."
         )
-        return "\n\n".join([metrics, note, detection, confusion_table, "\n".join(timings)])
+        sections = [metrics, note, detection, confusion_table]
+        if len(self.decoding) > 1:
+            sections.append(self._decoding_table())
+        reliability = self._reliability_lines()
+        if reliability:
+            sections.append("\n".join(reliability))
+        return "\n\n".join(sections + ["\n".join(timings)])
+
+    def _decoding_table(self) -> str:
+        rows = []
+        for decode, entry in self.decoding.items():
+            pooled, delays = entry["pooled"], [delay for delay in entry["detection_delays"] if delay is not None]
+            rows.append([decode + (" (in use)" if decode == self.decode else ""), entry["threshold"], pooled["accuracy"],
+                         pooled["f1"], pooled["roc_auc"], float(np.mean(np.abs(delays))) if delays else None,
+                         entry["detection_delays"].count(None)])
+        return format_table(rows, ["Decode", "Threshold", "ACC", "F1", "ROC-AUC", "Mean |delay| (frames)", "Missed"],
+                            title="Each frame on its own against the causal temporal filter, all frames")
+
+    def _reliability_lines(self) -> list[str]:
+        lines = []
+        if self.calibration:
+            lines.append(f"Calibration (frame probabilities): ECE {self.calibration['ece']:.3f} "
+                         f"(10 bins), Brier score {self.calibration['brier']:.3f}")
+        if self.uncertainty:
+            auc = self.uncertainty.get("error_roc_auc")
+            lines.append(f"Uncertainty ({self.uncertainty['members']} members): mean spread "
+                         f"{self.uncertainty['mean_spread']:.3f}; ROC-AUC of the spread against the frames "
+                         f"called wrong {format_value(auc)} (0.5: it does not flag errors)")
+        return lines
 
     def save(self, directory: str | Path) -> Path:
-        """Write metrics.json, probabilities.csv, table.txt, probabilities.png and roc_pr.png."""
-        from tasksuccess.evaluation.plots import plot_probabilities_over_time, plot_roc_pr
+        """Write metrics.json, probabilities.csv, table.txt, probabilities.png, roc_pr.png and reliability.png."""
+        from tasksuccess.evaluation.plots import plot_probabilities_over_time, plot_reliability, plot_roc_pr
 
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         write_json(self.to_dict(), directory / METRICS_FILE)
         with open(directory / PROBABILITIES_FILE, "w", newline="", encoding="utf-8") as file:
             writer = csv.writer(file)
-            writer.writerow(["demo_index", "demo", "frame", "label", "probability"])
+            writer.writerow(["demo_index", "demo", "frame", "label", "probability"]
+                            + (["uncertainty"] if self.uncertainties is not None else []))
             for index, (name, labels, probabilities) in enumerate(
                 zip(self.demo_names, self.labels, self.probabilities)
             ):
+                spread = self.uncertainties[index] if self.uncertainties is not None else None
                 for frame, (label, probability) in enumerate(zip(labels, probabilities)):
-                    writer.writerow([index, name, frame, int(label), f"{float(probability):.6g}"])
+                    writer.writerow([index, name, frame, int(label), f"{float(probability):.6g}"]
+                                    + ([f"{float(spread[frame]):.6g}"] if spread is not None else []))
         (directory / TABLE_FILE).write_text(self.table() + "\n", encoding="utf-8")
         plot_probabilities_over_time(self, directory / PROBABILITIES_PLOT)
         plot_roc_pr(self, directory / ROC_PR_PLOT)
+        if self.calibration:
+            plot_reliability(self, directory / RELIABILITY_PLOT)
         return directory
 
     @classmethod
@@ -175,6 +218,10 @@ class EvaluationReport:
             probabilities=[np.asarray(values, dtype=np.float64) for values in probabilities],
             labels=[np.asarray(values, dtype=bool) for values in labels],
             demo_names=list(data["demo_names"]),
+            decode=data.get("decode", "frame"),
+            decoding=data.get("decoding", {}),
+            calibration=data.get("calibration", {}),
+            uncertainty=data.get("uncertainty", {}),
         )
 
 
@@ -197,6 +244,15 @@ def _demo_names(demos: Sequence[Demo]) -> list[str]:
         seen[name] = seen.get(name, 0) + 1
         names.append(name if seen[name] == 1 else f"{name} ({seen[name]})")
     return names
+
+
+def _first_call(demo: Demo, probabilities: np.ndarray, threshold: float) -> tuple[int | None, int | None]:
+    """First frame called success, and its delay after the first labelled success (None if either is missing)."""
+    predicted = np.flatnonzero(probabilities >= threshold)
+    predicted_index = int(predicted[0]) if predicted.size else None
+    true_index = demo.success_index
+    delay = predicted_index - true_index if predicted_index is not None and true_index is not None else None
+    return predicted_index, delay
 
 
 def _training_seconds_per_image(training: dict) -> tuple[float | None, int | None, float | None]:
@@ -247,13 +303,24 @@ def evaluate(
     threshold = float(getattr(classifier, "threshold", 0.5))
     training = getattr(classifier, "training", None) or {}
 
-    all_probabilities: list[np.ndarray] = []
+    decode = getattr(classifier, "decode", "frame")
+    has_members = hasattr(classifier, "member_probabilities")
+    temporal_filter = getattr(classifier, "temporal_filter", None)
+    decoded: dict[str, list[np.ndarray]] = {"frame": []}
+    if has_members and temporal_filter is not None:
+        decoded["filter"] = []
+    spreads: list[np.ndarray] = []
     predict_seconds = 0.0
     for name, demo in zip(
         names, tqdm(demos, desc=f"Evaluating {model_name}", unit="demo", disable=not progress)
     ):
         start = time.perf_counter()
-        probabilities = classifier.predict_proba(demo.frames, batch_size=batch_size)
+        if has_members:
+            members = np.asarray(classifier.member_probabilities(demo.frames, batch_size=batch_size), dtype=np.float64)
+            probabilities = members.mean(axis=0)
+            spreads.append(members.std(axis=0))
+        else:
+            probabilities = classifier.predict_proba(demo.frames, batch_size=batch_size)
         predict_seconds += time.perf_counter() - start
         probabilities = np.asarray(probabilities, dtype=np.float64).reshape(-1)
         if probabilities.shape != (len(demo),):
@@ -263,29 +330,46 @@ def evaluate(
             )
         if not np.isfinite(probabilities).all():
             raise ValueError(f"{model_name}.predict_proba returned NaN or infinity for demo {name}")
-        all_probabilities.append(probabilities)
+        decoded["frame"].append(probabilities)
+        if "filter" in decoded:
+            decoded["filter"].append(temporal_filter.filter(probabilities))
+    all_probabilities = decoded[decode if decode in decoded else "frame"]
 
     all_labels = [demo.success.copy() for demo in demos]
     pooled = binary_metrics(np.concatenate(all_labels), np.concatenate(all_probabilities), threshold)
     per_demo = []
     for name, demo, probabilities in zip(names, demos, all_probabilities):
-        predicted = np.flatnonzero(probabilities >= threshold)
-        predicted_index = int(predicted[0]) if predicted.size else None
-        true_index = demo.success_index
-        delay = predicted_index - true_index if predicted_index is not None and true_index is not None else None
+        predicted_index, delay = _first_call(demo, probabilities, threshold)
         per_demo.append(
             {
                 "name": name,
                 "task": demo.task,
                 "condition": demo.condition,
                 "frames": len(demo),
-                "success_index": true_index,
+                "success_index": demo.success_index,
                 "predicted_success_index": predicted_index,
                 "detection_delay": delay,
                 "detection_delay_seconds": None if delay is None else delay / float(demo.fps),
                 **binary_metrics(demo.success, probabilities, threshold),
             }
         )
+    truth = np.concatenate(all_labels)
+    decoding = {}
+    for name, sequences in decoded.items():
+        cut = classifier.threshold_for(name) if hasattr(classifier, "threshold_for") else threshold
+        decoding[name] = {"threshold": float(cut),
+                          "pooled": binary_metrics(truth, np.concatenate(sequences), cut),
+                          "detection_delays": [_first_call(demo, p, cut)[1] for demo, p in zip(demos, sequences)]}
+    frame_probabilities = np.concatenate(decoded["frame"])
+    calibration = {"ece": expected_calibration_error(truth, frame_probabilities),
+                   "brier": brier_score(truth, frame_probabilities),
+                   "bins": reliability_bins(truth, frame_probabilities)}
+    uncertainty = {}
+    if spreads and len(getattr(classifier, "networks", [])) > 1:
+        spread = np.concatenate(spreads)
+        wrong = (np.concatenate(all_probabilities) >= threshold) != truth
+        uncertainty = {"members": len(classifier.networks), "mean_spread": float(spread.mean()),
+                       "error_roc_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() else None}
 
     total_frames = int(sum(len(demo) for demo in demos))
     train_per_image, train_image_passes, train_seconds = _training_seconds_per_image(training)
@@ -307,6 +391,11 @@ def evaluate(
         probabilities=all_probabilities,
         labels=all_labels,
         demo_names=names,
+        decode=decode,
+        decoding=decoding,
+        calibration=calibration,
+        uncertainty=uncertainty,
+        uncertainties=spreads if uncertainty else None,
     )
     if report_dir is not None:
         report.save(report_dir)

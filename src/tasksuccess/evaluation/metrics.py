@@ -134,3 +134,32 @@ def binary_metrics(labels, probabilities, threshold: float = 0.5) -> dict:
         "n_frames": int(labels.size),
         "n_success": int(labels.sum()),
     }
+
+
+def brier_score(labels, probabilities) -> float:
+    """Mean squared difference between P(success) and the 0/1 label (lower is better)."""
+    labels, probabilities = _validated(labels, probabilities)
+    return float(np.mean((probabilities - labels) ** 2))
+
+
+def reliability_bins(labels, probabilities, bins: int = 10) -> list[dict]:
+    """Frames grouped by P(success) into equal-width bins: count, mean probability, success share."""
+    labels, probabilities = _validated(labels, probabilities)
+    which = np.minimum((probabilities * bins).astype(int), bins - 1)
+    rows = []
+    for index in range(bins):
+        members = which == index
+        count = int(members.sum())
+        rows.append({
+            "low": index / bins, "high": (index + 1) / bins, "frames": count,
+            "mean_probability": float(probabilities[members].mean()) if count else None,
+            "success_share": float(labels[members].mean()) if count else None,
+        })
+    return rows
+
+
+def expected_calibration_error(labels, probabilities, bins: int = 10) -> float:
+    """Frame-weighted mean |success share - mean P(success)| over equal-width probability bins."""
+    labels, _ = _validated(labels, probabilities)
+    return float(sum(row["frames"] * abs(row["success_share"] - row["mean_probability"])
+                     for row in reliability_bins(labels, probabilities, bins) if row["frames"]) / labels.size)

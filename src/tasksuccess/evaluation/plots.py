@@ -117,3 +117,21 @@ def plot_roc_pr(report: EvaluationReport, path: str | Path) -> Path:
 
     figure.suptitle(f"{report.model_name}: {len(labels)} frames of {len(report.labels)} demos", fontsize=11)
     return _save(figure, path)
+
+
+def plot_reliability(report: EvaluationReport, path: str | Path) -> Path:
+    """Reliability diagram: success share against mean P(success) per bin, with how many frames each holds."""
+    bins = [row for row in report.calibration["bins"] if row["frames"]]
+    figure = Figure(figsize=(5.5, 5.0), layout="constrained")
+    axes, counts = figure.subplots(2, 1, sharex=True, height_ratios=(3, 1))
+    axes.plot([0, 1], [0, 1], color="grey", linestyle=":", linewidth=1.0, label="perfectly calibrated")
+    axes.plot([row["mean_probability"] for row in bins], [row["success_share"] for row in bins], color="tab:blue",
+              marker="o", linewidth=1.5, label=f"ECE = {report.calibration['ece']:.3f}")
+    axes.set(xlim=(0, 1), ylim=(0, 1.02), ylabel="share of frames labelled success")
+    axes.legend(loc="upper left", fontsize=8)
+    axes.set_title(f"{report.model_name}: reliability of P(success)", fontsize=10)
+    width = 1.0 / len(report.calibration["bins"])
+    counts.bar([row["low"] + width / 2 for row in bins], [row["frames"] for row in bins], width=width * 0.9,
+               color="tab:grey")
+    counts.set(xlabel="P(success), binned", ylabel="frames")
+    return _save(figure, path)

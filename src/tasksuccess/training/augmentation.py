@@ -1,32 +1,62 @@
-"""Training-time augmentation: random shift/crop and colour jitter, seeded by a generator."""
+"""Training-time augmentation, seeded by a generator.
+
+"on": a random shift/crop and brightness, contrast and saturation jitter.
+"strong" goes towards what a new scene brings: larger shifts (a moved camera),
+stronger jitter and a random colour mix (other lights, a colour cast), blur and
+noise (another camera), and a few flat-coloured patches (distractors).
+"""
 
 from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
 
+STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches
+    "on": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0),
+    "strong": dict(shift=0.15, jitter=0.4, mix=0.15, blur=0.3, noise=0.03, patches=2),
+}
 
-def augment(images: torch.Tensor, generator: torch.Generator, shift: float = 0.08, jitter: float = 0.2) -> torch.Tensor:
+
+def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "on") -> torch.Tensor:
     """Images are float B x 3 x S x S in [0, 1]; each one gets its own crop and colours."""
-    count = images.shape[0]
+    settings = STRENGTHS[strength]
+    count, _, height, width = images.shape
+    device = images.device
 
     def uniform(low: float, high: float, *shape: int) -> torch.Tensor:
-        return low + (high - low) * torch.rand(count, *shape, generator=generator)
+        return (low + (high - low) * torch.rand(count, *shape, generator=generator)).to(device)
 
+    shift, jitter = settings["shift"], settings["jitter"]
     scale = uniform(1.0 - shift, 1.0)
-    translation = uniform(-shift, shift, 2)
-    theta = torch.zeros(count, 2, 3)
+    theta = torch.zeros(count, 2, 3, device=device)
     theta[:, 0, 0] = theta[:, 1, 1] = scale
-    theta[:, :, 2] = translation
-    grid = F.affine_grid(theta, list(images.shape), align_corners=False).to(images.device)
+    theta[:, :, 2] = uniform(-shift, shift, 2)
+    grid = F.affine_grid(theta, list(images.shape), align_corners=False)
     images = F.grid_sample(images, grid, mode="bilinear", padding_mode="border", align_corners=False)
 
-    brightness = uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1).to(images.device)
-    contrast = uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1).to(images.device)
-    saturation = uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1).to(images.device)
-    images = images * brightness
+    images = images * uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1)
     mean = images.mean(dim=(1, 2, 3), keepdim=True)
-    images = (images - mean) * contrast + mean
+    images = (images - mean) * uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1) + mean
     gray = images.mean(dim=1, keepdim=True)
-    images = (images - gray) * saturation + gray
+    images = (images - gray) * uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1) + gray
+    if settings["mix"]:
+        mix = torch.eye(3, device=device) + uniform(-settings["mix"], settings["mix"], 3, 3)
+        images = torch.einsum("bij,bjhw->bihw", mix, images)
+    if settings["blur"]:
+        blurred = F.avg_pool2d(F.pad(images, (1, 1, 1, 1), mode="replicate"), 3, stride=1)
+        chosen = (uniform(0.0, 1.0, 1, 1, 1) < settings["blur"]).float()
+        images = chosen * blurred + (1.0 - chosen) * images
+    if settings["noise"]:
+        noise = torch.randn(images.shape, generator=generator).to(device)
+        images = images + uniform(0.0, settings["noise"], 1, 1, 1) * noise
+    for _ in range(settings["patches"]):
+        side = (uniform(0.05, 0.2, 1) * width).long()
+        left = (uniform(0.0, 1.0, 1) * (width - side)).long()
+        top = (uniform(0.0, 1.0, 1) * (height - side)).long()
+        columns = torch.arange(width, device=device)[None, :]
+        rows = torch.arange(height, device=device)[None, :]
+        inside = (((columns >= left) & (columns < left + side))[:, None, :]
+                  & ((rows >= top) & (rows < top + side))[:, :, None])[:, None]
+        present = uniform(0.0, 1.0, 1, 1, 1) < 0.5
+        images = torch.where(inside & present, uniform(0.0, 1.0, 3, 1, 1), images)
     return images.clamp(0.0, 1.0).contiguous(memory_format=torch.channels_last)

@@ -1,28 +1,41 @@
-"""`fit`: demonstrations in, a trained `SuccessClassifier` out. One loop for every model."""
+"""`fit`: demonstrations in, a trained `SuccessClassifier` out. One loop for every model.
+
+Three steps: prepare the data (frames, folds, target frames), train the fold
+networks side by side epoch by epoch and select the epoch on their pooled
+held-out predictions, then finish the shipped model (its members, BatchNorm
+statistics, calibration, temporal filter and thresholds).
+"""
 
 from __future__ import annotations
 
 import copy
 import random
 import time
+from dataclasses import dataclass, field
 from functools import partial
 
 import numpy as np
 import torch
+from torch import nn
 from tqdm.auto import tqdm
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training.augmentation import augment
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
+from tasksuccess.decision.calibration import fit_calibration, log_loss, success_logits
 from tasksuccess.training.config import TrainConfig
+from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.training.objectives import OBJECTIVES, Batch
-from tasksuccess.training.threshold import choose_threshold
+from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm
+from tasksuccess.training.weight_average import WeightAverage
 
 VALIDATION_BATCH_SIZE = 64
 
@@ -55,59 +68,231 @@ def make_batch(frames: FrameSet, indices: torch.Tensor, device: torch.device) ->
     )
 
 
-def validate(objective, frames: FrameSet, indices: np.ndarray, device: torch.device) -> dict[str, float]:
-    """Validation loss (the objective's supervised loss) and accuracy/F1 at threshold 0.5."""
-    objective.network.eval()
-    total_loss, probabilities = 0.0, []
-    indices = torch.as_tensor(indices, dtype=torch.int64)
+@dataclass
+class Prepared:
+    """Step 1's output: everything the epoch loop reads."""
+
+    frames: FrameSet  # the labelled training frames
+    validation_frames: FrameSet  # frames the splits' validation indices point into
+    splits: list[Split]
+    target_frames: FrameSet | None
+    summary: dict
+
+
+@dataclass
+class FoldRun:
+    """One network in training, with the split it trains and validates on."""
+
+    split: Split
+    network: nn.Module
+    objective: object
+    generator: torch.Generator
+    average: WeightAverage | None
+    best_state: dict | None = None
+    best_logits: np.ndarray | None = None  # held-out class logits at the selected epoch
+
+    @property
+    def evaluated(self) -> nn.Module:
+        """The network that validation, selection and shipping use (the weight average when on)."""
+        return self.average.averaged if self.average is not None else self.network
+
+
+def validate(run: FoldRun, frames: FrameSet, device: torch.device) -> dict:
+    """Held-out class logits and the objective's supervised loss (the old early-stopping score)."""
+    network, objective = run.evaluated, run.objective
+    network.eval()
+    total_loss, logits = 0.0, []
+    indices = torch.as_tensor(run.split.validation_indices, dtype=torch.int64)
     with torch.inference_mode():
         for chunk in indices.split(VALIDATION_BATCH_SIZE):
             batch = make_batch(frames, chunk, device)
             with objective.autocast():
-                outputs = objective.network(batch.images)
+                outputs = network(batch.images)
             loss, _ = objective.supervised_loss(outputs, batch)
             total_loss += loss.item() * len(chunk)
-            probabilities.append(torch.softmax(outputs["logits"].float(), dim=1)[:, 1].cpu())
-    predicted = torch.cat(probabilities).numpy() >= 0.5
-    truth = frames.labels[indices].numpy() == 1
-    true_positives = int((predicted & truth).sum())
-    f1_denominator = int(predicted.sum() + truth.sum())
-    return {
-        "val_loss": total_loss / len(indices),
-        "val_accuracy": float((predicted == truth).mean()),
-        "val_f1": 2 * true_positives / f1_denominator if f1_denominator else 0.0,
-    }
+            logits.append(outputs["logits"].float().cpu())
+    return {"logits": torch.cat(logits).numpy().astype(np.float64), "loss": total_loss / len(indices)}
 
 
-def train_one_epoch(
-    objective, frames: FrameSet, train_indices: np.ndarray, target_frames: FrameSet | None, config: TrainConfig,
-    generator: torch.Generator, device: torch.device, progress_at,
-) -> tuple[dict[str, float], int]:
-    """One pass over the training frames; returns the mean of each logged loss and the images passed.
+def train_one_epoch(run: FoldRun, frames: FrameSet, target_frames: FrameSet | None, config: TrainConfig,
+                    device: torch.device, progress_at) -> tuple[dict[str, float], int]:
+    """One pass over a run's training frames; returns the mean of each logged loss and the images passed.
 
     Each source batch is paired with as many target frames drawn at random, for
     the objectives that adapt; `progress_at(fraction of this epoch)` is the
     training progress that schedules (DANN's lambda) follow.
     """
-    objective.network.train()
+    objective, generator = run.objective, run.generator
+    run.network.train()
     sums: dict[str, float] = {}
     image_passes = 0
-    batches = epoch_batches(frames.labels, train_indices, config.batch_size, generator, config.class_balance == "sample")
+    batches = epoch_batches(frames.labels, run.split.train_indices, config.batch_size, generator,
+                            config.class_balance == "sample")
     for number, indices in enumerate(batches):
         batch = make_batch(frames, indices, device)
-        if config.augment:
-            batch.images = augment(batch.images, generator)
+        if config.augmentation:
+            batch.images = augment(batch.images, generator, config.augmentation)
         target_images = None
-        if target_frames is not None:
+        if target_frames is not None and objective.reads_target:
             chosen = torch.randint(len(target_frames), (len(indices),), generator=generator)
             target_images = Preprocessing.scale(target_frames.images[chosen]).to(device)
-            if config.augment:
-                target_images = augment(target_images, generator)
+            if config.augmentation:
+                target_images = augment(target_images, generator, config.augmentation)
         logs = objective.train_step(batch, target_images, progress=progress_at(number / len(batches)))
+        if run.average is not None:
+            run.average.update()
         image_passes += len(indices) + (0 if target_images is None else len(target_images))
         for key, value in logs.items():
             sums[key] = sums.get(key, 0.0) + value
     return {key: value / len(batches) for key, value in sums.items()}, image_passes
+
+
+# ---- step 1: prepare the data --------------------------------------------------------------------
+
+
+def prepare(train: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
+            config: TrainConfig, preprocessing: Preprocessing) -> Prepared:
+    frames = FrameSet.from_demos(train, preprocessing)
+    validation_frames = frames
+    if target_validation:
+        validation_frames = FrameSet.from_demos(target_validation, preprocessing)
+        splits = [Split(np.arange(len(frames)), np.arange(len(validation_frames)),
+                        tuple(demo.name for demo in target_validation), ())]
+        summary = {"mode": "labelled target-validation demos"}
+    elif config.validation == "folds" and len(train) >= 2:
+        splits = make_folds(train, config.folds, config.seed)
+        summary = {"mode": "out-of-fold over demos"}
+    else:
+        train_indices, validation_indices, holdout = split_validation(train, config.validation_fraction, config.seed)
+        held = tuple(sorted({int(index) for index in frames.demo_index[validation_indices]}))
+        splits = [Split(train_indices, validation_indices, tuple(holdout.get("demos", [""])), held)]
+        summary = {"mode": "held-out " + holdout["mode"]}
+    for split in splits:
+        counts = torch.bincount(frames.labels[split.train_indices], minlength=2)
+        if (counts == 0).any():
+            raise DataError(f"holding out {', '.join(split.held_out) or 'validation frames'} leaves training frames "
+                            "of one class only; add demos")
+    summary["folds"] = [{"held_out": list(split.held_out),
+                         "trained_on": sorted({train[int(i)].name for i in frames.demo_index[split.train_indices]}),
+                         "train_frames": len(split.train_indices), "validation_frames": len(split.validation_indices)}
+                        for split in splits]
+    target_frames = None
+    if target:
+        target_frames = FrameSet.from_demos([demo.without_labels() for demo in target], preprocessing, labelled=False)
+    return Prepared(frames, validation_frames, splits, target_frames, summary)
+
+
+# ---- step 2: the epoch loop ----------------------------------------------------------------------
+
+
+def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray, config: TrainConfig) -> dict:
+    """The score epochs are chosen on, lower is better, with what else validation measured.
+
+    Folds: log-loss of the pooled held-out predictions after calibration, so the
+    choice rewards ranking and separation, not one demo's confidence. Holdout:
+    the objective's supervised loss on the held-out demos, as before folds.
+    """
+    pooled = success_logits(np.concatenate([result["logits"] for result in results]))
+    raw = 1.0 / (1.0 + np.exp(-pooled))
+    record = {"val_loss": float(np.average([result["loss"] for result in results],
+                                           weights=[len(run.split.validation_indices) for run in runs])),
+              "val_accuracy": float(((raw >= 0.5) == labels).mean())}
+    if labels.any() and not labels.all():
+        calibration = fit_calibration(pooled, labels, config.calibration)
+        record["val_log_loss"] = log_loss(labels, calibration.probability(pooled))
+        record["val_roc_auc"] = roc_auc(labels, raw)
+    else:
+        record["val_log_loss"] = log_loss(labels, raw)
+    record["score"] = record["val_log_loss"] if config.validation == "folds" and len(runs) > 1 else record["val_loss"]
+    return record
+
+
+def make_run(spec, config: TrainConfig, split: Split, frames: FrameSet, device, dtype, seed: int) -> FoldRun:
+    torch.manual_seed(seed)
+    class_weights = None
+    if config.class_balance == "weight":  # the rarer class of this run's training frames weighs more
+        counts = torch.bincount(frames.labels[split.train_indices], minlength=2).float()
+        class_weights = (counts.sum() / (2 * counts)).to(device)
+    network = build_network(spec.name, config.image_size).to(device).to(memory_format=torch.channels_last)
+    objective = OBJECTIVES[spec.objective](network, config, class_weights, partial(autocast, device, dtype))
+    average = WeightAverage(network, config.ema_decay) if config.ema_decay > 0 else None
+    return FoldRun(split, network, objective, torch.Generator().manual_seed(seed), average)
+
+
+def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device: torch.device, label: str,
+               epoch_budget: dict[str, int] | None = None) -> tuple[list[dict], dict[str, int], int]:
+    """Train runs side by side; with validation, select each stage's epoch on their pooled held-out score.
+
+    Returns the per-epoch history, the selected epoch of each stage and the images passed.
+    `epoch_budget` (stage -> epochs) trains that many epochs without validation (retraining).
+    """
+    stages = runs[0].objective.stages
+    validating = epoch_budget is None
+    labels = (np.concatenate([data.validation_frames.labels[run.split.validation_indices].numpy() for run in runs]) == 1
+              if validating else None)
+    history, best_epochs, image_passes = [], {}, 0
+    for stage in stages:
+        for run in runs:
+            run.objective.begin_stage(stage)
+            if run.average is not None:
+                run.average.restart()
+        schedule_epochs = getattr(config, stage.epochs_option)
+        epochs = epoch_budget[stage.name] if epoch_budget else schedule_epochs
+        selects = validating and stage.selects_on_validation
+        best_score, stale = float("inf"), 0
+        name = label if len(stages) == 1 else f"{label} ({stage.name})"
+        progress = tqdm(range(1, epochs + 1), desc=f"training {name}", unit="epoch", disable=not config.progress)
+        for epoch in progress:
+            logs: dict[str, list[float]] = {}
+            for run in runs:
+                run_logs, passes = train_one_epoch(run, data.frames, data.target_frames, config, device,
+                                                   progress_at=lambda fraction: min(1.0, (epoch - 1 + fraction) / schedule_epochs))
+                image_passes += passes
+                for key, value in run_logs.items():
+                    logs.setdefault(key, []).append(value)
+            record = {"stage": stage.name, "epoch": epoch, **{key: float(np.mean(values)) for key, values in logs.items()}}
+            if validating:
+                results = []
+                for run in runs:
+                    if data.target_frames is not None and run.objective.reads_target:
+                        # Training normalises source and target frames apart, so BatchNorm's running averages
+                        # mix two domains no frame ever saw together: set them from the validation domain first.
+                        source = data.validation_frames is data.frames
+                        statistics = ((data.frames.images, run.split.train_indices) if source
+                                      else (data.target_frames.images, np.arange(len(data.target_frames))))
+                        recalibrate_batch_norm(run.evaluated, *statistics, device, run.objective.autocast)
+                    results.append(validate(run, data.validation_frames, device))
+                record.update(selection_score(runs, results, labels, config))
+            history.append(record)
+            improved = validating and record["score"] < best_score - 1e-6
+            if improved or not selects:
+                best_score, best_epochs[stage.name] = record.get("score", float("nan")), epoch
+                for run, result in zip(runs, results if validating else [None] * len(runs)):
+                    run.best_state = copy.deepcopy(run.evaluated.state_dict())
+                    run.best_logits = None if result is None else result["logits"]
+            stale = 0 if improved else stale + 1
+            progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if isinstance(value, float)})
+            if selects and stale >= config.patience:
+                break
+        for run in runs:
+            run.network.load_state_dict(run.best_state)
+            if run.average is not None:
+                run.average.restart()
+    return history, best_epochs, image_passes
+
+
+# ---- step 3: after training ----------------------------------------------------------------------
+
+
+def held_out_predictions(runs: list[FoldRun], data: Prepared) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pooled held-out success logits, their labels and the demo each frame belongs to."""
+    logits, labels, demos = [], [], []
+    for run in runs:
+        indices = run.split.validation_indices
+        logits.append(success_logits(run.best_logits))
+        labels.append(data.validation_frames.labels[indices].numpy() == 1)
+        demos.append(data.validation_frames.demo_index[indices].numpy())
+    return np.concatenate(logits), np.concatenate(labels), np.concatenate(demos)
 
 
 def fit(
@@ -121,12 +306,14 @@ def fit(
 ) -> SuccessClassifier:
     """Train `model_name` on labelled demos; keyword options are `TrainConfig` fields.
 
-    A validation set is held out of `train` (whole demos when there are 5 or more);
-    training stops when its loss has not improved for `patience` epochs, and the
-    weights of the best epoch are restored. Domain-adaptation models also read
-    `target` demos, whose labels are dropped before anything sees them. Only when
-    `target_validation` (labelled target-domain demos) is passed explicitly does it
-    replace the source validation set for early stopping; all source demos then train.
+    By default one network per fold of the demos trains on the others, the epoch
+    is chosen on their pooled out-of-fold predictions, and the fold networks ship
+    as an ensemble, with calibration and thresholds fitted on those predictions.
+    `target` demos (labels dropped before anything sees them) give domain
+    adaptation models their target frames and every model its BatchNorm
+    statistics and target-prior threshold. Only when `target_validation`
+    (labelled target-domain demos) is passed explicitly does it replace the
+    out-of-fold validation; all source demos then train.
     """
     config = TrainConfig.from_options(**{**(config.to_dict() if config else {}), **options})
     spec = model_spec(model_name)
@@ -134,77 +321,44 @@ def fit(
     check_labelled(train, "training")
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
-    if target and not spec.needs_target:
-        raise ConfigError(f"{model_name} does not use target demos; choose a domain-adaptation model or drop --target")
     if config.threshold == "target-prior" and not target:
         raise ConfigError("threshold=target-prior needs target demos; pass target=... (--target DIR) or a number")
     if target_validation:
         check_labelled(target_validation, "target-validation")
+    if target:
+        target = [demo.without_labels() for demo in target]
 
     seed_everything(config.seed)
-    generator = torch.Generator().manual_seed(config.seed)
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
     preprocessing = Preprocessing(config.image_size)
+    data = prepare(train, target, target_validation, config, preprocessing)
 
-    frames = FrameSet.from_demos(train, preprocessing)
-    if target_validation:
-        train_indices = np.arange(len(frames))
-        validation_frames = FrameSet.from_demos(target_validation, preprocessing)
-        validation_indices = np.arange(len(validation_frames))
-        validation_summary = {"mode": "labelled target-validation demos", "demos": [demo.name for demo in target_validation],
-                              "train_frames": len(frames), "validation_frames": len(validation_frames)}
-    else:
-        train_indices, validation_indices, validation_summary = split_validation(train, config.validation_fraction, config.seed)
-        validation_frames = frames
-    class_counts = torch.bincount(frames.labels[train_indices], minlength=2).float()
-    if (class_counts == 0).any():
-        raise DataError("after holding out validation demos, the training frames lack one class; add demos")
-    class_weights = (class_counts.sum() / (2 * class_counts)).to(device) if config.class_balance == "weight" else None
-    target_frames = validation_statistics = None
-    if target:
-        target_frames = FrameSet.from_demos([demo.without_labels() for demo in target], preprocessing, labelled=False)
-        # Training normalises source and target frames apart, so the running averages of BatchNorm
-        # mix two domains that no frame ever saw together: before each validation, set them from
-        # the frames of the validation set's own domain (the source training frames, or the target's).
-        validation_statistics = ((target_frames.images, np.arange(len(target_frames))) if target_validation
-                                 else (frames.images, train_indices))
-
-    network = build_network(spec.name, config.image_size).to(device).to(memory_format=torch.channels_last)
-    objective = OBJECTIVES[spec.objective](network, config, class_weights, partial(autocast, device, dtype))
-
-    history, image_passes = [], 0
     started = time.perf_counter()
-    for stage in objective.stages:
-        objective.begin_stage(stage)
-        epochs = getattr(config, stage.epochs_option)
-        selects = stage.selects_on_validation or target_validation is not None
-        best = {"val_loss": float("inf"), "epoch": 0, "state": copy.deepcopy(network.state_dict())}
-        epochs_without_improvement = 0
-        label = model_name if len(objective.stages) == 1 else f"{model_name} ({stage.name})"
-        progress = tqdm(range(1, epochs + 1), desc=f"training {label}", unit="epoch", disable=not config.progress)
-        for epoch in progress:
-            logs, passes = train_one_epoch(objective, frames, train_indices, target_frames, config, generator, device,
-                                           progress_at=lambda fraction: (epoch - 1 + fraction) / epochs)
-            image_passes += passes
-            if validation_statistics is not None:
-                recalibrate_batch_norm(network, *validation_statistics, device, objective.autocast)
-            record = {"stage": stage.name, "epoch": epoch, **logs}
-            record.update(validate(objective, validation_frames, validation_indices, device))
-            history.append(record)
-            improved = record["val_loss"] < best["val_loss"] - 1e-6
-            if improved or not selects:
-                best = {"val_loss": record["val_loss"], "epoch": epoch, "state": copy.deepcopy(network.state_dict())}
-            epochs_without_improvement = 0 if improved else epochs_without_improvement + 1
-            progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if isinstance(value, float)})
-            if selects and epochs_without_improvement >= config.patience:
-                break
-        network.load_state_dict(best["state"])
-    if target_frames is not None:
-        recalibrate_batch_norm(network, target_frames.images, np.arange(len(target_frames)), device, objective.autocast)
+    runs = [make_run(spec, config, split, data.frames, device, dtype, config.seed + index)
+            for index, split in enumerate(data.splits)]
+    history, best_epochs, image_passes = train_runs(runs, data, config, device, model_name)
+    members = [run.evaluated for run in runs]
+    if config.ensemble != "folds":
+        everything = Split(np.arange(len(data.frames)), np.zeros(0, dtype=np.int64), (), ())
+        retrained = [make_run(spec, config, everything, data.frames, device, dtype, config.seed + 1000 + index)
+                     for index in range(config.ensemble)]
+        _, _, passes = train_runs(retrained, data, config, device, f"{model_name} on all demos", epoch_budget=best_epochs)
+        image_passes += passes
+        members = [run.evaluated for run in retrained]
     seconds = time.perf_counter() - started
 
-    training = {
+    logits, labels, demo_of_frame = held_out_predictions(runs, data)
+    calibration = fit_calibration(logits, labels, config.calibration)
+    classifier = SuccessClassifier(members, model_name, preprocessing, calibration=calibration,
+                                   temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
+                                   decode=config.decode, device=str(device))
+    target_statistics = target is not None and (spec.needs_target or config.target_batch_norm != "off")
+    if target_statistics:
+        set_target_batch_norm(classifier, target, config.precision)
+
+    class_counts = torch.bincount(data.frames.labels, minlength=2)
+    classifier.training = {
         "config": config.to_dict(),
         "device": str(device),
         "precision": "bf16" if dtype == torch.bfloat16 else "fp32",
@@ -212,15 +366,32 @@ def fit(
         "image_passes": image_passes,
         "time_per_image": seconds / max(image_passes, 1),
         "epochs_run": len(history),
-        "best_epoch": best["epoch"],
-        "best_val_loss": best["val_loss"],
-        "validation": validation_summary,
-        "batch_norm_statistics": "target frames (AdaBN)" if target_frames is not None else "running averages in training",
+        "best_epoch": best_epochs.get(runs[0].objective.stages[-1].name),
+        "best_epochs": best_epochs,
+        "selection": "pooled out-of-fold log-loss after calibration" if len(runs) > 1 else "held-out supervised loss",
+        "members": len(members),
+        "validation": data.summary,
+        "out_of_fold": _held_out_summary(logits, labels, calibration),
+        "calibration": calibration.to_dict(),
+        "batch_norm_statistics": "target frames (AdaBN)" if target_statistics else "running averages in training",
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
         "target_data": summarise_demos(target) if target else None,
         "history": history,
     }
-    classifier = SuccessClassifier(network=network, model_name=model_name, preprocessing=preprocessing, training=training, device=str(device))
-    classifier.threshold, training["threshold"] = choose_threshold(config.threshold, classifier, train, target)
+    classifier.training["out_of_fold"].update(logits=logits, labels=labels, demos=demo_of_frame)
+    choose_thresholds(classifier, config.threshold, target)
     return classifier
+
+
+def _held_out_summary(logits: np.ndarray, labels: np.ndarray, calibration) -> dict:
+    raw = 1.0 / (1.0 + np.exp(-logits))
+    calibrated = calibration.probability(logits)
+    both = labels.any() and not labels.all()
+    return {
+        "frames": int(labels.size),
+        "success_fraction": float(labels.mean()),
+        "roc_auc": roc_auc(labels, raw) if both else None,
+        "log_loss_raw": log_loss(labels, raw),
+        "log_loss_calibrated": log_loss(labels, calibrated),
+    }

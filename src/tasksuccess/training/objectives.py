@@ -64,6 +64,7 @@ class SupervisedObjective:
     """Class-weighted cross-entropy, plus timing MSE (weight `timing_weight`) for T-FCN."""
 
     stages = (Stage("train"),)
+    reads_target = False  # whether train_step takes a batch of unlabelled target frames
 
     def __init__(
         self,
@@ -123,6 +124,8 @@ class DannObjective(SupervisedObjective):
     over training progress p, or `domain_lambda` alone with domain_schedule="constant".
     """
 
+    reads_target = True
+
     def reversal_strength(self, progress: float) -> float:
         return self.config.domain_lambda * domain_ramp(progress, self.config.domain_schedule)
 
@@ -151,6 +154,8 @@ class AddaObjective(SupervisedObjective):
     (2) Only the domain head learns, with the true domain labels, on the features
     of step (1) detached from the trunk.
     """
+
+    reads_target = True
 
     def __init__(self, network, config, class_weights, autocast) -> None:
         super().__init__(network, config, class_weights, autocast)
@@ -191,6 +196,8 @@ class CanonicalAddaObjective(SupervisedObjective):
     it. The class head is reused unchanged. With no labelled target data the
     adaptation stage cannot be selected on, so it runs `adaptation_epochs` epochs.
     """
+
+    reads_target = True
 
     stages = (Stage("source"), Stage("adapt", selects_on_validation=False, epochs_option="adaptation_epochs"))
 

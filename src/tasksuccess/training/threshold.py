@@ -1,28 +1,36 @@
-"""The decision threshold a trained classifier ships with.
+"""The decision threshold a trained classifier ships with, and the rules that choose it.
 
-Domain adaptation aligns what the trunk sees, but the class head's probabilities
-on the target domain are often shifted as a whole: ranked well (high ROC-AUC) yet
-all above or all below 0.5. With unlabelled target frames at hand, "target-prior"
-puts the threshold where the share of target frames called success equals the
-share of success frames in the training demos (prior matching). It reads no
-target labels; it assumes the target demos are of the same task with about the
-same share of success frames, which holds for demos recorded the same way and
-fails for, say, target demos that are mostly failures.
+A network's outputs are not calibrated at five demos, so 0.5 means nothing in
+particular. The rules read held-out predictions instead:
+
+- "f1": the threshold that maximises F1 on the out-of-fold predictions;
+- "balanced": the one that maximises Youden's J (TPR - FPR) there;
+- "target-prior": the share of unlabelled target frames called success equals
+  the share of success frames in the training demos (prior matching). It reads no
+  target labels; it assumes the target demos are of the same task with about the
+  same share of success frames, and fails for, say, target demos that are mostly
+  failures;
+- a number in (0, 1);
+- "auto": the rule chosen by measurement (benchmarks/reliability.py; see AUTO_RULE).
+
+Where several thresholds score the same, the one in the middle of the widest
+such range (in logit space) is taken, so that a perfectly separated validation
+set gives the threshold halfway between the classes, not at their edge.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError
 
-RULES = ("auto", "target-prior")
-FIXED = 0.5
+VALIDATION_RULES = ("f1", "balanced")
+RULES = ("auto", *VALIDATION_RULES, "target-prior")
+LOGIT_CLIP = 1e-6
 
 
 def parse_threshold(rule: str | float) -> str | float:
-    """"auto", "target-prior" or a number strictly between 0 and 1 (also written as text)."""
+    """A rule name or a number strictly between 0 and 1 (also written as text)."""
     if isinstance(rule, str) and rule in RULES:
         return rule
     try:
@@ -30,27 +38,72 @@ def parse_threshold(rule: str | float) -> str | float:
     except (TypeError, ValueError):
         value = None
     if isinstance(rule, bool) or value is None or not 0.0 < value < 1.0:
-        raise ConfigError(f"invalid training option threshold={rule!r}; use auto, target-prior or a number in (0, 1)")
+        raise ConfigError(f"invalid training option threshold={rule!r}; use {', '.join(RULES)} or a number in (0, 1)")
     return value
 
 
-def choose_threshold(rule: str | float, classifier, train: list[Demo], target: list[Demo] | None) -> tuple[float, dict]:
-    """The threshold for `rule` and a record of how it was chosen, for model.json.
+def auto_rule(has_target: bool, adapts: bool) -> str:
+    """What "auto" means; chosen by measurement across tasks and looks (benchmarks/README.md)."""
+    return "target-prior" if has_target and adapts else "f1"
 
-    "auto" is "target-prior" when there are target demos, else 0.5.
-    """
-    rule = parse_threshold(rule)
-    if rule == "auto":
-        rule = "target-prior" if target else FIXED
-    if rule != "target-prior":
-        return float(rule), {"rule": "fixed", "value": float(rule)}
-    success_fraction = float(np.concatenate([demo.success for demo in train]).mean())
-    probabilities = np.concatenate([classifier.predict_proba(demo.frames) for demo in target])
-    value = float(np.quantile(probabilities, 1.0 - success_fraction))
-    return value, {
-        "rule": "target-prior",
-        "value": value,
-        "training_success_fraction": success_fraction,
-        "target_frames": int(len(probabilities)),
-        "target_success_fraction_at_threshold": float((probabilities >= value).mean()),
-    }
+
+def _logit(probability: np.ndarray) -> np.ndarray:
+    probability = np.clip(probability, LOGIT_CLIP, 1.0 - LOGIT_CLIP)
+    return np.log(probability) - np.log1p(-probability)
+
+
+def best_threshold(labels, probabilities, rule: str) -> float:
+    """The threshold that maximises F1 ("f1") or Youden's J ("balanced") on labelled predictions."""
+    labels = np.asarray(labels, dtype=bool)
+    probabilities = np.asarray(probabilities, dtype=np.float64)
+    if rule not in VALIDATION_RULES:
+        raise ConfigError(f"best_threshold takes one of {VALIDATION_RULES}, got {rule!r}")
+    if labels.all() or not labels.any():
+        raise ConfigError("choosing a threshold needs validation frames of both classes")
+    candidates = np.unique(probabilities)[::-1]  # distinct scores, highest first
+    order = np.argsort(-probabilities, kind="mergesort")
+    sorted_scores, sorted_labels = probabilities[order], labels[order]
+    last = np.searchsorted(-sorted_scores, -candidates, side="right")  # frames predicted success at each candidate
+    true_positives = np.cumsum(sorted_labels)[last - 1].astype(np.float64)
+    false_positives = last - true_positives
+    positives, negatives = labels.sum(), (~labels).sum()
+    if rule == "f1":
+        score = 2 * true_positives / (positives + last)
+    else:
+        score = true_positives / positives - false_positives / negatives
+    best = np.flatnonzero(score >= score.max() - 1e-12)
+    runs = np.split(best, np.flatnonzero(np.diff(best) > 1) + 1)
+    run = max(runs, key=len)
+    upper = candidates[run[0]]
+    lower = candidates[run[-1] + 1] if run[-1] + 1 < len(candidates) else candidates[run[-1]]
+    if lower == upper:
+        return float(np.clip(upper, LOGIT_CLIP, 1.0 - LOGIT_CLIP))
+    middle = 0.5 * (_logit(np.array([upper]))[0] + _logit(np.array([lower]))[0])
+    return float(1.0 / (1.0 + np.exp(-middle)))
+
+
+def target_prior_threshold(target_probabilities, success_fraction: float) -> float:
+    """The threshold that calls `success_fraction` of the target frames success."""
+    probabilities = np.asarray(target_probabilities, dtype=np.float64)
+    return float(np.clip(np.quantile(probabilities, 1.0 - success_fraction), LOGIT_CLIP, 1.0 - LOGIT_CLIP))
+
+
+def choose_threshold(rule, validation_labels, validation_probabilities, target_probabilities=None,
+                     success_fraction: float | None = None) -> tuple[float, dict]:
+    """The threshold of a resolved rule (not "auto"), and a record of how it was chosen for model.json."""
+    if rule in VALIDATION_RULES:
+        value = best_threshold(validation_labels, validation_probabilities, rule)
+        predicted = np.asarray(validation_probabilities) >= value
+        labels = np.asarray(validation_labels, dtype=bool)
+        return value, {"rule": rule, "value": value, "validation_frames": int(labels.size),
+                       "validation_f1": float(2 * (predicted & labels).sum() / max(predicted.sum() + labels.sum(), 1)),
+                       "validation_accuracy": float((predicted == labels).mean())}
+    if rule == "target-prior":
+        if target_probabilities is None:
+            raise ConfigError("threshold=target-prior needs target demos; pass target=... (--target DIR) or another rule")
+        value = target_prior_threshold(target_probabilities, success_fraction)
+        return value, {"rule": "target-prior", "value": value, "training_success_fraction": success_fraction,
+                       "target_frames": int(len(target_probabilities)),
+                       "target_success_fraction_at_threshold": float((np.asarray(target_probabilities) >= value).mean())}
+    value = float(parse_threshold(rule))
+    return value, {"rule": "fixed", "value": value}

@@ -1,0 +1,259 @@
+"""Reliability at five demos: old selection against the new defaults, on many tasks and looks.
+
+Cells: 7 simulator tasks x 2 unseen looks (the task's `unseen` look and a random
+look) with seed 0, plus seeds 1 and 2 on three tasks: 26 cells. Per cell, 5
+train-condition demos, 5 unlabelled target demos and 5 other test demos of the
+look (benchmarks/reliability_data.py records them once).
+
+For each cell and model, the trained networks' raw success logits on the target
+and test demos are stored with the out-of-fold predictions, so that every
+decision policy (calibration, threshold rule, frame or filter decode, AdaBN or
+not) is scored afterwards from one training run. A plain model's training reads
+no target frames, so it is trained once per task and seed and shared by the two
+looks; AdaBN and target-based thresholds are applied per look afterwards.
+Finished results are never recomputed (runs/bench-reliability/results/).
+Test labels are used for the printed scores only.
+
+    .venv/bin/python benchmarks/reliability_data.py             # record the demos (about 4 minutes)
+    .venv/bin/python benchmarks/reliability.py                  # train and score (resumable)
+    .venv/bin/python benchmarks/reliability.py --report-only    # tables from what is stored
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+
+from reliability_data import cells, load_cell
+from tasksuccess.decision import TemporalFilter, fit_calibration
+from tasksuccess.evaluation.metrics import binary_metrics, expected_calibration_error, roc_auc
+from tasksuccess.evaluation.report import format_table
+from tasksuccess.models.registry import model_spec
+from tasksuccess.training import fit
+from tasksuccess.training.adapt import adapt_to_target
+from tasksuccess.training.threshold import best_threshold, target_prior_threshold
+
+MODELS = ("fcn", "t-fcn", "dann", "t-fcn-adda")
+BASE = dict(image_size=64, epochs=15, patience=5, folds=3, augment="on")
+VARIANTS = {  # name -> training options on top of BASE; "old" is the selection before out-of-fold validation
+    "new": {},
+    "old": {"validation": "holdout", "calibration": "none", "patience": 10},
+    "strong-augment": {"augment": "strong"},
+    "ema": {"ema_decay": 0.98},
+    "retrain": {"ensemble": 1},
+    "folds-5": {"folds": 5},
+    "size-96": {"image_size": 96},
+}
+OLD_MODELS = ("fcn", "t-fcn-adda")
+
+
+def record_of(classifier, target, test, seconds: float) -> dict:
+    """What scoring needs: out-of-fold predictions and raw member logits on the target and test demos."""
+    held_out = classifier.training["out_of_fold"]
+    return {
+        "oof_logits": np.asarray(held_out["logits"]).tolist(),
+        "oof_labels": np.asarray(held_out["labels"]).astype(int).tolist(),
+        "oof_demos": np.asarray(held_out["demos"]).tolist(),
+        "success_fraction": classifier.training["data"]["success_fraction"],
+        "filter": classifier.temporal_filter.to_dict(),
+        "target_logits": [classifier.member_logits(demo.frames).tolist() for demo in target],
+        "test_logits": [classifier.member_logits(demo.frames).tolist() for demo in test],
+        "test_labels": [demo.success.astype(int).tolist() for demo in test],
+        "best_epochs": classifier.training["best_epochs"],
+        "members": len(classifier.networks),
+        "seconds": seconds,
+    }
+
+
+def write_atomic(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_suffix(".partial")
+    temporary.write_text(json.dumps(data))
+    os.replace(temporary, path)
+
+
+def result_path(root: Path, variant: str, model: str, task: str, seed: int, look: str) -> Path:
+    return root / variant / model / f"{task}-seed{seed}-{look.replace(':', '-')}.json"
+
+
+def run(args) -> None:
+    root, data = Path(args.out) / "results", Path(args.out) / "data"
+    jobs = [(variant, model) for variant in args.variants for model in args.models
+            if variant != "old" or model in OLD_MODELS or args.old_for_all]
+    chosen = [cell for cell in cells() if (not args.tasks or cell[0] in args.tasks)
+              and (not args.looks or cell[2].split(":")[0] in args.looks) and (not args.seeds or cell[1] in args.seeds)]
+    started = time.perf_counter()
+    for variant, model in jobs:
+        adapts = model_spec(model).needs_target
+        shared = {}  # (task, seed) -> a plain model trained once for both looks
+        for task, seed, look in chosen:
+            path = result_path(root, variant, model, task, seed, look)
+            if path.exists():
+                continue
+            train, target, test = load_cell(data, task, seed, look)
+            target = [demo.without_labels() for demo in target]
+            options = {**BASE, **VARIANTS[variant], "seed": seed, "progress": False}
+            clock = time.perf_counter()
+            if adapts:
+                classifier = fit(model, train, target=target, **options)
+                records = {"adabn": record_of(classifier, target, test, time.perf_counter() - clock)}
+            else:
+                if (task, seed) not in shared:
+                    shared[(task, seed)] = (fit(model, train, **options), time.perf_counter() - clock)
+                classifier, seconds = shared[(task, seed)]
+                records = {"plain": record_of(classifier, target, test, seconds),
+                           "adabn": record_of(adapt_to_target(classifier, target), target, test, seconds)}
+            write_atomic(path, records)
+            print(f"[{(time.perf_counter() - started) / 60:5.1f} min] {variant:14s} {model:10s} {task} seed {seed} "
+                  f"{look}: {time.perf_counter() - clock:.0f} s", flush=True)
+
+
+# ---- scoring ----------------------------------------------------------------------------------------
+
+
+def score(record: dict, calibration: str, rule, decode: str) -> dict:
+    """Test metrics of one stored run under one decision policy."""
+    labels = np.asarray(record["oof_labels"], dtype=bool)
+    logits = np.asarray(record["oof_logits"])
+    demos = np.asarray(record["oof_demos"])
+    calibrator = fit_calibration(logits, labels, calibration)
+    temporal_filter = TemporalFilter.from_dict(record["filter"])
+
+    def decoded(member_logits):
+        probabilities = calibrator.probability(np.asarray(member_logits)).mean(axis=0)
+        return temporal_filter.filter(probabilities) if decode == "filter" else probabilities
+
+    test = [decoded(member) for member in record["test_logits"]]
+    if rule in ("f1", "balanced"):
+        order = list(dict.fromkeys(demos.tolist()))
+        held = [calibrator.probability(logits[demos == index]) for index in order]
+        held = [temporal_filter.filter(p) if decode == "filter" else p for p in held]
+        threshold = best_threshold(np.concatenate([labels[demos == index] for index in order]), np.concatenate(held), rule)
+    elif rule == "target-prior":
+        threshold = target_prior_threshold(np.concatenate([decoded(member) for member in record["target_logits"]]),
+                                           record["success_fraction"])
+    else:
+        threshold = float(rule)
+    truth = np.concatenate(record["test_labels"]).astype(bool)
+    probabilities = np.concatenate(test)
+    metrics = binary_metrics(truth, probabilities, threshold)
+    spread = np.concatenate([calibrator.probability(np.asarray(member)).std(axis=0) for member in record["test_logits"]])
+    wrong = (probabilities >= threshold) != truth
+    return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
+            "ece": expected_calibration_error(truth, probabilities), "threshold": threshold,
+            "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
+
+
+def load_results(root: Path) -> dict:
+    results = {}
+    for path in sorted(root.glob("*/*/*.json")):
+        variant, model = path.parent.parent.name, path.parent.name
+        results.setdefault(variant, {}).setdefault(model, {})[path.stem] = json.loads(path.read_text())
+    return results
+
+
+def summary_row(name: str, scores: list[dict]) -> dict:
+    accuracy = np.array([entry["accuracy"] for entry in scores])
+    uncertainty = [entry["uncertainty_auc"] for entry in scores if entry.get("uncertainty_auc") is not None]
+    return {"model / policy": name, "cells": len(scores), "mean ACC": accuracy.mean(), "worst ACC": accuracy.min(),
+            "share >= 0.9": float((accuracy >= 0.9).mean()), "mean F1": np.mean([entry["f1"] for entry in scores]),
+            "ROC-AUC": np.mean([entry["roc_auc"] for entry in scores if entry["roc_auc"] is not None]),
+            "ECE": np.mean([entry["ece"] for entry in scores]),
+            "unc. AUC": float(np.mean(uncertainty)) if uncertainty else None}
+
+
+def old_policy(model: str) -> tuple:
+    """The decision before this benchmark: raw outputs, 0.5, or target-prior for adaptation models."""
+    return ("none", "target-prior" if model_spec(model).needs_target else 0.5, "frame")
+
+
+def report(args, default_policy: dict) -> None:
+    results = load_results(Path(args.out) / "results")
+    rows = []
+    for model in MODELS:
+        for variant, label in (("old", "old selection"), ("new", "new defaults")):
+            cells_of = results.get(variant, {}).get(model, {})
+            if not cells_of:
+                continue
+            if variant == "old":
+                calibration, rule, decode = old_policy(model)
+                batch_norm = "adabn" if model_spec(model).needs_target else "plain"
+            else:
+                calibration, rule, decode, batch_norm = default_policy[model_spec(model).needs_target]
+            scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
+            rows.append(summary_row(f"{model}: {label}", scores))
+    print(format_table(rows, list(rows[0]), title="Unseen-look test demos, per cell pooled over frames; "
+                                                 "old selection against new defaults"))
+    print()
+    policy_rows = []
+    for model in MODELS:
+        cells_of = results.get("new", {}).get(model, {})
+        if not cells_of:
+            continue
+        for calibration, rule, decode, batch_norm in product(("platt", "temperature"), (0.5, "f1", "balanced", "target-prior"),
+                                                              ("frame", "filter"), ("plain", "adabn")):
+            if batch_norm == "plain" and model_spec(model).needs_target:
+                continue
+            scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
+            row = summary_row(f"{model}: {calibration}, {rule}, {decode}, {'AdaBN' if batch_norm == 'adabn' else 'no AdaBN'}",
+                              scores)
+            policy_rows.append(row)
+    if policy_rows:
+        print(format_table(policy_rows, list(policy_rows[0]), title="Decision policies on the new training (folds)"))
+        print()
+    variant_rows = []
+    for variant in VARIANTS:
+        if variant in ("new", "old"):
+            continue
+        for model, cells_of in results.get(variant, {}).items():
+            baseline = results.get("new", {}).get(model, {})
+            shared = [name for name in cells_of if name in baseline]
+            calibration, rule, decode, batch_norm = default_policy[model_spec(model).needs_target]
+            for label, source in ((variant, cells_of), ("new (same cells)", baseline)):
+                scores = [score(source[name][batch_norm], calibration, rule, decode) for name in shared]
+                variant_rows.append(summary_row(f"{model}: {label}", scores))
+    if variant_rows:
+        print(format_table(variant_rows, list(variant_rows[0]), title="Training variants against the new defaults, "
+                                                                     "on the cells both ran"))
+        print()
+    per_cell = []
+    for model in MODELS:
+        for name, record in results.get("new", {}).get(model, {}).items():
+            calibration, rule, decode, batch_norm = default_policy[model_spec(model).needs_target]
+            entry = score(record[batch_norm], calibration, rule, decode)
+            per_cell.append({"model": model, "cell": name, "ACC": entry["accuracy"], "F1": entry["f1"],
+                             "ROC-AUC": entry["roc_auc"], "ECE": entry["ece"], "threshold": entry["threshold"],
+                             "seconds": record[batch_norm]["seconds"]})
+    if per_cell:
+        print(format_table(per_cell, list(per_cell[0]), title="New defaults, every cell"))
+
+
+# The defaults that fit() uses, as (calibration, threshold rule, decode, BatchNorm statistics) for
+# plain models (False) and domain-adaptation models (True); a target scene is given in every cell.
+DEFAULT_POLICY = {False: ("platt", "f1", "frame", "adabn"), True: ("platt", "target-prior", "frame", "adabn")}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/bench-reliability")
+    parser.add_argument("--models", nargs="+", default=list(MODELS))
+    parser.add_argument("--variants", nargs="+", default=["new", "old"], choices=list(VARIANTS))
+    parser.add_argument("--tasks", nargs="+", help="only these tasks")
+    parser.add_argument("--looks", nargs="+", choices=("unseen", "random"), help="only these looks")
+    parser.add_argument("--seeds", nargs="+", type=int, help="only these seeds")
+    parser.add_argument("--old-for-all", action="store_true", help="the old selection for every model")
+    parser.add_argument("--report-only", action="store_true")
+    args = parser.parse_args()
+    if not args.report_only:
+        run(args)
+    report(args, DEFAULT_POLICY)
+
+
+if __name__ == "__main__":
+    main()

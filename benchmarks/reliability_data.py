@@ -1,0 +1,79 @@
+"""Demonstrations for `reliability.py`, recorded once and kept on disk (resumable).
+
+Per (task, seed): 5 train-condition demos; per look: 10 demos of that look
+(seed + 1), the first 5 the test set and the other 5 unlabelled target demos.
+Each split is written in the folder format under <out>/<task>/seed<k>/ and a
+finished split is never recorded again.
+
+    .venv/bin/python benchmarks/reliability_data.py [--out runs/bench-reliability/data]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+from tasksuccess.demos import read_demos, write_demos
+
+TASKS = ("drawer-open", "drawer-close", "window-open", "window-close", "button-press-topdown", "bin-picking", "soccer")
+SEEDED_TASKS = ("drawer-close", "window-open", "button-press-topdown")  # also run with seeds 1 and 2
+DEMOS = 5
+SIZE = 96
+FPS = 20.0
+
+
+def looks(seed: int) -> tuple[str, str]:
+    """The two unseen looks of a seed: the task's `unseen` look and one random look."""
+    return "unseen", f"random:{11 + seed}"
+
+
+def cells() -> list[tuple[str, int, str]]:
+    """(task, seed, look) of every benchmark cell."""
+    pairs = [(task, 0) for task in TASKS] + [(task, seed) for seed in (1, 2) for task in SEEDED_TASKS]
+    return [(task, seed, look) for task, seed in pairs for look in looks(seed)]
+
+
+def _split_folder(root: Path, task: str, seed: int, split: str) -> Path:
+    return root / task / f"seed{seed}" / split.replace(":", "-")
+
+
+def _recorded(folder: Path, make) -> list:
+    if (folder / ".complete").exists():
+        return read_demos(folder)
+    demos = make()
+    partial = folder.with_name(folder.name + ".partial")
+    if partial.exists():
+        import shutil
+
+        shutil.rmtree(partial)
+    write_demos(demos, partial)
+    (partial / ".complete").write_text("")
+    os.replace(partial, folder)
+    return demos
+
+
+def load_cell(root: Path, task: str, seed: int, look: str):
+    """(train, target, test) demos of one cell, recording what is not on disk yet."""
+    from tasksuccess import sim
+
+    train = _recorded(_split_folder(root, task, seed, "train"),
+                      lambda: sim.generate(task, DEMOS, condition="train", seed=seed, size=SIZE, fps=FPS, progress=False))
+    unseen = _recorded(_split_folder(root, task, seed, look),
+                       lambda: sim.generate(task, 2 * DEMOS, condition=look, seed=seed + 1, size=SIZE, fps=FPS,
+                                            progress=False))
+    return train, unseen[DEMOS:], unseen[:DEMOS]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/bench-reliability/data")
+    args = parser.parse_args()
+    for task, seed, look in cells():
+        train, target, test = load_cell(Path(args.out), task, seed, look)
+        print(f"{task} seed {seed} {look}: {sum(map(len, train))} train, {sum(map(len, target))} target, "
+              f"{sum(map(len, test))} test frames", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""A trained classifier meets a new scene: BatchNorm statistics and thresholds from its unlabelled frames.
+
+Nothing here reads a label of the new scene. `adapt_to_target` is what `fit`
+does after training when it is given target demos, and it can be run later on a
+saved model, once frames of the robot's new scene have been recorded.
+"""
+
+from __future__ import annotations
+
+import copy
+from functools import partial
+
+import numpy as np
+import torch
+
+from tasksuccess.classifier import DECODES, SuccessClassifier
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import ConfigError
+from tasksuccess.models.registry import model_spec
+from tasksuccess.training.batch_norm import recalibrate_batch_norm
+from tasksuccess.training.hardware import autocast, resolve_precision
+from tasksuccess.training.threshold import auto_rule, choose_threshold
+
+
+def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
+    """Every member's BatchNorm statistics from the target frames (AdaBN), in place."""
+    device = torch.device(classifier.device)
+    images = torch.cat([classifier.preprocessing.resize(demo.frames) for demo in target])
+    context = partial(autocast, device, resolve_precision(precision, device))
+    for network in classifier.networks:
+        recalibrate_batch_norm(network, images, np.arange(len(images)), device, context)
+
+
+def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | None = None) -> dict[str, dict]:
+    """Set the threshold of each decode by `rule` from the stored out-of-fold predictions (and target frames).
+
+    Returns the record of each choice, as model.json keeps it.
+    """
+    held_out = classifier.training.get("out_of_fold") or {}
+    if "logits" not in held_out:
+        raise ConfigError(f"{classifier.model_name}: this classifier keeps no out-of-fold predictions to choose a "
+                          "threshold from")
+    logits, labels = np.asarray(held_out["logits"]), np.asarray(held_out["labels"], dtype=bool)
+    demo_of_frame = np.asarray(held_out["demos"])
+    success_fraction = classifier.training["data"]["success_fraction"]
+    if rule == "auto":
+        rule = auto_rule(bool(target), model_spec(classifier.model_name).needs_target)
+    records = {}
+    for decode in DECODES:
+        probabilities = classifier.calibration.probability(logits)
+        if decode == "filter":
+            probabilities = np.concatenate([classifier.temporal_filter.filter(probabilities[demo_of_frame == index])
+                                            for index in _in_order(demo_of_frame)])
+            labels_in_order = np.concatenate([labels[demo_of_frame == index] for index in _in_order(demo_of_frame)])
+        else:
+            labels_in_order = labels
+        target_probabilities = (np.concatenate([classifier.predict_proba(demo.frames, decode=decode) for demo in target])
+                                if target else None)
+        classifier.thresholds[decode], records[decode] = choose_threshold(
+            rule, labels_in_order, probabilities, target_probabilities, success_fraction)
+    classifier.training["threshold"] = records[classifier.decode]
+    classifier.training["thresholds"] = records
+    return records
+
+
+def _in_order(demo_of_frame: np.ndarray) -> list[int]:
+    return list(dict.fromkeys(demo_of_frame.tolist()))
+
+
+def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_norm: bool = True,
+                    threshold="auto") -> SuccessClassifier:
+    """A copy of `classifier` for the scene of the unlabelled `target` demos; the original is left as it was."""
+    if not target:
+        raise ConfigError("adapting to a new scene needs unlabelled target demos")
+    target = [demo.without_labels() for demo in target]
+    adapted = copy.deepcopy(classifier)
+    if batch_norm:
+        set_target_batch_norm(adapted, target)
+    choose_thresholds(adapted, threshold, target)
+    adapted.training["batch_norm_statistics"] = ("target frames (AdaBN)" if batch_norm
+                                                 else classifier.training.get("batch_norm_statistics"))
+    adapted.training["target_data"] = {"demos": len(target), "frames": int(sum(len(demo) for demo in target)),
+                                       "names": [demo.name for demo in target]}
+    return adapted

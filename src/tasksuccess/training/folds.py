@@ -1,0 +1,52 @@
+"""Out-of-fold validation over whole demos.
+
+With five demos, holding one out to validate on loses a fifth of the data and
+judges every choice on one episode. Folds fix both: each demo is held out by
+exactly one fold network, which never trains on it, and the held-out
+predictions of all folds are pooled, so every demo is validated once and every
+demo trains all but one network.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import ConfigError
+
+DEFAULT_MAXIMUM_FOLDS = 10
+
+
+@dataclass(frozen=True)
+class Split:
+    """Frame indices (into FrameSet.from_demos(demos)) to train on and to validate on."""
+
+    train_indices: np.ndarray
+    validation_indices: np.ndarray
+    held_out: tuple[str, ...]  # names of the held-out demos ("" for held-out frames)
+    held_out_demos: tuple[int, ...]  # their positions in the demo list
+
+
+def fold_count(demos: list[Demo], folds: int) -> int:
+    """`folds`, or with 0 one fold per demo up to DEFAULT_MAXIMUM_FOLDS."""
+    if folds == 0:
+        return min(len(demos), DEFAULT_MAXIMUM_FOLDS)
+    if not 2 <= folds <= len(demos):
+        raise ConfigError(f"folds={folds} needs between 2 and {len(demos)} (the number of training demos)")
+    return folds
+
+
+def make_folds(demos: list[Demo], folds: int, seed: int) -> list[Split]:
+    """Demos shuffled by `seed` and dealt into `folds` groups; fold i holds group i out."""
+    count = fold_count(demos, folds)
+    demo_of_frame = np.concatenate([np.full(len(demo), index) for index, demo in enumerate(demos)])
+    order = np.random.default_rng(seed).permutation(len(demos))
+    splits = []
+    for group in np.array_split(order, count):
+        group = np.sort(group)
+        held = np.isin(demo_of_frame, group)
+        splits.append(Split(np.flatnonzero(~held), np.flatnonzero(held),
+                            tuple(demos[index].name for index in group), tuple(int(index) for index in group)))
+    return splits

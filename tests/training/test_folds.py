@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+import torch
+
+import tasksuccess.training.loop as loop
+from tasksuccess.errors import ConfigError
+from tasksuccess.training import fit
+from tasksuccess.training.folds import make_folds
+
+from conftest import square_demo
+
+
+def test_every_demo_is_held_out_by_exactly_one_fold():
+    demos = [square_demo(index, frames=10 + index) for index in range(7)]
+    for folds in (0, 3, 7):
+        splits = make_folds(demos, folds, seed=4)
+        assert len(splits) == (7 if folds == 0 else folds)
+        held = sorted(index for split in splits for index in split.held_out_demos)
+        assert held == list(range(7))
+        demo_of_frame = np.concatenate([np.full(len(demo), index) for index, demo in enumerate(demos)])
+        for split in splits:
+            assert set(demo_of_frame[split.train_indices]).isdisjoint(split.held_out_demos)
+            assert set(demo_of_frame[split.validation_indices]) == set(split.held_out_demos)
+    with pytest.raises(ConfigError, match="folds"):
+        make_folds(demos, 8, seed=0)
+
+
+def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_demo(monkeypatch, square_demos):
+    trained: dict[int, set] = {}
+    validated: dict[int, set] = {}
+    current = {}
+    original_epoch, original_batches, original_validate = loop.train_one_epoch, loop.epoch_batches, loop.validate
+
+    def train_one_epoch(run, *args, **kwargs):
+        current["network"] = id(run.evaluated)
+        return original_epoch(run, *args, **kwargs)
+
+    def epoch_batches(*args, **kwargs):
+        batches = original_batches(*args, **kwargs)
+        trained.setdefault(current["network"], set()).update(torch.cat(batches).tolist())
+        return batches
+
+    def validate(run, frames, device):
+        validated.setdefault(id(run.evaluated), set()).update(run.split.validation_indices.tolist())
+        return original_validate(run, frames, device)
+
+    monkeypatch.setattr(loop, "train_one_epoch", train_one_epoch)
+    monkeypatch.setattr(loop, "epoch_batches", epoch_batches)
+    monkeypatch.setattr(loop, "validate", validate)
+    classifier = fit("fcn", square_demos, epochs=2, image_size=64, progress=False)
+    assert len(trained) == len(validated) == len(square_demos) == len(classifier.networks)
+    for network, frames in validated.items():
+        assert frames and trained[network].isdisjoint(frames)
+    assert sorted(set().union(*validated.values())) == list(range(sum(len(demo) for demo in square_demos)))
+    for fold in classifier.training["validation"]["folds"]:
+        assert set(fold["held_out"]).isdisjoint(fold["trained_on"])
