@@ -9,9 +9,11 @@ changes the table, light and distractors but not the task objects (the paper's
 unseen split); 5 train, 5 target and 5 test demos of different episodes per seed,
 64x64, augmentation off (the paper's setting), one row per seed.
 
-Test labels are only used for the scores printed. Domain-adaptation models decide
-at the target-prior threshold (training/threshold.py), the others at 0.5; ROC-AUC
-and AP do not depend on the threshold.
+Test labels are only used for the scores printed. This benchmark keeps the
+selection it was first run with (early stopping on held-out demos, one network,
+raw outputs): domain-adaptation models decide at the target-prior threshold
+(training/threshold.py), the others at 0.5; ROC-AUC and AP do not depend on the
+threshold. `reliability.py` compares that selection with today's defaults.
 
     .venv/bin/python benchmarks/domain_adaptation.py [--tasks drawer-close window-close ...] [--out runs/bench-da]
     .venv/bin/python benchmarks/domain_adaptation.py --data synthetic --seeds 0 1 2
@@ -76,8 +78,9 @@ def main() -> None:
         target = [demo.without_labels() for demo in target]
         for model in args.models:
             started = time.perf_counter()
-            classifier = fit(model, train, progress=False, **options,
-                             **({"target": target} if model_spec(model).needs_target else {}))
+            adapts = model_spec(model).needs_target
+            classifier = fit(model, train, progress=False, validation="holdout", calibration="none",
+                             threshold="target-prior" if adapts else 0.5, **options, **({"target": target} if adapts else {}))
             pooled = evaluate(classifier, test, progress=False).pooled
             seconds = time.perf_counter() - started
             results.setdefault(name, {})[model] = {**pooled, "threshold": classifier.threshold, "seconds": seconds}

@@ -29,15 +29,15 @@ from itertools import product
 from pathlib import Path
 
 import numpy as np
-
 from reliability_data import cells, load_cell
+
 from tasksuccess.decision import TemporalFilter, fit_calibration
 from tasksuccess.evaluation.metrics import binary_metrics, expected_calibration_error, roc_auc
 from tasksuccess.evaluation.report import format_table
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
-from tasksuccess.training.threshold import best_threshold, target_prior_threshold
+from tasksuccess.training.threshold import best_threshold, blend, target_prior_threshold
 
 MODELS = ("fcn", "t-fcn", "dann", "t-fcn-adda")
 BASE = dict(image_size=64, epochs=15, patience=5, folds=3, augment="on")
@@ -49,6 +49,8 @@ VARIANTS = {  # name -> training options on top of BASE; "old" is the selection 
     "retrain": {"ensemble": 1},
     "folds-5": {"folds": 5},
     "size-96": {"image_size": 96},
+    "augment-off": {"augment": "off"},
+    "no-balance": {"class_balance": "none"},
 }
 OLD_MODELS = ("fcn", "t-fcn-adda")
 
@@ -130,14 +132,17 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
         return temporal_filter.filter(probabilities) if decode == "filter" else probabilities
 
     test = [decoded(member) for member in record["test_logits"]]
+    order = list(dict.fromkeys(demos.tolist()))
+    held = [calibrator.probability(logits[demos == index]) for index in order]
+    held = np.concatenate([temporal_filter.filter(p) if decode == "filter" else p for p in held])
+    held_labels = np.concatenate([labels[demos == index] for index in order])
+    target = np.concatenate([decoded(member) for member in record["target_logits"]])
     if rule in ("f1", "balanced"):
-        order = list(dict.fromkeys(demos.tolist()))
-        held = [calibrator.probability(logits[demos == index]) for index in order]
-        held = [temporal_filter.filter(p) if decode == "filter" else p for p in held]
-        threshold = best_threshold(np.concatenate([labels[demos == index] for index in order]), np.concatenate(held), rule)
+        threshold = best_threshold(held_labels, held, rule)
     elif rule == "target-prior":
-        threshold = target_prior_threshold(np.concatenate([decoded(member) for member in record["target_logits"]]),
-                                           record["success_fraction"])
+        threshold = target_prior_threshold(target, record["success_fraction"])
+    elif rule == "blend":
+        threshold = blend(best_threshold(held_labels, held, "f1"), target_prior_threshold(target, record["success_fraction"]))
     else:
         threshold = float(rule)
     truth = np.concatenate(record["test_labels"]).astype(bool)
@@ -196,7 +201,7 @@ def report(args, default_policy: dict) -> None:
         cells_of = results.get("new", {}).get(model, {})
         if not cells_of:
             continue
-        for calibration, rule, decode, batch_norm in product(("platt", "temperature"), (0.5, "f1", "balanced", "target-prior"),
+        for calibration, rule, decode, batch_norm in product(("platt", "temperature"), (0.5, "f1", "balanced", "target-prior", "blend"),
                                                               ("frame", "filter"), ("plain", "adabn")):
             if batch_norm == "plain" and model_spec(model).needs_target:
                 continue

@@ -3,11 +3,10 @@ import io
 import json
 
 import pytest
+from conftest import square_demo
 
 from tasksuccess.cli import build_parser, main
 from tasksuccess.demos import read_demos, write_demos
-
-from conftest import square_demo
 
 
 @pytest.fixture

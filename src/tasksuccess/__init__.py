@@ -12,7 +12,7 @@ from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.demos import Demo, read_demo, read_demos, write_demos
 from tasksuccess.errors import ConfigError, DataError, ModelFileError, TaskSuccessError
 from tasksuccess.models.registry import model_names
-from tasksuccess.training import TrainConfig, fit
+from tasksuccess.training import TrainConfig, adapt_to_target, fit
 
 
 def evaluate(classifier, demos, **options):
@@ -24,5 +24,5 @@ def evaluate(classifier, demos, **options):
 
 __all__ = [
     "ConfigError", "DataError", "Demo", "ModelFileError", "SuccessClassifier", "TaskSuccessError", "TrainConfig",
-    "evaluate", "fit", "load", "model_names", "read_demo", "read_demos", "write_demos",
+    "adapt_to_target", "evaluate", "fit", "load", "model_names", "read_demo", "read_demos", "write_demos",
 ]

@@ -9,11 +9,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from tasksuccess.decision.calibration import Calibration, success_logits
+from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch
-from tasksuccess.decision.calibration import Calibration, success_logits
-from tasksuccess.decision.temporal_filter import TemporalFilter
 
 FORMAT_VERSION = 2
 WEIGHTS_FILE = "model.safetensors"

@@ -2,13 +2,12 @@ import contextlib
 
 import numpy as np
 import torch
+from conftest import square_demo
 from torch import nn
 
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training import fit
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
-
-from conftest import square_demo
 
 
 def test_recalibration_sets_statistics_of_the_given_frames():

@@ -5,13 +5,12 @@ import math
 import numpy as np
 import pytest
 import torch
+from conftest import square_demo
 
 from tasksuccess.errors import ConfigError
 from tasksuccess.models import build_network
 from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.objectives import AddaObjective, Batch, CanonicalAddaObjective, DannObjective
-
-from conftest import square_demo
 
 FAST = dict(epochs=2, adaptation_epochs=1, image_size=64, progress=False)
 

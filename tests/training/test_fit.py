@@ -1,14 +1,13 @@
 import numpy as np
 import pytest
 import torch
+from conftest import square_demo
 
 import tasksuccess.training.loop as fit_module
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.training import fit
 from tasksuccess.training.frames import split_validation
 from tasksuccess.training.objectives import Batch, SupervisedObjective
-
-from conftest import square_demo
 
 FAST = dict(epochs=2, image_size=64, progress=False)
 
@@ -123,3 +122,8 @@ def test_a_plain_model_takes_batch_norm_statistics_and_threshold_from_target_dem
     assert not all(torch.equal(plain.network.state_dict()[key], adapted.network.state_dict()[key]) for key in running)
     kept = fit("fcn", square_demos, target=target, target_batch_norm="off", **FAST)
     assert all(torch.equal(plain.network.state_dict()[key], kept.network.state_dict()[key]) for key in running)
+
+
+def test_a_diverging_run_is_an_error_not_a_saved_model(square_demos):
+    with pytest.raises(ConfigError, match="diverged"):
+        fit("fcn", square_demos, learning_rate=1e12, epochs=2, folds=2, image_size=64, progress=False)

@@ -1,13 +1,12 @@
 import numpy as np
 import pytest
 import torch
+from conftest import square_demo
 
 import tasksuccess.training.loop as loop
 from tasksuccess.errors import ConfigError
 from tasksuccess.training import fit
 from tasksuccess.training.folds import make_folds
-
-from conftest import square_demo
 
 
 def test_every_demo_is_held_out_by_exactly_one_fold():

@@ -1,10 +1,9 @@
 import numpy as np
 import torch
+from conftest import square_demo
 
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training.frames import FrameSet, epoch_batches, split_validation
-
-from conftest import square_demo
 
 
 def test_frame_set_keeps_timing_target_per_demo():

@@ -1,11 +1,10 @@
 import numpy as np
 import pytest
+from conftest import square_demo
 
 from tasksuccess.errors import ConfigError
 from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.threshold import best_threshold, choose_threshold, parse_threshold, target_prior_threshold
-
-from conftest import square_demo
 
 
 def test_numbers_and_rules_are_accepted_and_anything_else_is_refused():

@@ -42,6 +42,7 @@ class TemporalFilter:
             labels = np.asarray(labels, dtype=bool)
             for before, after in zip(labels[:-1], labels[1:]):
                 (switches if before != after else stays)[bool(before)] += 1
+
         def rate(state: bool) -> float:
             total = stays[state] + switches[state]
             return float(np.clip(switches[state] / total if total else FLOOR, FLOOR, 1.0 - FLOOR))
@@ -53,10 +54,6 @@ class TemporalFilter:
             initial_success=float(np.clip(first, FLOOR, 1.0 - FLOOR)),
             prior=float(np.clip(prior, FLOOR, 1.0 - FLOOR)),
         )
-
-    def start(self) -> float:
-        """The belief before the first frame is seen: P(success) of a first frame."""
-        return float("nan")
 
     def update(self, belief: float, probability: float) -> float:
         """Belief after one more frame whose calibrated P(success) is `probability`.
@@ -75,7 +72,7 @@ class TemporalFilter:
 
     def filter(self, probabilities) -> np.ndarray:
         """P(success at t | frames 0..t) for every frame of one episode."""
-        belief, filtered = self.start(), []
+        belief, filtered = float("nan"), []
         for probability in np.asarray(probabilities, dtype=np.float64).reshape(-1):
             belief = self.update(belief, probability)
             filtered.append(belief)

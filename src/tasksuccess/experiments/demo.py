@@ -2,10 +2,12 @@
 
 Record Meta-World expert demos of one task: train-condition demos to learn from,
 and unseen-condition demos (a new look: textures, colours, lights, camera,
-distractors) split into test demos and, for domain-adaptation models, different
-unlabelled target episodes of the same scene. Train on the train demos, evaluate
-on the unseen test demos, print the results table and write the report next to
-the data and the model, so a newcomer can open every step's output.
+distractors) split into test demos and different unlabelled target episodes of
+the same scene, which every model reads (BatchNorm statistics and threshold;
+domain-adaptation models also train on them). Train with the library's defaults
+on the train demos, evaluate on the unseen test demos, print the results table
+(with calibration and uncertainty figures) and write the report next to the data
+and the model, so a newcomer can open every step's output.
 """
 
 from __future__ import annotations
@@ -41,22 +43,18 @@ def run(out: Path, task: str, model: str, demos: int, size: int, fps: float, epo
 
     started = time.perf_counter()
     prepare_output(out)
-    needs_target = model_spec(model).needs_target
+    model_spec(model)  # an unknown name fails before anything is recorded
     train = sim.generate(task, demos, condition="train", seed=seed, size=size, fps=fps)
-    unseen = sim.generate(task, demos * (2 if needs_target else 1), condition="unseen", seed=seed + 1, size=size, fps=fps)
+    unseen = sim.generate(task, 2 * demos, condition="unseen", seed=seed + 1, size=size, fps=fps)
     test, target = unseen[:demos], unseen[demos:]
     write_demos(train, out / "data" / "train")
     write_demos(test, out / "data" / "unseen-test")
-    if target:
-        write_demos(target, out / "data" / "unseen-target")
-    print(
-        f"{task}: {len(train)} train-condition demos, {len(test)} unseen-condition test demos"
-        + (f" and {len(target)} unlabelled unseen-condition target demos" if target else "")
-        + f" in {out / 'data'}"
-    )
+    write_demos(target, out / "data" / "unseen-target")
+    print(f"{task}: {len(train)} train-condition demos, {len(test)} unseen-condition test demos and {len(target)} "
+          f"unlabelled unseen-condition target demos (other episodes) in {out / 'data'}")
 
-    options = {"target": [demo.without_labels() for demo in target]} if target else {}
-    classifier = fit(model, train, image_size=size, epochs=epochs, seed=seed, augment=True, **options)
+    target = [demo.without_labels() for demo in target]
+    classifier = fit(model, train, target=target, image_size=size, epochs=epochs, seed=seed)
     classifier.save(out / "model")
     report = evaluate(classifier, test, report_dir=out / "report")
     print()

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
 
-from tasksuccess.errors import ConfigError
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
+from tasksuccess.errors import ConfigError
 from tasksuccess.training.threshold import RULES as THRESHOLD_RULES
 from tasksuccess.training.threshold import parse_threshold
 

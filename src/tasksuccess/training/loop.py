@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import random
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
@@ -20,21 +20,22 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from tasksuccess.classifier import SuccessClassifier
+from tasksuccess.decision.calibration import fit_calibration, log_loss, success_logits
+from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm
 from tasksuccess.training.augmentation import augment
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
-from tasksuccess.decision.calibration import fit_calibration, log_loss, success_logits
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.training.objectives import OBJECTIVES, Batch
-from tasksuccess.decision.temporal_filter import TemporalFilter
-from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm
+from tasksuccess.training.threshold import NEEDS_TARGET
 from tasksuccess.training.weight_average import WeightAverage
 
 VALIDATION_BATCH_SIZE = 64
@@ -176,9 +177,7 @@ def prepare(train: list[Demo], target: list[Demo] | None, target_validation: lis
                          "trained_on": sorted({train[int(i)].name for i in frames.demo_index[split.train_indices]}),
                          "train_frames": len(split.train_indices), "validation_frames": len(split.validation_indices)}
                         for split in splits]
-    target_frames = None
-    if target:
-        target_frames = FrameSet.from_demos([demo.without_labels() for demo in target], preprocessing, labelled=False)
+    target_frames = FrameSet.from_demos(target, preprocessing, labelled=False) if target else None
     return Prepared(frames, validation_frames, splits, target_frames, summary)
 
 
@@ -197,6 +196,8 @@ def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray
     record = {"val_loss": float(np.average([result["loss"] for result in results],
                                            weights=[len(run.split.validation_indices) for run in runs])),
               "val_accuracy": float(((raw >= 0.5) == labels).mean())}
+    if not np.isfinite(pooled).all():  # diverged: no epoch like this may be chosen
+        return {**record, "val_log_loss": float("nan"), "score": float("nan")}
     if labels.any() and not labels.all():
         calibration = fit_calibration(pooled, labels, config.calibration)
         record["val_log_loss"] = log_loss(labels, calibration.probability(pooled))
@@ -274,6 +275,9 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if isinstance(value, float)})
             if selects and stale >= config.patience:
                 break
+        if any(run.best_state is None for run in runs):
+            raise ConfigError(f"training {name} diverged: the held-out predictions were not finite at any epoch; "
+                              "lower the learning rate")
         for run in runs:
             run.network.load_state_dict(run.best_state)
             if run.average is not None:
@@ -321,8 +325,8 @@ def fit(
     check_labelled(train, "training")
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
-    if config.threshold == "target-prior" and not target:
-        raise ConfigError("threshold=target-prior needs target demos; pass target=... (--target DIR) or a number")
+    if config.threshold in NEEDS_TARGET and not target:
+        raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
     if target_validation:
         check_labelled(target_validation, "target-validation")
     if target:

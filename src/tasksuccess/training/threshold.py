@@ -10,6 +10,9 @@ particular. The rules read held-out predictions instead:
   target labels; it assumes the target demos are of the same task with about the
   same share of success frames, and fails for, say, target demos that are mostly
   failures;
+- "blend": halfway (in logit space) between the "f1" and "target-prior" thresholds:
+  the out-of-fold choice, moved towards where the new scene's frames sit, for when
+  neither the training look nor the success share of the target demos can be trusted;
 - a number in (0, 1);
 - "auto": the rule chosen by measurement (benchmarks/reliability.py; see AUTO_RULE).
 
@@ -25,7 +28,8 @@ import numpy as np
 from tasksuccess.errors import ConfigError
 
 VALIDATION_RULES = ("f1", "balanced")
-RULES = ("auto", *VALIDATION_RULES, "target-prior")
+RULES = ("auto", *VALIDATION_RULES, "target-prior", "blend")
+NEEDS_TARGET = ("target-prior", "blend")
 LOGIT_CLIP = 1e-6
 
 
@@ -78,7 +82,12 @@ def best_threshold(labels, probabilities, rule: str) -> float:
     lower = candidates[run[-1] + 1] if run[-1] + 1 < len(candidates) else candidates[run[-1]]
     if lower == upper:
         return float(np.clip(upper, LOGIT_CLIP, 1.0 - LOGIT_CLIP))
-    middle = 0.5 * (_logit(np.array([upper]))[0] + _logit(np.array([lower]))[0])
+    return blend(upper, lower)
+
+
+def blend(first: float, second: float) -> float:
+    """The logit-space midpoint of two thresholds."""
+    middle = 0.5 * (_logit(np.array([first]))[0] + _logit(np.array([second]))[0])
     return float(1.0 / (1.0 + np.exp(-middle)))
 
 
@@ -98,12 +107,16 @@ def choose_threshold(rule, validation_labels, validation_probabilities, target_p
         return value, {"rule": rule, "value": value, "validation_frames": int(labels.size),
                        "validation_f1": float(2 * (predicted & labels).sum() / max(predicted.sum() + labels.sum(), 1)),
                        "validation_accuracy": float((predicted == labels).mean())}
-    if rule == "target-prior":
+    if rule in NEEDS_TARGET:
         if target_probabilities is None:
-            raise ConfigError("threshold=target-prior needs target demos; pass target=... (--target DIR) or another rule")
-        value = target_prior_threshold(target_probabilities, success_fraction)
-        return value, {"rule": "target-prior", "value": value, "training_success_fraction": success_fraction,
-                       "target_frames": int(len(target_probabilities)),
+            raise ConfigError(f"threshold={rule} needs target demos; pass target=... (--target DIR) or another rule")
+        value = prior = target_prior_threshold(target_probabilities, success_fraction)
+        record = {"rule": rule, "training_success_fraction": success_fraction}
+        if rule == "blend":
+            f1 = best_threshold(validation_labels, validation_probabilities, "f1")
+            value = blend(f1, prior)
+            record.update(f1_threshold=f1, target_prior_threshold=prior)
+        return value, {**record, "value": value, "target_frames": int(len(target_probabilities)),
                        "target_success_fraction_at_threshold": float((np.asarray(target_probabilities) >= value).mean())}
     value = float(parse_threshold(rule))
     return value, {"rule": "fixed", "value": value}

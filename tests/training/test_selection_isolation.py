@@ -1,0 +1,38 @@
+"""Selection reads training labels only: target-scene labels never move weights, calibration or thresholds."""
+
+import numpy as np
+import pytest
+import torch
+from conftest import square_demo
+
+from tasksuccess.training import fit
+from tasksuccess.training.adapt import adapt_to_target
+
+
+def scene(flip: bool):
+    demos = [square_demo(index, seed=21) for index in range(2)]
+    for demo in demos:
+        demo.success = ~demo.success if flip else demo.success
+    return demos
+
+
+def same_classifier(first, second) -> None:
+    assert first.thresholds == second.thresholds and first.calibration == second.calibration
+    for network, other in zip(first.networks, second.networks, strict=True):
+        assert all(torch.equal(value, other.state_dict()[key]) for key, value in network.state_dict().items())
+
+
+@pytest.mark.parametrize("threshold", ["auto", "target-prior", "balanced"])
+def test_flipping_the_labels_of_the_new_scene_changes_nothing(square_demos, threshold):
+    options = dict(epochs=2, image_size=64, progress=False, folds=2, threshold=threshold)
+    same_classifier(fit("fcn", square_demos, target=scene(False), **options),
+                    fit("fcn", square_demos, target=scene(True), **options))
+
+
+def test_adapting_a_saved_model_reads_no_labels_of_the_new_scene(square_demos):
+    classifier = fit("fcn", square_demos, epochs=2, image_size=64, progress=False, folds=2)
+    frames = square_demos[0].frames
+    before = classifier.predict_proba(frames)
+    same_classifier(adapt_to_target(classifier, scene(False), threshold="target-prior"),
+                    adapt_to_target(classifier, scene(True), threshold="target-prior"))
+    np.testing.assert_array_equal(classifier.predict_proba(frames), before)  # the original is left as it was
