@@ -124,7 +124,9 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
     labels = np.asarray(record["oof_labels"], dtype=bool)
     logits = np.asarray(record["oof_logits"])
     demos = np.asarray(record["oof_demos"])
-    calibrator = fit_calibration(logits, labels, calibration)
+    calibrator = fit_calibration(logits, labels, calibration.removesuffix("+prior"))
+    if calibration.endswith("+prior"):
+        calibrator = calibrator.matched_to_prior(np.concatenate(record["target_logits"], axis=1), record["success_fraction"])
     temporal_filter = TemporalFilter.from_dict(record["filter"])
 
     def decoded(member_logits):
@@ -201,7 +203,7 @@ def report(args, default_policy: dict) -> None:
         cells_of = results.get("new", {}).get(model, {})
         if not cells_of:
             continue
-        for calibration, rule, decode, batch_norm in product(("platt", "temperature"), (0.5, "f1", "balanced", "target-prior", "blend"),
+        for calibration, rule, decode, batch_norm in product(("platt", "temperature", "platt+prior"), (0.5, "f1", "balanced", "target-prior", "blend"),
                                                               ("frame", "filter"), ("plain", "adabn")):
             if batch_norm == "plain" and model_spec(model).needs_target:
                 continue

@@ -47,3 +47,13 @@ def test_none_is_the_identity_and_bad_input_is_refused():
         fit_calibration([1.0, 2.0], [True, False], "isotonic")
     with pytest.raises(ConfigError, match="scale"):
         Calibration("platt", scale=-1.0)
+
+
+def test_a_prior_shift_sets_the_mean_probability_of_the_new_scene_and_keeps_the_order():
+    fitted = Calibration("platt", 0.7, -0.4)
+    scene = np.random.default_rng(3).normal(2.0, 3.0, (3, 200))  # three members' logits, shifted upwards
+    shifted = fitted.matched_to_prior(scene, 0.2)
+    assert shifted.probability(scene).mean() == pytest.approx(0.2, abs=1e-6)
+    assert (shifted.scale, shifted.bias) == (0.7, -0.4) and shifted.shift < 0
+    order = np.argsort(fitted.probability(scene[0]))
+    assert np.all(np.diff(shifted.probability(scene[0])[order]) >= 0)

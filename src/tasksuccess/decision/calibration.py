@@ -8,11 +8,16 @@ on out-of-fold logits (frames no network saw in training) by maximum likelihood.
 "temperature" fits the scale alone (bias 0), "platt" both. As Platt (1999)
 advises, the targets are smoothed to (N+ + 1) / (N+ + 2) and 1 / (N- + 2), so
 that perfectly separated folds give a finite scale rather than certainty.
+
+A new scene moves the logits as a whole. With unlabelled frames of it, `shift`
+moves them back so that the scene's mean P(success) is the training demos' share
+of success frames (prior matching: no label read, and it assumes the new demos
+are recorded like the training demos).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -40,20 +45,31 @@ def log_loss(labels, probabilities, epsilon: float = 1e-7) -> float:
 
 @dataclass(frozen=True)
 class Calibration:
-    """P(success) = sigmoid(scale * s + bias) for the success logit s."""
+    """P(success) = sigmoid(scale * s + bias + shift) for the success logit s."""
 
     method: str = "none"
     scale: float = 1.0
     bias: float = 0.0
+    shift: float = 0.0  # from a target scene's frames; 0 without one
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"unknown calibration {self.method!r}; use one of {', '.join(METHODS)}")
-        if not (np.isfinite(self.scale) and np.isfinite(self.bias) and self.scale > 0):
-            raise ConfigError(f"calibration scale must be positive and finite, got scale={self.scale}, bias={self.bias}")
+        if not (np.isfinite(self.scale) and np.isfinite(self.bias) and np.isfinite(self.shift) and self.scale > 0):
+            raise ConfigError(f"calibration scale must be positive and finite, got scale={self.scale}, "
+                              f"bias={self.bias}, shift={self.shift}")
 
     def logit(self, success_logit) -> np.ndarray:
-        return self.scale * np.asarray(success_logit, dtype=np.float64) + self.bias
+        return self.scale * np.asarray(success_logit, dtype=np.float64) + self.bias + self.shift
+
+    def matched_to_prior(self, success_logit, prior: float) -> Calibration:
+        """This calibration with the shift at which the mean P(success) of `success_logit` is `prior`."""
+        values = self.scale * np.asarray(success_logit, dtype=np.float64).reshape(-1) + self.bias
+        low, high = -40.0, 40.0
+        for _ in range(80):  # the mean is increasing in the shift: bisect
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if sigmoid(values + middle).mean() < prior else (low, middle)
+        return replace(self, shift=0.5 * (low + high))
 
     def probability(self, success_logit) -> np.ndarray:
         return sigmoid(self.logit(success_logit))

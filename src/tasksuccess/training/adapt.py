@@ -31,6 +31,12 @@ def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], pre
         recalibrate_batch_norm(network, images, np.arange(len(images)), device, context)
 
 
+def shift_calibration_to_target(classifier: SuccessClassifier, target: list[Demo], success_fraction: float) -> None:
+    """Shift the calibrated logits so that the target frames' mean P(success) is `success_fraction`, in place."""
+    logits = np.concatenate([classifier.member_logits(demo.frames) for demo in target], axis=1)
+    classifier.calibration = classifier.calibration.matched_to_prior(logits, success_fraction)
+
+
 def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | None = None) -> dict[str, dict]:
     """Set the threshold of each decode by `rule` from the stored out-of-fold predictions (and target frames).
 
@@ -68,14 +74,21 @@ def _in_order(demo_of_frame: np.ndarray) -> list[int]:
 
 
 def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_norm: bool = True,
-                    threshold="auto") -> SuccessClassifier:
-    """A copy of `classifier` for the scene of the unlabelled `target` demos; the original is left as it was."""
+                    calibration: bool = True, threshold="auto") -> SuccessClassifier:
+    """A copy of `classifier` for the scene of the unlabelled `target` demos; the original is left as it was.
+
+    `batch_norm`: BatchNorm statistics from the target frames (AdaBN); `calibration`:
+    shift the calibration to the training success share on them; `threshold`: the rule.
+    """
     if not target:
         raise ConfigError("adapting to a new scene needs unlabelled target demos")
     target = [demo.without_labels() for demo in target]
     adapted = copy.deepcopy(classifier)
     if batch_norm:
         set_target_batch_norm(adapted, target)
+    if calibration:
+        shift_calibration_to_target(adapted, target, classifier.training["data"]["success_fraction"])
+    adapted.training["calibration"] = adapted.calibration.to_dict()
     choose_thresholds(adapted, threshold, target)
     adapted.training["batch_norm_statistics"] = ("target frames (AdaBN)" if batch_norm
                                                  else classifier.training.get("batch_norm_statistics"))

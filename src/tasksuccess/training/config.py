@@ -45,6 +45,9 @@ class TrainConfig:
                          DECODES)
     target_batch_norm: str = option("auto", "BatchNorm statistics from the unlabelled target frames (AdaBN); "
                                             "auto: on whenever target demos are given", SWITCHES)
+    target_calibration: str = option("auto", "shift the calibration so that the target frames' mean P(success) is "
+                                             "the training success share; auto: on whenever target demos are given",
+                                     SWITCHES)
     ema_decay: float = option(0.0, "decay of an exponential moving average of the weights (0: off)")
     timing_weight: float = option(1.0, "weight of the timing MSE against cross-entropy (T-FCN)")
     domain_weight: float = option(2.0, "ADDA: weight of the loss for fooling the domain head")

@@ -27,7 +27,7 @@ from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing
-from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm
+from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
 from tasksuccess.training.augmentation import augment
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.config import TrainConfig
@@ -360,6 +360,9 @@ def fit(
     target_statistics = target is not None and (spec.needs_target or config.target_batch_norm != "off")
     if target_statistics:
         set_target_batch_norm(classifier, target, config.precision)
+    success_fraction = float(np.concatenate([demo.success for demo in train]).mean())
+    if target and config.target_calibration != "off":
+        shift_calibration_to_target(classifier, target, success_fraction)
 
     class_counts = torch.bincount(data.frames.labels, minlength=2)
     classifier.training = {
@@ -376,7 +379,7 @@ def fit(
         "members": len(members),
         "validation": data.summary,
         "out_of_fold": _held_out_summary(logits, labels, calibration),
-        "calibration": calibration.to_dict(),
+        "calibration": classifier.calibration.to_dict(),
         "batch_norm_statistics": "target frames (AdaBN)" if target_statistics else "running averages in training",
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
