@@ -37,6 +37,8 @@ from tasksuccess.evaluation.report import format_table
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
+from tasksuccess.training.config import TrainConfig
+from tasksuccess.training.defaults import auto_decode, auto_threshold
 from tasksuccess.training.threshold import best_threshold, blend, target_prior_threshold
 
 MODELS = ("fcn", "t-fcn", "dann", "t-fcn-adda")
@@ -53,6 +55,8 @@ VARIANTS = {  # name -> training options on top of BASE; "old" is the selection 
     "no-balance": {"class_balance": "none"},
 }
 OLD_MODELS = ("fcn", "t-fcn-adda")
+CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior")  # "+prior": shifted to the target share
+RULES = (0.5, "f1", "balanced", "target-prior", "blend")
 
 
 def record_of(classifier, target, test, seconds: float) -> dict:
@@ -129,7 +133,7 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
         calibrator = calibrator.matched_to_prior(np.concatenate(record["target_logits"], axis=1), record["success_fraction"])
     temporal_filter = TemporalFilter.from_dict(record["filter"])
 
-    def decoded(member_logits):
+    def decoded(member_logits, decode=decode):
         probabilities = calibrator.probability(np.asarray(member_logits)).mean(axis=0)
         return temporal_filter.filter(probabilities) if decode == "filter" else probabilities
 
@@ -153,7 +157,8 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
     spread = np.concatenate([calibrator.probability(np.asarray(member)).std(axis=0) for member in record["test_logits"]])
     wrong = (probabilities >= threshold) != truth
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
-            "ece": expected_calibration_error(truth, probabilities), "threshold": threshold,
+            "ece": expected_calibration_error(truth, np.concatenate([decoded(member, "frame") for member in record["test_logits"]])),
+            "threshold": threshold,
             "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
 
 
@@ -163,6 +168,23 @@ def load_results(root: Path) -> dict:
         variant, model = path.parent.parent.name, path.parent.name
         results.setdefault(variant, {}).setdefault(model, {})[path.stem] = json.loads(path.read_text())
     return results
+
+
+def policy_ranking(results: dict) -> list[dict]:
+    """Every policy scored over every cell of every model of a group (plain, adaptation): what the defaults are chosen on."""
+    rows = []
+    for adapts in (False, True):
+        models = [model for model in MODELS if model_spec(model).needs_target == adapts and results.get("new", {}).get(model)]
+        for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
+            per_model = [[score(record["adabn"], calibration, rule, decode) for record in results["new"][model].values()]
+                         for model in models]
+            if not per_model:
+                continue
+            row = summary_row(f"{'adaptation' if adapts else 'plain'}: {calibration}, {rule}, {decode}",
+                              [entry for scores in per_model for entry in scores])
+            row["worst model mean"] = min(np.mean([entry["accuracy"] for entry in scores]) for scores in per_model)
+            rows.append(row)
+    return rows
 
 
 def summary_row(name: str, scores: list[dict]) -> dict:
@@ -203,7 +225,7 @@ def report(args, default_policy: dict) -> None:
         cells_of = results.get("new", {}).get(model, {})
         if not cells_of:
             continue
-        for calibration, rule, decode, batch_norm in product(("platt", "temperature", "platt+prior"), (0.5, "f1", "balanced", "target-prior", "blend"),
+        for calibration, rule, decode, batch_norm in product(CALIBRATIONS, RULES,
                                                               ("frame", "filter"), ("plain", "adabn")):
             if batch_norm == "plain" and model_spec(model).needs_target:
                 continue
@@ -213,6 +235,12 @@ def report(args, default_policy: dict) -> None:
             policy_rows.append(row)
     if policy_rows:
         print(format_table(policy_rows, list(policy_rows[0]), title="Decision policies on the new training (folds)"))
+        print()
+    ranking = policy_ranking(results)
+    if ranking:
+        ranking.sort(key=lambda row: -row["mean ACC"])
+        print(format_table(ranking, list(ranking[0]), title="Policies with AdaBN over all cells of each group's models, "
+                                                           "best mean first (the defaults are chosen here)"))
         print()
     variant_rows = []
     for variant in VARIANTS:
@@ -243,7 +271,8 @@ def report(args, default_policy: dict) -> None:
 
 # The defaults that fit() uses, as (calibration, threshold rule, decode, BatchNorm statistics) for
 # plain models (False) and domain-adaptation models (True); a target scene is given in every cell.
-DEFAULT_POLICY = {False: ("platt", "f1", "frame", "adabn"), True: ("platt", "target-prior", "frame", "adabn")}
+DEFAULT_POLICY = {adapts: (TrainConfig().calibration, auto_threshold(True, adapts), auto_decode(adapts), "adabn")
+                  for adapts in (False, True)}
 
 
 def main() -> None:

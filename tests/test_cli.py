@@ -147,7 +147,7 @@ def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys,
     assert code == 0, err
     adapted = json.loads((tmp_path / "adapted" / "model.json").read_text())
     assert adapted["training"]["batch_norm_statistics"] == "target frames (AdaBN)"
-    assert adapted["training"]["threshold"]["rule"] == "f1"
+    assert adapted["training"]["threshold"]["rule"] == "fixed"  # auto with a new scene: 0.5 after AdaBN
     assert before == {path.name: path.read_bytes() for path in (tmp_path / "model").iterdir()}
     code, _, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
                            "--out", str(tmp_path / "adapted"))

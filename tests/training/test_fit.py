@@ -70,10 +70,10 @@ def test_training_records_what_it_did(square_demos):
     assert training["data"]["demos"] == 5 and training["data"]["frames"] == 120
     trained_frames = sum(fold["train_frames"] for fold in training["validation"]["folds"])
     assert training["image_passes"] == trained_frames * training["epochs_run"]
-    assert trained_frames == 4 * 120  # five folds, each training on four demos of 24 frames
+    assert trained_frames == (3 + 3 + 4) * 24  # three folds of five demos of 24 frames hold out 2, 2 and 1
     assert training["config"]["image_size"] == 64
     assert {"class_loss", "timing_loss", "val_loss", "val_log_loss", "val_roc_auc", "score"} <= set(training["history"][0])
-    assert training["members"] == 5 and len(training["out_of_fold"]["logits"]) == 120
+    assert training["members"] == 3 and len(training["out_of_fold"]["logits"]) == 120
 
 
 @pytest.mark.parametrize("balance, augment", [("sample", True), ("none", "strong")])

@@ -20,8 +20,9 @@ def test_every_demo_is_held_out_by_exactly_one_fold():
         for split in splits:
             assert set(demo_of_frame[split.train_indices]).isdisjoint(split.held_out_demos)
             assert set(demo_of_frame[split.validation_indices]) == set(split.held_out_demos)
+    assert len(make_folds(demos, 8, seed=0)) == 7  # never more folds than demos
     with pytest.raises(ConfigError, match="folds"):
-        make_folds(demos, 8, seed=0)
+        make_folds(demos, 1, seed=0)
 
 
 def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_demo(monkeypatch, square_demos):
@@ -47,7 +48,7 @@ def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_
     monkeypatch.setattr(loop, "epoch_batches", epoch_batches)
     monkeypatch.setattr(loop, "validate", validate)
     classifier = fit("fcn", square_demos, epochs=2, image_size=64, progress=False)
-    assert len(trained) == len(validated) == len(square_demos) == len(classifier.networks)
+    assert len(trained) == len(validated) == 3 == len(classifier.networks)  # three folds by default
     for network, frames in validated.items():
         assert frames and trained[network].isdisjoint(frames)
     assert sorted(set().union(*validated.values())) == list(range(sum(len(demo) for demo in square_demos)))

@@ -55,7 +55,7 @@ def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):
     from tasksuccess.classifier import load
 
     classifier = fit("adda", square_demos, target=[square_demo(9, seed=3)], epochs=1, image_size=64, progress=False)
-    assert classifier.training["threshold"]["rule"] == "target-prior"
+    assert classifier.training["threshold"]["rule"] == "blend" and classifier.decode == "filter"  # auto, as measured
     plain = fit("fcn", square_demos, epochs=1, image_size=64, progress=False, decode="filter")
     assert plain.training["threshold"]["rule"] == "f1" and set(plain.training["thresholds"]) == {"frame", "filter"}
     for model in (classifier, plain):

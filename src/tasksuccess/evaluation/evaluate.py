@@ -145,7 +145,7 @@ class EvaluationReport:
         rows = []
         for decode, entry in self.decoding.items():
             pooled, delays = entry["pooled"], [delay for delay in entry["detection_delays"] if delay is not None]
-            rows.append([decode + (" (in use)" if decode == self.decode else ""), entry["threshold"], pooled["accuracy"],
+            rows.append([decode + (" (in use)" if decode == self.decode else ""), f"{entry['threshold']:.3g}", pooled["accuracy"],
                          pooled["f1"], pooled["roc_auc"], float(np.mean(np.abs(delays))) if delays else None,
                          entry["detection_delays"].count(None)])
         return format_table(rows, ["Decode", "Threshold", "ACC", "F1", "ROC-AUC", "Mean |delay| (frames)", "Missed"],

@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/demo", help="folder for data, model and report (default: runs/demo)")
     parser.add_argument("--task", default="drawer-close", help="simulator task (default: drawer-close)")
-    parser.add_argument("--model", default="t-fcn-adda", help="model name (default: t-fcn-adda)")
+    parser.add_argument("--model", default="t-fcn", help="model name (default: t-fcn)")
     parser.add_argument("--demos", type=int, default=5, help="demos per split (default: 5, as the paper)")
     parser.add_argument("--size", type=int, default=96, help="rendered and trained image size (default: 96)")
     parser.add_argument("--fps", type=float, default=20.0, help="recorded frames per second (default: 20)")

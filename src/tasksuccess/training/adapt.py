@@ -18,8 +18,9 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
+from tasksuccess.training.defaults import auto_threshold
 from tasksuccess.training.hardware import autocast, resolve_precision
-from tasksuccess.training.threshold import auto_rule, choose_threshold
+from tasksuccess.training.threshold import choose_threshold
 
 
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
@@ -50,7 +51,7 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     demo_of_frame = np.asarray(held_out["demos"])
     success_fraction = classifier.training["data"]["success_fraction"]
     if rule == "auto":
-        rule = auto_rule(bool(target), model_spec(classifier.model_name).needs_target)
+        rule = auto_threshold(bool(target), model_spec(classifier.model_name).needs_target)
     records = {}
     for decode in DECODES:
         probabilities = classifier.calibration.probability(logits)

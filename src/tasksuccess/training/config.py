@@ -10,7 +10,7 @@ from tasksuccess.training.threshold import RULES as THRESHOLD_RULES
 from tasksuccess.training.threshold import parse_threshold
 
 AUGMENTATIONS = ("off", "on", "strong")
-DECODES = ("frame", "filter")
+DECODES = ("auto", "frame", "filter")
 SWITCHES = ("auto", "on", "off")
 VALIDATIONS = ("folds", "holdout")
 
@@ -30,24 +30,23 @@ class TrainConfig:
     patience: int = option(10, "epochs without a better validation score before stopping")
     validation: str = option("folds", "folds: out-of-fold validation over demos (every demo held out once); "
                                       "holdout: early stopping on held-out demos (one network)", VALIDATIONS)
-    folds: int = option(0, "number of folds (0: one per demo, at most 10)")
+    folds: int = option(3, "number of folds, at most the number of demos (0: one per demo, at most 10)")
     validation_fraction: float = option(0.2, "share of demos held out with validation=holdout")
     ensemble: str = option("folds", "the shipped model: 'folds' (the fold networks as an ensemble) or K "
                                     "(K networks retrained on all demos for the chosen epochs, seeds seed..seed+K-1)")
     image_size: int = option(160, "frames are resized to this width and height")
-    augment: str = option("off", "training-frame augmentation: off, on (shift/crop, colour jitter), strong "
+    augment: str = option("on", "training-frame augmentation: off, on (shift/crop, colour jitter), strong "
                                  "(also hue, blur, noise, patches, larger shifts)", AUGMENTATIONS)
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
                                 ("weight", "sample", "none"))
-    calibration: str = option("platt", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
+    calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
     threshold: str | float = option("auto", f"decision threshold: {', '.join(THRESHOLD_RULES)} or a number in (0, 1)")
-    decode: str = option("frame", "frame: each frame on its own; filter: causal two-state filter over the episode",
-                         DECODES)
+    decode: str = option("auto", "frame: each frame on its own; filter: causal two-state filter over the episode; "
+                                 "auto: as measured (frame for plain models, filter for domain adaptation)", DECODES)
     target_batch_norm: str = option("auto", "BatchNorm statistics from the unlabelled target frames (AdaBN); "
                                             "auto: on whenever target demos are given", SWITCHES)
-    target_calibration: str = option("auto", "shift the calibration so that the target frames' mean P(success) is "
-                                             "the training success share; auto: on whenever target demos are given",
-                                     SWITCHES)
+    target_calibration: str = option("off", "on: shift the calibration so that the target frames' mean P(success) "
+                                            "is the training success share", ("off", "on"))
     ema_decay: float = option(0.0, "decay of an exponential moving average of the weights (0: off)")
     timing_weight: float = option(1.0, "weight of the timing MSE against cross-entropy (T-FCN)")
     domain_weight: float = option(2.0, "ADDA: weight of the loss for fooling the domain head")

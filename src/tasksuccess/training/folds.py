@@ -30,12 +30,12 @@ class Split:
 
 
 def fold_count(demos: list[Demo], folds: int) -> int:
-    """`folds`, or with 0 one fold per demo up to DEFAULT_MAXIMUM_FOLDS."""
+    """`folds` (at most one per demo), or with 0 one fold per demo up to DEFAULT_MAXIMUM_FOLDS."""
     if folds == 0:
         return min(len(demos), DEFAULT_MAXIMUM_FOLDS)
-    if not 2 <= folds <= len(demos):
-        raise ConfigError(f"folds={folds} needs between 2 and {len(demos)} (the number of training demos)")
-    return folds
+    if folds < 2:
+        raise ConfigError(f"folds={folds}: out-of-fold validation needs at least 2 folds")
+    return min(folds, len(demos))
 
 
 def make_folds(demos: list[Demo], folds: int, seed: int) -> list[Split]:

@@ -31,6 +31,7 @@ from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm,
 from tasksuccess.training.augmentation import augment
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.config import TrainConfig
+from tasksuccess.training.defaults import auto_decode
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
@@ -356,12 +357,13 @@ def fit(
     calibration = fit_calibration(logits, labels, config.calibration)
     classifier = SuccessClassifier(members, model_name, preprocessing, calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
-                                   decode=config.decode, device=str(device))
+                                   decode=auto_decode(spec.needs_target) if config.decode == "auto" else config.decode,
+                                   device=str(device))
     target_statistics = target is not None and (spec.needs_target or config.target_batch_norm != "off")
     if target_statistics:
         set_target_batch_norm(classifier, target, config.precision)
     success_fraction = float(np.concatenate([demo.success for demo in train]).mean())
-    if target and config.target_calibration != "off":
+    if target and config.target_calibration == "on":
         shift_calibration_to_target(classifier, target, success_fraction)
 
     class_counts = torch.bincount(data.frames.labels, minlength=2)
@@ -378,7 +380,7 @@ def fit(
         "selection": "pooled out-of-fold log-loss after calibration" if len(runs) > 1 else "held-out supervised loss",
         "members": len(members),
         "validation": data.summary,
-        "out_of_fold": _held_out_summary(logits, labels, calibration),
+        "out_of_fold": _held_out_summary(logits, labels, demo_of_frame, calibration),
         "calibration": classifier.calibration.to_dict(),
         "batch_norm_statistics": "target frames (AdaBN)" if target_statistics else "running averages in training",
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
@@ -386,12 +388,12 @@ def fit(
         "target_data": summarise_demos(target) if target else None,
         "history": history,
     }
-    classifier.training["out_of_fold"].update(logits=logits, labels=labels, demos=demo_of_frame)
     choose_thresholds(classifier, config.threshold, target)
     return classifier
 
 
-def _held_out_summary(logits: np.ndarray, labels: np.ndarray, calibration) -> dict:
+def _held_out_summary(logits: np.ndarray, labels: np.ndarray, demo_of_frame: np.ndarray, calibration) -> dict:
+    """How well the held-out frames were predicted, and the predictions themselves (thresholds are chosen on them)."""
     raw = 1.0 / (1.0 + np.exp(-logits))
     calibrated = calibration.probability(logits)
     both = labels.any() and not labels.all()
@@ -401,4 +403,7 @@ def _held_out_summary(logits: np.ndarray, labels: np.ndarray, calibration) -> di
         "roc_auc": roc_auc(labels, raw) if both else None,
         "log_loss_raw": log_loss(labels, raw),
         "log_loss_calibrated": log_loss(labels, calibrated),
+        "logits": logits,
+        "labels": labels,
+        "demos": demo_of_frame,
     }

@@ -14,7 +14,7 @@ particular. The rules read held-out predictions instead:
   the out-of-fold choice, moved towards where the new scene's frames sit, for when
   neither the training look nor the success share of the target demos can be trusted;
 - a number in (0, 1);
-- "auto": the rule chosen by measurement (benchmarks/reliability.py; see AUTO_RULE).
+- "auto": the rule chosen by measurement (training/defaults.py).
 
 Where several thresholds score the same, the one in the middle of the widest
 such range (in logit space) is taken, so that a perfectly separated validation
@@ -44,11 +44,6 @@ def parse_threshold(rule: str | float) -> str | float:
     if isinstance(rule, bool) or value is None or not 0.0 < value < 1.0:
         raise ConfigError(f"invalid training option threshold={rule!r}; use {', '.join(RULES)} or a number in (0, 1)")
     return value
-
-
-def auto_rule(has_target: bool, adapts: bool) -> str:
-    """What "auto" means; chosen by measurement across tasks and looks (benchmarks/README.md)."""
-    return "target-prior" if has_target and adapts else "f1"
 
 
 def _logit(probability: np.ndarray) -> np.ndarray:
