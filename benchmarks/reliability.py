@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import time
 from itertools import product
 from pathlib import Path
@@ -267,6 +268,23 @@ def report(args, default_policy: dict) -> None:
                              "seconds": record[batch_norm]["seconds"]})
     if per_cell:
         print(format_table(per_cell, list(per_cell[0]), title="New defaults, every cell"))
+    print()
+    print(training_time(results))
+
+
+def training_time(results: dict) -> str:
+    """Training seconds of the stored runs (a plain model trained once serves both looks of a task and seed)."""
+    parts = []
+    for variant, models in results.items():
+        seconds = 0.0
+        for model, cells_of in models.items():
+            trainings = {}
+            for name, record in cells_of.items():
+                key = name if model_spec(model).needs_target else re.match(r".*-seed\d+", name).group(0)
+                trainings[key] = record["adabn"]["seconds"]
+            seconds += sum(trainings.values())
+        parts.append(f"{variant} {seconds / 60:.0f} min")
+    return "Training time of the stored runs (wall clock, 2 cores shared by up to two runs): " + ", ".join(parts)
 
 
 # The defaults that fit() uses, as (calibration, threshold rule, decode, BatchNorm statistics) for
