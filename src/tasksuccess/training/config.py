@@ -11,7 +11,6 @@ from tasksuccess.training.threshold import parse_threshold
 
 AUGMENTATIONS = ("off", "on", "strong")
 DECODES = ("auto", "frame", "filter")
-SWITCHES = ("auto", "on", "off")
 VALIDATIONS = ("folds", "holdout")
 
 
@@ -43,8 +42,8 @@ class TrainConfig:
     threshold: str | float = option("auto", f"decision threshold: {', '.join(THRESHOLD_RULES)} or a number in (0, 1)")
     decode: str = option("auto", "frame: each frame on its own; filter: causal two-state filter over the episode; "
                                  "auto: as measured (frame for plain models, filter for domain adaptation)", DECODES)
-    target_batch_norm: str = option("auto", "BatchNorm statistics from the unlabelled target frames (AdaBN); "
-                                            "auto: on whenever target demos are given", SWITCHES)
+    target_batch_norm: str = option("on", "BatchNorm statistics from the unlabelled target frames (AdaBN) when "
+                                          "target demos are given (always on for domain-adaptation models)", ("on", "off"))
     target_calibration: str = option("off", "on: shift the calibration so that the target frames' mean P(success) "
                                             "is the training success share", ("off", "on"))
     ema_decay: float = option(0.0, "decay of an exponential moving average of the weights (0: off)")
