@@ -52,19 +52,24 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     success_fraction = classifier.training["data"]["success_fraction"]
     if rule == "auto":
         rule = auto_threshold(bool(target), model_spec(classifier.model_name).needs_target)
+    order = _in_order(demo_of_frame)
+    held_out_probabilities = classifier.calibration.probability(logits)
+    # One pass of the networks over the target frames serves both decodes.
+    target_frame_probabilities = ([classifier.member_probabilities(demo.frames).mean(axis=0) for demo in target]
+                                  if target else None)
     records = {}
     for decode in DECODES:
-        probabilities = classifier.calibration.probability(logits)
+        probabilities, labels_in_order = held_out_probabilities, labels
+        target_probabilities = target_frame_probabilities
         if decode == "filter":
-            probabilities = np.concatenate([classifier.temporal_filter.filter(probabilities[demo_of_frame == index])
-                                            for index in _in_order(demo_of_frame)])
-            labels_in_order = np.concatenate([labels[demo_of_frame == index] for index in _in_order(demo_of_frame)])
-        else:
-            labels_in_order = labels
-        target_probabilities = (np.concatenate([classifier.predict_proba(demo.frames, decode=decode) for demo in target])
-                                if target else None)
+            probabilities = np.concatenate([classifier.temporal_filter.filter(held_out_probabilities[demo_of_frame == index])
+                                            for index in order])
+            labels_in_order = np.concatenate([labels[demo_of_frame == index] for index in order])
+            if target:
+                target_probabilities = [classifier.temporal_filter.filter(p) for p in target_frame_probabilities]
         classifier.thresholds[decode], records[decode] = choose_threshold(
-            rule, labels_in_order, probabilities, target_probabilities, success_fraction)
+            rule, labels_in_order, probabilities, np.concatenate(target_probabilities) if target else None,
+            success_fraction)
     classifier.training["threshold"] = records[classifier.decode]
     classifier.training["thresholds"] = records
     return records

@@ -20,7 +20,7 @@ from torch import nn
 from tqdm.auto import tqdm
 
 from tasksuccess.classifier import SuccessClassifier
-from tasksuccess.decision.calibration import fit_calibration, log_loss, success_logits
+from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
@@ -193,7 +193,7 @@ def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray
     the objective's supervised loss on the held-out demos, as before folds.
     """
     pooled = success_logits(np.concatenate([result["logits"] for result in results]))
-    raw = 1.0 / (1.0 + np.exp(-pooled))
+    raw = sigmoid(pooled)
     record = {"val_loss": float(np.average([result["loss"] for result in results],
                                            weights=[len(run.split.validation_indices) for run in runs])),
               "val_accuracy": float(((raw >= 0.5) == labels).mean())}
@@ -394,7 +394,7 @@ def fit(
 
 def _held_out_summary(logits: np.ndarray, labels: np.ndarray, demo_of_frame: np.ndarray, calibration) -> dict:
     """How well the held-out frames were predicted, and the predictions themselves (thresholds are chosen on them)."""
-    raw = 1.0 / (1.0 + np.exp(-logits))
+    raw = sigmoid(logits)
     calibrated = calibration.probability(logits)
     both = labels.any() and not labels.all()
     return {

@@ -1,7 +1,7 @@
 """The decision threshold a trained classifier ships with, and the rules that choose it.
 
-A network's outputs are not calibrated at five demos, so 0.5 means nothing in
-particular. The rules read held-out predictions instead:
+A network trained on five demos is not calibrated, so 0.5 is a choice to be
+measured, not a given (training/defaults.py says which rule won where). The rules:
 
 - "f1": the threshold that maximises F1 on the out-of-fold predictions;
 - "balanced": the one that maximises Youden's J (TPR - FPR) there;
@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from tasksuccess.errors import ConfigError
+from tasksuccess.evaluation.metrics import binary_metrics
 
 VALIDATION_RULES = ("f1", "balanced")
 RULES = ("auto", *VALIDATION_RULES, "target-prior", "blend")
@@ -97,11 +98,9 @@ def choose_threshold(rule, validation_labels, validation_probabilities, target_p
     """The threshold of a resolved rule (not "auto"), and a record of how it was chosen for model.json."""
     if rule in VALIDATION_RULES:
         value = best_threshold(validation_labels, validation_probabilities, rule)
-        predicted = np.asarray(validation_probabilities) >= value
-        labels = np.asarray(validation_labels, dtype=bool)
-        return value, {"rule": rule, "value": value, "validation_frames": int(labels.size),
-                       "validation_f1": float(2 * (predicted & labels).sum() / max(predicted.sum() + labels.sum(), 1)),
-                       "validation_accuracy": float((predicted == labels).mean())}
+        scores = binary_metrics(validation_labels, validation_probabilities, value)
+        return value, {"rule": rule, "value": value, "validation_frames": scores["n_frames"],
+                       "validation_f1": scores["f1"], "validation_accuracy": scores["accuracy"]}
     if rule in NEEDS_TARGET:
         if target_probabilities is None:
             raise ConfigError(f"threshold={rule} needs target demos; pass target=... (--target DIR) or another rule")
