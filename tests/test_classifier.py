@@ -8,6 +8,7 @@ from tasksuccess.classifier import CONFIG_FILE, WEIGHTS_FILE, SuccessClassifier,
 from tasksuccess.errors import DataError, ModelFileError
 from tasksuccess.models import build_network
 from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.outputs import MANIFEST
 
 
 @pytest.fixture
@@ -70,7 +71,7 @@ def test_weights_that_do_not_fit_the_network_are_refused(tmp_path, classifier):
     description = json.loads(path.read_text())
     description["model_name"] = "fcn"
     path.write_text(json.dumps(description))
-    with pytest.raises(ModelFileError, match="does not fit a fcn network"):
+    with pytest.raises(ModelFileError, match="holds t-fcn weights but model.json says fcn"):
         load(tmp_path / "model")
 
 
@@ -103,7 +104,7 @@ def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_de
     np.testing.assert_array_equal(loaded.predict_proba(frames), ensemble.predict_proba(frames))
     np.testing.assert_array_equal(loaded.predict_uncertainty(frames), ensemble.predict_uncertainty(frames))
     assert ensemble.predict_uncertainty(frames).max() > 0
-    assert sorted((tmp_path / "model").iterdir()) == [tmp_path / "model" / CONFIG_FILE, tmp_path / "model" / WEIGHTS_FILE]
+    assert sorted(path.name for path in (tmp_path / "model").iterdir()) == [MANIFEST, CONFIG_FILE, WEIGHTS_FILE]
 
 
 def test_ensemble_probability_is_the_members_mean_of_calibrated_probabilities(ensemble, square_demos):

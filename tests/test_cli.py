@@ -151,4 +151,4 @@ def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys,
     assert before == {path.name: path.read_bytes() for path in (tmp_path / "model").iterdir()}
     code, _, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
                            "--out", str(tmp_path / "adapted"))
-    assert code == 1 and "not empty" in err
+    assert code == 1 and "already holds a model" in err

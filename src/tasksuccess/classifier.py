@@ -12,7 +12,9 @@ from torch import nn
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata
 from tasksuccess.models.registry import build_network, model_spec
+from tasksuccess.outputs import output_folder
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch
 
 FORMAT_VERSION = 2
@@ -99,7 +101,10 @@ class SuccessClassifier:
                     member.append(network(batch)["logits"].float().cpu().numpy())
         if not len(frames):
             return np.zeros((len(self.networks), 0))
-        return np.stack([success_logits(np.concatenate(member)) for member in logits])
+        result = np.stack([success_logits(np.concatenate(member)) for member in logits])
+        if not np.isfinite(result).all():
+            raise ModelFileError(f"{self.model_name}: the network gave NaN or infinite outputs; the model is broken")
+        return result
 
     def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
         """Calibrated P(success) of every member, float64 members x T."""
@@ -148,64 +153,75 @@ class SuccessClassifier:
             "training": self.training,
         }
 
-    def save(self, directory: str | Path) -> Path:
-        """Weights of every member in one safetensors file, plus model.json, which a person can read."""
+    def save(self, directory: str | Path, overwrite: bool = False) -> Path:
+        """Weights of every member in one safetensors file, plus model.json, which a person can read.
+
+        Written completely or not at all; `overwrite` replaces a model saved there before,
+        never a folder that holds something else.
+        """
         from safetensors.torch import save_file
 
         directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
         state = {
             f"members.{index}.{key}": value.detach().cpu().contiguous()
             for index, network in enumerate(self.networks)
             for key, value in network.state_dict().items()
         }
-        save_file(state, str(directory / WEIGHTS_FILE), metadata={"model_name": self.model_name,
-                                                                  "members": str(len(self.networks))})
-        (directory / CONFIG_FILE).write_text(json.dumps(self.describe(), indent=2, default=_json_default) + "\n")
+        broken = non_finite_weight(state)
+        if broken:
+            raise ModelFileError(f"{directory}: not saved: weight {broken} holds NaN or infinite values")
+        description = json.dumps(self.describe(), indent=2, default=_json_default) + "\n"
+        with output_folder(directory, "model", overwrite) as staging:
+            save_file(state, str(staging / WEIGHTS_FILE),
+                      metadata=weights_metadata(self.model_name, len(self.networks), self.preprocessing.to_dict()))
+            (staging / CONFIG_FILE).write_text(description, encoding="utf-8")
         return directory
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu") -> SuccessClassifier:
-        from safetensors import SafetensorError
+        from safetensors import SafetensorError, safe_open
         from safetensors.torch import load_file
 
         directory = Path(directory)
         config_path, weights_path = directory / CONFIG_FILE, directory / WEIGHTS_FILE
         if not directory.is_dir():
             raise ModelFileError(f"{directory}: no such model folder")
-        if not config_path.exists() or not weights_path.exists():
-            raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
+        for path in (config_path, weights_path):
+            if not path.exists():
+                raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
+            if not path.is_file():
+                raise ModelFileError(f"{path}: is not a file")
         try:
-            description = json.loads(config_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            description = json.loads(config_path.read_text(encoding="utf-8"))
+        except OSError as error:
+            raise ModelFileError(f"{config_path}: cannot be read ({error.strerror or error})") from None
+        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
             raise ModelFileError(f"{config_path}: not valid JSON ({error})") from None
-        saved_format = description.get("format_version") if isinstance(description, dict) else None
-        if saved_format != FORMAT_VERSION:
-            raise ModelFileError(
-                f"{config_path}: saved with model format {saved_format} by tasksuccess "
-                f"{description.get('package_version', 'unknown') if isinstance(description, dict) else 'unknown'}; "
-                f"this version ({package_version()}) reads format {FORMAT_VERSION}. Retrain, or use the version that saved it."
-            )
+        check_description(description, config_path, FORMAT_VERSION, DECODES)
+        model_name = description["model_name"]
         try:
-            model_name = description["model_name"]
             spec = model_spec(model_name)
-            preprocessing = Preprocessing(**description["preprocessing"])
-            members = int(description["members"])
-            calibration = Calibration.from_dict(description["calibration"])
-            temporal_filter = (TemporalFilter.from_dict(description["temporal_filter"])
-                               if description.get("temporal_filter") else None)
-            thresholds = {name: float(description["thresholds"][name]) for name in DECODES}
-            decode = description["decode"]
-        except (KeyError, TypeError, ValueError, ConfigError) as error:
-            raise ModelFileError(f"{config_path}: incomplete or invalid model description ({error})") from None
+        except ConfigError as error:
+            raise ModelFileError(f"{config_path}: model_name: {error}") from None
+        parts = {}
+        for field, build in (("preprocessing", lambda data: Preprocessing(**data)),
+                             ("calibration", Calibration.from_dict),
+                             ("temporal_filter", lambda data: TemporalFilter.from_dict(data) if data else None)):
+            try:
+                parts[field] = build(description.get(field))
+            except (TypeError, ValueError, ConfigError) as error:
+                raise ModelFileError(f"{config_path}: {field}: {error}") from None
         try:
             state = load_file(str(weights_path))
-        except (SafetensorError, OSError) as error:
+            with safe_open(str(weights_path), framework="pt") as file:
+                metadata = file.metadata()
+        except (SafetensorError, OSError, ValueError) as error:
             raise ModelFileError(f"{weights_path}: not a readable safetensors file ({error})") from None
+        check_weights(state, metadata, weights_path, model_name, description["preprocessing"])
         networks = []
-        for index in range(members):
+        for index in range(description["members"]):
             prefix = f"members.{index}."
-            network = build_network(spec.name, preprocessing.image_size)
+            network = build_network(spec.name, parts["preprocessing"].image_size)
             try:
                 network.load_state_dict({key[len(prefix):]: value for key, value in state.items()
                                          if key.startswith(prefix)}, strict=True)
@@ -215,9 +231,9 @@ class SuccessClassifier:
                                      f"({first_line})") from None
             networks.append(network)
         try:
-            return cls(networks, model_name, preprocessing, thresholds=thresholds, calibration=calibration,
-                       temporal_filter=temporal_filter, decode=decode, training=description.get("training", {}),
-                       device=device)
+            return cls(networks, model_name, parts["preprocessing"], thresholds=description["thresholds"],
+                       calibration=parts["calibration"], temporal_filter=parts["temporal_filter"],
+                       decode=description["decode"], training=description.get("training", {}), device=device)
         except ConfigError as error:
             raise ModelFileError(f"{config_path}: {error}") from None
 

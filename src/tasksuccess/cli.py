@@ -4,19 +4,50 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import sys
+import warnings
 from dataclasses import fields
 from pathlib import Path
 
-from tasksuccess.errors import ConfigError, DataError, TaskSuccessError
+from tasksuccess.errors import ConfigError, TaskSuccessError, TaskSuccessWarning
 from tasksuccess.evaluation.report import format_table, format_value
+from tasksuccess.outputs import check_file, check_folder, output_file
 
 
-def _refuse_non_empty(path: Path, flag: str, overwrite: bool = False) -> None:
-    if path.exists() and not path.is_dir():
-        raise DataError(f"{path}: exists and is not a folder; choose another {flag}")
-    if not overwrite and path.is_dir() and any(path.iterdir()):
-        raise DataError(f"{path}: already exists and is not empty; choose another {flag} (nothing was written)")
+class _Parser(argparse.ArgumentParser):
+    """Option errors as one line, like every other error, with where to read the options."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
+def _whole_number(minimum: int, maximum: int | None = None):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            bounds = f"from {minimum} to {maximum}" if maximum is not None else f"at least {minimum}"
+            raise argparse.ArgumentTypeError(f"must be {bounds}, got {value}")
+        return value
+
+    return parse
+
+
+def _is_predictions_csv(path: Path) -> bool:
+    """Only a CSV that `predict` wrote may be replaced with --overwrite."""
+    try:
+        with open(path, encoding="utf-8") as file:
+            return file.readline().startswith(PREDICTIONS_HEADER)
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+PREDICTIONS_HEADER = "frame,p_success,label"
+POSITIVE = _whole_number(1)
+SEED = _whole_number(0, 2**32 - 1)
 
 
 # ---- demos -------------------------------------------------------------------------------------
@@ -26,8 +57,7 @@ def demos_synth(args: argparse.Namespace) -> None:
     from tasksuccess.demos import write_demos
     from tasksuccess.demos.synthetic import synthesize
 
-    out = Path(args.out)
-    _refuse_non_empty(out, "--out")
+    out = check_folder(args.out, "demos")
     demos = synthesize(args.demos, condition=args.condition, seed=args.seed, size=args.size)
     write_demos(demos, out)
     print(f"wrote {len(demos)} synthetic demos ({args.condition}, seed {args.seed}) to {out}")
@@ -45,8 +75,7 @@ def demos_sim(args: argparse.Namespace) -> None:
         return
     if not args.task or not args.out:
         raise ConfigError("demos sim needs --task and --out (or --list to see the tasks)")
-    out = Path(args.out)
-    _refuse_non_empty(out, "--out")
+    out = check_folder(args.out, "demos")
     demos = sim.generate(
         args.task, args.demos, condition=args.condition, seed=args.seed, size=args.size, fps=args.fps,
         failures=args.failures, success_frames=args.success_frames,
@@ -99,15 +128,14 @@ def train(args: argparse.Namespace) -> None:
     from tasksuccess.demos import read_demos
     from tasksuccess.training import TrainConfig, fit
 
-    out = Path(args.out)
-    _refuse_non_empty(out, "--out", overwrite=args.overwrite)
+    out = check_folder(args.out, "model", args.overwrite)
     options = {field.name: getattr(args, field.name) for field in fields(TrainConfig) if getattr(args, field.name, None) is not None}
     options["progress"] = not args.no_progress
     demos = read_demos(args.data)
     target = read_demos(args.target) if args.target else None
     target_validation = read_demos(args.target_val) if args.target_val else None
     classifier = fit(args.model, demos, target=target, target_validation=target_validation, **options)
-    classifier.save(out)
+    classifier.save(out, overwrite=args.overwrite)
     summary = classifier.training
     held_out = summary["out_of_fold"]
     print(
@@ -124,12 +152,11 @@ def adapt(args: argparse.Namespace) -> None:
     from tasksuccess.demos import read_demos
     from tasksuccess.training.adapt import adapt_to_target
 
-    out = Path(args.out)
-    _refuse_non_empty(out, "--out")
+    out = check_folder(args.out, "model", args.overwrite)
     classifier = load(args.model_dir)
     target = read_demos(args.target)
     adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold=args.threshold)
-    adapted.save(out)
+    adapted.save(out, overwrite=args.overwrite)
     print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
           f"{adapted.threshold:.3f} ({adapted.training['threshold']['rule']}), BatchNorm statistics from "
           f"{'the model' if args.keep_batch_norm else 'the target frames'}; saved to {out}")
@@ -142,7 +169,8 @@ def evaluate(args: argparse.Namespace) -> None:
 
     classifier = load(args.model_dir)
     demos = read_demos(args.data)
-    report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report, progress=not args.no_progress)
+    report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report,
+                            progress=not args.no_progress, overwrite=args.overwrite)
     print(report.table())
     if args.report:
         print(f"\nreport written to {args.report}")
@@ -152,22 +180,23 @@ def predict(args: argparse.Namespace) -> None:
     from tasksuccess.classifier import load
     from tasksuccess.demos import read_demo
 
+    if args.out:
+        check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
     classifier = load(args.model_dir)
     decode = args.decode or classifier.decode
     demo = read_demo(args.path)
     probabilities = classifier.predict_proba(demo.frames, batch_size=args.batch_size, decode=decode)
     spread = classifier.predict_uncertainty(demo.frames, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decode)
-    output = open(args.out, "w", newline="") if args.out else sys.stdout
-    try:
-        writer = csv.writer(output)
-        writer.writerow(["frame", "p_success", "label"] + (["uncertainty"] if spread is not None else []))
-        for index, probability in enumerate(probabilities):
-            writer.writerow([index, f"{probability:.6f}", int(probability >= threshold)]
-                            + ([f"{spread[index]:.6f}"] if spread is not None else []))
-    finally:
-        if args.out:
-            output.close()
+    rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty"] if spread is not None else [])]
+    rows += [[index, f"{probability:.6f}", int(probability >= threshold)] + ([f"{spread[index]:.6f}"] if spread is not None else [])
+             for index, probability in enumerate(probabilities)]
+    if not args.out:
+        csv.writer(sys.stdout).writerows(rows)
+        return
+    with output_file(args.out, args.overwrite, made_here=_is_predictions_csv) as temporary:
+        with open(temporary, "w", newline="", encoding="utf-8") as file:
+            csv.writer(file).writerows(rows)
 
 
 # ---- parser ------------------------------------------------------------------------------------
@@ -186,6 +215,8 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
         choices = field.metadata.get("choices")
         if field.name == "augment":  # a bare --augment means "on"
             parser.add_argument(flag, nargs="?", const="on", default=None, choices=choices, help=text)
+        elif field.name == "seed":
+            parser.add_argument(flag, type=SEED, default=None, help=text)
         elif isinstance(default, (int, float)) and not isinstance(default, bool) and field.name != "threshold":
             parser.add_argument(flag, type=type(default), default=None, help=text)
         else:
@@ -195,25 +226,26 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from tasksuccess import __version__
 
-    parser = argparse.ArgumentParser(prog="tasksuccess", description="Task-success classifiers for robot manipulation.")
+    parser = _Parser(prog="tasksuccess", description="Task-success classifiers for robot manipulation.")
     parser.add_argument("--version", action="version", version=f"tasksuccess {__version__}")
     parser.add_argument("--debug", action="store_true", help="show a full traceback on errors")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
-    demos = commands.add_parser("demos", help="make or inspect demonstrations").add_subparsers(dest="demos_command", required=True, metavar="ACTION")
+    demos = commands.add_parser("demos", help="make or inspect demonstrations").add_subparsers(
+        dest="demos_command", required=True, metavar="ACTION", parser_class=_Parser)
     synth = demos.add_parser("synth", help="write synthetic demos (no simulator) in the Kitchen folder format")
     synth.add_argument("--out", required=True, help="folder to write; must not exist or be empty")
-    synth.add_argument("--demos", type=int, default=10, help="number of demos (default: 10)")
+    synth.add_argument("--demos", type=POSITIVE, default=10, help="number of demos (default: 10)")
     synth.add_argument("--condition", default="train", help="train, unseen or random:SEED (default: train)")
-    synth.add_argument("--seed", type=int, default=0)
-    synth.add_argument("--size", type=int, default=96, help="frame width and height in pixels (default: 96)")
+    synth.add_argument("--seed", type=SEED, default=0)
+    synth.add_argument("--size", type=_whole_number(16, 2048), default=96, help="frame width and height in pixels (default: 96)")
     synth.set_defaults(handler=demos_synth)
 
     sim = demos.add_parser("sim", help="record Meta-World expert demos with simulator labels")
     sim.add_argument("--task", help="Meta-World task, e.g. drawer-close (see --list)")
     sim.add_argument("--demos", type=int, default=5, help="number of successful demos (default: 5)")
     sim.add_argument("--condition", default="train", help="train, unseen, a preset or random:SEED (default: train)")
-    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument("--seed", type=SEED, default=0)
     sim.add_argument("--out", help="folder to write; must not exist or be empty")
     sim.add_argument("--failures", type=int, default=0, help="extra failure demos: the expert stops part-way")
     sim.add_argument("--size", type=int, default=160, help="frame width and height (default: 160)")
@@ -247,6 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
     adapt_parser.add_argument("model_dir")
     adapt_parser.add_argument("target", help="folder of demos of the new scene (labels unused)")
     adapt_parser.add_argument("--out", required=True, help="folder for the adapted model; must not exist or be empty")
+    adapt_parser.add_argument("--overwrite", action="store_true", help="replace a model saved in --out before")
     adapt_parser.add_argument("--threshold", default="auto", help="rule for the new threshold (default: auto)")
     adapt_parser.add_argument("--keep-batch-norm", action="store_true",
                               help="keep the model's BatchNorm statistics (only the threshold changes)")
@@ -256,7 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_parser.add_argument("model_dir")
     evaluate_parser.add_argument("data", help="folder of labelled test demos")
     evaluate_parser.add_argument("--report", help="folder for metrics.json and plots")
-    evaluate_parser.add_argument("--batch-size", type=int, default=64, help="inference batch size (default: 64)")
+    evaluate_parser.add_argument("--overwrite", action="store_true", help="replace a report written in --report before")
+    evaluate_parser.add_argument("--batch-size", type=POSITIVE, default=64, help="inference batch size (default: 64)")
     evaluate_parser.add_argument("--no-progress", action="store_true")
     evaluate_parser.set_defaults(handler=evaluate)
 
@@ -264,17 +298,31 @@ def build_parser() -> argparse.ArgumentParser:
     predict_parser.add_argument("model_dir")
     predict_parser.add_argument("path", help="a demo folder or a folder of frames")
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
-    predict_parser.add_argument("--batch-size", type=int, default=64)
+    predict_parser.add_argument("--overwrite", action="store_true", help="replace a CSV that predict wrote before")
+    predict_parser.add_argument("--batch-size", type=POSITIVE, default=64)
     predict_parser.add_argument("--decode", choices=("frame", "filter"), help="default: the model's own")
     predict_parser.set_defaults(handler=predict)
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Our own warnings as one plain line; others as Python prints them."""
+    if issubclass(category, TaskSuccessWarning):
+        print(f"tasksuccess: warning: {message}", file=sys.stderr)
+    else:
+        _python_show_warning(message, category, filename, lineno, file, line)
+
+
+_python_show_warning = warnings.showwarning
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.showwarning = _show_warning
     try:
         args.handler(args)
+        sys.stdout.flush()
     except TaskSuccessError as error:
         if args.debug:
             raise
@@ -283,6 +331,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tasksuccess: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `tasksuccess predict ... | head` closed the pipe: stop quietly, as cat does
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return 141
+    finally:
+        warnings.showwarning = _python_show_warning
     return 0
 
 

@@ -19,3 +19,11 @@ class ConfigError(TaskSuccessError, ValueError):
 
 class SimulatorUnavailableError(TaskSuccessError, RuntimeError):
     """Meta-World, MuJoCo or an offscreen OpenGL library is missing; the message says what to install."""
+
+
+class TaskSuccessWarning(UserWarning):
+    """Something worked, but not as plainly as a user would expect; the CLI prints it as one line."""
+
+
+class DataWarning(TaskSuccessWarning):
+    """Data that was read, or training data that was used, in a way the user should know about."""

@@ -10,6 +10,8 @@ import torch.nn.functional as F
 
 from tasksuccess.errors import ConfigError, DataError
 
+MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 64, 1024
+
 
 @dataclass(frozen=True)
 class Preprocessing:
@@ -18,8 +20,10 @@ class Preprocessing:
     image_size: int = 160
 
     def __post_init__(self) -> None:
-        if self.image_size < 64:
-            raise ConfigError(f"image_size must be at least 64 (the networks pool six times), got {self.image_size}")
+        size = self.image_size
+        if not isinstance(size, int) or isinstance(size, bool) or not MIN_IMAGE_SIZE <= size <= MAX_IMAGE_SIZE:
+            raise ConfigError(f"image_size must be a whole number from {MIN_IMAGE_SIZE} (the networks pool six times) "
+                              f"to {MAX_IMAGE_SIZE}, got {size!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)

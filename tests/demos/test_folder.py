@@ -84,9 +84,11 @@ def test_writing_refuses_to_overwrite_a_users_folder(tmp_path, square_demos):
     keep = tmp_path / "out" / square_demos[0].name / "mine.txt"
     keep.parent.mkdir(parents=True)
     keep.write_text("precious")
-    with pytest.raises(DataError, match="refusing to overwrite"):
-        write_demos(square_demos, tmp_path / "out")
+    for overwrite in (False, True):
+        with pytest.raises(DataError, match="did not write"):
+            write_demos(square_demos, tmp_path / "out", overwrite=overwrite)
     assert keep.read_text() == "precious"
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["out"]  # no staging folder left behind
 
 
 def test_folder_of_plain_frames_reads_as_unlabelled_demo(tmp_path):

@@ -13,8 +13,8 @@ def test_demo_job_writes_data_model_and_report_and_can_rerun(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "all frames (pooled)" in printed
     assert (out / MARKER).exists()
-    assert len(list((out / "data" / "train").iterdir())) == 2
-    assert len(list((out / "data" / "unseen-test").iterdir())) == 2
+    assert len([path for path in (out / "data" / "train").iterdir() if path.is_dir()]) == 2
+    assert len([path for path in (out / "data" / "unseen-test").iterdir() if path.is_dir()]) == 2
     metrics = json.loads((out / "report" / "metrics.json").read_text())
     assert 0.0 <= metrics["pooled"]["accuracy"] <= 1.0
     assert (out / "report" / "probabilities.png").exists() and (out / "model" / "model.safetensors").exists()
@@ -23,8 +23,8 @@ def test_demo_job_writes_data_model_and_report_and_can_rerun(tmp_path, capsys):
 def test_demo_job_writes_separate_target_episodes_for_domain_adaptation(tmp_path, capsys):
     out = tmp_path / "demo"
     run(out, task="drawer-close", model="adda", demos=2, size=64, fps=10, epochs=1, seed=0)
-    test_names = {path.name for path in (out / "data" / "unseen-test").iterdir()}
-    target_names = {path.name for path in (out / "data" / "unseen-target").iterdir()}
+    test_names = {path.name for path in (out / "data" / "unseen-test").iterdir() if path.is_dir()}
+    target_names = {path.name for path in (out / "data" / "unseen-target").iterdir() if path.is_dir()}
     assert len(target_names) == 2 and test_names.isdisjoint(target_names)
 
 

@@ -43,8 +43,8 @@ class Demo:
                     f"{where}: {success.shape[0] if success.ndim else 0} labels for {frames.shape[0]} frames"
                 )
             self.success = success.astype(bool)
-        if not self.fps > 0:
-            raise DataError(f"{where}: fps must be positive, got {self.fps}")
+        if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float, np.number)) or not 0 < self.fps < np.inf:
+            raise DataError(f"{where}: fps must be a positive finite number, got {self.fps!r}")
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])

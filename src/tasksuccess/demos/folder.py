@@ -6,21 +6,26 @@
 
 Frames are ordered by the natural sort of their file names across both folders
 (Im2 before Im10). When the numbering restarts in each folder (the same names
-appear in both), the Non-success frames come first. A folder of plain images
-with no Non-success/Success folders is read as one unlabelled demo.
+appear in both), the Non-success frames come first. When the two folders name
+their frames differently (frame_0001.png, done_0042.png), the frame numbers
+alone give the order. A folder of plain images with no Non-success/Success
+folders is read as one unlabelled demo. Hidden files and folders (a leftover
+`.name.partial-*` of an interrupted write among them) are never read.
 """
 
 from __future__ import annotations
 
 import json
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.images import is_image_file, read_image, write_image
-from tasksuccess.errors import DataError
+from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
+from tasksuccess.errors import DataError, DataWarning
+from tasksuccess.outputs import output_folder
 
 NON_SUCCESS_FOLDER = "Non-success"
 SUCCESS_FOLDER = "Success"
@@ -34,21 +39,34 @@ def natural_key(name: str) -> tuple:
     return tuple((0, int(part), "") if part.isdigit() else (1, 0, part) for part in parts if part)
 
 
+def _children(folder: Path) -> list[Path]:
+    """Entries of `folder` that are not hidden, with an error naming it when it cannot be listed."""
+    try:
+        return [child for child in folder.iterdir() if not child.name.startswith(".")]
+    except OSError as error:
+        raise DataError(f"{folder}: cannot be read ({error.strerror or error})") from None
+
+
 def _label_folders(folder: Path) -> tuple[Path | None, Path | None]:
     """Non-success and Success sub-folders, matched ignoring case, spaces, '-' and '_'.
 
     Digits count, so a demo folder named failure_000 or success_2 is not taken for one.
+    Two folders for one label (Success/ and success/) are refused: either choice would drop frames.
     """
-    non_success = success = None
-    for child in folder.iterdir() if folder.is_dir() else ():
+    found: dict[str, list[Path]] = {"non_success": [], "success": []}
+    for child in _children(folder) if folder.is_dir() else ():
         if not child.is_dir():
             continue
         squashed = re.sub(r"[\s_-]", "", child.name.lower())
         if squashed in ("nonsuccess", "notsuccess"):
-            non_success = child
+            found["non_success"].append(child)
         elif squashed == "success":
-            success = child
-    return non_success, success
+            found["success"].append(child)
+    for folders in found.values():
+        if len(folders) > 1:
+            names = " and ".join(f"{path.name}/" for path in sorted(folders))
+            raise DataError(f"{folder}: has both {names} for one label; merge them into one folder")
+    return (found["non_success"] or [None])[0], (found["success"] or [None])[0]
 
 
 def is_demo_folder(folder: Path) -> bool:
@@ -58,17 +76,40 @@ def is_demo_folder(folder: Path) -> bool:
 def _images(folder: Path | None) -> list[Path]:
     if folder is None:
         return []
-    return [path for path in folder.iterdir() if is_image_file(path)]
+    return [path for path in _children(folder) if is_image_file(path)]
+
+
+def _name_template(path: Path) -> str:
+    return re.sub(r"\d+", "#", path.stem.lower())
 
 
 def _ordered_frames(non_success: list[Path], success: list[Path]) -> list[tuple[Path, bool]]:
+    tagged = [(path, False) for path in non_success] + [(path, True) for path in success]
+    if non_success and success and not {_name_template(p) for p in non_success} & {_name_template(p) for p in success}:
+        return _ordered_by_frame_number(tagged, non_success[0].parent, success[0].parent)
     names_a = {natural_key(path.stem) for path in non_success}
     names_b = {natural_key(path.stem) for path in success}
-    restarts = bool(names_a & names_b)
-    tagged = [(path, False) for path in non_success] + [(path, True) for path in success]
-    if restarts:
+    if names_a & names_b:  # the numbering restarts in each folder
         return sorted(tagged, key=lambda item: (item[1], natural_key(item[0].name)))
     return sorted(tagged, key=lambda item: natural_key(item[0].name))
+
+
+def _ordered_by_frame_number(tagged: list[tuple[Path, bool]], non_success: Path, success: Path) -> list[tuple[Path, bool]]:
+    """The two folders name frames differently (frame_0001, done_0042): a name sort would put one
+    folder first, so the last number in each name orders the frames."""
+    numbers = {}
+    for path, _ in tagged:
+        digits = re.findall(r"\d+", path.stem)
+        if not digits:
+            raise DataError(f"{path}: {non_success.name}/ and {success.name}/ name their frames differently and "
+                            f"this name holds no frame number, so the frames cannot be put in time order; "
+                            f"name the frames alike (Im0001.png, Im0002.png, ...)")
+        numbers[path] = int(digits[-1])
+    restarts = bool({numbers[p] for p, label in tagged if not label} & {numbers[p] for p, label in tagged if label})
+    warnings.warn(f"{non_success.parent}: {non_success.name}/ and {success.name}/ name their frames differently "
+                  f"(e.g. {tagged[0][0].name} and {tagged[-1][0].name}); ordered by the frame numbers in the names",
+                  DataWarning, stacklevel=4)
+    return sorted(tagged, key=lambda item: (item[1], numbers[item[0]]) if restarts else (numbers[item[0]], item[1]))
 
 
 def _stack(paths: list[Path], where: Path) -> np.ndarray:
@@ -88,13 +129,24 @@ def _read_metadata(folder: Path) -> dict:
     path = folder / METADATA_FILE
     if not path.exists():
         return {}
+    if not path.is_file():
+        raise DataError(f"{path}: is not a file (a demo's {METADATA_FILE} holds its fps, task and condition)")
     try:
-        metadata = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        metadata = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
         raise DataError(f"{path}: not valid JSON ({error})") from None
     if not isinstance(metadata, dict):
         raise DataError(f"{path}: expected a JSON object, got {type(metadata).__name__}")
     return metadata
+
+
+def _fps(metadata: dict, folder: Path) -> float:
+    value = metadata.get("fps", 10.0)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < float("inf"):
+        raise DataError(f"{folder / METADATA_FILE}: fps must be a positive finite number, got {value!r}")
+    return float(value)
 
 
 def read_demo(folder: str | Path) -> Demo:
@@ -117,14 +169,10 @@ def read_demo(folder: str | Path) -> Demo:
         paths = [path for path, _ in ordered]
         labels = np.array([label for _, label in ordered], dtype=bool)
     metadata = _read_metadata(folder)
-    try:
-        fps = float(metadata.get("fps", 10.0))
-    except (TypeError, ValueError):
-        raise DataError(f"{folder / METADATA_FILE}: fps must be a number, got {metadata.get('fps')!r}") from None
     return Demo(
         frames=_stack(paths, folder),
         success=labels,
-        fps=fps,
+        fps=_fps(metadata, folder),
         task=str(metadata.get("task", "")),
         condition=str(metadata.get("condition", "")),
         name=folder.name,
@@ -136,7 +184,8 @@ def read_demo(folder: str | Path) -> Demo:
 def _holds_splits(root: Path) -> list[Path]:
     """Sub-folders of `root` that are themselves folders of demos (Train/, unseen/ ...)."""
     return sorted(
-        (child for child in root.iterdir() if child.is_dir() and any(is_demo_folder(grand) for grand in child.iterdir() if grand.is_dir())),
+        (child for child in _children(root) if child.is_dir()
+         and any(is_demo_folder(grand) for grand in _children(child) if grand.is_dir())),
         key=lambda path: natural_key(path.name),
     )
 
@@ -144,8 +193,9 @@ def _holds_splits(root: Path) -> list[Path]:
 def read_demos(root: str | Path) -> list[Demo]:
     """All demos under `root`, in natural order of their folder names.
 
-    `root` may also be a single demo folder. A root that holds splits
-    (root/Train/<demo>, root/unseen/<demo>) is refused with the folders to pass.
+    `root` may also be a single demo folder, or a folder of plain frames (one
+    unlabelled demo). A root that holds splits (root/Train/<demo>, root/unseen/<demo>)
+    is refused with the folders to pass.
     """
     root = Path(root)
     if not root.exists():
@@ -154,28 +204,24 @@ def read_demos(root: str | Path) -> list[Demo]:
         raise DataError(f"{root}: not a folder")
     if is_demo_folder(root):
         return [read_demo(root)]
-    children = sorted((child for child in root.iterdir() if child.is_dir()), key=lambda path: natural_key(path.name))
+    children = sorted((child for child in _children(root) if child.is_dir()), key=lambda path: natural_key(path.name))
     demo_folders = [child for child in children if is_demo_folder(child)]
     if not demo_folders:
         splits = _holds_splits(root)
         if splits:
             options = ", ".join(str(split) for split in splits)
             raise DataError(f"{root}: holds splits, not demos; pass one of them: {options}")
+        if _images(root):
+            return [read_demo(root)]
         raise DataError(
             f"{root}: no demos found (a demo is a folder with {NON_SUCCESS_FOLDER}/ and {SUCCESS_FOLDER}/ image folders)"
         )
     return [read_demo(folder) for folder in demo_folders]
 
 
-def write_demo(demo: Demo, folder: str | Path, image_format: str = "png") -> Path:
-    """Write one labelled demo; refuses to write over an existing, non-empty folder."""
-    folder = Path(folder)
-    if not demo.labelled:
-        raise DataError(f"{demo.name or 'demo'}: cannot write an unlabelled demo in the Kitchen format")
-    if folder.exists() and any(folder.iterdir()):
-        raise DataError(f"{folder}: already exists and is not empty; refusing to overwrite it")
-    (folder / NON_SUCCESS_FOLDER).mkdir(parents=True, exist_ok=True)
-    (folder / SUCCESS_FOLDER).mkdir(parents=True, exist_ok=True)
+def _write_demo_files(demo: Demo, folder: Path, image_format: str) -> None:
+    (folder / NON_SUCCESS_FOLDER).mkdir(parents=True)
+    (folder / SUCCESS_FOLDER).mkdir()
     digits = max(4, len(str(len(demo))))
     for index, (frame, label) in enumerate(zip(demo.frames, demo.success)):
         subfolder = SUCCESS_FOLDER if label else NON_SUCCESS_FOLDER
@@ -188,15 +234,36 @@ def write_demo(demo: Demo, folder: str | Path, image_format: str = "png") -> Pat
         "success_index": demo.success_index,
         **demo.metadata,
     }
-    (folder / METADATA_FILE).write_text(json.dumps(metadata, indent=2, default=str) + "\n")
-    return folder
+    (folder / METADATA_FILE).write_text(json.dumps(metadata, indent=2, default=str) + "\n", encoding="utf-8")
 
 
-def write_demos(demos: list[Demo], root: str | Path, image_format: str = "png") -> list[Path]:
-    """Write demos as <root>/<demo.name or demo_NNN>/..."""
+def _check_writable(demo: Demo, image_format: str) -> None:
+    if not demo.labelled:
+        raise DataError(f"{demo.name or 'demo'}: cannot write an unlabelled demo in the Kitchen format")
+    if f".{image_format.lower()}" not in IMAGE_SUFFIXES:
+        raise DataError(f"image_format must be one of {', '.join(suffix[1:] for suffix in IMAGE_SUFFIXES)}, "
+                        f"got {image_format!r}")
+
+
+def write_demo(demo: Demo, folder: str | Path, image_format: str = "png", overwrite: bool = False) -> Path:
+    """Write one labelled demo, completely or not at all; never over a folder tasksuccess did not write."""
+    _check_writable(demo, image_format)
+    with output_folder(folder, "demo", overwrite) as staging:
+        _write_demo_files(demo, staging, image_format)
+    return Path(folder)
+
+
+def write_demos(demos: list[Demo], root: str | Path, image_format: str = "png", overwrite: bool = False) -> list[Path]:
+    """Write demos as <root>/<demo.name or demo_NNN>/..., completely or not at all."""
     root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
     names = [demo.name or f"demo_{index:03d}" for index, demo in enumerate(demos)]
     if len(set(names)) != len(names):
         raise DataError(f"{root}: two demos share a name; give each demo a unique name")
-    return [write_demo(demo, root / name, image_format) for demo, name in zip(demos, names)]
+    if any(name.startswith(".") or "/" in name or "\\" in name or name == ".." for name in names):
+        raise DataError(f"{root}: a demo name may not start with '.' or hold a path separator")
+    for demo in demos:
+        _check_writable(demo, image_format)
+    with output_folder(root, "demos", overwrite) as staging:
+        for demo, name in zip(demos, names):
+            _write_demo_files(demo, staging / name, image_format)
+    return [root / name for name in names]

@@ -41,7 +41,11 @@ def read_image(path: str | Path) -> np.ndarray:
             return to_rgb(image)
     except FileNotFoundError:
         raise DataError(f"{path}: no such image file") from None
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as error:
+    except (PermissionError, IsADirectoryError) as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+    except Image.DecompressionBombError as error:
+        raise DataError(f"{path}: image too large to be a camera frame ({error})") from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError, MemoryError) as error:
         raise DataError(f"{path}: not a readable image ({error})") from None
 
 

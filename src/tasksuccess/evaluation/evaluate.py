@@ -13,9 +13,10 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import DataError
+from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
 from tasksuccess.evaluation.report import format_table, format_value, write_json
+from tasksuccess.outputs import check_folder, output_folder
 
 METRICS_FILE = "metrics.json"
 PROBABILITIES_FILE = "probabilities.csv"
@@ -163,12 +164,16 @@ class EvaluationReport:
                          f"called wrong {format_value(auc)} (0.5: it does not flag errors)")
         return lines
 
-    def save(self, directory: str | Path) -> Path:
-        """Write metrics.json, probabilities.csv, table.txt, probabilities.png, roc_pr.png and reliability.png."""
+    def save(self, directory: str | Path, overwrite: bool = False) -> Path:
+        """Write metrics.json, probabilities.csv, table.txt, probabilities.png, roc_pr.png and reliability.png,
+        completely or not at all; `overwrite` replaces a report saved there before, nothing else."""
+        with output_folder(directory, "report", overwrite, option="--report") as staging:
+            self._write(staging)
+        return Path(directory)
+
+    def _write(self, directory: Path) -> None:
         from tasksuccess.evaluation.plots import plot_probabilities_over_time, plot_reliability, plot_roc_pr
 
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
         write_json(self.to_dict(), directory / METRICS_FILE)
         with open(directory / PROBABILITIES_FILE, "w", newline="", encoding="utf-8") as file:
             writer = csv.writer(file)
@@ -186,7 +191,6 @@ class EvaluationReport:
         plot_roc_pr(self, directory / ROC_PR_PLOT)
         if self.calibration:
             plot_reliability(self, directory / RELIABILITY_PLOT)
-        return directory
 
     @classmethod
     def load(cls, directory: str | Path) -> EvaluationReport:
@@ -275,6 +279,7 @@ def evaluate(
     batch_size: int = 64,
     report_dir: str | Path | None = None,
     progress: bool = True,
+    overwrite: bool = False,
 ) -> EvaluationReport:
     """Score `classifier` on labelled `demos`, pooled over all frames and per demo.
 
@@ -283,13 +288,16 @@ def evaluate(
     and "image_passes"). predict_proba is called once per demo, from its first
     frame, so sequence models see each demo as they would live. Test time per
     image is the wall time of those calls over the number of frames. When
-    `report_dir` is given the report is saved there as well.
+    `report_dir` is given the report is saved there as well (checked before the
+    work: a folder holding anything but a report of ours is refused).
     """
+    if report_dir is not None:
+        check_folder(report_dir, "report", overwrite, option="--report")
     demos = list(demos)
     if not demos:
         raise DataError("evaluate() needs at least one labelled demo, got none")
-    if batch_size < 1:
-        raise ValueError(f"batch_size must be at least 1, got {batch_size}")
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ConfigError(f"batch_size must be a whole number of at least 1, got {batch_size!r}")
     names = _demo_names(demos)
     unlabelled = [name for name, demo in zip(names, demos) if not demo.labelled]
     if unlabelled:
@@ -398,5 +406,5 @@ def evaluate(
         uncertainties=spreads if uncertainty else None,
     )
     if report_dir is not None:
-        report.save(report_dir)
+        report.save(report_dir, overwrite)
     return report

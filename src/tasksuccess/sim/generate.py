@@ -35,6 +35,7 @@ SUCCESS_SHARE = (0.15, 0.30)  # share of success frames per demo, as in the pape
 FAILURE_STOP = (0.25, 0.75)  # where the expert is stopped, as a share of its steps to success
 PLACEMENT_ATTEMPTS = 5
 _DEMO_STREAM, _FAILURE_STREAM = 1, 2
+MIN_FPS = 5
 _EXPECTED_STEPS_TO_SUCCESS = 150  # stands in when a stopped expert would never have succeeded
 
 
@@ -212,8 +213,9 @@ def _check_arguments(num_demos: int, seed: int, size: int, fps: float, failures:
         raise ConfigError("asked for no demos: give num_demos or failures above 0")
     if not 16 <= size <= 2048:
         raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
-    if not 0 < fps <= 80:
-        raise ConfigError(f"fps must be above 0 and at most 80 (the simulator's control rate), got {fps}")
+    if not MIN_FPS <= fps <= 80:
+        raise ConfigError(f"fps must be from {MIN_FPS} (below that a demo holds too few frames before its success) "
+                          f"to 80 (the simulator's control rate), got {fps}")
     if success_frames is not None and success_frames < 1:
         raise ConfigError(f"success_frames must be at least 1, got {success_frames}")
 

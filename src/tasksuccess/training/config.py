@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, fields
 
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
 from tasksuccess.errors import ConfigError
+from tasksuccess.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
 from tasksuccess.training.threshold import RULES as THRESHOLD_RULES
 from tasksuccess.training.threshold import parse_threshold
 
 AUGMENTATIONS = ("off", "on", "strong")
 DECODES = ("auto", "frame", "filter")
 VALIDATIONS = ("folds", "holdout")
+MAX_SEED = 2**32 - 1
 
 
 def option(default, help: str, choices: tuple | None = None):
@@ -33,7 +36,7 @@ class TrainConfig:
     validation_fraction: float = option(0.2, "share of demos held out with validation=holdout")
     ensemble: str = option("folds", "the shipped model: 'folds' (the fold networks as an ensemble) or K "
                                     "(K networks retrained on all demos for the chosen epochs, seeds seed..seed+K-1)")
-    image_size: int = option(160, "frames are resized to this width and height")
+    image_size: int = option(160, f"frames are resized to this width and height ({MIN_IMAGE_SIZE} to {MAX_IMAGE_SIZE})")
     augment: str = option("on", "training-frame augmentation: off, on (shift/crop, colour jitter), strong "
                                  "(also hue, blur, noise, patches, larger shifts)", AUGMENTATIONS)
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
@@ -55,7 +58,7 @@ class TrainConfig:
     adaptation_epochs: int = option(20, "canonical ADDA: epochs of target-encoder adaptation")
     precision: str = option("auto", "auto, fp32 or bf16", ("auto", "fp32", "bf16"))
     device: str = option("auto", "auto, cpu, cuda or cuda:N")
-    seed: int = option(0, "seed of every random choice")
+    seed: int = option(0, f"seed of every random choice (0 to {MAX_SEED})")
     progress: bool = option(True, "show progress bars")
 
     def __post_init__(self) -> None:
@@ -63,30 +66,43 @@ class TrainConfig:
             self.augment = "on" if self.augment else "off"
         self.ensemble = _parse_ensemble(self.ensemble)
         self.threshold = parse_threshold(self.threshold)
-        checks = {
-            "epochs": self.epochs >= 1,
-            "batch_size": self.batch_size >= 1,
-            "learning_rate": self.learning_rate > 0,
-            "patience": self.patience >= 1,
-            "folds": self.folds == 0 or self.folds >= 2,
-            "validation_fraction": 0.0 < self.validation_fraction < 1.0,
-            "image_size": self.image_size >= 64,
-            "ema_decay": 0.0 <= self.ema_decay < 1.0,
-            "timing_weight": self.timing_weight >= 0,
-            "domain_weight": self.domain_weight >= 0,
-            "domain_lambda": self.domain_lambda >= 0,
-            "adaptation_epochs": self.adaptation_epochs >= 1,
-            "device": self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:"),
+        for item in fields(self):  # types first, so that the range checks below compare numbers
+            default, value = item.default, getattr(self, item.name)
+            if isinstance(default, bool):
+                valid = isinstance(value, bool)
+            elif isinstance(default, int) and item.name != "ensemble":
+                valid = isinstance(value, int) and not isinstance(value, bool)
+            elif isinstance(default, float):
+                valid = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            else:
+                valid = isinstance(value, (str, int, float))
+            if not valid:
+                kind = {bool: "true or false", int: "a whole number", float: "a finite number"}.get(type(default), "text")
+                raise ConfigError(f"invalid training option {item.name}={value!r}; it must be {kind}")
+        ranges = {
+            "epochs": (self.epochs >= 1, "at least 1"),
+            "batch_size": (self.batch_size >= 1, "at least 1"),
+            "learning_rate": (self.learning_rate > 0, "above 0"),
+            "patience": (self.patience >= 1, "at least 1"),
+            "folds": (self.folds == 0 or self.folds >= 2, "0 or at least 2"),
+            "validation_fraction": (0.0 < self.validation_fraction < 1.0, "between 0 and 1"),
+            "image_size": (MIN_IMAGE_SIZE <= self.image_size <= MAX_IMAGE_SIZE, f"from {MIN_IMAGE_SIZE} to {MAX_IMAGE_SIZE}"),
+            "ema_decay": (0.0 <= self.ema_decay < 1.0, "at least 0 and below 1"),
+            "timing_weight": (self.timing_weight >= 0, "at least 0"),
+            "domain_weight": (self.domain_weight >= 0, "at least 0"),
+            "domain_lambda": (self.domain_lambda >= 0, "at least 0"),
+            "adaptation_epochs": (self.adaptation_epochs >= 1, "at least 1"),
+            "seed": (0 <= self.seed <= MAX_SEED, f"from 0 to {MAX_SEED}"),
+            "device": (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:"),
+                       "auto, cpu, cuda or cuda:N"),
         }
         for item in fields(self):
             choices = item.metadata.get("choices")
             if choices:
-                checks[item.name] = checks.get(item.name, True) and getattr(self, item.name) in choices
-        for name, valid in checks.items():
+                ranges[item.name] = (getattr(self, item.name) in choices, "one of " + ", ".join(choices))
+        for name, (valid, expected) in ranges.items():
             if not valid:
-                choices = next(item.metadata.get("choices") for item in fields(self) if item.name == name)
-                hint = f"; choose from {', '.join(choices)}" if choices else ""
-                raise ConfigError(f"invalid training option {name}={getattr(self, name)!r}{hint}")
+                raise ConfigError(f"invalid training option {name}={getattr(self, name)!r}; it must be {expected}")
 
     @property
     def augmentation(self) -> str | None:

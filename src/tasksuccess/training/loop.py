@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import random
 import time
+import warnings
 from dataclasses import dataclass
 from functools import partial
 
@@ -23,8 +24,9 @@ from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.evaluation.metrics import roc_auc
+from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
@@ -40,6 +42,7 @@ from tasksuccess.training.threshold import NEEDS_TARGET
 from tasksuccess.training.weight_average import WeightAverage
 
 VALIDATION_BATCH_SIZE = 64
+MIN_TARGET_FRAMES = 16  # below this, target statistics and thresholds rest on almost nothing
 
 
 def seed_everything(seed: int) -> None:
@@ -170,6 +173,9 @@ def prepare(train: list[Demo], target: list[Demo] | None, target_validation: lis
         splits = [Split(train_indices, validation_indices, tuple(holdout.get("demos", [""])), held)]
         summary = {"mode": "held-out " + holdout["mode"]}
     for split in splits:
+        if len(split.validation_indices) == 0:
+            raise DataError(f"{len(frames)} training frames in {len(train)} demos leave none to validate on; "
+                            "give at least 2 frames of each class, or 2 demos")
         counts = torch.bincount(frames.labels[split.train_indices], minlength=2)
         if (counts == 0).any():
             raise DataError(f"holding out {', '.join(split.held_out) or 'validation frames'} leaves training frames "
@@ -276,9 +282,9 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if isinstance(value, float)})
             if selects and stale >= config.patience:
                 break
-        if any(run.best_state is None for run in runs):
-            raise ConfigError(f"training {name} diverged: the held-out predictions were not finite at any epoch; "
-                              "lower the learning rate")
+        if any(run.best_state is None or non_finite_weight(run.best_state) for run in runs):
+            raise ConfigError(f"training {name} diverged: the held-out predictions or the weights were not finite; "
+                              "lower the learning rate (nothing was saved)")
         for run in runs:
             run.network.load_state_dict(run.best_state)
             if run.average is not None:
@@ -332,6 +338,11 @@ def fit(
         check_labelled(target_validation, "target-validation")
     if target:
         target = [demo.without_labels() for demo in target]
+        target_count = sum(len(demo) for demo in target)
+        if target_count < MIN_TARGET_FRAMES:
+            warnings.warn(f"only {target_count} target frame{'s' if target_count != 1 else ''} given; adaptation "
+                          f"and target thresholds from fewer than {MIN_TARGET_FRAMES} frames are unreliable",
+                          DataWarning, stacklevel=2)
 
     seed_everything(config.seed)
     device = resolve_device(config.device)

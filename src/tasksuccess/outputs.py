@@ -1,0 +1,169 @@
+"""Writing what the project makes without ever losing what the user owns.
+
+A folder the project writes (demos, a model, a report) is filled under a hidden
+temporary name beside its destination and renamed into place once complete, so
+an interrupted run never leaves a half-written folder under the real name. A
+manifest in it (`.tasksuccess.json`) says what kind of folder it is and which
+files the project wrote. Only a folder whose manifest names the same kind may be
+overwritten, only when asked, and then only the files the project wrote there
+are replaced: whatever a user added stays. Single files (CSVs) go to a temporary
+name and are renamed over the destination in one step.
+
+`check_folder` and `check_file` are also called before long work, so that an
+output path that cannot be written is found before the training, not after it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from tasksuccess.errors import DataError
+
+MANIFEST = ".tasksuccess.json"
+KINDS = ("demos", "demo", "model", "report")
+_LEGACY_MODEL_FILES = ("model.json", "model.safetensors")  # model folders saved before manifests
+
+
+def folder_kind(path: Path) -> str | None:
+    """What the project made in `path` ("model", "demos", ...), or None when it did not make it."""
+    manifest = _read_manifest(path)
+    if manifest is not None:
+        return manifest.get("kind")
+    if all((path / name).is_file() for name in _LEGACY_MODEL_FILES):
+        return "model"
+    return None
+
+
+def _read_manifest(path: Path) -> dict | None:
+    try:
+        manifest = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return manifest if isinstance(manifest, dict) and isinstance(manifest.get("files"), list) else None
+
+
+def _entries(path: Path) -> list[Path]:
+    try:
+        return list(path.iterdir())
+    except OSError as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+
+
+def check_folder(path: str | Path, kind: str, overwrite: bool = False, option: str = "--out") -> Path:
+    """Raise a DataError, before any work, when `path` may not receive a `kind` folder."""
+    path = Path(path)
+    if path.exists() or path.is_symlink():
+        if not path.is_dir():
+            raise DataError(f"{path}: exists and is not a folder; choose another {option}")
+        if _entries(path):
+            made = folder_kind(path)
+            if made is None:
+                raise DataError(f"{path}: is not empty and holds files tasksuccess did not write; "
+                                f"choose another {option} (nothing was written)")
+            if made != kind:
+                raise DataError(f"{path}: holds a tasksuccess {made} folder, not a {kind} folder; "
+                                f"choose another {option} (nothing was written)")
+            if not overwrite:
+                raise DataError(f"{path}: already holds a {kind}; pass --overwrite (overwrite=True) to replace "
+                                f"it, or choose another {option}")
+    _check_writable(path, option)
+    return path
+
+
+def check_file(path: str | Path, overwrite: bool = False, option: str = "--out",
+               made_here: Callable[[Path], bool] | None = None) -> Path:
+    """Raise a DataError when `path` may not be written: a folder, a file (unless `overwrite`
+    and `made_here(path)` says the project wrote it), or a place that cannot be written."""
+    path = Path(path)
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder; {option} takes a file name")
+    if path.exists():
+        if not overwrite:
+            raise DataError(f"{path}: already exists; pass --overwrite to replace it, or choose another {option}")
+        if made_here is not None and not made_here(path):
+            raise DataError(f"{path}: already exists and was not written by tasksuccess; "
+                            f"choose another {option} (nothing was written)")
+    _check_writable(path, option)
+    return path
+
+
+def _check_writable(path: Path, option: str) -> None:
+    """The nearest existing folder above (or at) `path` must be a folder we can create files in."""
+    ancestor = path if path.is_dir() else path.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise DataError(f"{path}: cannot be created because {ancestor} is a file; choose another {option}")
+    try:
+        probe = tempfile.mkdtemp(dir=ancestor, prefix=".tasksuccess-probe-")
+        os.rmdir(probe)
+    except OSError as error:
+        raise DataError(f"{path}: cannot write in {ancestor} ({error.strerror or error}); "
+                        f"choose another {option}") from None
+
+
+@contextmanager
+def output_folder(path: str | Path, kind: str, overwrite: bool = False, option: str = "--out") -> Iterator[Path]:
+    """Yield an empty staging folder; on success it becomes `path` (see the module docstring)."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown output kind {kind!r}")
+    path = Path(path).absolute()
+    check_folder(path, kind, overwrite, option)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.partial-"))
+    try:
+        yield staging
+        _commit(staging, path, kind, overwrite, option)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _commit(staging: Path, path: Path, kind: str, overwrite: bool, option: str) -> None:
+    written = sorted(str(file.relative_to(staging)) for file in staging.rglob("*") if file.is_file())
+    manifest = json.dumps({"kind": kind, "files": written}, indent=1) + "\n"
+    check_folder(path, kind, overwrite, option)  # again: the folder may have appeared while we worked
+    if not path.exists() or not _entries(path):
+        (staging / MANIFEST).write_text(manifest, encoding="utf-8")
+        if path.exists():
+            path.rmdir()
+        os.rename(staging, path)
+        return
+    previous = _read_manifest(path) or {"files": list(_LEGACY_MODEL_FILES)}
+    for name in written:
+        (path / name).parent.mkdir(parents=True, exist_ok=True)
+        os.replace(staging / name, path / name)
+    for name in set(previous["files"]) - set(written):
+        if ".." not in Path(name).parts and not Path(name).is_absolute():
+            (path / name).unlink(missing_ok=True)
+    _replace_text(path / MANIFEST, manifest)
+
+
+@contextmanager
+def output_file(path: str | Path, overwrite: bool = False, option: str = "--out",
+                made_here: Callable[[Path], bool] | None = None) -> Iterator[Path]:
+    """Yield a temporary path beside `path`; on success it is renamed over `path` in one step."""
+    path = Path(path)
+    check_file(path, overwrite, option, made_here)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.partial-")
+    os.close(handle)
+    try:
+        yield Path(temporary)
+        os.replace(temporary, path)
+    finally:
+        Path(temporary).unlink(missing_ok=True)
+
+
+def _replace_text(path: Path, text: str) -> None:
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        temporary.write_text(text, encoding="utf-8")
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
