@@ -7,8 +7,8 @@ import torch
 from tasksuccess.classifier import CONFIG_FILE, WEIGHTS_FILE, SuccessClassifier, load
 from tasksuccess.errors import DataError, ModelFileError
 from tasksuccess.models import build_network
-from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.outputs import MANIFEST
+from tasksuccess.preprocessing import Preprocessing
 
 
 @pytest.fixture
@@ -137,3 +137,13 @@ def test_a_saved_model_with_a_broken_decision_part_is_refused(tmp_path, ensemble
     path.write_text(json.dumps(description))
     with pytest.raises(ModelFileError, match="calibration scale"):
         load(tmp_path / "model")
+
+
+def test_a_network_with_nan_weights_is_neither_used_nor_saved(tmp_path, classifier, square_demos):
+    with torch.no_grad():
+        next(classifier.network.parameters()).fill_(float("nan"))
+    with pytest.raises(ModelFileError, match="NaN or infinite outputs"):
+        classifier.predict_proba(square_demos[0].frames)
+    with pytest.raises(ModelFileError, match="not saved: weight .* holds NaN"):
+        classifier.save(tmp_path / "model")
+    assert not (tmp_path / "model").exists()

@@ -47,12 +47,25 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label", "uncertainty"}
     assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
 
+    (tmp_path / "model" / "notes.txt").write_text("mine")  # --overwrite replaces what tasksuccess wrote, only that
+    code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
+                           "--epochs", "1", "--image-size", "64", "--no-progress", "--seed", "3", "--overwrite")
+    assert code == 0, err
+    assert (tmp_path / "model" / "notes.txt").read_text() == "mine"
+    assert json.loads((tmp_path / "model" / "model.json").read_text())["training"]["config"]["seed"] == 3
+    code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out",
+                           str(csv_path), "--overwrite")
+    assert code == 0, err
+    code, _, err = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report",
+                           str(tmp_path / "eval"), "--no-progress", "--overwrite")
+    assert code == 0, err
+
 
 def test_train_refuses_to_overwrite_a_model_folder(tmp_path, capsys, data_folder):
     (tmp_path / "model").mkdir()
     (tmp_path / "model" / "notes.txt").write_text("mine")
     code, _, err = run_cli(capsys, "train", str(data_folder), "--out", str(tmp_path / "model"))
-    assert code == 1 and "not empty" in err
+    assert code == 1 and "did not write" in err
     assert (tmp_path / "model" / "notes.txt").read_text() == "mine"
 
 
@@ -60,6 +73,42 @@ def test_demos_show_summarises_a_folder(capsys, data_folder):
     code, out, _ = run_cli(capsys, "demos", "show", str(data_folder))
     assert code == 0
     assert "demo_004" in out and "5 demos, 120 frames, 25.0% success" in out
+
+
+def test_demos_show_reads_a_plain_folder_of_frames_and_prints_warnings_as_one_line(tmp_path, capsys, data_folder):
+    code, out, _ = run_cli(capsys, "demos", "show", str(data_folder / "demo_000" / "Non-success"))
+    assert code == 0 and "1 demos, 18 frames" in out and "unlabelled" not in out
+    for path in (data_folder / "demo_000" / "Success").iterdir():
+        path.rename(path.with_name("done_" + path.name))
+    code, out, err = run_cli(capsys, "demos", "show", str(data_folder / "demo_000"))
+    assert code == 0 and err.count("\n") == 1 and err.startswith("tasksuccess: warning: ") and "frame numbers" in err
+
+
+def test_predict_into_a_closed_pipe_stops_quietly(tmp_path, data_folder):
+    """`tasksuccess predict ... | head`: the reader leaves early, the writer stops without a traceback."""
+    import fcntl
+    import os
+    import subprocess
+    import sys
+
+    from tasksuccess.training import fit
+
+    fit("fcn", read_demos(data_folder)[:2], epochs=1, validation="holdout", image_size=64,
+        progress=False).save(tmp_path / "model")
+    frames = tmp_path / "many"
+    frames.mkdir()
+    for index, path in enumerate(sorted((data_folder / "demo_000" / "Non-success").iterdir()) * 40):
+        (frames / f"Im{index:05d}.png").write_bytes(path.read_bytes())
+    read_end, write_end = os.pipe()
+    fcntl.fcntl(read_end, 1031, 4096)  # F_SETPIPE_SZ: a one-page pipe, so the writer blocks until the reader leaves
+    child = subprocess.Popen([sys.executable, "-m", "tasksuccess", "predict", str(tmp_path / "model"), str(frames)],
+                             stdout=write_end, stderr=subprocess.PIPE, text=True)
+    os.close(write_end)
+    first = os.read(read_end, 64).decode()
+    os.close(read_end)
+    _, err = child.communicate(timeout=300)
+    assert first.startswith("frame,p_success,label")
+    assert child.returncode == 141 and "Traceback" not in err and "BrokenPipe" not in err, err
 
 
 def test_demos_synth_writes_readable_demos(tmp_path, capsys):

@@ -217,7 +217,7 @@ class SuccessClassifier:
                 metadata = file.metadata()
         except (SafetensorError, OSError, ValueError) as error:
             raise ModelFileError(f"{weights_path}: not a readable safetensors file ({error})") from None
-        check_weights(state, metadata, weights_path, model_name, description["preprocessing"])
+        check_weights(state, metadata, weights_path, model_name, description["members"], description["preprocessing"])
         networks = []
         for index in range(description["members"]):
             prefix = f"members.{index}."

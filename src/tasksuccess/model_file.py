@@ -76,11 +76,14 @@ def weights_metadata(model_name: str, members: int, preprocessing: dict) -> dict
 
 
 def check_weights(state: dict[str, torch.Tensor], metadata: dict[str, str] | None, path: Path, model_name: str,
-                  preprocessing: dict) -> None:
-    """The weights must be finite and saved for the model and preprocessing that model.json describes."""
+                  members: int, preprocessing: dict) -> None:
+    """The weights must be finite and saved for the model, members and preprocessing that model.json describes."""
     metadata = metadata or {}
     if metadata.get("model_name", model_name) != model_name:
         raise ModelFileError(f"{path}: holds {metadata['model_name']} weights but model.json says {model_name}")
+    if metadata.get("members", str(members)) != str(members):
+        raise ModelFileError(f"{path}: holds the weights of {metadata['members']} networks but model.json's "
+                             f"members says {members}")
     saved = metadata.get("preprocessing")
     if saved is None:
         warnings.warn(f"{path}: saved before weights recorded their preprocessing; cannot check that model.json's "

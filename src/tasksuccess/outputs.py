@@ -139,8 +139,13 @@ def _commit(staging: Path, path: Path, kind: str, overwrite: bool, option: str) 
         (path / name).parent.mkdir(parents=True, exist_ok=True)
         os.replace(staging / name, path / name)
     for name in set(previous["files"]) - set(written):
-        if ".." not in Path(name).parts and not Path(name).is_absolute():
-            (path / name).unlink(missing_ok=True)
+        if ".." in Path(name).parts or Path(name).is_absolute():
+            continue  # a manifest edited to point outside the folder is not followed
+        (path / name).unlink(missing_ok=True)
+        for folder in (path / name).parents:  # folders emptied by the removal go too
+            if folder == path or not folder.is_dir() or any(folder.iterdir()):
+                break
+            folder.rmdir()
     _replace_text(path / MANIFEST, manifest)
 
 

@@ -5,7 +5,7 @@ import pytest
 from PIL import Image
 
 from tasksuccess.demos.folder import natural_key, read_demo, read_demos, write_demos
-from tasksuccess.errors import DataError
+from tasksuccess.errors import DataError, DataWarning
 
 
 def save_frame(path, value, size=(12, 10), mode="RGB"):
@@ -28,6 +28,41 @@ def test_frames_follow_natural_order_across_both_folders(tmp_path):
     assert list(result.frames[:, 0, 0, 0]) == [1, 2, 9, 10, 11, 100]
     assert list(result.success) == [False] * 4 + [True] * 2
     assert result.success_index == 4
+
+
+@pytest.mark.parametrize("restart", [False, True])
+def test_folders_that_name_frames_differently_are_ordered_by_frame_number(tmp_path, restart):
+    demo = tmp_path / "demo1"
+    for index in (1, 2, 10):
+        save_frame(demo / "Non-success" / f"frame_Im{index:04d}.png", index)
+    for index in (11, 12) if not restart else (1, 2):
+        save_frame(demo / "Success" / f"done_Im{index:04d}.png", 100 + index)
+    with pytest.warns(DataWarning, match="name their frames differently"):
+        result = read_demo(demo)
+    expected = [1, 2, 10, 111, 112] if not restart else [1, 2, 10, 101, 102]
+    assert list(result.frames[:, 0, 0, 0]) == expected  # a name sort would put done_ first
+    assert result.success_index == 3
+
+
+def test_an_interrupted_write_leaves_no_folder_and_hidden_leftovers_are_not_read(tmp_path, square_demos, monkeypatch):
+    import tasksuccess.demos.folder as folder_module
+
+    written = []
+
+    def write_then_fail(path, frame):
+        if len(written) == 30:
+            raise KeyboardInterrupt
+        written.append(path)
+        Image.fromarray(frame).save(path)
+
+    monkeypatch.setattr(folder_module, "write_image", write_then_fail)
+    with pytest.raises(KeyboardInterrupt):
+        write_demos(square_demos, tmp_path / "out")
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    write_demos(square_demos[:2], tmp_path / "out")
+    write_demos(square_demos[2:3], tmp_path / "out" / ".demo_009.partial-x")  # as a killed writer leaves it
+    assert [demo.name for demo in read_demos(tmp_path / "out")] == [demo.name for demo in square_demos[:2]]
 
 
 def test_numbering_that_restarts_per_folder_puts_non_success_first(tmp_path):

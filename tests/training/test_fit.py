@@ -4,7 +4,7 @@ import torch
 from conftest import square_demo
 
 import tasksuccess.training.loop as fit_module
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.training import fit
 from tasksuccess.training.frames import split_validation
 from tasksuccess.training.objectives import Batch, SupervisedObjective
@@ -127,3 +127,14 @@ def test_a_plain_model_takes_batch_norm_statistics_and_threshold_from_target_dem
 def test_a_diverging_run_is_an_error_not_a_saved_model(square_demos):
     with pytest.raises(ConfigError, match="diverged"):
         fit("fcn", square_demos, learning_rate=1e12, epochs=2, folds=2, image_size=64, progress=False)
+
+
+def test_a_target_of_a_few_frames_trains_with_a_warning(square_demos):
+    one_frame = square_demo(7, frames=1, success_from=1).without_labels()
+    with pytest.warns(DataWarning, match="only 1 target frame given"):
+        fit("fcn", square_demos, target=[one_frame], epochs=1, folds=2, image_size=64, progress=False)
+
+
+def test_training_too_few_frames_to_validate_is_refused():
+    with pytest.raises(DataError, match="2 training frames in 1 demos leave none to validate on"):
+        fit("fcn", [square_demo(0, frames=2, success_from=1)], **FAST)

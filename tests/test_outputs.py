@@ -1,0 +1,78 @@
+import json
+
+import pytest
+
+from tasksuccess.errors import DataError
+from tasksuccess.outputs import MANIFEST, check_folder, folder_kind, output_file, output_folder
+
+
+def test_a_folder_appears_whole_or_not_at_all(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        with output_folder(tmp_path / "out", "report") as staging:
+            (staging / "half.txt").write_text("half")
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []  # neither the folder nor its staging copy
+    with output_folder(tmp_path / "out", "report") as staging:
+        (staging / "table.txt").write_text("table")
+    assert sorted(path.name for path in (tmp_path / "out").iterdir()) == [MANIFEST, "table.txt"]
+    assert folder_kind(tmp_path / "out") == "report"
+
+
+def test_overwrite_replaces_only_what_the_project_wrote(tmp_path):
+    out = tmp_path / "out"
+    with output_folder(out, "report") as staging:
+        (staging / "table.txt").write_text("old")
+        (staging / "plots").mkdir()
+        (staging / "plots" / "old.png").write_text("old plot")
+    (out / "notes.txt").write_text("the user's notes")
+    with pytest.raises(DataError, match="already holds a report; pass --overwrite"):
+        with output_folder(out, "report"):
+            pass
+    with output_folder(out, "report", overwrite=True) as staging:
+        (staging / "table.txt").write_text("new")
+    assert (out / "table.txt").read_text() == "new"
+    assert (out / "notes.txt").read_text() == "the user's notes"
+    assert not (out / "plots").exists()  # the stale file and its emptied folder are gone
+    assert json.loads((out / MANIFEST).read_text())["files"] == ["table.txt"]
+
+
+def test_folders_of_another_kind_or_of_the_user_are_refused_even_with_overwrite(tmp_path):
+    with output_folder(tmp_path / "demos", "demos") as staging:
+        (staging / "x").write_text("x")
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.tex").write_text("precious")
+    with pytest.raises(DataError, match="holds a tasksuccess demos folder, not a model folder"):
+        check_folder(tmp_path / "demos", "model", overwrite=True)
+    with pytest.raises(DataError, match="did not write"):
+        check_folder(tmp_path / "mine", "model", overwrite=True)
+    (tmp_path / "empty").mkdir()
+    check_folder(tmp_path / "empty", "model")  # an empty folder is fine
+
+
+def test_model_folders_saved_before_manifests_count_as_models(tmp_path):
+    (tmp_path / "old").mkdir()
+    for name in ("model.json", "model.safetensors"):
+        (tmp_path / "old" / name).write_text("{}")
+    assert folder_kind(tmp_path / "old") == "model"
+    with output_folder(tmp_path / "old", "model", overwrite=True) as staging:
+        (staging / "model.json").write_text("new")
+        (staging / "model.safetensors").write_text("new")
+    assert (tmp_path / "old" / "model.json").read_text() == "new"
+
+
+def test_a_file_is_replaced_in_one_step_and_only_when_allowed(tmp_path):
+    path = tmp_path / "out.csv"
+    with output_file(path) as temporary:
+        temporary.write_text("frame,p_success\n")
+    with pytest.raises(DataError, match="already exists; pass --overwrite"):
+        with output_file(path):
+            pass
+    with pytest.raises(DataError, match="was not written by tasksuccess"):
+        with output_file(path, overwrite=True, made_here=lambda _: False):
+            pass
+    with pytest.raises(RuntimeError):
+        with output_file(path, overwrite=True) as temporary:
+            temporary.write_text("half")
+            raise RuntimeError
+    assert path.read_text() == "frame,p_success\n"
+    assert [item.name for item in tmp_path.iterdir()] == ["out.csv"]
