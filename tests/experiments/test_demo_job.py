@@ -8,8 +8,11 @@ from tasksuccess.experiments.demo import MARKER, run
 
 def test_demo_job_writes_data_model_and_report_and_can_rerun(tmp_path, capsys):
     out = tmp_path / "demo"
-    for _ in range(2):  # idempotent: the second run replaces the first
+    for attempt in range(2):  # idempotent: the second run replaces what the first wrote, nothing else
         run(out, task="drawer-close", model="fcn", demos=2, size=64, fps=10, epochs=1, seed=0)
+        if attempt == 0:
+            (out / "notes.txt").write_text("the user's notes")
+    assert (out / "notes.txt").read_text() == "the user's notes"
     printed = capsys.readouterr().out
     assert "all frames (pooled)" in printed
     assert (out / MARKER).exists()

@@ -28,12 +28,17 @@ from tasksuccess.training import fit
 MARKER = ".tasksuccess-demo"
 
 
+PARTS = ("data", "model", "report")
+
+
 def prepare_output(out: Path) -> None:
-    """Start afresh in a folder this job made before; never touch a folder someone else made."""
+    """Start afresh in a folder this job made before (removing only what it writes there);
+    never touch a folder someone else made."""
     if out.exists() and any(out.iterdir()):
         if not (out / MARKER).exists():
             raise DataError(f"{out}: exists and was not made by `make demo`; choose another --out")
-        shutil.rmtree(out)
+        for part in PARTS:
+            shutil.rmtree(out / part, ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
     (out / MARKER).write_text("made by tasksuccess.experiments.demo; rerunning replaces this folder\n")
 
