@@ -10,13 +10,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
 from tasksuccess.evaluation.report import format_table, format_value, write_json
 from tasksuccess.outputs import check_folder, output_folder
+from tasksuccess.progress import progress_bar
 
 METRICS_FILE = "metrics.json"
 PROBABILITIES_FILE = "probabilities.csv"
@@ -320,7 +320,7 @@ def evaluate(
     spreads: list[np.ndarray] = []
     predict_seconds = 0.0
     for name, demo in zip(
-        names, tqdm(demos, desc=f"Evaluating {model_name}", unit="demo", disable=not progress)
+        names, progress_bar(demos, desc=f"Evaluating {model_name}", unit="demo", enabled=progress)
     ):
         start = time.perf_counter()
         if has_members:

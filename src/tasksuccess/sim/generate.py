@@ -16,6 +16,7 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError
+from tasksuccess.progress import progress_bar
 from tasksuccess.sim.conditions import Look, list_conditions, look_for
 from tasksuccess.sim.environment import (
     MAX_STEPS,
@@ -262,8 +263,4 @@ def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0,
 
 
 def _progress_bar(total: int, description: str, enabled: bool):
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=description, unit="demo", file=sys.stderr)
+    return progress_bar(total=total, desc=description, unit="demo") if enabled else None

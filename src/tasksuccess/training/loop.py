@@ -18,7 +18,6 @@ from functools import partial
 import numpy as np
 import torch
 from torch import nn
-from tqdm.auto import tqdm
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
@@ -29,6 +28,7 @@ from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.registry import build_network, model_spec
 from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.progress import progress_bar
 from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
 from tasksuccess.training.augmentation import augment
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
@@ -249,7 +249,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
         selects = validating and stage.selects_on_validation
         best_score, stale = float("inf"), 0
         name = label if len(stages) == 1 else f"{label} ({stage.name})"
-        progress = tqdm(range(1, epochs + 1), desc=f"training {name}", unit="epoch", disable=not config.progress)
+        progress = progress_bar(range(1, epochs + 1), desc=f"training {name}", unit="epoch", enabled=config.progress)
         for epoch in progress:
             logs: dict[str, list[float]] = {}
             for run in runs:
