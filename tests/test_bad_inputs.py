@@ -375,6 +375,16 @@ for option, value in [("--seed", "-1"), ("--seed", str(2**40)), ("--epochs", "ab
     case("error: argument " + option, code=2)(setup)
 
 
+@case("unknown option(s) timing_weight for fcn")
+def train_an_option_of_another_model(tmp, shared, monkeypatch):
+    return train_argv(shared.data, tmp / "model", "--timing-weight", "2"), "timing_weight"
+
+
+@case("invalid model option width=0")
+def train_a_model_option_out_of_range(tmp, shared, monkeypatch):
+    return train_argv(shared.data, tmp / "model", "--width", "0"), "width"
+
+
 @case("unknown model 'nope'")
 def train_unknown_model(tmp, shared, monkeypatch):
     return ["train", str(shared.data), "--model", "nope", "--out", str(tmp / "model")], "nope"

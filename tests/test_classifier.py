@@ -6,7 +6,7 @@ import torch
 
 from tasksuccess.classifier import CONFIG_FILE, WEIGHTS_FILE, SuccessClassifier, load
 from tasksuccess.errors import DataError, ModelFileError
-from tasksuccess.models import build_network
+from tasksuccess.models import build_network, model_names, model_spec
 from tasksuccess.outputs import MANIFEST
 from tasksuccess.preprocessing import Preprocessing
 
@@ -71,7 +71,7 @@ def test_weights_that_do_not_fit_the_network_are_refused(tmp_path, classifier):
     description = json.loads(path.read_text())
     description["model_name"] = "fcn"
     path.write_text(json.dumps(description))
-    with pytest.raises(ModelFileError, match="holds t-fcn weights but model.json says fcn"):
+    with pytest.raises(ModelFileError, match="model_config: fcn has no option.*timing_weight"):
         load(tmp_path / "model")
 
 
@@ -147,3 +147,30 @@ def test_a_network_with_nan_weights_is_neither_used_nor_saved(tmp_path, classifi
     with pytest.raises(ModelFileError, match="not saved: weight .* holds NaN"):
         classifier.save(tmp_path / "model")
     assert not (tmp_path / "model").exists()
+
+
+@pytest.mark.parametrize("name", model_names())
+def test_every_registered_model_saves_loads_and_streams_as_it_predicts(tmp_path, name, square_demos):
+    spec = model_spec(name)
+    config = spec.make_config(image_size=64)
+    classifier = SuccessClassifier([spec.build(config), spec.build(config)], name, Preprocessing(64), model_config=config)
+    frames = square_demos[0].frames
+    classifier.save(tmp_path / name)
+    loaded = load(tmp_path / name)
+    assert loaded.model_config == config and json.loads((tmp_path / name / CONFIG_FILE).read_text())["model_config"]
+    np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))
+    stream = loaded.stream()
+    streamed = [stream.update(frame) for frame in frames]
+    np.testing.assert_allclose(streamed, loaded.predict_proba(frames), atol=1e-6)
+
+
+def test_a_model_option_is_saved_and_rebuilds_the_same_network(tmp_path, square_demos):
+    narrow = model_spec("t-fcn").make_config(image_size=64, width=8)
+    classifier = SuccessClassifier(build_network("t-fcn", config=narrow), "t-fcn", Preprocessing(64), model_config=narrow)
+    classifier.save(tmp_path / "narrow")
+    loaded = load(tmp_path / "narrow")
+    assert loaded.model_config.width == 8
+    count = sum(parameter.numel() for parameter in loaded.network.parameters())
+    assert count == sum(parameter.numel() for parameter in classifier.network.parameters())
+    assert count < sum(parameter.numel() for parameter in build_network("t-fcn", 64).parameters())
+    np.testing.assert_array_equal(loaded.predict_proba(square_demos[0].frames), classifier.predict_proba(square_demos[0].frames))

@@ -36,6 +36,11 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     assert code == 0 and "trained fcn on 5 demos" in out
     assert json.loads((tmp_path / "model" / "model.json").read_text())["training"]["config"]["epochs"] == 1
 
+    code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn", "--out", str(tmp_path / "narrow"),
+                           "--epochs", "1", "--image-size", "64", "--width", "8", "--timing-weight", "0.5", "--no-progress")
+    saved = json.loads((tmp_path / "narrow" / "model.json").read_text())["model_config"]
+    assert code == 0 and saved == {"image_size": 64, "width": 8, "timing_weight": 0.5}, err
+
     code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report", str(tmp_path / "eval"),
                            "--no-progress")
     assert code == 0 and "ROC-AUC" in out

@@ -13,11 +13,11 @@ from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata
-from tasksuccess.models.registry import build_network, model_spec
+from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.outputs import output_folder
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuilt from
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
 DECODES = ("frame", "filter")
@@ -52,6 +52,7 @@ class SuccessClassifier:
         decode: str = "frame",
         training: dict | None = None,
         device: str = "cpu",
+        model_config: ModelConfig | None = None,
     ) -> None:
         self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
         if not self.networks:
@@ -62,6 +63,10 @@ class SuccessClassifier:
             raise ConfigError("decode='filter' needs a temporal filter")
         self.model_name = model_name
         self.preprocessing = preprocessing or Preprocessing()
+        self.model_config = model_config or model_spec(model_name).make_config(image_size=self.preprocessing.image_size)
+        if self.model_config.image_size != self.preprocessing.image_size:
+            raise ConfigError(f"the model config's image_size {self.model_config.image_size} differs from the "
+                              f"preprocessing's {self.preprocessing.image_size}")
         self.calibration = calibration or Calibration()
         self.temporal_filter = temporal_filter
         self.decode = decode
@@ -143,6 +148,7 @@ class SuccessClassifier:
             "package_version": package_version(),
             "model_name": self.model_name,
             "members": len(self.networks),
+            "model_config": self.model_config.to_dict(),
             "preprocessing": self.preprocessing.to_dict(),
             "decode": self.decode,
             "threshold": float(self.threshold),
@@ -204,7 +210,8 @@ class SuccessClassifier:
         except ConfigError as error:
             raise ModelFileError(f"{config_path}: model_name: {error}") from None
         parts = {}
-        for field, build in (("preprocessing", lambda data: Preprocessing(**data)),
+        for field, build in (("model_config", lambda data: spec.make_config(**data)),
+                             ("preprocessing", lambda data: Preprocessing(**data)),
                              ("calibration", Calibration.from_dict),
                              ("temporal_filter", lambda data: TemporalFilter.from_dict(data) if data else None)):
             try:
@@ -221,7 +228,7 @@ class SuccessClassifier:
         networks = []
         for index in range(description["members"]):
             prefix = f"members.{index}."
-            network = build_network(spec.name, parts["preprocessing"].image_size)
+            network = spec.build(parts["model_config"])
             try:
                 network.load_state_dict({key[len(prefix):]: value for key, value in state.items()
                                          if key.startswith(prefix)}, strict=True)
@@ -233,7 +240,8 @@ class SuccessClassifier:
         try:
             return cls(networks, model_name, parts["preprocessing"], thresholds=description["thresholds"],
                        calibration=parts["calibration"], temporal_filter=parts["temporal_filter"],
-                       decode=description["decode"], training=description.get("training", {}), device=device)
+                       decode=description["decode"], training=description.get("training", {}), device=device,
+                       model_config=parts["model_config"])
         except ConfigError as error:
             raise ModelFileError(f"{config_path}: {error}") from None
 

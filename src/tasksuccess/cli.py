@@ -119,17 +119,22 @@ def demos_show(args: argparse.Namespace) -> None:
 def list_models(args: argparse.Namespace) -> None:
     from tasksuccess.models.registry import model_names, model_spec
 
-    rows = [{"model": name, "reads": model_spec(name).reads, "target data": "yes" if model_spec(name).needs_target else "no",
-             "what": model_spec(name).description} for name in model_names()]
-    print(format_table(rows, ["model", "reads", "target data", "what"]))
+    rows = []
+    for name in model_names():
+        spec = model_spec(name)
+        options = ", ".join(f"{item.name}={item.default}" for item in fields(spec.config))
+        rows.append({"model": name, "reads": spec.reads, "target data": "yes" if spec.needs_target else "no",
+                     "options (defaults)": options, "what": spec.description})
+    print(format_table(rows, ["model", "reads", "target data", "options (defaults)", "what"]))
 
 
 def train(args: argparse.Namespace) -> None:
     from tasksuccess.demos import read_demos
-    from tasksuccess.training import TrainConfig, fit
+    from tasksuccess.training import fit
 
     out = check_folder(args.out, "model", args.overwrite)
-    options = {field.name: getattr(args, field.name) for field in fields(TrainConfig) if getattr(args, field.name, None) is not None}
+    options = {item.name: getattr(args, item.name) for item in sum(_option_fields(), [])
+               if getattr(args, item.name, None) is not None}
     options["progress"] = not args.no_progress
     demos = read_demos(args.data)
     target = read_demos(args.target) if args.target else None
@@ -202,25 +207,34 @@ def predict(args: argparse.Namespace) -> None:
 # ---- parser ------------------------------------------------------------------------------------
 
 
-def _add_train_options(parser: argparse.ArgumentParser) -> None:
+def _option_fields() -> tuple[list, list]:
+    """The fields behind train's flags: TrainConfig's, and every model's own options."""
+    from tasksuccess.models.registry import model_option_fields
     from tasksuccess.training import TrainConfig
 
-    defaults = TrainConfig()
-    for field in fields(TrainConfig):
-        if field.name == "progress":
-            continue
-        flag = "--" + field.name.replace("_", "-")
-        default = getattr(defaults, field.name)
-        text = f"{field.metadata.get('help', '')} (default: {default})".replace("%", "%%")
-        choices = field.metadata.get("choices")
-        if field.name == "augment":  # a bare --augment means "on"
-            parser.add_argument(flag, nargs="?", const="on", default=None, choices=choices, help=text)
-        elif field.name == "seed":
-            parser.add_argument(flag, type=SEED, default=None, help=text)
-        elif isinstance(default, (int, float)) and not isinstance(default, bool) and field.name != "threshold":
-            parser.add_argument(flag, type=type(default), default=None, help=text)
-        else:
-            parser.add_argument(flag, default=None, choices=choices, help=text)
+    training = [item for item in fields(TrainConfig) if item.name != "progress"]
+    names = {item.name for item in training}
+    return training, [item for name, item in model_option_fields().items() if name not in names]
+
+
+def _add_train_options(parser: argparse.ArgumentParser) -> None:
+    from tasksuccess.options import help_text
+
+    training, model = _option_fields()
+    models = parser.add_argument_group("model options (each applies to the models whose config has it; "
+                                       "see `tasksuccess models`)")
+    for group, items in ((parser, training), (models, model)):
+        for item in items:
+            flag = "--" + item.name.replace("_", "-")
+            choices = item.metadata.get("choices")
+            if item.name == "augment":  # a bare --augment means "on"
+                group.add_argument(flag, nargs="?", const="on", default=None, choices=choices, help=help_text(item))
+            elif item.name == "seed":
+                group.add_argument(flag, type=SEED, default=None, help=help_text(item))
+            elif isinstance(item.default, (int, float)) and not isinstance(item.default, bool) and item.name != "threshold":
+                group.add_argument(flag, type=type(item.default), default=None, help=help_text(item))
+            else:
+                group.add_argument(flag, default=None, choices=choices, help=help_text(item))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -49,7 +49,7 @@ def check_description(description, path: Path, format_version: int, decodes: tup
         fail("model_name", "a model name")
     if not _whole(description.get("members")) or not 1 <= description["members"] <= MAX_MEMBERS:
         fail("members", f"a whole number from 1 to {MAX_MEMBERS}")
-    for field in ("preprocessing", "calibration", "thresholds"):
+    for field in ("model_config", "preprocessing", "calibration", "thresholds"):
         if not isinstance(description.get(field), dict):
             fail(field, "a JSON object")
     if description.get("decode") not in decodes:

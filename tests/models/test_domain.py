@@ -1,12 +1,12 @@
 import torch
 
 from tasksuccess.models import build_network
-from tasksuccess.models.domain import DomainAdversarial, DomainHead, reverse_gradient, trunk_feature_size
+from tasksuccess.models.domain import DomainAdversarial, DomainHead, reverse_gradient
 from tasksuccess.models.fcn import FCN
 
 
 def test_domain_head_reads_the_flattened_10x10x256_trunk_map():
-    assert trunk_feature_size(160) == 25_600
+    assert FCN().feature_size(160) == 25_600 and FCN(width=16).feature_size(160) == 6_400
     head = DomainHead(25_600).eval()
     assert head(torch.zeros(3, 256, 10, 10)).shape == (3, 2)
     widths = [layer.out_features for layer in head if isinstance(layer, torch.nn.Linear)]
@@ -33,3 +33,9 @@ def test_registry_builds_every_domain_adaptation_model_for_its_image_size():
         features = network(torch.rand(2, 3, 96, 96))["features"]
         assert network.domain_head.eval()(features).shape == (2, 2)
     assert "timing" in build_network("t-fcn-adda", 64)(torch.rand(2, 3, 64, 64))
+
+
+def test_the_domain_head_finds_its_input_size_through_the_network_contract():
+    network = build_network("dann", 64, width=16)
+    assert network.domain_head[1].in_features == network.feature_size(64) == 64 * 4 * 4
+    assert network.domain_head.eval()(network(torch.rand(2, 3, 64, 64))["features"]).shape == (2, 2)

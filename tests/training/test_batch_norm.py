@@ -28,13 +28,13 @@ def test_layers_off_the_forward_path_keep_their_statistics():
     from tasksuccess.models import build_network
 
     network = build_network("adda-canonical", 64)
-    off_path = [network.domain_head[2], network.source_trunk[0][2]]
+    off_path = [network.domain_head[2], network.source_encoder[0][2]]
     for layer in off_path:
         layer.running_mean.fill_(3.0)
     images = torch.randint(0, 256, (8, 3, 64, 64), dtype=torch.uint8)
     recalibrate_batch_norm(network, images, np.arange(8), torch.device("cpu"), contextlib.nullcontext)
     assert all(torch.all(layer.running_mean == 3.0) for layer in off_path)
-    assert not torch.all(network.classifier.trunk[0][2].running_mean == 0.0)
+    assert not torch.all(network.encoder[0][2].running_mean == 0.0)
 
 
 def test_domain_adaptation_models_end_with_target_statistics(square_demos):

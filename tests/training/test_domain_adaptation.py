@@ -8,11 +8,12 @@ import torch
 from conftest import square_demo
 
 from tasksuccess.errors import ConfigError
-from tasksuccess.models import build_network
+from tasksuccess.models import build_network, model_spec
 from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.objectives import AddaObjective, Batch, CanonicalAddaObjective, DannObjective
 
-FAST = dict(epochs=2, adaptation_epochs=1, image_size=64, progress=False)
+FAST = dict(epochs=2, image_size=64, progress=False)
+QUICK_ADAPTATION = {"adda-canonical": {"adaptation_epochs": 1}}  # an option of that model alone
 
 
 def target_demos(flip: bool = False):
@@ -25,8 +26,9 @@ def target_demos(flip: bool = False):
 
 @pytest.mark.parametrize("model", ["dann", "adda", "adda-canonical", "t-fcn-adda"])
 def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model):
-    first = fit(model, square_demos, target=target_demos(), **FAST)
-    flipped = fit(model, square_demos, target=target_demos(flip=True), **FAST)
+    options = {**FAST, **QUICK_ADAPTATION.get(model, {})}
+    first = fit(model, square_demos, target=target_demos(), **options)
+    flipped = fit(model, square_demos, target=target_demos(flip=True), **options)
     for network, flipped_network in zip(first.networks, flipped.networks, strict=True):
         weights, flipped_weights = network.state_dict(), flipped_network.state_dict()
         assert all(torch.equal(weights[key], flipped_weights[key]) for key in weights)
@@ -38,12 +40,16 @@ def test_domain_adaptation_without_target_data_is_refused(square_demos):
         fit("t-fcn-adda", square_demos, **FAST)
 
 
+def options(model: str, **values):
+    return model_spec(model).make_config(image_size=64, **values)
+
+
 def test_dann_follows_ganins_schedule_unless_lambda_is_fixed():
     network = build_network("dann", 64)
-    scheduled = DannObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    scheduled = DannObjective(network, TrainConfig(), options("dann"), None, contextlib.nullcontext)
     assert scheduled.reversal_strength(0.0) == 0.0
     assert scheduled.reversal_strength(1.0) == pytest.approx(2 / (1 + math.exp(-10)) - 1)
-    fixed = DannObjective(network, TrainConfig(image_size=64, domain_lambda=0.7, domain_schedule="constant"), None,
+    fixed = DannObjective(network, TrainConfig(), options("dann", domain_lambda=0.7, domain_schedule="constant"), None,
                           contextlib.nullcontext)
     assert fixed.reversal_strength(0.3) == 0.7
 
@@ -56,13 +62,13 @@ def source_and_target_batch(size: int = 64):
 
 def test_adda_holds_the_domain_head_fixed_while_the_classifier_learns():
     network = build_network("t-fcn-adda", 64)
-    objective = AddaObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    objective = AddaObjective(network, TrainConfig(), options("adda"), None, contextlib.nullcontext)
     head_parameters = {id(parameter) for parameter in network.domain_head.parameters()}
     assert head_parameters.isdisjoint(id(p) for group in objective.optimizer.param_groups for p in group["params"])
 
     objective.domain_optimizer.step = lambda *args, **kwargs: None  # leave only step (1) able to move things
     head_before = copy.deepcopy(network.domain_head.state_dict())
-    trunk_before = network.classifier.trunk[0][0].weight.detach().clone()
+    trunk_before = network.encoder[0][0].weight.detach().clone()
     logs = objective.train_step(*source_and_target_batch())
     head_after = network.domain_head.state_dict()
     for key in head_before:
@@ -70,13 +76,13 @@ def test_adda_holds_the_domain_head_fixed_while_the_classifier_learns():
             assert torch.equal(head_before[key], head_after[key]), key
         if key.endswith("num_batches_tracked"):  # BatchNorm statistics moved in step (2) only
             assert head_after[key].item() == head_before[key].item() + 1, key
-    assert not torch.equal(trunk_before, network.classifier.trunk[0][0].weight)
+    assert not torch.equal(trunk_before, network.encoder[0][0].weight)
     assert {"class_loss", "timing_loss", "fooling_loss", "domain_loss", "domain_accuracy"} <= set(logs)
 
 
 def test_adda_trains_the_domain_head_in_its_second_update():
     network = build_network("adda", 64)
-    objective = AddaObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    objective = AddaObjective(network, TrainConfig(), options("adda"), None, contextlib.nullcontext)
     before = network.domain_head[1].weight.detach().clone()
     objective.train_step(*source_and_target_batch())
     assert not torch.equal(before, network.domain_head[1].weight)
@@ -84,15 +90,15 @@ def test_adda_trains_the_domain_head_in_its_second_update():
 
 def test_canonical_adda_adapts_only_the_target_encoder():
     network = build_network("adda-canonical", 64)
-    objective = CanonicalAddaObjective(network, TrainConfig(image_size=64), None, contextlib.nullcontext)
+    objective = CanonicalAddaObjective(network, TrainConfig(), options("adda"), None, contextlib.nullcontext)
     objective.train_step(*source_and_target_batch())  # a source-stage step
     objective.begin_stage(objective.stages[1])
     head_before = copy.deepcopy(network.classifier.head.state_dict())
-    source_before = copy.deepcopy(network.source_trunk.state_dict())
+    source_before = copy.deepcopy(network.source_encoder.state_dict())
     objective.train_step(*source_and_target_batch())
     assert all(torch.equal(head_before[key], value) for key, value in network.classifier.head.state_dict().items())
-    assert all(torch.equal(source_before[key], value) for key, value in network.source_trunk.state_dict().items())
-    assert not torch.equal(source_before["0.0.weight"], network.classifier.trunk.state_dict()["0.0.weight"])
+    assert all(torch.equal(source_before[key], value) for key, value in network.source_encoder.state_dict().items())
+    assert not torch.equal(source_before["0.0.weight"], network.encoder.state_dict()["0.0.weight"])
 
 
 def test_a_labelled_target_validation_set_replaces_source_validation_only_when_passed(square_demos):

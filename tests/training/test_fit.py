@@ -5,6 +5,7 @@ from conftest import square_demo
 
 import tasksuccess.training.loop as fit_module
 from tasksuccess.errors import ConfigError, DataError, DataWarning
+from tasksuccess.models import TimingFCNConfig
 from tasksuccess.training import fit
 from tasksuccess.training.frames import split_validation
 from tasksuccess.training.objectives import Batch, SupervisedObjective
@@ -57,7 +58,7 @@ def test_training_stops_early_when_validation_loss_stalls(monkeypatch, square_de
 
 
 def test_timing_loss_is_mse_on_task_completion_proportion():
-    objective = SupervisedObjective(torch.nn.Linear(1, 1), fit_module.TrainConfig(), None, torch.no_grad)
+    objective = SupervisedObjective(torch.nn.Linear(1, 1), fit_module.TrainConfig(), TimingFCNConfig(), None, torch.no_grad)
     outputs = {"logits": torch.tensor([[0.0, 0.0], [0.0, 0.0]]), "timing": torch.tensor([0.5, 0.5])}
     batch = Batch(images=torch.zeros(2), labels=torch.tensor([0, 1]), progress=torch.tensor([0.0, 1.0]))
     loss, logs = objective.supervised_loss(outputs, batch)
@@ -66,12 +67,13 @@ def test_timing_loss_is_mse_on_task_completion_proportion():
 
 
 def test_training_records_what_it_did(square_demos):
-    training = fit("t-fcn", square_demos, **FAST).training
+    classifier = fit("t-fcn", square_demos, **FAST)
+    training = classifier.training
     assert training["data"]["demos"] == 5 and training["data"]["frames"] == 120
     trained_frames = sum(fold["train_frames"] for fold in training["validation"]["folds"])
     assert training["image_passes"] == trained_frames * training["epochs_run"]
     assert trained_frames == (3 + 3 + 4) * 24  # three folds of five demos of 24 frames hold out 2, 2 and 1
-    assert training["config"]["image_size"] == 64
+    assert classifier.model_config.image_size == 64 and training["config"]["epochs"] == 2
     assert {"class_loss", "timing_loss", "val_loss", "val_log_loss", "val_roc_auc", "score"} <= set(training["history"][0])
     assert training["members"] == 3 and len(training["out_of_fold"]["logits"]) == 120
 
@@ -104,7 +106,7 @@ def test_demos_without_success_frames_are_refused():
 
 
 def test_unknown_option_and_model_are_refused(square_demos):
-    with pytest.raises(ConfigError, match="unknown training option.*learning_rat"):
+    with pytest.raises(ConfigError, match="unknown option.*learning_rat for fcn"):
         fit("fcn", square_demos, learning_rat=0.1)
     with pytest.raises(ConfigError, match="unknown model"):
         fit("resnet", square_demos)

@@ -1,6 +1,13 @@
-"""Networks and the registry that maps model names to them."""
+"""Networks and the registry that maps model names to them.
 
-from tasksuccess.models.fcn import FCN, TimingFCN, Trunk
-from tasksuccess.models.registry import ModelSpec, build_network, model_names, model_spec, register
+Importing this package imports every model file, and each registers itself.
+A new model is one new file here, imported below.
+"""
 
-__all__ = ["FCN", "TimingFCN", "Trunk", "ModelSpec", "build_network", "model_names", "model_spec", "register"]
+from tasksuccess.models import domain, fcn  # noqa: E402,F401  (each file registers its models)
+from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN, TimingFCNConfig, Trunk
+from tasksuccess.models.network import SuccessNetwork
+from tasksuccess.models.registry import ModelConfig, ModelSpec, build_network, model_names, model_spec, register_model
+
+__all__ = ["FCN", "FCNConfig", "TimingFCN", "TimingFCNConfig", "Trunk", "ModelConfig", "ModelSpec", "SuccessNetwork",
+           "build_network", "model_names", "model_spec", "register_model"]

@@ -1,25 +1,49 @@
-"""Domain adaptation parts: the domain discriminator, gradient reversal, and the wrapper.
+"""Domain adaptation models: DANN, the paper's ADDA, canonical ADDA and T-FCN-ADDA.
 
-The discriminator reads the flattened trunk map (10x10x256 at 160x160 input):
+The discriminator reads the flattened encoder map (10x10x256 at 160x160 input):
 Dense 100 -> BN -> ReLU -> Dropout 0.25 -> Dense 50 -> BN -> ReLU -> Dropout 0.25
--> Dense 2. Source frames are domain 0, target frames domain 1.
+-> Dense 2. Source frames are domain 0, target frames domain 1. It finds its input
+size through the network contract (`feature_size`), whatever the classifier.
 """
 
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 
 import torch
 from torch import nn
 
-from tasksuccess.models.fcn import TRUNK_CHANNELS
+from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN, TimingFCNConfig
+from tasksuccess.models.registry import register_model
+from tasksuccess.options import option
 
 SOURCE_DOMAIN, TARGET_DOMAIN = 0, 1
+SCHEDULES = ("ramp", "constant")
+SCHEDULE_HELP = "ramp: the domain term grows as 2/(1+exp(-10p))-1 over training (Ganin); constant: full from the start"
 
 
-def trunk_feature_size(image_size: int) -> int:
-    side = image_size // 2 ** len(TRUNK_CHANNELS)
-    return TRUNK_CHANNELS[-1] * side * side
+@dataclass
+class DannConfig(FCNConfig):
+    domain_lambda: float = option(1.0, "strength of the gradient reversal", minimum=0)
+    domain_schedule: str = option("ramp", SCHEDULE_HELP, SCHEDULES)
+
+
+@dataclass
+class AddaConfig(FCNConfig):
+    domain_weight: float = option(2.0, "weight of the loss for fooling the domain head", minimum=0)
+    domain_schedule: str = option("ramp", SCHEDULE_HELP, SCHEDULES)
+
+
+@dataclass
+class TimingAddaConfig(TimingFCNConfig):
+    domain_weight: float = option(2.0, "weight of the loss for fooling the domain head", minimum=0)
+    domain_schedule: str = option("ramp", SCHEDULE_HELP, SCHEDULES)
+
+
+@dataclass
+class CanonicalAddaConfig(FCNConfig):
+    adaptation_epochs: int = option(20, "epochs of target-encoder adaptation after source training", minimum=1)
 
 
 class DomainHead(nn.Sequential):
@@ -55,7 +79,7 @@ def reverse_gradient(features: torch.Tensor, strength: float) -> torch.Tensor:
 
 
 class DomainAdversarial(nn.Module):
-    """A classifier network plus a domain head on its trunk features.
+    """A classifier network plus a domain head on its encoder's features.
 
     The forward pass is the classifier's alone, so inference ignores the domain head.
     """
@@ -63,22 +87,57 @@ class DomainAdversarial(nn.Module):
     def __init__(self, classifier: nn.Module, image_size: int) -> None:
         super().__init__()
         self.classifier = classifier
-        self.domain_head = DomainHead(trunk_feature_size(image_size))
+        self.domain_head = DomainHead(classifier.feature_size(image_size))
+
+    @property
+    def encoder(self) -> nn.Module:
+        return self.classifier.encoder
+
+    def feature_size(self, image_size: int) -> int:
+        return self.classifier.feature_size(image_size)
+
+    def classifier_parameters(self):
+        """Everything but the domain head: what the classification step trains."""
+        return self.classifier.parameters()
 
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         return self.classifier(images)
 
 
 class TargetEncoderAdversarial(DomainAdversarial):
-    """Tzeng et al.'s ADDA: a frozen copy of the source trunk beside the adapted (target) trunk.
+    """Tzeng et al.'s ADDA: a frozen copy of the source encoder beside the adapted (target) one.
 
-    `classifier.trunk` becomes the target encoder; `source_trunk` keeps the encoder
-    the class head was trained with, as the discriminator's reference.
+    The classifier's encoder becomes the target encoder; `source_encoder` keeps the
+    encoder the class head was trained with, as the discriminator's reference.
     """
 
     def __init__(self, classifier: nn.Module, image_size: int) -> None:
         super().__init__(classifier, image_size)
-        self.source_trunk = copy.deepcopy(classifier.trunk).requires_grad_(False)
+        self.source_encoder = copy.deepcopy(classifier.encoder).requires_grad_(False)
 
     def freeze_source_encoder(self) -> None:
-        self.source_trunk.load_state_dict(self.classifier.trunk.state_dict())
+        self.source_encoder.load_state_dict(self.encoder.state_dict())
+
+
+@register_model("dann", config=DannConfig, objective="dann", needs_target=True,
+                description="FCN + domain head behind gradient reversal (Ganin's lambda schedule)")
+def build_dann(config: DannConfig) -> DomainAdversarial:
+    return DomainAdversarial(FCN(config.width), config.image_size)
+
+
+@register_model("adda", config=AddaConfig, objective="adda", needs_target=True,
+                description="FCN + domain head, the paper's alternating adversarial updates")
+def build_adda(config: AddaConfig) -> DomainAdversarial:
+    return DomainAdversarial(FCN(config.width), config.image_size)
+
+
+@register_model("adda-canonical", config=CanonicalAddaConfig, objective="adda-canonical", needs_target=True,
+                description="Tzeng et al.: source FCN first, then a separate target encoder against a discriminator")
+def build_canonical_adda(config: CanonicalAddaConfig) -> TargetEncoderAdversarial:
+    return TargetEncoderAdversarial(FCN(config.width), config.image_size)
+
+
+@register_model("t-fcn-adda", config=TimingAddaConfig, objective="adda", needs_target=True,
+                description="T-FCN + domain head on the trunk, the paper's alternating adversarial updates")
+def build_timing_adda(config: TimingAddaConfig) -> DomainAdversarial:
+    return DomainAdversarial(TimingFCN(config.width), config.image_size)

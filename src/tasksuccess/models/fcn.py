@@ -2,17 +2,35 @@
 
 Layouts follow the paper's figure (REFERENCE.md section 1). Every block is
 [3x3 conv, padding 1, ReLU, BatchNorm, 2x2 max-pool]; at 160x160 input the trunk
-gives a 10x10x256 map. Networks return a dict so that objectives can pick what
-they need: `logits` (B x 2, non-success/success), `features` (the trunk map) and,
-for T-FCN, `timing` (B, the predicted task-completion proportion).
+gives a 10x10x256 map. Networks follow `models/network.py`: `logits` (B x 2,
+non-success/success), `features` (the trunk map) and, for T-FCN, `timing` (B,
+the predicted task-completion proportion). `width` scales every layer (the
+paper's is 64: trunk 64-128-256-256, head 128-64).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from torch import nn
 
-TRUNK_CHANNELS = (64, 128, 256, 256)
+from tasksuccess.models.registry import ModelConfig, register_model
+from tasksuccess.options import option
+
+PAPER_WIDTH = 64
+TRUNK_MULTIPLIERS = (1, 2, 4, 4)
+
+
+@dataclass
+class FCNConfig(ModelConfig):
+    width: int = option(PAPER_WIDTH, "filters of the first conv block; later blocks are 2x and 4x it (the paper: 64)",
+                        minimum=4, maximum=256)
+
+
+@dataclass
+class TimingFCNConfig(FCNConfig):
+    timing_weight: float = option(1.0, "weight of the timing MSE against cross-entropy", minimum=0)
 
 
 def conv_block(in_channels: int, out_channels: int) -> nn.Sequential:
@@ -25,27 +43,44 @@ def conv_block(in_channels: int, out_channels: int) -> nn.Sequential:
 
 
 class Trunk(nn.Sequential):
-    """Four conv blocks, 64-128-256-256 filters: 160 -> 10 spatially."""
+    """Four conv blocks, 64-128-256-256 filters at width 64: 160 -> 10 spatially."""
 
-    def __init__(self, channels: tuple[int, ...] = TRUNK_CHANNELS) -> None:
+    def __init__(self, width: int = PAPER_WIDTH) -> None:
         blocks, previous = [], 3
-        for width in channels:
-            blocks.append(conv_block(previous, width))
-            previous = width
+        for multiplier in TRUNK_MULTIPLIERS:
+            blocks.append(conv_block(previous, width * multiplier))
+            previous = width * multiplier
         super().__init__(*blocks)
         self.out_channels = previous
 
+    def feature_size(self, image_size: int) -> int:
+        side = image_size // 2 ** len(TRUNK_MULTIPLIERS)
+        return self.out_channels * side * side
 
-class FCN(nn.Module):
+
+class _TrunkEncoder(nn.Module):
+    """The trunk is the encoder whose map domain heads read."""
+
+    trunk: Trunk
+
+    @property
+    def encoder(self) -> Trunk:
+        return self.trunk
+
+    def feature_size(self, image_size: int) -> int:
+        return self.trunk.feature_size(image_size)
+
+
+class FCN(_TrunkEncoder):
     """Trunk, two more conv blocks (128, 64), a 2-filter conv and global average pooling."""
 
-    def __init__(self) -> None:
+    def __init__(self, width: int = PAPER_WIDTH) -> None:
         super().__init__()
-        self.trunk = Trunk()
+        self.trunk = Trunk(width)
         self.head = nn.Sequential(
-            conv_block(self.trunk.out_channels, 128),
-            conv_block(128, 64),
-            nn.Conv2d(64, 2, kernel_size=3, padding=1),
+            conv_block(self.trunk.out_channels, 2 * width),
+            conv_block(2 * width, width),
+            nn.Conv2d(width, 2, kernel_size=3, padding=1),
             nn.AdaptiveAvgPool2d(1),
             nn.Flatten(),
         )
@@ -55,7 +90,7 @@ class FCN(nn.Module):
         return {"logits": self.head(features), "features": features}
 
 
-class TimingFCN(nn.Module):
+class TimingFCN(_TrunkEncoder):
     """T-FCN: a class path and a timing path that exchange their maps at every stage.
 
     Each path: conv 128 + pool, concatenate the other path's map, conv 64 + pool,
@@ -63,14 +98,14 @@ class TimingFCN(nn.Module):
     Dense(2) for the class path and Dense(1) for the timing path.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, width: int = PAPER_WIDTH) -> None:
         super().__init__()
-        self.trunk = Trunk()
-        width = self.trunk.out_channels
-        self.class_stage1, self.timing_stage1 = conv_block(width, 128), conv_block(width, 128)
-        self.class_stage2, self.timing_stage2 = conv_block(256, 64), conv_block(256, 64)
+        self.trunk = Trunk(width)
+        trunk_width = self.trunk.out_channels
+        self.class_stage1, self.timing_stage1 = conv_block(trunk_width, 2 * width), conv_block(trunk_width, 2 * width)
+        self.class_stage2, self.timing_stage2 = conv_block(4 * width, width), conv_block(4 * width, width)
         self.class_stage3, self.timing_stage3 = (
-            nn.Sequential(nn.Conv2d(128, 2, kernel_size=3, padding=1), nn.AdaptiveAvgPool2d(1), nn.Flatten())
+            nn.Sequential(nn.Conv2d(2 * width, 2, kernel_size=3, padding=1), nn.AdaptiveAvgPool2d(1), nn.Flatten())
             for _ in range(2)
         )
         self.class_output = nn.Linear(4, 2)
@@ -90,3 +125,15 @@ class TimingFCN(nn.Module):
         logits = self.class_output(torch.cat([class_vector, timing_vector], dim=1))
         timing = self.timing_output(torch.cat([timing_vector, class_vector], dim=1)).squeeze(1)
         return {"logits": logits, "timing": timing, "features": features}
+
+
+@register_model("fcn", config=FCNConfig, objective="supervised",
+                description="the paper's FCN: trunk, two conv blocks, conv 2, GAP")
+def build_fcn(config: FCNConfig) -> FCN:
+    return FCN(config.width)
+
+
+@register_model("t-fcn", config=TimingFCNConfig, objective="supervised",
+                description="FCN with a cross-linked timing path (class + timing losses)")
+def build_timing_fcn(config: TimingFCNConfig) -> TimingFCN:
+    return TimingFCN(config.width)

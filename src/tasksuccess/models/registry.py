@@ -1,38 +1,75 @@
-"""One registry from model name to how to build and train it.
+"""One registry from model name to how to build and train it; models register themselves.
 
-An entry says which network to build, which training objective fits it, what
-the network reads (single frames or windows of frames) and whether training
-needs unlabelled target-domain frames. Later models register themselves here.
+A model is one file under `models/`: its network, a config dataclass with its own
+hyper-parameters (a `ModelConfig` subclass: input size, widths, loss weights, ...)
+and a build function registered with `@register_model(name, config=..., objective=...)`.
+The saved `model.json` stores the config, so `load` rebuilds the network from it
+alone; CLI flags are generated from the configs' fields, with their help and choices.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable
+from dataclasses import asdict, dataclass, fields
+from typing import Callable, ClassVar
 
 from torch import nn
 
 from tasksuccess.errors import ConfigError
-from tasksuccess.models.domain import DomainAdversarial, TargetEncoderAdversarial
-from tasksuccess.models.fcn import FCN, TimingFCN
+from tasksuccess.options import check_options, option
+from tasksuccess.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
+
+
+@dataclass
+class ModelConfig:
+    """What every model has: its input size. `reads` says whether it reads single frames or windows."""
+
+    reads: ClassVar[str] = "frame"
+
+    image_size: int = option(160, "frames are resized to this width and height", minimum=MIN_IMAGE_SIZE,
+                             maximum=MAX_IMAGE_SIZE)
+
+    def __post_init__(self) -> None:
+        check_options(self, "model option")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
 
 
 @dataclass(frozen=True)
 class ModelSpec:
     name: str
-    build: Callable[[int], nn.Module]  # image size -> network
+    build: Callable[[ModelConfig], nn.Module]
+    config: type[ModelConfig]
     objective: str  # a key of tasksuccess.training.objectives.OBJECTIVES
-    reads: str = "frame"  # "frame" or "window"
     needs_target: bool = False
     description: str = ""
+
+    @property
+    def reads(self) -> str:
+        return self.config.reads
+
+    def make_config(self, **options) -> ModelConfig:
+        known = {item.name for item in fields(self.config)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ConfigError(f"{self.name} has no option(s) {', '.join(unknown)}; its options: {', '.join(sorted(known))}")
+        return self.config(**options)
 
 
 _REGISTRY: dict[str, ModelSpec] = {}
 
 
-def register(spec: ModelSpec) -> ModelSpec:
-    _REGISTRY[spec.name] = spec
-    return spec
+def register_model(name: str, *, config: type[ModelConfig], objective: str, needs_target: bool = False,
+                   description: str = ""):
+    """Decorator for a model file's build function: `config -> network`."""
+
+    def register(build: Callable[[ModelConfig], nn.Module]):
+        if name in _REGISTRY:
+            raise ValueError(f"model {name!r} is registered twice")
+        _REGISTRY[name] = ModelSpec(name, build, config, objective, needs_target, description)
+        return build
+
+    return register
 
 
 def model_spec(name: str) -> ModelSpec:
@@ -46,25 +83,18 @@ def model_names() -> list[str]:
     return list(_REGISTRY)
 
 
-def build_network(name: str, image_size: int = 160) -> nn.Module:
-    return model_spec(name).build(image_size)
+def model_option_fields() -> dict[str, object]:
+    """Every model option of every registered model, by name (the first model's field wins the help)."""
+    found: dict[str, object] = {}
+    for spec in _REGISTRY.values():
+        for item in fields(spec.config):
+            found.setdefault(item.name, item)
+    return found
 
 
-register(ModelSpec("fcn", lambda size: FCN(), "supervised", description="the paper's FCN: trunk, two conv blocks, conv 2, GAP"))
-register(ModelSpec("t-fcn", lambda size: TimingFCN(), "supervised", description="FCN with a cross-linked timing path (class + timing losses)"))
-register(ModelSpec(
-    "dann", lambda size: DomainAdversarial(FCN(), size), "dann", needs_target=True,
-    description="FCN + domain head behind gradient reversal (Ganin's lambda schedule)",
-))
-register(ModelSpec(
-    "adda", lambda size: DomainAdversarial(FCN(), size), "adda", needs_target=True,
-    description="FCN + domain head, the paper's alternating adversarial updates",
-))
-register(ModelSpec(
-    "adda-canonical", lambda size: TargetEncoderAdversarial(FCN(), size), "adda-canonical", needs_target=True,
-    description="Tzeng et al.: source FCN first, then a separate target encoder against a discriminator",
-))
-register(ModelSpec(
-    "t-fcn-adda", lambda size: DomainAdversarial(TimingFCN(), size), "adda", needs_target=True,
-    description="T-FCN + domain head on the trunk, the paper's alternating adversarial updates",
-))
+def build_network(name: str, image_size: int | None = None, config: ModelConfig | None = None, **options) -> nn.Module:
+    """The network of model `name`, from its config (or the default config with these options)."""
+    spec = model_spec(name)
+    if config is None:
+        config = spec.make_config(**({"image_size": image_size} if image_size is not None else {}), **options)
+    return spec.build(config)

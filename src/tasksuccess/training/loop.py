@@ -12,7 +12,7 @@ import copy
 import random
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import partial
 
 import numpy as np
@@ -26,7 +26,7 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.model_file import non_finite_weight
-from tasksuccess.models.registry import build_network, model_spec
+from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
 from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
@@ -215,14 +215,14 @@ def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray
     return record
 
 
-def make_run(spec, config: TrainConfig, split: Split, frames: FrameSet, device, dtype, seed: int) -> FoldRun:
+def make_run(spec, config: TrainConfig, model_config, split: Split, frames: FrameSet, device, dtype, seed: int) -> FoldRun:
     torch.manual_seed(seed)
     class_weights = None
     if config.class_balance == "weight":  # the rarer class of this run's training frames weighs more
         counts = torch.bincount(frames.labels[split.train_indices], minlength=2).float()
         class_weights = (counts.sum() / (2 * counts)).to(device)
-    network = build_network(spec.name, config.image_size).to(device).to(memory_format=torch.channels_last)
-    objective = OBJECTIVES[spec.objective](network, config, class_weights, partial(autocast, device, dtype))
+    network = spec.build(model_config).to(device).to(memory_format=torch.channels_last)
+    objective = OBJECTIVES[spec.objective](network, config, model_config, class_weights, partial(autocast, device, dtype))
     average = WeightAverage(network, config.ema_decay) if config.ema_decay > 0 else None
     return FoldRun(split, network, objective, torch.Generator().manual_seed(seed), average)
 
@@ -244,7 +244,8 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             run.objective.begin_stage(stage)
             if run.average is not None:
                 run.average.restart()
-        schedule_epochs = getattr(config, stage.epochs_option)
+        options = runs[0].objective.options
+        schedule_epochs = getattr(options if hasattr(options, stage.epochs_option) else config, stage.epochs_option)
         epochs = epoch_budget[stage.name] if epoch_budget else schedule_epochs
         selects = validating and stage.selects_on_validation
         best_score, stale = float("inf"), 0
@@ -313,9 +314,11 @@ def fit(
     target: list[Demo] | None = None,
     target_validation: list[Demo] | None = None,
     config: TrainConfig | None = None,
+    model_config: ModelConfig | None = None,
     **options,
 ) -> SuccessClassifier:
-    """Train `model_name` on labelled demos; keyword options are `TrainConfig` fields.
+    """Train `model_name` on labelled demos; keyword options are `TrainConfig` fields or the model's own
+    options (its config's fields: `image_size`, `width`, ...).
 
     By default one network per fold of the demos trains on the others, the epoch
     is chosen on their pooled out-of-fold predictions, and the fold networks ship
@@ -326,8 +329,16 @@ def fit(
     (labelled target-domain demos) is passed explicitly does it replace the
     out-of-fold validation; all source demos then train.
     """
-    config = TrainConfig.from_options(**{**(config.to_dict() if config else {}), **options})
     spec = model_spec(model_name)
+    training_options = {key: value for key, value in options.items() if key in TrainConfig.field_names()}
+    model_options = {key: value for key, value in options.items() if key not in training_options}
+    unknown = sorted(set(model_options) - {item.name for item in fields(spec.config)})
+    if unknown:
+        raise ConfigError(f"unknown option(s) {', '.join(unknown)} for {model_name}; training options: "
+                          f"{', '.join(sorted(TrainConfig.field_names()))}; {model_name} options: "
+                          f"{', '.join(item.name for item in fields(spec.config))}")
+    config = TrainConfig.from_options(**{**(config.to_dict() if config else {}), **training_options})
+    model_config = spec.make_config(**{**(model_config.to_dict() if model_config else {}), **model_options})
     train = list(train)
     check_labelled(train, "training")
     if spec.needs_target and not target:
@@ -347,17 +358,17 @@ def fit(
     seed_everything(config.seed)
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
-    preprocessing = Preprocessing(config.image_size)
+    preprocessing = Preprocessing(model_config.image_size)
     data = prepare(train, target, target_validation, config, preprocessing)
 
     started = time.perf_counter()
-    runs = [make_run(spec, config, split, data.frames, device, dtype, config.seed + index)
+    runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index)
             for index, split in enumerate(data.splits)]
     history, best_epochs, image_passes = train_runs(runs, data, config, device, model_name)
     members = [run.evaluated for run in runs]
     if config.ensemble != "folds":
         everything = Split(np.arange(len(data.frames)), np.zeros(0, dtype=np.int64), (), ())
-        retrained = [make_run(spec, config, everything, data.frames, device, dtype, config.seed + 1000 + index)
+        retrained = [make_run(spec, config, model_config, everything, data.frames, device, dtype, config.seed + 1000 + index)
                      for index in range(config.ensemble)]
         _, _, passes = train_runs(retrained, data, config, device, f"{model_name} on all demos", epoch_budget=best_epochs)
         image_passes += passes
@@ -366,7 +377,7 @@ def fit(
 
     logits, labels, demo_of_frame = held_out_predictions(runs, data)
     calibration = fit_calibration(logits, labels, config.calibration)
-    classifier = SuccessClassifier(members, model_name, preprocessing, calibration=calibration,
+    classifier = SuccessClassifier(members, model_name, preprocessing, model_config=model_config, calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
                                    decode=auto_decode(spec.needs_target) if config.decode == "auto" else config.decode,
                                    device=str(device))

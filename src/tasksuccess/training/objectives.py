@@ -18,6 +18,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
+from tasksuccess.models.registry import ModelConfig
 from tasksuccess.training.config import TrainConfig
 
 
@@ -34,7 +35,7 @@ class Stage:
 
     name: str
     selects_on_validation: bool = True  # False: keep the last epoch (no early stopping)
-    epochs_option: str = "epochs"  # the TrainConfig field that sets its epoch budget
+    epochs_option: str = "epochs"  # the TrainConfig or model option that sets its epoch budget
 
 
 def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
@@ -61,7 +62,7 @@ def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
 
 
 class SupervisedObjective:
-    """Class-weighted cross-entropy, plus timing MSE (weight `timing_weight`) for T-FCN."""
+    """Class-weighted cross-entropy, plus timing MSE (the model's `timing_weight`) for networks that predict timing."""
 
     stages = (Stage("train"),)
     reads_target = False  # whether train_step takes a batch of unlabelled target frames
@@ -70,10 +71,11 @@ class SupervisedObjective:
         self,
         network: nn.Module,
         config: TrainConfig,
+        options: ModelConfig,
         class_weights: torch.Tensor | None,
         autocast: Callable[[], ContextManager],
     ) -> None:
-        self.network, self.config, self.autocast = network, config, autocast
+        self.network, self.config, self.options, self.autocast = network, config, options, autocast
         self.class_weights = class_weights
         self.optimizer = torch.optim.Adam(self.trained_parameters(), lr=config.learning_rate)
 
@@ -89,7 +91,7 @@ class SupervisedObjective:
         if "timing" in outputs:
             timing_loss = F.mse_loss(outputs["timing"].float(), batch.progress)
             logs["timing_loss"] = timing_loss.item()
-            loss = loss + self.config.timing_weight * timing_loss
+            loss = loss + getattr(self.options, "timing_weight", 1.0) * timing_loss
         return loss, logs
 
     def step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
@@ -127,7 +129,7 @@ class DannObjective(SupervisedObjective):
     reads_target = True
 
     def reversal_strength(self, progress: float) -> float:
-        return self.config.domain_lambda * domain_ramp(progress, self.config.domain_schedule)
+        return self.options.domain_lambda * domain_ramp(progress, self.options.domain_schedule)
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         count = len(batch.images)
@@ -157,12 +159,12 @@ class AddaObjective(SupervisedObjective):
 
     reads_target = True
 
-    def __init__(self, network, config, class_weights, autocast) -> None:
-        super().__init__(network, config, class_weights, autocast)
+    def __init__(self, network, config, options, class_weights, autocast) -> None:
+        super().__init__(network, config, options, class_weights, autocast)
         self.domain_optimizer = torch.optim.Adam(network.domain_head.parameters(), lr=config.learning_rate)
 
     def trained_parameters(self):
-        return self.network.classifier.parameters()
+        return self.network.classifier_parameters()
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         count, device = len(batch.images), batch.images.device
@@ -173,7 +175,7 @@ class AddaObjective(SupervisedObjective):
             fooled_logits = domain_head(features)
         loss, logs = self.supervised_loss(outputs, batch)
         fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target_images), device, inverted=True))
-        weight = self.config.domain_weight * domain_ramp(progress, self.config.domain_schedule)
+        weight = self.options.domain_weight * domain_ramp(progress, self.options.domain_schedule)
         self.step(self.optimizer, loss + weight * fooling_loss)
 
         domain_head.train()
@@ -201,21 +203,22 @@ class CanonicalAddaObjective(SupervisedObjective):
 
     stages = (Stage("source"), Stage("adapt", selects_on_validation=False, epochs_option="adaptation_epochs"))
 
-    def __init__(self, network, config, class_weights, autocast) -> None:
-        super().__init__(network, config, class_weights, autocast)
+    def __init__(self, network, config, options, class_weights, autocast) -> None:
+        super().__init__(network, config, options, class_weights, autocast)
         self.adapting = False
 
     def trained_parameters(self):
-        return self.network.classifier.parameters()
+        return self.network.classifier_parameters()
 
     def begin_stage(self, stage: Stage) -> None:
         if stage.name != "adapt":
             return
         self.adapting = True
         self.network.freeze_source_encoder()
-        self.network.classifier.requires_grad_(False)
-        self.network.classifier.trunk.requires_grad_(True)
-        self.optimizer = torch.optim.Adam(self.network.classifier.trunk.parameters(), lr=self.config.learning_rate)
+        for parameter in self.network.classifier_parameters():
+            parameter.requires_grad_(False)
+        self.network.encoder.requires_grad_(True)
+        self.optimizer = torch.optim.Adam(self.network.encoder.parameters(), lr=self.config.learning_rate)
         self.domain_optimizer = torch.optim.Adam(self.network.domain_head.parameters(), lr=self.config.learning_rate)
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
@@ -223,11 +226,11 @@ class CanonicalAddaObjective(SupervisedObjective):
             return super().train_step(batch, target_images, progress)
         count, device = len(batch.images), batch.images.device
         network, domain_head = self.network, self.network.domain_head
-        network.source_trunk.eval()
+        network.source_encoder.eval()
         with torch.no_grad(), self.autocast():
-            source_features = network.source_trunk(batch.images)
+            source_features = network.source_encoder(batch.images)
         with self.autocast():
-            target_features = network.classifier.trunk(target_images)
+            target_features = network.encoder(target_images)
 
         domain_head.train()
         labels = domain_labels(count, len(target_images), device)
