@@ -12,6 +12,7 @@ from pathlib import Path
 
 from tasksuccess.errors import ConfigError, TaskSuccessError, TaskSuccessWarning
 from tasksuccess.evaluation.report import format_table, format_value
+from tasksuccess.options import MAX_SEED
 from tasksuccess.outputs import check_file, check_folder, output_file
 
 
@@ -47,7 +48,7 @@ def _is_predictions_csv(path: Path) -> bool:
 
 PREDICTIONS_HEADER = "frame,p_success,label"
 POSITIVE = _whole_number(1)
-SEED = _whole_number(0, 2**32 - 1)
+SEED = _whole_number(0, MAX_SEED)
 
 
 # ---- demos -------------------------------------------------------------------------------------

@@ -13,6 +13,8 @@ from dataclasses import field, fields
 
 from tasksuccess.errors import ConfigError
 
+MAX_SEED = 2**32 - 1  # numpy's legacy seeding and most simulators take 32-bit seeds
+
 
 def option(default, help: str, choices: tuple | None = None, minimum: float | None = None,
            maximum: float | None = None, above: float | None = None, below: float | None = None):

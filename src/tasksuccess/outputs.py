@@ -146,7 +146,7 @@ def _commit(staging: Path, path: Path, kind: str, overwrite: bool, option: str) 
             if folder == path or not folder.is_dir() or any(folder.iterdir()):
                 break
             folder.rmdir()
-    _replace_text(path / MANIFEST, manifest)
+    write_text_atomically(path / MANIFEST, manifest)
 
 
 @contextmanager
@@ -165,7 +165,8 @@ def output_file(path: str | Path, overwrite: bool = False, option: str = "--out"
         Path(temporary).unlink(missing_ok=True)
 
 
-def _replace_text(path: Path, text: str) -> None:
+def write_text_atomically(path: Path, text: str) -> None:
+    """Replace `path` with `text` in one step (a temporary file beside it, then a rename)."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.partial")
     try:
         temporary.write_text(text, encoding="utf-8")

@@ -237,7 +237,7 @@ def _write_demo_files(demo: Demo, folder: Path, image_format: str) -> None:
     (folder / METADATA_FILE).write_text(json.dumps(metadata, indent=2, default=str) + "\n", encoding="utf-8")
 
 
-def _check_writable(demo: Demo, image_format: str) -> None:
+def _check_kitchen_writable(demo: Demo, image_format: str) -> None:
     if not demo.labelled:
         raise DataError(f"{demo.name or 'demo'}: cannot write an unlabelled demo in the Kitchen format")
     if f".{image_format.lower()}" not in IMAGE_SUFFIXES:
@@ -247,7 +247,7 @@ def _check_writable(demo: Demo, image_format: str) -> None:
 
 def write_demo(demo: Demo, folder: str | Path, image_format: str = "png", overwrite: bool = False) -> Path:
     """Write one labelled demo, completely or not at all; never over a folder tasksuccess did not write."""
-    _check_writable(demo, image_format)
+    _check_kitchen_writable(demo, image_format)
     with output_folder(folder, "demo", overwrite) as staging:
         _write_demo_files(demo, staging, image_format)
     return Path(folder)
@@ -262,7 +262,7 @@ def write_demos(demos: list[Demo], root: str | Path, image_format: str = "png", 
     if any(name.startswith(".") or "/" in name or "\\" in name or name == ".." for name in names):
         raise DataError(f"{root}: a demo name may not start with '.' or hold a path separator")
     for demo in demos:
-        _check_writable(demo, image_format)
+        _check_kitchen_writable(demo, image_format)
     with output_folder(root, "demos", overwrite) as staging:
         for demo, name in zip(demos, names):
             _write_demo_files(demo, staging / name, image_format)

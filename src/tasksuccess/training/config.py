@@ -6,14 +6,13 @@ from dataclasses import asdict, dataclass, fields
 
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
 from tasksuccess.errors import ConfigError
-from tasksuccess.options import check_options, option
+from tasksuccess.options import MAX_SEED, check_options, option
 from tasksuccess.training.threshold import RULES as THRESHOLD_RULES
 from tasksuccess.training.threshold import parse_threshold
 
 AUGMENTATIONS = ("off", "on", "strong")
 DECODES = ("auto", "frame", "filter")
 VALIDATIONS = ("folds", "holdout")
-MAX_SEED = 2**32 - 1
 
 
 @dataclass
