@@ -42,7 +42,9 @@ from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decode, auto_threshold
 from tasksuccess.training.threshold import best_threshold, blend, target_prior_threshold
 
-MODELS = ("fcn", "t-fcn", "dann", "t-fcn-adda")
+DEFAULTS_CHOSEN_ON = ("fcn", "t-fcn", "dann", "t-fcn-adda")  # the policy ranking (training/defaults.py) reads these
+SEQUENCE_MODELS = ("attention-rnn", "transformer")  # issue 10: scored with the plain models' default policy
+MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS
 BASE = dict(image_size=64, epochs=15, patience=5, folds=3, augment="on")
 VARIANTS = {  # name -> training options on top of BASE; "old" is the selection before out-of-fold validation
     "new": {},
@@ -175,7 +177,8 @@ def policy_ranking(results: dict) -> list[dict]:
     """Every policy scored over every cell of every model of a group (plain, adaptation): what the defaults are chosen on."""
     rows = []
     for adapts in (False, True):
-        models = [model for model in MODELS if model_spec(model).needs_target == adapts and results.get("new", {}).get(model)]
+        models = [model for model in DEFAULTS_CHOSEN_ON
+                  if model_spec(model).needs_target == adapts and results.get("new", {}).get(model)]
         for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
             per_model = [[score(record["adabn"], calibration, rule, decode) for record in results["new"][model].values()]
                          for model in models]

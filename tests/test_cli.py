@@ -122,9 +122,25 @@ def test_demos_synth_writes_readable_demos(tmp_path, capsys):
     assert code == 0 and len(demos) == 2 and demos[0].frames.shape[1:] == (64, 64, 3)
 
 
-def test_models_lists_the_registry(capsys):
+def test_models_lists_the_registry_with_what_each_reads(capsys):
     code, out, _ = run_cli(capsys, "models")
-    assert code == 0 and "t-fcn" in out and "fcn" in out
+    rows = {line.split()[0]: line.split()[1] for line in out.splitlines()[2:] if line.strip()}
+    assert code == 0 and rows["fcn"] == "frame" and rows["attention-rnn"] == rows["transformer"] == "window"
+    assert "window=10" in out and "hidden=500" in out and "heads=4" in out
+
+
+def test_a_sequence_model_trains_on_a_saved_embedder_from_the_command_line(tmp_path, capsys, data_folder):
+    common = ["--epochs", "1", "--folds", "2", "--no-progress"]
+    run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "fcn"), "--image-size", "64",
+            "--width", "8", *common)
+    code, out, err = run_cli(capsys, "train", str(data_folder), "--model", "attention-rnn", "--embedder",
+                             str(tmp_path / "fcn"), "--window", "4", "--hidden", "16", "--out", str(tmp_path / "rnn"), *common)
+    assert code == 0, err
+    saved = json.loads((tmp_path / "rnn" / "model.json").read_text())
+    assert saved["model_config"]["window"] == 4 and saved["model_config"]["image_size"] == 64
+    assert saved["training"]["embedder"]["source"] == str(tmp_path / "fcn")
+    code, out, _ = run_cli(capsys, "predict", str(tmp_path / "rnn"), str(data_folder / "demo_000"))
+    assert code == 0 and len(out.strip().splitlines()) == 1 + 24
 
 
 @pytest.mark.parametrize(

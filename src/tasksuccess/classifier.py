@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata
 from tasksuccess.models.registry import ModelConfig, model_spec
+from tasksuccess.models.sequence import gather_windows, window_indices
 from tasksuccess.outputs import output_folder
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch
 
@@ -92,24 +94,53 @@ class SuccessClassifier:
     def threshold_for(self, decode: str) -> float:
         return self.thresholds[decode]
 
+    @property
+    def reads(self) -> str:
+        """What the networks read: "frame" (each frame alone) or "window" (the frames up to it)."""
+        return self.model_config.reads
+
     def member_logits(self, frames, batch_size: int = 64) -> np.ndarray:
-        """Raw success logits (logit[1] - logit[0]) of every member, float64 members x T."""
+        """Raw success logits (logit[1] - logit[0]) of every member, float64 members x T.
+
+        For a model that reads windows, `frames` are one episode in time order, and
+        frame t is read with the frames before it.
+        """
         if batch_size < 1:
             raise ConfigError(f"batch_size must be at least 1, got {batch_size}")
         frames = as_frame_batch(frames)
-        logits = [[] for _ in self.networks]
+        if not len(frames):
+            return np.zeros((len(self.networks), 0))
+        outputs = [[] for _ in self.networks]
         with torch.inference_mode():
             for start in range(0, len(frames), batch_size):
                 batch = Preprocessing.scale(self.preprocessing.resize(frames[start : start + batch_size])).to(self.device)
-                for member, network in zip(logits, self.networks):
+                for member, network in zip(outputs, self.networks):
                     network.eval()
-                    member.append(network(batch)["logits"].float().cpu().numpy())
-        if not len(frames):
-            return np.zeros((len(self.networks), 0))
-        result = np.stack([success_logits(np.concatenate(member)) for member in logits])
-        if not np.isfinite(result).all():
+                    member.append(self._read_frames(network, batch))
+            per_member = [torch.cat(member) for member in outputs]
+            if self.reads == "window":
+                per_member = [self._episode_window_logits(network, embeddings, batch_size)
+                              for network, embeddings in zip(self.networks, per_member)]
+        return self._checked(np.stack([success_logits(logits.numpy()) for logits in per_member]))
+
+    def _read_frames(self, network: nn.Module, images: torch.Tensor) -> torch.Tensor:
+        """Per frame: the class logits of a frame model, the embedding of a window model."""
+        return (network.embed(images) if self.reads == "window" else network(images)["logits"]).float().cpu()
+
+    def _episode_window_logits(self, network: nn.Module, embeddings: torch.Tensor, batch_size: int) -> torch.Tensor:
+        """The class logits of every frame of an episode, each read in the window that ends at it."""
+        steps = torch.arange(len(embeddings))
+        logits = []
+        for ends in steps.split(batch_size):
+            indices, padding = window_indices(ends, steps, self.model_config.window)
+            windows = gather_windows(embeddings, indices, padding).to(self.device)
+            logits.append(network(windows, padding.to(self.device))["logits"].float().cpu())
+        return torch.cat(logits)
+
+    def _checked(self, logits: np.ndarray) -> np.ndarray:
+        if not np.isfinite(logits).all():
             raise ModelFileError(f"{self.model_name}: the network gave NaN or infinite outputs; the model is broken")
-        return result
+        return logits
 
     def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
         """Calibrated P(success) of every member, float64 members x T."""
@@ -249,8 +280,9 @@ class SuccessClassifier:
 class SuccessStream:
     """P(success) of a live episode, frame by frame; `reset()` at the start of each episode.
 
-    With the filter decode it carries the filter's belief from frame to frame, so
-    its numbers equal `predict_proba` over the whole episode.
+    It keeps what the model needs of the episode so far (the embeddings of the last
+    `window` frames for a sequence model, the filter's belief with the filter
+    decode), so its numbers equal `predict_proba` over the whole episode.
     """
 
     def __init__(self, classifier: SuccessClassifier) -> None:
@@ -262,16 +294,39 @@ class SuccessStream:
         self.probability: float | None = None
         self.uncertainty: float | None = None
         self.frames_seen = 0
+        classifier = self.classifier
+        self.history = ([deque(maxlen=classifier.model_config.window) for _ in classifier.networks]
+                        if classifier.reads == "window" else [])
 
     def update(self, frame) -> float:
-        members = self.classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
+        classifier = self.classifier
+        if classifier.reads == "window":
+            members = classifier.calibration.probability(self._window_logits(as_frame_batch(frame)[-1:]))
+        else:
+            members = classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
         probability = float(members.mean())
-        if self.classifier.decode == "filter":
-            self.belief = self.classifier.temporal_filter.update(self.belief, probability)
+        if classifier.decode == "filter":
+            self.belief = classifier.temporal_filter.update(self.belief, probability)
             probability = self.belief
         self.probability, self.uncertainty = probability, float(members.std())
         self.frames_seen += 1
         return probability
+
+    def _window_logits(self, frame: np.ndarray) -> np.ndarray:
+        """Every member's success logit of the window that ends at this frame."""
+        classifier = self.classifier
+        window = classifier.model_config.window
+        image = Preprocessing.scale(classifier.preprocessing.resize(frame)).to(classifier.device)
+        logits = []
+        with torch.inference_mode():
+            for history, network in zip(self.history, classifier.networks):
+                network.eval()
+                history.append(classifier._read_frames(network, image)[0])
+                embeddings = torch.zeros(1, window, len(history[0]))
+                embeddings[0, window - len(history):] = torch.stack(list(history))
+                padding = (torch.arange(window) < window - len(history))[None]
+                logits.append(network(embeddings.to(classifier.device), padding.to(classifier.device))["logits"].float().cpu())
+        return classifier._checked(success_logits(torch.cat(logits).numpy()))
 
     @property
     def success(self) -> bool | None:

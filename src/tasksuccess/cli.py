@@ -140,7 +140,8 @@ def train(args: argparse.Namespace) -> None:
     demos = read_demos(args.data)
     target = read_demos(args.target) if args.target else None
     target_validation = read_demos(args.target_val) if args.target_val else None
-    classifier = fit(args.model, demos, target=target, target_validation=target_validation, **options)
+    classifier = fit(args.model, demos, target=target, target_validation=target_validation, embedder=args.embedder,
+                     **options)
     classifier.save(out, overwrite=args.overwrite)
     summary = classifier.training
     held_out = summary["out_of_fold"]
@@ -273,7 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("path")
     show.set_defaults(handler=demos_show)
 
-    models = commands.add_parser("models", help="list the model names")
+    models = commands.add_parser("models", help="list the models, what each reads and its options")
     models.set_defaults(handler=list_models)
 
     train_parser = commands.add_parser("train", help="train a success classifier on a folder of demos")
@@ -284,6 +285,9 @@ def build_parser() -> argparse.ArgumentParser:
     train_parser.add_argument(
         "--target-val", help="labelled target-domain demos for early stopping instead of the source validation set"
     )
+    train_parser.add_argument("--embedder", metavar="RUN",
+                              help="sequence models: a saved fcn or t-fcn model whose network embeds the frames "
+                                   "(default: train one first, on the same demos)")
     train_parser.add_argument("--overwrite", action="store_true", help="replace a model already saved in --out")
     train_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_train_options(train_parser)

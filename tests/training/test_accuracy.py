@@ -8,10 +8,12 @@ from tasksuccess.training import fit
 
 
 @pytest.mark.slow
-def test_t_fcn_from_five_demos_is_accurate_on_held_out_demos_of_the_same_condition():
+@pytest.mark.parametrize("name", ["t-fcn", "attention-rnn", "transformer"])
+def test_five_demos_give_an_accurate_classifier_on_held_out_demos_of_the_same_condition(name):
+    """The sequence models train their FCN embedder in the same call, on each fold's demos."""
     train = synthesize(5, condition="train", seed=0, size=64)
     held_out = synthesize(5, condition="train", seed=100, size=64)
-    classifier = fit("t-fcn", train, image_size=64, epochs=20, folds=3, augment=True, seed=0, progress=False)
+    classifier = fit(name, train, image_size=64, epochs=20, folds=3, augment=True, seed=0, progress=False)
     report = evaluate(classifier, held_out, progress=False)
     assert report.pooled["accuracy"] > 0.9
 

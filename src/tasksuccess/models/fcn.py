@@ -89,6 +89,13 @@ class FCN(_TrunkEncoder):
         features = self.trunk(images)
         return {"logits": self.head(features), "features": features}
 
+    def embed(self, images: torch.Tensor) -> torch.Tensor:
+        """The map the last (2-filter) conv reads, flattened: what sequence models read per frame."""
+        return self.head[:2](self.trunk(images)).flatten(1)
+
+    def embedding_size(self, image_size: int) -> int:
+        return self.head[1][0].out_channels * (image_size // 64) ** 2
+
 
 class TimingFCN(_TrunkEncoder):
     """T-FCN: a class path and a timing path that exchange their maps at every stage.
@@ -111,13 +118,14 @@ class TimingFCN(_TrunkEncoder):
         self.class_output = nn.Linear(4, 2)
         self.timing_output = nn.Linear(4, 1)
 
+    def _stage2_maps(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        class_map, timing_map = self.class_stage1(features), self.timing_stage1(features)
+        return (self.class_stage2(torch.cat([class_map, timing_map], dim=1)),
+                self.timing_stage2(torch.cat([timing_map, class_map], dim=1)))
+
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]:
         features = self.trunk(images)
-        class_map, timing_map = self.class_stage1(features), self.timing_stage1(features)
-        class_map, timing_map = (
-            self.class_stage2(torch.cat([class_map, timing_map], dim=1)),
-            self.timing_stage2(torch.cat([timing_map, class_map], dim=1)),
-        )
+        class_map, timing_map = self._stage2_maps(features)
         class_vector, timing_vector = (
             self.class_stage3(torch.cat([class_map, timing_map], dim=1)),
             self.timing_stage3(torch.cat([timing_map, class_map], dim=1)),
@@ -125,6 +133,13 @@ class TimingFCN(_TrunkEncoder):
         logits = self.class_output(torch.cat([class_vector, timing_vector], dim=1))
         timing = self.timing_output(torch.cat([timing_vector, class_vector], dim=1)).squeeze(1)
         return {"logits": logits, "timing": timing, "features": features}
+
+    def embed(self, images: torch.Tensor) -> torch.Tensor:
+        """Both paths' maps before their last conv, flattened: what sequence models read per frame."""
+        return torch.cat(self._stage2_maps(self.trunk(images)), dim=1).flatten(1)
+
+    def embedding_size(self, image_size: int) -> int:
+        return 2 * self.class_stage2[0].out_channels * (image_size // 64) ** 2
 
 
 @register_model("fcn", config=FCNConfig, objective="supervised",

@@ -29,3 +29,30 @@ class SuccessNetwork(Protocol):
     def forward(self, images: torch.Tensor) -> dict[str, torch.Tensor]: ...
 
     def feature_size(self, image_size: int) -> int: ...
+
+
+@runtime_checkable
+class WindowNetwork(Protocol):
+    """A network that reads windows of frames (its config's `reads` is "window").
+
+    `frame_network` is a frame network (trained first, then frozen) whose
+    `embed(images)` gives B x E per frame, `embedding_size` values each;
+    `forward(embeddings, padding)` takes B x W x E windows, oldest step first, and
+    B x W padding (True where the window reaches before its demo's first frame)
+    and returns `logits` (B x 2, the last step's: the current frame's) and
+    `step_logits` (B x W x 2). BatchNorm statistics live in `frame_network`.
+    """
+
+    frame_network: nn.Module
+    embedding_size: int
+
+    def embed(self, images: torch.Tensor) -> torch.Tensor: ...
+
+    def head_parameters(self): ...
+
+    def forward(self, embeddings: torch.Tensor, padding: torch.Tensor) -> dict[str, torch.Tensor]: ...
+
+
+def image_network(network: nn.Module) -> nn.Module:
+    """The part of a network that reads images (and holds its BatchNorm layers)."""
+    return network.frame_network if isinstance(network, WindowNetwork) else network

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from tasksuccess.models.network import image_network
 from tasksuccess.preprocessing import Preprocessing
 
 CHUNK = 64
@@ -29,9 +30,11 @@ def recalibrate_batch_norm(
     """Set the running statistics of every BatchNorm layer the forward pass reaches to those of images[indices].
 
     Images are uint8 N x 3 x S x S. Layers off that path (the domain head, a frozen source encoder) keep theirs.
+    A sequence model's statistics are its frame network's (its sequence head has no BatchNorm).
 
     Each chunk of 64 frames counts equally (a cumulative average of chunk statistics).
     """
+    network = image_network(network)
     layers = [module for module in network.modules() if isinstance(module, nn.modules.batchnorm._BatchNorm)]
     if not layers or len(indices) < 2:
         return

@@ -14,6 +14,7 @@ import time
 import warnings
 from dataclasses import dataclass, fields
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -30,14 +31,15 @@ from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
 from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
-from tasksuccess.training.augmentation import augment
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decode
+from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
-from tasksuccess.training.objectives import OBJECTIVES, Batch
+from tasksuccess.training.objectives import OBJECTIVES, Stage
+from tasksuccess.training.samplers import FrameSampler, TargetSampler, WindowSampler, frame_embeddings
 from tasksuccess.training.threshold import NEEDS_TARGET
 from tasksuccess.training.weight_average import WeightAverage
 
@@ -65,14 +67,6 @@ def summarise_demos(demos: list[Demo]) -> dict:
     }
 
 
-def make_batch(frames: FrameSet, indices: torch.Tensor, device: torch.device) -> Batch:
-    return Batch(
-        images=Preprocessing.scale(frames.images[indices]).to(device),
-        labels=frames.labels[indices].to(device),
-        progress=frames.progress[indices].to(device),
-    )
-
-
 @dataclass
 class Prepared:
     """Step 1's output: everything the epoch loop reads."""
@@ -95,6 +89,8 @@ class FoldRun:
     average: WeightAverage | None
     best_state: dict | None = None
     best_logits: np.ndarray | None = None  # held-out class logits at the selected epoch
+    training_sampler: FrameSampler | WindowSampler | None = None  # the current stage's
+    validation_sampler: FrameSampler | WindowSampler | None = None
 
     @property
     def evaluated(self) -> nn.Module:
@@ -102,7 +98,21 @@ class FoldRun:
         return self.average.averaged if self.average is not None else self.network
 
 
-def validate(run: FoldRun, frames: FrameSet, device: torch.device) -> dict:
+def use_stage_samplers(run: FoldRun, stage: Stage, data: Prepared, config: TrainConfig, device: torch.device) -> None:
+    """Give the run the samplers of what this stage reads: frames, or windows of its frozen embedder's embeddings."""
+    if stage.reads == "frame":
+        run.training_sampler = FrameSampler(data.frames, device, config.augmentation)
+        run.validation_sampler = FrameSampler(data.validation_frames, device)
+        return
+    window = run.objective.options.window
+    embeddings = frame_embeddings(run.evaluated, data.frames, device)
+    run.training_sampler = WindowSampler(data.frames, embeddings, window, device, readable=run.split.train_indices)
+    if data.validation_frames is not data.frames:
+        embeddings = frame_embeddings(run.evaluated, data.validation_frames, device)
+    run.validation_sampler = WindowSampler(data.validation_frames, embeddings, window, device)
+
+
+def validate(run: FoldRun) -> dict:
     """Held-out class logits and the objective's supervised loss (the old early-stopping score)."""
     network, objective = run.evaluated, run.objective
     network.eval()
@@ -110,46 +120,38 @@ def validate(run: FoldRun, frames: FrameSet, device: torch.device) -> dict:
     indices = torch.as_tensor(run.split.validation_indices, dtype=torch.int64)
     with torch.inference_mode():
         for chunk in indices.split(VALIDATION_BATCH_SIZE):
-            batch = make_batch(frames, chunk, device)
+            batch = run.validation_sampler.batch(chunk)
             with objective.autocast():
-                outputs = network(batch.images)
+                outputs = objective.forward(batch, network)
             loss, _ = objective.supervised_loss(outputs, batch)
             total_loss += loss.item() * len(chunk)
             logits.append(outputs["logits"].float().cpu())
     return {"logits": torch.cat(logits).numpy().astype(np.float64), "loss": total_loss / len(indices)}
 
 
-def train_one_epoch(run: FoldRun, frames: FrameSet, target_frames: FrameSet | None, config: TrainConfig,
-                    device: torch.device, progress_at) -> tuple[dict[str, float], int]:
-    """One pass over a run's training frames; returns the mean of each logged loss and the images passed.
+def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainConfig, progress_at) -> tuple[dict[str, float], int]:
+    """One pass over a run's training frames (or windows); returns the mean of each logged loss and the inputs passed.
 
     Each source batch is paired with as many target frames drawn at random, for
     the objectives that adapt; `progress_at(fraction of this epoch)` is the
     training progress that schedules (DANN's lambda) follow.
     """
-    objective, generator = run.objective, run.generator
+    objective, generator, sampler = run.objective, run.generator, run.training_sampler
     run.network.train()
     sums: dict[str, float] = {}
-    image_passes = 0
-    batches = epoch_batches(frames.labels, run.split.train_indices, config.batch_size, generator,
+    passes = 0
+    batches = epoch_batches(sampler.frames.labels, run.split.train_indices, config.batch_size, generator,
                             config.class_balance == "sample")
     for number, indices in enumerate(batches):
-        batch = make_batch(frames, indices, device)
-        if config.augmentation:
-            batch.images = augment(batch.images, generator, config.augmentation)
-        target_images = None
-        if target_frames is not None and objective.reads_target:
-            chosen = torch.randint(len(target_frames), (len(indices),), generator=generator)
-            target_images = Preprocessing.scale(target_frames.images[chosen]).to(device)
-            if config.augmentation:
-                target_images = augment(target_images, generator, config.augmentation)
+        batch = sampler.training_batch(indices, generator)
+        target_images = target.draw(len(indices), generator) if target is not None and objective.reads_target else None
         logs = objective.train_step(batch, target_images, progress=progress_at(number / len(batches)))
         if run.average is not None:
             run.average.update()
-        image_passes += len(indices) + (0 if target_images is None else len(target_images))
+        passes += len(indices) + (0 if target_images is None else len(target_images))
         for key, value in logs.items():
             sums[key] = sums.get(key, 0.0) + value
-    return {key: value / len(batches) for key, value in sums.items()}, image_passes
+    return {key: value / len(batches) for key, value in sums.items()}, passes
 
 
 # ---- step 1: prepare the data --------------------------------------------------------------------
@@ -215,26 +217,32 @@ def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray
     return record
 
 
-def make_run(spec, config: TrainConfig, model_config, split: Split, frames: FrameSet, device, dtype, seed: int) -> FoldRun:
+def make_run(spec, config: TrainConfig, model_config, split: Split, frames: FrameSet, device, dtype, seed: int,
+             embedder_state: dict | None = None) -> FoldRun:
     torch.manual_seed(seed)
     class_weights = None
     if config.class_balance == "weight":  # the rarer class of this run's training frames weighs more
         counts = torch.bincount(frames.labels[split.train_indices], minlength=2).float()
         class_weights = (counts.sum() / (2 * counts)).to(device)
-    network = spec.build(model_config).to(device).to(memory_format=torch.channels_last)
+    network = spec.build(model_config)
+    if embedder_state is not None:
+        network.frame_network.load_state_dict(embedder_state)
+    network = network.to(device).to(memory_format=torch.channels_last)
     objective = OBJECTIVES[spec.objective](network, config, model_config, class_weights, partial(autocast, device, dtype))
     average = WeightAverage(network, config.ema_decay) if config.ema_decay > 0 else None
     return FoldRun(split, network, objective, torch.Generator().manual_seed(seed), average)
 
 
 def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device: torch.device, label: str,
-               epoch_budget: dict[str, int] | None = None) -> tuple[list[dict], dict[str, int], int]:
+               epoch_budget: dict[str, int] | None = None, skip: tuple[str, ...] = ()) -> tuple[list[dict], dict[str, int], int]:
     """Train runs side by side; with validation, select each stage's epoch on their pooled held-out score.
 
-    Returns the per-epoch history, the selected epoch of each stage and the images passed.
-    `epoch_budget` (stage -> epochs) trains that many epochs without validation (retraining).
+    Returns the per-epoch history, the selected epoch of each stage and the inputs passed.
+    `epoch_budget` (stage -> epochs) trains that many epochs without validation (retraining);
+    stages named in `skip` are done already (an embedder from a trained classifier).
     """
-    stages = runs[0].objective.stages
+    stages = [stage for stage in runs[0].objective.stages if stage.name not in skip]
+    target = TargetSampler(data.target_frames, device, config.augmentation) if data.target_frames is not None else None
     validating = epoch_budget is None
     labels = (np.concatenate([data.validation_frames.labels[run.split.validation_indices].numpy() for run in runs]) == 1
               if validating else None)
@@ -244,6 +252,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             run.objective.begin_stage(stage)
             if run.average is not None:
                 run.average.restart()
+            use_stage_samplers(run, stage, data, config, device)
         options = runs[0].objective.options
         schedule_epochs = getattr(options if hasattr(options, stage.epochs_option) else config, stage.epochs_option)
         epochs = epoch_budget[stage.name] if epoch_budget else schedule_epochs
@@ -254,7 +263,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
         for epoch in progress:
             logs: dict[str, list[float]] = {}
             for run in runs:
-                run_logs, passes = train_one_epoch(run, data.frames, data.target_frames, config, device,
+                run_logs, passes = train_one_epoch(run, target, config,
                                                    progress_at=lambda fraction: min(1.0, (epoch - 1 + fraction) / schedule_epochs))
                 image_passes += passes
                 for key, value in run_logs.items():
@@ -270,7 +279,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
                         statistics = ((data.frames.images, run.split.train_indices) if source
                                       else (data.target_frames.images, np.arange(len(data.target_frames))))
                         recalibrate_batch_norm(run.evaluated, *statistics, device, run.objective.autocast)
-                    results.append(validate(run, data.validation_frames, device))
+                    results.append(validate(run))
                 record.update(selection_score(runs, results, labels, config))
             history.append(record)
             improved = validating and record["score"] < best_score - 1e-6
@@ -315,6 +324,7 @@ def fit(
     target_validation: list[Demo] | None = None,
     config: TrainConfig | None = None,
     model_config: ModelConfig | None = None,
+    embedder: str | Path | SuccessClassifier | None = None,
     **options,
 ) -> SuccessClassifier:
     """Train `model_name` on labelled demos; keyword options are `TrainConfig` fields or the model's own
@@ -328,6 +338,9 @@ def fit(
     statistics and target-prior threshold. Only when `target_validation`
     (labelled target-domain demos) is passed explicitly does it replace the
     out-of-fold validation; all source demos then train.
+
+    Sequence models train their FCN embedder first, on each fold's training demos;
+    `embedder` (a saved fcn / t-fcn folder or classifier) reuses a trained one instead.
     """
     spec = model_spec(model_name)
     training_options = {key: value for key, value in options.items() if key in TrainConfig.field_names()}
@@ -338,7 +351,14 @@ def fit(
                           f"{', '.join(sorted(TrainConfig.field_names()))}; {model_name} options: "
                           f"{', '.join(item.name for item in fields(spec.config))}")
     config = TrainConfig.from_options(**{**(config.to_dict() if config else {}), **training_options})
-    model_config = spec.make_config(**{**(model_config.to_dict() if model_config else {}), **model_options})
+    model_options = {**(model_config.to_dict() if model_config else {}), **model_options}
+    embedder_state, embedder_record = None, {"source": "trained in this fit, on each fold's training demos"}
+    if embedder is not None:
+        if spec.reads != "window":
+            raise ConfigError(f"{model_name} reads single frames and takes no embedder; sequence models do")
+        embedder_state, fixed, embedder_record = reuse_embedder(embedder, model_options)
+        model_options.update(fixed)
+    model_config = spec.make_config(**model_options)
     train = list(train)
     check_labelled(train, "training")
     if spec.needs_target and not target:
@@ -362,15 +382,17 @@ def fit(
     data = prepare(train, target, target_validation, config, preprocessing)
 
     started = time.perf_counter()
-    runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index)
+    skip = ("embedder",) if embedder_state is not None else ()
+    runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index, embedder_state)
             for index, split in enumerate(data.splits)]
-    history, best_epochs, image_passes = train_runs(runs, data, config, device, model_name)
+    history, best_epochs, image_passes = train_runs(runs, data, config, device, model_name, skip=skip)
     members = [run.evaluated for run in runs]
     if config.ensemble != "folds":
         everything = Split(np.arange(len(data.frames)), np.zeros(0, dtype=np.int64), (), ())
-        retrained = [make_run(spec, config, model_config, everything, data.frames, device, dtype, config.seed + 1000 + index)
-                     for index in range(config.ensemble)]
-        _, _, passes = train_runs(retrained, data, config, device, f"{model_name} on all demos", epoch_budget=best_epochs)
+        retrained = [make_run(spec, config, model_config, everything, data.frames, device, dtype, config.seed + 1000 + index,
+                              embedder_state) for index in range(config.ensemble)]
+        _, _, passes = train_runs(retrained, data, config, device, f"{model_name} on all demos", epoch_budget=best_epochs,
+                                  skip=skip)
         image_passes += passes
         members = [run.evaluated for run in retrained]
     seconds = time.perf_counter() - started
@@ -401,6 +423,7 @@ def fit(
         "best_epochs": best_epochs,
         "selection": "pooled out-of-fold log-loss after calibration" if len(runs) > 1 else "held-out supervised loss",
         "members": len(members),
+        **({"embedder": embedder_record} if spec.reads == "window" else {}),
         "validation": data.summary,
         "out_of_fold": _held_out_summary(logits, labels, demo_of_frame, calibration),
         "calibration": classifier.calibration.to_dict(),

@@ -4,11 +4,13 @@ Every objective owns its optimiser(s) and exposes `supervised_loss`, the loss on
 labelled source frames that validation (early stopping) also uses: cross-entropy
 on the class logits, plus the timing MSE when the network predicts timing (T-FCN).
 Domain-adaptation objectives also take a batch of unlabelled target frames.
-Objectives trained in stages (canonical ADDA) list them in `stages`.
+Objectives trained in stages (canonical ADDA, the sequence models) list them in
+`stages`; each stage says whether it reads frames or windows of frames.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from typing import Callable, ContextManager
@@ -20,13 +22,7 @@ from torch import nn
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
 from tasksuccess.models.registry import ModelConfig
 from tasksuccess.training.config import TrainConfig
-
-
-@dataclass
-class Batch:
-    images: torch.Tensor  # float B x 3 x S x S on the training device
-    labels: torch.Tensor  # int64 B
-    progress: torch.Tensor  # float32 B, the timing target t / (T - 1)
+from tasksuccess.training.samplers import IGNORED, Batch, WindowBatch
 
 
 @dataclass(frozen=True)
@@ -36,6 +32,7 @@ class Stage:
     name: str
     selects_on_validation: bool = True  # False: keep the last epoch (no early stopping)
     epochs_option: str = "epochs"  # the TrainConfig or model option that sets its epoch budget
+    reads: str = "frame"  # what its batches hold: "frame" (images) or "window" (windows of frame embeddings)
 
 
 def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
@@ -85,6 +82,10 @@ class SupervisedObjective:
     def begin_stage(self, stage: Stage) -> None:
         """Called before each stage's first epoch."""
 
+    def forward(self, batch: Batch, network: nn.Module | None = None) -> dict[str, torch.Tensor]:
+        """The outputs on a batch, by the trained network or another copy of it (its weight average)."""
+        return (network or self.network)(batch.images)
+
     def supervised_loss(self, outputs: dict[str, torch.Tensor], batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         loss = F.cross_entropy(outputs["logits"].float(), batch.labels, weight=self.class_weights)
         logs = {"class_loss": loss.item()}
@@ -101,7 +102,7 @@ class SupervisedObjective:
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         with self.autocast():
-            outputs = self.network(batch.images)
+            outputs = self.forward(batch)
         loss, logs = self.supervised_loss(outputs, batch)
         self.step(self.optimizer, loss)
         return logs
@@ -250,9 +251,47 @@ class CanonicalAddaObjective(SupervisedObjective):
                 "domain_accuracy": domain_accuracy(domain_logits, labels)}
 
 
+class SequenceObjective(SupervisedObjective):
+    """Two stages: the embedder learns on frames, then the sequence head on windows of its frozen embeddings.
+
+    Stage "embedder" trains the frame network alone (class loss, and timing for a
+    T-FCN embedder) with early stopping, as `fcn` trains. Stage "sequence" freezes
+    it and trains the head on windows, with cross-entropy over every labelled step
+    of a window; validation scores the last step. The head runs in fp32 (its
+    inputs are cached embeddings, and LSTMs gain nothing from bf16 autocast).
+    With an embedder from a trained classifier only stage "sequence" runs.
+    """
+
+    stages = (Stage("embedder"), Stage("sequence", reads="window"))
+
+    def trained_parameters(self):
+        return self.network.frame_network.parameters()
+
+    def begin_stage(self, stage: Stage) -> None:
+        if stage.name != "sequence":
+            return
+        self.network.frame_network.requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.network.head_parameters(), lr=self.config.learning_rate)
+        self.autocast = contextlib.nullcontext
+
+    def forward(self, batch: Batch | WindowBatch, network: nn.Module | None = None) -> dict[str, torch.Tensor]:
+        network = network or self.network
+        if isinstance(batch, WindowBatch):
+            return network(batch.embeddings, batch.padding)
+        return network.frame_network(batch.images)
+
+    def supervised_loss(self, outputs, batch):
+        if not isinstance(batch, WindowBatch):
+            return super().supervised_loss(outputs, batch)
+        loss = F.cross_entropy(outputs["step_logits"].float().flatten(0, 1), batch.labels.flatten(),
+                               weight=self.class_weights, ignore_index=IGNORED)
+        return loss, {"class_loss": loss.item()}
+
+
 OBJECTIVES: dict[str, type[SupervisedObjective]] = {
     "supervised": SupervisedObjective,
     "dann": DannObjective,
     "adda": AddaObjective,
     "adda-canonical": CanonicalAddaObjective,
+    "sequence": SequenceObjective,
 }

@@ -1,0 +1,108 @@
+"""Batches for the epoch loop: single frames, or windows of cached frame embeddings.
+
+A stage of training says what it reads (`Stage.reads`); the sampler of that kind
+makes its training batches (augmented frames, or windows with their label
+sequences), its validation batches (only the current frame's label counts) and
+draws of unlabelled target frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from tasksuccess.models.sequence import gather_windows, window_indices
+from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.training.augmentation import augment
+from tasksuccess.training.frames import FrameSet
+
+IGNORED = -100  # cross-entropy's ignore_index: steps whose label training may not read
+EMBEDDING_CHUNK = 64
+
+
+@dataclass
+class Batch:
+    images: torch.Tensor  # float B x 3 x S x S on the training device
+    labels: torch.Tensor  # int64 B
+    progress: torch.Tensor  # float32 B, the timing target t / (T - 1)
+
+
+@dataclass
+class WindowBatch:
+    embeddings: torch.Tensor  # float B x W x E, zeros at padded steps
+    padding: torch.Tensor  # bool B x W, True before the demo's first frame
+    labels: torch.Tensor  # int64 B x W, IGNORED where padded or not a training frame
+    progress: torch.Tensor  # float32 B x W
+
+
+class FrameSampler:
+    def __init__(self, frames: FrameSet, device: torch.device, augmentation: str | None = None) -> None:
+        self.frames, self.device, self.augmentation = frames, device, augmentation
+
+    def batch(self, indices: torch.Tensor) -> Batch:
+        return Batch(images=Preprocessing.scale(self.frames.images[indices]).to(self.device),
+                     labels=self.frames.labels[indices].to(self.device),
+                     progress=self.frames.progress[indices].to(self.device))
+
+    def training_batch(self, indices: torch.Tensor, generator: torch.Generator) -> Batch:
+        batch = self.batch(indices)
+        if self.augmentation:
+            batch.images = augment(batch.images, generator, self.augmentation)
+        return batch
+
+
+class TargetSampler(FrameSampler):
+    """Random draws of unlabelled target frames, one per source frame of a batch."""
+
+    def draw(self, count: int, generator: torch.Generator) -> torch.Tensor:
+        chosen = torch.randint(len(self.frames), (count,), generator=generator)
+        images = Preprocessing.scale(self.frames.images[chosen]).to(self.device)
+        return augment(images, generator, self.augmentation) if self.augmentation else images
+
+
+class WindowSampler:
+    """Windows of the last `window` frames, over embeddings computed once per frame.
+
+    `readable` marks the frames whose labels training may read (the run's training
+    frames): a window's other steps are still inputs, but their labels are ignored,
+    so that frames held out for validation never teach the network through a
+    neighbour's window.
+    """
+
+    def __init__(self, frames: FrameSet, embeddings: torch.Tensor, window: int, device: torch.device,
+                 readable: np.ndarray | None = None) -> None:
+        self.frames, self.embeddings, self.window, self.device = frames, embeddings, window, device
+        self.readable = None
+        if readable is not None:
+            self.readable = torch.zeros(len(frames), dtype=torch.bool)
+            self.readable[torch.as_tensor(readable, dtype=torch.int64)] = True
+
+    def batch(self, indices: torch.Tensor) -> WindowBatch:
+        """Validation windows: only the last step (the current frame) is labelled."""
+        windows = self._windows(indices)
+        windows.labels[:, :-1] = IGNORED
+        return windows
+
+    def training_batch(self, indices: torch.Tensor, generator: torch.Generator) -> WindowBatch:
+        return self._windows(indices)
+
+    def _windows(self, ends: torch.Tensor) -> WindowBatch:
+        indices, padding = window_indices(ends, self.frames.frame_index, self.window)
+        labels = self.frames.labels[indices].masked_fill(padding, IGNORED)
+        if self.readable is not None:
+            labels = labels.masked_fill(~self.readable[indices], IGNORED)
+        return WindowBatch(embeddings=gather_windows(self.embeddings, indices, padding).to(self.device),
+                           padding=padding.to(self.device), labels=labels.to(self.device),
+                           progress=self.frames.progress[indices].to(self.device))
+
+
+def frame_embeddings(network: nn.Module, frames: FrameSet, device: torch.device) -> torch.Tensor:
+    """Every frame's embedding by the (frozen) frame network, once, in fp32 as at inference."""
+    network.eval()
+    with torch.inference_mode():
+        chunks = [network.embed(Preprocessing.scale(frames.images[start : start + EMBEDDING_CHUNK]).to(device)).float()
+                  for start in range(0, len(frames), EMBEDDING_CHUNK)]
+    return torch.cat(chunks).clone()
