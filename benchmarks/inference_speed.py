@@ -1,6 +1,9 @@
-"""Per-image inference time of FCN and T-FCN on this machine, fp32 and bf16, at several batch sizes.
+"""Per-image inference time on this machine, fp32 and bf16, at several batch sizes, and live (one frame per call).
 
-    .venv/bin/python benchmarks/inference_speed.py [--image-size 160] [--frames 256]
+The sequence models' per-image time includes embedding each frame once and reading
+its window; "stream" is `classifier.stream().update(frame)`, what an RL loop calls.
+
+    .venv/bin/python benchmarks/inference_speed.py [--image-size 160] [--frames 256] [--models fcn transformer]
 """
 
 from __future__ import annotations
@@ -27,21 +30,35 @@ def seconds_per_image(classifier: SuccessClassifier, frames: np.ndarray, batch_s
     return (time.perf_counter() - started) / len(frames)
 
 
+def seconds_per_stream_update(classifier: SuccessClassifier, frames: np.ndarray, dtype) -> float:
+    device = torch.device(classifier.device)
+    stream = classifier.stream()
+    with autocast(device, dtype):
+        stream.update(frames[0])  # warm-up
+        stream.reset()
+        started = time.perf_counter()
+        for frame in frames:
+            stream.update(frame)
+    return (time.perf_counter() - started) / len(frames)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--image-size", type=int, default=160)
     parser.add_argument("--frames", type=int, default=256)
+    parser.add_argument("--models", nargs="+", default=["fcn", "t-fcn", "attention-rnn", "transformer"])
     args = parser.parse_args()
     frames = np.random.default_rng(0).integers(0, 256, (args.frames, 240, 320, 3), dtype=np.uint8)
     rows = []
     precisions = [("fp32", None)] + ([("bf16", torch.bfloat16)] if cpu_has_fast_bf16() else [])
-    for name in ("fcn", "t-fcn"):
+    for name in args.models:
         classifier = SuccessClassifier(build_network(name, args.image_size), name, Preprocessing(args.image_size))
         for label, dtype in precisions:
-            for batch_size in (1, 16, 64):
-                milliseconds = 1000 * seconds_per_image(classifier, frames, batch_size, dtype)
-                rows.append({"model": name, "precision": label, "batch": batch_size, "ms / image": milliseconds,
-                             "images / s": 1000 / milliseconds})
+            for batch_size in (1, 16, 64, "stream"):
+                seconds = (seconds_per_stream_update(classifier, frames, dtype) if batch_size == "stream"
+                           else seconds_per_image(classifier, frames, batch_size, dtype))
+                rows.append({"model": name, "precision": label, "batch": batch_size, "ms / image": 1000 * seconds,
+                             "images / s": 1 / seconds})
     print(f"{torch.get_num_threads()} threads, 320x240 frames resized to {args.image_size}x{args.image_size}")
     print(format_table(rows, list(rows[0]), digits=2))
 

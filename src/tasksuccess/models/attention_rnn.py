@@ -2,12 +2,14 @@
 
 The paper's encoder-decoder (REFERENCE.md section 1): an LSTM (500 units) encodes
 the window; an LSTM decoder predicts a success probability at every step,
-attending (Bahdanau et al.'s additive attention) to the encoder's outputs. The
-paper feeds the decoder one-hot labels of the steps before; here the decoder reads
-its own previous prediction, in training as in use, so no true label is ever an
-input and a prediction is made the same way in training and in a live episode.
-Attention is causal: step t reads steps 1..t only, so every step is trained on
-the task the last step is used for.
+attending (Bahdanau et al.'s additive attention) to the encoder's outputs. As in
+attention-based sequence labelling (Liu & Lane 2016), the decoder's input at step t
+is the encoder's output aligned with t, the attention context and the previous
+step's label distribution. The paper feeds one-hot true labels there; here the
+decoder reads its own previous prediction, in training as in use, so no true label
+is ever an input and a prediction is made the same way in training and in a live
+episode. Attention is causal: step t reads steps 1..t only, so every step is
+trained on the task the last step is used for.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class AttentionDecoderHead(nn.Module):
         super().__init__()
         self.encoder = nn.LSTM(embedding_size, hidden, batch_first=True)
         self.attention = AdditiveAttention(hidden, hidden, attention_dim)
-        self.decoder = nn.LSTMCell(hidden + 2, hidden)
+        self.decoder = nn.LSTMCell(2 * hidden + 2, hidden)
         self.output = nn.Linear(2 * hidden, 2)
 
     def forward(self, embeddings: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
@@ -63,7 +65,7 @@ class AttentionDecoderHead(nn.Module):
         step_logits = []
         for step in range(steps):
             context = self.attention(state[0], encoded, projected, allowed[:, step])
-            state = self.decoder(torch.cat([context, previous], dim=1), state)
+            state = self.decoder(torch.cat([encoded[:, step], context, previous], dim=1), state)
             logits = self.output(torch.cat([state[0], context], dim=1))
             step_logits.append(logits)
             previous = F.softmax(logits.detach(), dim=1).masked_fill(padding[:, step, None], 0.0)
