@@ -164,13 +164,33 @@ def test_every_registered_model_saves_loads_and_streams_as_it_predicts(tmp_path,
     np.testing.assert_allclose(streamed, loaded.predict_proba(frames), atol=1e-6)
 
 
-def test_a_model_option_is_saved_and_rebuilds_the_same_network(tmp_path, square_demos):
-    narrow = model_spec("t-fcn").make_config(image_size=64, width=8)
-    classifier = SuccessClassifier(build_network("t-fcn", config=narrow), "t-fcn", Preprocessing(64), model_config=narrow)
+@pytest.mark.parametrize("name", model_names())
+def test_a_model_option_is_saved_and_rebuilds_the_same_network(tmp_path, name, square_demos):
+    narrow = model_spec(name).make_config(image_size=64, width=8)
+    classifier = SuccessClassifier(build_network(name, config=narrow), name, Preprocessing(64), model_config=narrow)
     classifier.save(tmp_path / "narrow")
     loaded = load(tmp_path / "narrow")
     assert loaded.model_config.width == 8
     count = sum(parameter.numel() for parameter in loaded.network.parameters())
     assert count == sum(parameter.numel() for parameter in classifier.network.parameters())
-    assert count < sum(parameter.numel() for parameter in build_network("t-fcn", 64).parameters())
+    assert count < sum(parameter.numel() for parameter in build_network(name, 64).parameters())
     np.testing.assert_array_equal(loaded.predict_proba(square_demos[0].frames), classifier.predict_proba(square_demos[0].frames))
+
+
+def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_demos):
+    short = model_spec("transformer").make_config(image_size=64, width=8, window=3, layers=1)
+    classifier = SuccessClassifier(build_network("transformer", config=short), "transformer", Preprocessing(64),
+                                   model_config=short)
+    classifier.save(tmp_path / "short")
+    loaded = load(tmp_path / "short")
+    assert loaded.model_config.window == 3 and len(loaded.network.head.blocks) == 1
+    frames = square_demos[0].frames
+    probabilities = loaded.predict_proba(frames)
+    # the prediction for frame 10 depends on frames 8..10 only
+    changed = frames.copy()
+    changed[:8] = 255 - changed[:8]
+    assert loaded.predict_proba(changed)[10:] == pytest.approx(probabilities[10:], abs=1e-6)
+    assert not np.allclose(loaded.predict_proba(changed)[:8], probabilities[:8])
+    stream = loaded.stream()
+    [stream.update(frame) for frame in frames]
+    assert len(stream.history[0]) == 3

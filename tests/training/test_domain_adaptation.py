@@ -122,14 +122,15 @@ def test_source_validation_frames_are_normalised_with_source_statistics(square_d
     checked = []
     original = loop.validate
 
-    def checking_validate(run, frames, device):
+    def checking_validate(run):
+        frames, device = run.validation_sampler.frames, run.validation_sampler.device
         source_only = copy.deepcopy(run.evaluated)
         training_indices = np.setdiff1d(np.arange(len(frames)), run.split.validation_indices)
         recalibrate_batch_norm(source_only, frames.images, training_indices, device, run.objective.autocast)
         for used, expected in zip(run.evaluated.modules(), source_only.modules()):
             if isinstance(used, torch.nn.BatchNorm2d):
                 checked.append(torch.allclose(used.running_mean, expected.running_mean, atol=1e-5))
-        return original(run, frames, device)
+        return original(run)
 
     monkeypatch.setattr(loop, "validate", checking_validate)
     fit("adda", square_demos, target=target_demos(), **FAST)

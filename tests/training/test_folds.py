@@ -25,7 +25,8 @@ def test_every_demo_is_held_out_by_exactly_one_fold():
         make_folds(demos, 1, seed=0)
 
 
-def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_demo(monkeypatch, square_demos):
+@pytest.mark.parametrize("name", ["fcn", "transformer"])
+def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_demo(monkeypatch, square_demos, name):
     trained: dict[int, set] = {}
     validated: dict[int, set] = {}
     current = {}
@@ -40,14 +41,14 @@ def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_
         trained.setdefault(current["network"], set()).update(torch.cat(batches).tolist())
         return batches
 
-    def validate(run, frames, device):
+    def validate(run):
         validated.setdefault(id(run.evaluated), set()).update(run.split.validation_indices.tolist())
-        return original_validate(run, frames, device)
+        return original_validate(run)
 
     monkeypatch.setattr(loop, "train_one_epoch", train_one_epoch)
     monkeypatch.setattr(loop, "epoch_batches", epoch_batches)
     monkeypatch.setattr(loop, "validate", validate)
-    classifier = fit("fcn", square_demos, epochs=2, image_size=64, progress=False)
+    classifier = fit(name, square_demos, epochs=2, image_size=64, width=8, progress=False)
     assert len(trained) == len(validated) == 3 == len(classifier.networks)  # three folds by default
     for network, frames in validated.items():
         assert frames and trained[network].isdisjoint(frames)
