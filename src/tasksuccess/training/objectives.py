@@ -84,7 +84,7 @@ class SupervisedObjective:
 
     def forward(self, batch: Batch, network: nn.Module | None = None) -> dict[str, torch.Tensor]:
         """The outputs on a batch, by the trained network or another copy of it (its weight average)."""
-        return (network or self.network)(batch.images)
+        return (self.network if network is None else network)(batch.images)
 
     def supervised_loss(self, outputs: dict[str, torch.Tensor], batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         loss = F.cross_entropy(outputs["logits"].float(), batch.labels, weight=self.class_weights)
@@ -275,7 +275,7 @@ class SequenceObjective(SupervisedObjective):
         self.autocast = contextlib.nullcontext
 
     def forward(self, batch: Batch | WindowBatch, network: nn.Module | None = None) -> dict[str, torch.Tensor]:
-        network = network or self.network
+        network = self.network if network is None else network
         if isinstance(batch, WindowBatch):
             return network(batch.embeddings, batch.padding)
         return network.frame_network(batch.images)
