@@ -10,7 +10,8 @@ from conftest import square_demo
 from tasksuccess.errors import ConfigError
 from tasksuccess.models import build_network, model_spec
 from tasksuccess.training import TrainConfig, fit
-from tasksuccess.training.objectives import AddaObjective, Batch, CanonicalAddaObjective, DannObjective
+from tasksuccess.training.objectives import AddaObjective, CanonicalAddaObjective, DannObjective
+from tasksuccess.training.samplers import Batch
 
 FAST = dict(epochs=2, image_size=64, progress=False)
 QUICK_ADAPTATION = {"adda-canonical": {"adaptation_epochs": 1}}  # an option of that model alone

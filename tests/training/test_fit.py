@@ -8,7 +8,8 @@ from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.models import TimingFCNConfig
 from tasksuccess.training import fit
 from tasksuccess.training.frames import split_validation
-from tasksuccess.training.objectives import Batch, SupervisedObjective
+from tasksuccess.training.objectives import SupervisedObjective
+from tasksuccess.training.samplers import Batch
 
 FAST = dict(epochs=2, image_size=64, progress=False)
 
