@@ -379,9 +379,9 @@ def fit(
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
     preprocessing = Preprocessing(model_config.image_size)
-    data = prepare(train, target, target_validation, config, preprocessing)
+    data = prepare(train, target, target_validation, config, preprocessing)  # step 1
 
-    started = time.perf_counter()
+    started = time.perf_counter()  # step 2: the fold networks (and the retrained ones) epoch by epoch
     skip = ("embedder",) if embedder_state is not None else ()
     runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index, embedder_state)
             for index, split in enumerate(data.splits)]
@@ -397,6 +397,7 @@ def fit(
         members = [run.evaluated for run in retrained]
     seconds = time.perf_counter() - started
 
+    # step 3: the shipped classifier, its calibration, BatchNorm statistics and thresholds
     logits, labels, demo_of_frame = held_out_predictions(runs, data)
     calibration = fit_calibration(logits, labels, config.calibration)
     classifier = SuccessClassifier(members, model_name, preprocessing, model_config=model_config, calibration=calibration,
