@@ -119,7 +119,8 @@ class SuccessClassifier:
                     member.append(self._read_frames(network, batch))
             per_member = [torch.cat(member) for member in outputs]
             if self.reads == "window":
-                per_member = [self._episode_window_logits(network, embeddings, batch_size)
+                per_member = [torch.cat([self._window_logits(network, embeddings, ends)
+                                         for ends in torch.arange(len(embeddings)).split(batch_size)])
                               for network, embeddings in zip(self.networks, per_member)]
         return self._checked(np.stack([success_logits(logits.numpy()) for logits in per_member]))
 
@@ -127,15 +128,11 @@ class SuccessClassifier:
         """Per frame: the class logits of a frame model, the embedding of a window model."""
         return (network.embed(images) if self.reads == "window" else network(images)["logits"]).float().cpu()
 
-    def _episode_window_logits(self, network: nn.Module, embeddings: torch.Tensor, batch_size: int) -> torch.Tensor:
-        """The class logits of every frame of an episode, each read in the window that ends at it."""
-        steps = torch.arange(len(embeddings))
-        logits = []
-        for ends in steps.split(batch_size):
-            indices, padding = window_indices(ends, steps, self.model_config.window)
-            windows = gather_windows(embeddings, indices, padding).to(self.device)
-            logits.append(network(windows, padding.to(self.device))["logits"].float().cpu())
-        return torch.cat(logits)
+    def _window_logits(self, network: nn.Module, embeddings: torch.Tensor, ends: torch.Tensor) -> torch.Tensor:
+        """The class logits of the frames `ends` of an episode (T x E embeddings), each read in the window ending at it."""
+        indices, padding = window_indices(ends, torch.arange(len(embeddings)), self.model_config.window)
+        windows = gather_windows(embeddings, indices, padding).to(self.device)
+        return network(windows, padding.to(self.device))["logits"].float().cpu()
 
     def _checked(self, logits: np.ndarray) -> np.ndarray:
         if not np.isfinite(logits).all():
@@ -315,17 +312,14 @@ class SuccessStream:
     def _window_logits(self, frame: np.ndarray) -> np.ndarray:
         """Every member's success logit of the window that ends at this frame."""
         classifier = self.classifier
-        window = classifier.model_config.window
         image = Preprocessing.scale(classifier.preprocessing.resize(frame)).to(classifier.device)
         logits = []
         with torch.inference_mode():
             for history, network in zip(self.history, classifier.networks):
                 network.eval()
                 history.append(classifier._read_frames(network, image)[0])
-                embeddings = torch.zeros(1, window, len(history[0]))
-                embeddings[0, window - len(history):] = torch.stack(list(history))
-                padding = (torch.arange(window) < window - len(history))[None]
-                logits.append(network(embeddings.to(classifier.device), padding.to(classifier.device))["logits"].float().cpu())
+                last = torch.tensor([len(history) - 1])
+                logits.append(classifier._window_logits(network, torch.stack(list(history)), last))
         return classifier._checked(success_logits(torch.cat(logits).numpy()))
 
     @property

@@ -54,8 +54,11 @@ class FrameSampler:
         return batch
 
 
-class TargetSampler(FrameSampler):
+class TargetSampler:
     """Random draws of unlabelled target frames, one per source frame of a batch."""
+
+    def __init__(self, frames: FrameSet, device: torch.device, augmentation: str | None = None) -> None:
+        self.frames, self.device, self.augmentation = frames, device, augmentation
 
     def draw(self, count: int, generator: torch.Generator) -> torch.Tensor:
         chosen = torch.randint(len(self.frames), (count,), generator=generator)
