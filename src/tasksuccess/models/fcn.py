@@ -42,6 +42,11 @@ def conv_block(in_channels: int, out_channels: int) -> nn.Sequential:
     )
 
 
+def embedding_side(image_size: int) -> int:
+    """Side of the map that `embed` flattens: the trunk's four pools and the head's two."""
+    return image_size // 2 ** (len(TRUNK_MULTIPLIERS) + 2)
+
+
 class Trunk(nn.Sequential):
     """Four conv blocks, 64-128-256-256 filters at width 64: 160 -> 10 spatially."""
 
@@ -94,7 +99,7 @@ class FCN(_TrunkEncoder):
         return self.head[:2](self.trunk(images)).flatten(1)
 
     def embedding_size(self, image_size: int) -> int:
-        return self.head[1][0].out_channels * (image_size // 64) ** 2
+        return self.head[1][0].out_channels * embedding_side(image_size) ** 2
 
 
 class TimingFCN(_TrunkEncoder):
@@ -139,7 +144,7 @@ class TimingFCN(_TrunkEncoder):
         return torch.cat(self._stage2_maps(self.trunk(images)), dim=1).flatten(1)
 
     def embedding_size(self, image_size: int) -> int:
-        return 2 * self.class_stage2[0].out_channels * (image_size // 64) ** 2
+        return 2 * self.class_stage2[0].out_channels * embedding_side(image_size) ** 2
 
 
 @register_model("fcn", config=FCNConfig, objective="supervised",
