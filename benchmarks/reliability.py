@@ -44,8 +44,16 @@ from tasksuccess.training.threshold import best_threshold, blend, target_prior_t
 
 DEFAULTS_CHOSEN_ON = ("fcn", "t-fcn", "dann", "t-fcn-adda")  # the policy ranking (training/defaults.py) reads these
 SEQUENCE_MODELS = ("attention-rnn", "transformer")  # issue 10: scored with the plain models' default policy
-MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS
+# issue 11: result name -> (model, options). Random initialisation: no pretrained weights can be downloaded here,
+# so these figures are the architectures' and training path's, not those of ImageNet features.
+BACKBONE_MODELS = {
+    "nasnet": ("nasnet", {"random_init": True}),
+    "nasnet-resnet18": ("nasnet", {"backbone": "resnet18", "random_init": True}),
+    "spatial-mlp": ("spatial-mlp", {"random_init": True}),
+}
+MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS)
 BASE = dict(image_size=64, epochs=15, patience=5, folds=3, augment="on")
+BACKBONE_BASE = dict(image_size=0)  # the backbone's own input size (331, 224, 176); frames are upscaled from 96
 VARIANTS = {  # name -> training options on top of BASE; "old" is the selection before out-of-fold validation
     "new": {},
     "old": {"validation": "holdout", "calibration": "none", "patience": 10},
@@ -62,9 +70,17 @@ CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior")  # "
 RULES = (0.5, "f1", "balanced", "target-prior", "blend")
 
 
+def model_of(name: str) -> tuple[str, dict]:
+    """The registered model and its options behind a result name."""
+    return BACKBONE_MODELS.get(name, (name, {}))
+
+
 def record_of(classifier, target, test, seconds: float) -> dict:
     """What scoring needs: out-of-fold predictions and raw member logits on the target and test demos."""
     held_out = classifier.training["out_of_fold"]
+    clock = time.perf_counter()
+    test_logits = [classifier.member_logits(demo.frames).tolist() for demo in test]
+    test_seconds_per_image = (time.perf_counter() - clock) / sum(len(demo) for demo in test)
     return {
         "oof_logits": np.asarray(held_out["logits"]).tolist(),
         "oof_labels": np.asarray(held_out["labels"]).astype(int).tolist(),
@@ -72,7 +88,9 @@ def record_of(classifier, target, test, seconds: float) -> dict:
         "success_fraction": classifier.training["data"]["success_fraction"],
         "filter": classifier.temporal_filter.to_dict(),
         "target_logits": [classifier.member_logits(demo.frames).tolist() for demo in target],
-        "test_logits": [classifier.member_logits(demo.frames).tolist() for demo in test],
+        "test_logits": test_logits,
+        "test_seconds_per_image": test_seconds_per_image,
+        "model": classifier.display_name,
         "test_labels": [demo.success.astype(int).tolist() for demo in test],
         "best_epochs": classifier.training["best_epochs"],
         "members": len(classifier.networks),
@@ -98,16 +116,19 @@ def run(args) -> None:
     chosen = [cell for cell in cells() if (not args.tasks or cell[0] in args.tasks)
               and (not args.looks or cell[2].split(":")[0] in args.looks) and (not args.seeds or cell[1] in args.seeds)]
     started = time.perf_counter()
-    for variant, model in jobs:
+    for variant, name in jobs:
+        model, model_options = model_of(name)
+        if model_options:
+            model_options = {**model_options, **BACKBONE_BASE, "feature_cache": str(Path(args.out) / "features")}
         adapts = model_spec(model).needs_target
         shared = {}  # (task, seed) -> a plain model trained once for both looks
         for task, seed, look in chosen:
-            path = result_path(root, variant, model, task, seed, look)
+            path = result_path(root, variant, name, task, seed, look)
             if path.exists():
                 continue
             train, target, test = load_cell(data, task, seed, look)
             target = [demo.without_labels() for demo in target]
-            options = {**BASE, **VARIANTS[variant], "seed": seed, "progress": False}
+            options = {**BASE, **VARIANTS[variant], **model_options, "seed": seed, "progress": False}
             clock = time.perf_counter()
             if adapts:
                 classifier = fit(model, train, target=target, **options)
@@ -116,10 +137,12 @@ def run(args) -> None:
                 if (task, seed) not in shared:
                     shared[(task, seed)] = (fit(model, train, **options), time.perf_counter() - clock)
                 classifier, seconds = shared[(task, seed)]
-                records = {"plain": record_of(classifier, target, test, seconds),
-                           "adabn": record_of(adapt_to_target(classifier, target), target, test, seconds)}
+                records = {"plain": record_of(classifier, target, test, seconds)}
+                # a frozen backbone keeps its own BatchNorm statistics: AdaBN changes nothing, so it is not rerun
+                records["adabn"] = (records["plain"] if model_options else
+                                    record_of(adapt_to_target(classifier, target), target, test, seconds))
             write_atomic(path, records)
-            print(f"[{(time.perf_counter() - started) / 60:5.1f} min] {variant:14s} {model:10s} {task} seed {seed} "
+            print(f"[{(time.perf_counter() - started) / 60:5.1f} min] {variant:14s} {name:10s} {task} seed {seed} "
                   f"{look}: {time.perf_counter() - clock:.0f} s", flush=True)
 
 
@@ -178,7 +201,7 @@ def policy_ranking(results: dict) -> list[dict]:
     rows = []
     for adapts in (False, True):
         models = [model for model in DEFAULTS_CHOSEN_ON
-                  if model_spec(model).needs_target == adapts and results.get("new", {}).get(model)]
+                  if model_spec(model_of(model)[0]).needs_target == adapts and results.get("new", {}).get(model)]
         for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
             per_model = [[score(record["adabn"], calibration, rule, decode) for record in results["new"][model].values()]
                          for model in models]
@@ -203,7 +226,7 @@ def summary_row(name: str, scores: list[dict]) -> dict:
 
 def old_policy(model: str) -> tuple:
     """The decision before this benchmark: raw outputs, 0.5, or target-prior for adaptation models."""
-    return ("none", "target-prior" if model_spec(model).needs_target else 0.5, "frame")
+    return ("none", "target-prior" if model_spec(model_of(model)[0]).needs_target else 0.5, "frame")
 
 
 def report(args, default_policy: dict) -> None:
@@ -216,9 +239,9 @@ def report(args, default_policy: dict) -> None:
                 continue
             if variant == "old":
                 calibration, rule, decode = old_policy(model)
-                batch_norm = "adabn" if model_spec(model).needs_target else "plain"
+                batch_norm = "adabn" if model_spec(model_of(model)[0]).needs_target else "plain"
             else:
-                calibration, rule, decode, batch_norm = default_policy[model_spec(model).needs_target]
+                calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).needs_target]
             scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
             rows.append(summary_row(f"{model}: {label}", scores))
     print(format_table(rows, list(rows[0]), title="Unseen-look test demos, per cell pooled over frames; "
@@ -231,7 +254,7 @@ def report(args, default_policy: dict) -> None:
             continue
         for calibration, rule, decode, batch_norm in product(CALIBRATIONS, RULES,
                                                               ("frame", "filter"), ("plain", "adabn")):
-            if batch_norm == "plain" and model_spec(model).needs_target:
+            if batch_norm == "plain" and model_spec(model_of(model)[0]).needs_target:
                 continue
             scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
             row = summary_row(f"{model}: {calibration}, {rule}, {decode}, {'AdaBN' if batch_norm == 'adabn' else 'no AdaBN'}",
@@ -253,7 +276,7 @@ def report(args, default_policy: dict) -> None:
         for model, cells_of in results.get(variant, {}).items():
             baseline = results.get("new", {}).get(model, {})
             shared = [name for name in cells_of if name in baseline]
-            calibration, rule, decode, batch_norm = default_policy[model_spec(model).needs_target]
+            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).needs_target]
             for label, source in ((variant, cells_of), ("new (same cells)", baseline)):
                 scores = [score(source[name][batch_norm], calibration, rule, decode) for name in shared]
                 variant_rows.append(summary_row(f"{model}: {label}", scores))
@@ -264,11 +287,24 @@ def report(args, default_policy: dict) -> None:
     per_cell = []
     for model in MODELS:
         for name, record in results.get("new", {}).get(model, {}).items():
-            calibration, rule, decode, batch_norm = default_policy[model_spec(model).needs_target]
+            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).needs_target]
             entry = score(record[batch_norm], calibration, rule, decode)
             per_cell.append({"model": model, "cell": name, "ACC": entry["accuracy"], "F1": entry["f1"],
                              "ROC-AUC": entry["roc_auc"], "ECE": entry["ece"], "threshold": entry["threshold"],
                              "seconds": record[batch_norm]["seconds"]})
+    backbone_rows = []
+    for name in BACKBONE_MODELS:
+        cells_of = results.get("new", {}).get(name, {})
+        if cells_of:
+            calibration, rule, decode, batch_norm = default_policy[False]
+            row = summary_row(next(iter(cells_of.values()))["plain"]["model"],
+                              [score(record["plain"], calibration, rule, decode) for record in cells_of.values()])
+            row["test ms/img"] = 1000 * np.mean([record["plain"]["test_seconds_per_image"] for record in cells_of.values()])
+            backbone_rows.append(row)
+    if backbone_rows:
+        print(format_table(backbone_rows, list(backbone_rows[0]), title="Backbone models (issue 11), random init: "
+                                                                       "not pretrained; the plain models' default policy"))
+        print()
     if per_cell:
         print(format_table(per_cell, list(per_cell[0]), title="New defaults, every cell"))
     print()
@@ -283,7 +319,7 @@ def training_time(results: dict) -> str:
         for model, cells_of in models.items():
             trainings = {}
             for name, record in cells_of.items():
-                key = name if model_spec(model).needs_target else re.match(r".*-seed\d+", name).group(0)
+                key = name if model_spec(model_of(model)[0]).needs_target else re.match(r".*-seed\d+", name).group(0)
                 trainings[key] = record["adabn"]["seconds"]
             seconds += sum(trainings.values())
         parts.append(f"{variant} {seconds / 60:.0f} min")

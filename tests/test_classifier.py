@@ -149,10 +149,13 @@ def test_a_network_with_nan_weights_is_neither_used_nor_saved(tmp_path, classifi
     assert not (tmp_path / "model").exists()
 
 
+SMALL = {"nasnet": {"backbone": "resnet10t"}, "spatial-mlp": {"cameras": "main"}}  # small backbones keep the test fast
+
+
 @pytest.mark.parametrize("name", model_names())
 def test_every_registered_model_saves_loads_and_streams_as_it_predicts(tmp_path, name, square_demos):
     spec = model_spec(name)
-    config = spec.make_config(image_size=64)
+    config = spec.make_config(image_size=64, **SMALL.get(name, {}))
     classifier = SuccessClassifier([spec.build(config), spec.build(config)], name, Preprocessing(64), model_config=config)
     frames = square_demos[0].frames
     classifier.save(tmp_path / name)
@@ -164,7 +167,7 @@ def test_every_registered_model_saves_loads_and_streams_as_it_predicts(tmp_path,
     np.testing.assert_allclose(streamed, loaded.predict_proba(frames), atol=1e-6)
 
 
-@pytest.mark.parametrize("name", model_names())
+@pytest.mark.parametrize("name", [name for name in model_names() if hasattr(model_spec(name).config, "width")])
 def test_a_model_option_is_saved_and_rebuilds_the_same_network(tmp_path, name, square_demos):
     narrow = model_spec(name).make_config(image_size=64, width=8)
     classifier = SuccessClassifier(build_network(name, config=narrow), name, Preprocessing(64), model_config=narrow)

@@ -222,3 +222,19 @@ def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys,
     code, _, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
                            "--out", str(tmp_path / "adapted"))
     assert code == 1 and "already holds a model" in err
+
+
+def test_a_backbone_model_from_the_command_line_names_its_weights(tmp_path, capsys, data_folder, monkeypatch):
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_HOME", str(tmp_path / "hf-home"))
+    base = ["train", str(data_folder), "--model", "nasnet", "--backbone", "resnet10t", "--image-size", "64", "--epochs", "1",
+            "--validation", "holdout", "--no-progress"]
+    code, _, err = run_cli(capsys, *base, "--out", str(tmp_path / "none"))
+    assert code == 1 and err.count("\n") == 1 and "--backbone-weights PATH" in err and "--random-init" in err
+    assert not (tmp_path / "none").exists()
+    code, out, err = run_cli(capsys, *base, "--random-init", "--out", str(tmp_path / "model"))
+    assert code == 0, err
+    saved = json.loads((tmp_path / "model" / "model.json").read_text())
+    assert saved["model_config"]["random_init"] is True and saved["training"]["backbone"]["weights"]["source"] == "random"
+    code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--no-progress")
+    assert code == 0 and "nasnet (resnet10t, random init, not pretrained)" in out

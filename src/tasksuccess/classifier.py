@@ -12,8 +12,10 @@ from torch import nn
 
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, ModelFileError
-from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata
+from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
+from tasksuccess.models.backbone import FeatureNetwork, weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
 from tasksuccess.outputs import output_folder
@@ -95,6 +97,14 @@ class SuccessClassifier:
         return self.thresholds[decode]
 
     @property
+    def display_name(self) -> str:
+        """The model name, and for a backbone model its backbone and where its weights came from."""
+        backbone = self.training.get("backbone")
+        if not isinstance(backbone, dict) or not isinstance(backbone.get("weights"), dict):
+            return self.model_name
+        return f"{self.model_name} ({backbone.get('name')}, {weights_record_text(backbone['weights'])})"
+
+    @property
     def reads(self) -> str:
         """What the networks read: "frame" (each frame alone) or "window" (the frames up to it)."""
         return self.model_config.reads
@@ -102,21 +112,29 @@ class SuccessClassifier:
     def member_logits(self, frames, batch_size: int = 64) -> np.ndarray:
         """Raw success logits (logit[1] - logit[0]) of every member, float64 members x T.
 
-        For a model that reads windows, `frames` are one episode in time order, and
-        frame t is read with the frames before it.
+        `frames` may also be a `Demo` (a model that reads several cameras needs one, or
+        a dict of camera name -> frames). For a model that reads windows, `frames` are
+        one episode in time order, and frame t is read with the frames before it.
         """
         if batch_size < 1:
             raise ConfigError(f"batch_size must be at least 1, got {batch_size}")
-        frames = as_frame_batch(frames)
-        if not len(frames):
+        cameras = self.model_config.camera_names()
+        if cameras is None:
+            frames = as_frame_batch(frames.frames if isinstance(frames, Demo) else frames)
+            count, resized = len(frames), lambda start: self.preprocessing.resize(frames[start : start + batch_size])
+        else:  # named cameras: a Demo or a dict of camera -> frames
+            views = self.preprocessing.resize_views(frames, cameras)
+            count, resized = len(views), lambda start: views[start : start + batch_size]
+        if not count:
             return np.zeros((len(self.networks), 0))
         outputs = [[] for _ in self.networks]
         with torch.inference_mode():
-            for start in range(0, len(frames), batch_size):
-                batch = Preprocessing.scale(self.preprocessing.resize(frames[start : start + batch_size])).to(self.device)
+            for start in range(0, count, batch_size):
+                batch = Preprocessing.scale(resized(start)).to(self.device)
+                shared = {}
                 for member, network in zip(outputs, self.networks):
                     network.eval()
-                    member.append(self._read_frames(network, batch))
+                    member.append(self._read_frames(network, batch, shared))
             per_member = [torch.cat(member) for member in outputs]
             if self.reads == "window":
                 per_member = [torch.cat([self._window_logits(network, embeddings, ends)
@@ -124,9 +142,19 @@ class SuccessClassifier:
                               for network, embeddings in zip(self.networks, per_member)]
         return self._checked(np.stack([success_logits(logits.numpy()) for logits in per_member]))
 
-    def _read_frames(self, network: nn.Module, images: torch.Tensor) -> torch.Tensor:
-        """Per frame: the class logits of a frame model, the embedding of a window model."""
-        return (network.embed(images) if self.reads == "window" else network(images)["logits"]).float().cpu()
+    def _read_frames(self, network: nn.Module, images: torch.Tensor, shared: dict | None = None) -> torch.Tensor:
+        """Per frame: the class logits of a frame model, the embedding of a window model.
+
+        Members that share a frozen backbone read its features of a batch from `shared`, computed once.
+        """
+        if self.reads == "window":
+            return network.embed(images).float().cpu()
+        if isinstance(network, FeatureNetwork) and network.frozen and shared is not None:
+            key = id(network.backbone)
+            if key not in shared:
+                shared[key] = network.features(images)
+            return network.classify(shared[key])["logits"].float().cpu()
+        return network(images)["logits"].float().cpu()
 
     def _window_logits(self, network: nn.Module, embeddings: torch.Tensor, ends: torch.Tensor) -> torch.Tensor:
         """The class logits of the frames `ends` of an episode (T x E embeddings), each read in the window ending at it."""
@@ -196,18 +224,23 @@ class SuccessClassifier:
         from safetensors.torch import save_file
 
         directory = Path(directory)
-        state = {
-            f"members.{index}.{key}": value.detach().cpu().contiguous()
-            for index, network in enumerate(self.networks)
-            for key, value in network.state_dict().items()
-        }
+        state, aliases, seen = {}, {}, {}
+        for index, network in enumerate(self.networks):
+            for key, value in network.state_dict().items():
+                name, tensor = f"members.{index}.{key}", value.detach()
+                identity = (tensor.data_ptr(), tuple(tensor.shape), tensor.dtype, str(tensor.device))
+                if tensor.numel() and identity in seen:  # a backbone the members share is stored once
+                    aliases[name] = seen[identity]
+                    continue
+                seen[identity] = name
+                state[name] = tensor.cpu().contiguous()
         broken = non_finite_weight(state)
         if broken:
             raise ModelFileError(f"{directory}: not saved: weight {broken} holds NaN or infinite values")
         description = json.dumps(self.describe(), indent=2, default=_json_default) + "\n"
         with output_folder(directory, "model", overwrite) as staging:
             save_file(state, str(staging / WEIGHTS_FILE),
-                      metadata=weights_metadata(self.model_name, len(self.networks), self.preprocessing.to_dict()))
+                      metadata=weights_metadata(self.model_name, len(self.networks), self.preprocessing.to_dict(), aliases))
             (staging / CONFIG_FILE).write_text(description, encoding="utf-8")
         return directory
 
@@ -252,7 +285,9 @@ class SuccessClassifier:
                 metadata = file.metadata()
         except (SafetensorError, OSError, ValueError) as error:
             raise ModelFileError(f"{weights_path}: not a readable safetensors file ({error})") from None
+        state = with_aliases(state, metadata, weights_path)
         check_weights(state, metadata, weights_path, model_name, description["members"], description["preprocessing"])
+        aliases = set(json.loads((metadata or {}).get("aliases", "{}")))
         networks = []
         for index in range(description["members"]):
             prefix = f"members.{index}."
@@ -264,6 +299,9 @@ class SuccessClassifier:
                 first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
                 raise ModelFileError(f"{weights_path}: member {index} does not fit a {model_name} network "
                                      f"({first_line})") from None
+            backbone_keys = [key for key in state if key.startswith(f"{prefix}backbone.")]
+            if isinstance(network, FeatureNetwork) and network.frozen and backbone_keys and aliases.issuperset(backbone_keys):
+                network.use_backbone(networks[0].backbone)  # saved as shared: shared again
             networks.append(network)
         try:
             return cls(networks, model_name, parts["preprocessing"], thresholds=description["thresholds"],
@@ -299,8 +337,10 @@ class SuccessStream:
         classifier = self.classifier
         if classifier.reads == "window":
             members = classifier.calibration.probability(self._window_logits(as_frame_batch(frame)[-1:]))
-        else:
+        elif classifier.model_config.camera_names() is None:
             members = classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
+        else:  # one frame per camera: a dict of camera name -> frame
+            members = classifier.member_probabilities(frame)[:, -1]
         probability = float(members.mean())
         if classifier.decode == "filter":
             self.belief = classifier.temporal_filter.update(self.belief, probability)

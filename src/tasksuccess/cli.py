@@ -124,6 +124,8 @@ def list_models(args: argparse.Namespace) -> None:
     for name in model_names():
         spec = model_spec(name)
         options = ", ".join(f"{item.name}={item.default}" for item in fields(spec.config))
+        if spec.training_defaults:
+            options += "; trains with " + ", ".join(f"{key}={value}" for key, value in spec.training_defaults.items())
         rows.append({"model": name, "reads": spec.reads, "target data": "yes" if spec.needs_target else "no",
                      "options (defaults)": options, "what": spec.description})
     print(format_table(rows, ["model", "reads", "target data", "options (defaults)", "what"]))
@@ -192,8 +194,8 @@ def predict(args: argparse.Namespace) -> None:
     classifier = load(args.model_dir)
     decode = args.decode or classifier.decode
     demo = read_demo(args.path)
-    probabilities = classifier.predict_proba(demo.frames, batch_size=args.batch_size, decode=decode)
-    spread = classifier.predict_uncertainty(demo.frames, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
+    probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decode=decode)
+    spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decode)
     rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty"] if spread is not None else [])]
     rows += [[index, f"{probability:.6f}", int(probability >= threshold)] + ([f"{spread[index]:.6f}"] if spread is not None else [])
@@ -231,6 +233,8 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
             choices = item.metadata.get("choices")
             if item.name == "augment":  # a bare --augment means "on"
                 group.add_argument(flag, nargs="?", const="on", default=None, choices=choices, help=help_text(item))
+            elif isinstance(item.default, bool):  # a switch: --random-init
+                group.add_argument(flag, action="store_const", const=True, default=None, help=help_text(item))
             elif item.name == "seed":
                 group.add_argument(flag, type=SEED, default=None, help=help_text(item))
             elif isinstance(item.default, (int, float)) and not isinstance(item.default, bool) and item.name != "threshold":

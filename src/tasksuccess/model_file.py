@@ -71,8 +71,23 @@ def check_description(description, path: Path, format_version: int, decodes: tup
         fail("training", "a JSON object")
 
 
-def weights_metadata(model_name: str, members: int, preprocessing: dict) -> dict[str, str]:
-    return {"model_name": model_name, "members": str(members), "preprocessing": json.dumps(preprocessing, sort_keys=True)}
+def weights_metadata(model_name: str, members: int, preprocessing: dict, aliases: dict[str, str] | None = None) -> dict[str, str]:
+    """`aliases` maps a weight stored once to the others that are the same tensor (a backbone the members share)."""
+    metadata = {"model_name": model_name, "members": str(members), "preprocessing": json.dumps(preprocessing, sort_keys=True)}
+    if aliases:
+        metadata["aliases"] = json.dumps(aliases, sort_keys=True)
+    return metadata
+
+
+def with_aliases(state: dict[str, torch.Tensor], metadata: dict[str, str] | None, path: Path) -> dict[str, torch.Tensor]:
+    """The state with every aliased weight present under each of its names."""
+    try:
+        aliases = json.loads((metadata or {}).get("aliases", "{}"))
+        if not isinstance(aliases, dict) or not all(isinstance(value, str) for value in aliases.values()):
+            raise ValueError("not a mapping of names")
+        return {**state, **{name: state[original] for name, original in aliases.items()}}
+    except (ValueError, KeyError) as error:
+        raise ModelFileError(f"{path}: its list of shared weights is broken ({error})") from None
 
 
 def check_weights(state: dict[str, torch.Tensor], metadata: dict[str, str] | None, path: Path, model_name: str,

@@ -43,8 +43,36 @@ class Preprocessing:
 
     @staticmethod
     def scale(resized: torch.Tensor) -> torch.Tensor:
-        """uint8 -> float in [0, 1], channels-last (faster convolutions on CPU)."""
-        return (resized.float() / 255.0).contiguous(memory_format=torch.channels_last)
+        """uint8 -> float in [0, 1]; channels-last (faster convolutions on CPU) for B x 3 x S x S."""
+        scaled = resized.float() / 255.0
+        return scaled.contiguous(memory_format=torch.channels_last) if scaled.ndim == 4 else scaled.contiguous()
+
+    def resize_views(self, frames, cameras: list[str] | None) -> torch.Tensor:
+        """Frames of a model's cameras -> uint8 T x 3 x S x S (no camera names) or T x V x 3 x S x S.
+
+        `frames` is one camera's frames (an array) or, for named cameras, a `Demo`
+        or a mapping of camera name -> frames (one frame each, or T frames each).
+        """
+        if cameras is None:
+            return self.resize(frames)
+        views = []
+        for camera in cameras:
+            if hasattr(frames, "camera_frames"):
+                views.append(frames.camera_frames(camera))
+            elif isinstance(frames, dict):
+                if camera not in frames:
+                    raise DataError(f"no frames of camera {camera!r} given (got: {', '.join(map(str, frames)) or 'none'}); "
+                                    f"this model reads {', '.join(cameras)}")
+                views.append(frames[camera])
+            elif len(cameras) == 1:
+                views.append(frames)
+            else:
+                raise DataError(f"this model reads {len(cameras)} cameras ({', '.join(cameras)}): pass a Demo or a "
+                                "dict of camera name -> frames")
+        resized = [self.resize(view) for view in views]
+        if len({len(view) for view in resized}) > 1:
+            raise DataError(f"the cameras' frame counts differ: {', '.join(f'{c} {len(v)}' for c, v in zip(cameras, resized))}")
+        return torch.stack(resized, dim=1)
 
 
 def as_frame_batch(frames) -> np.ndarray:

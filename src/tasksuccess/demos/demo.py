@@ -13,8 +13,11 @@ from tasksuccess.errors import DataError
 class Demo:
     """Frames in time order with a per-frame success label.
 
-    `frames` is uint8 T x H x W x 3 (RGB). `success` is bool T, or None when the
-    labels are unknown (unlabelled target data, or frames a user wants scored).
+    `frames` is uint8 T x H x W x 3 (RGB), seen by the camera named `camera`.
+    `views` holds the frames of other cameras recorded at the same times (name ->
+    uint8 T x H' x W' x 3), for models that read several views. `success` is bool
+    T, or None when the labels are unknown (unlabelled target data, or frames a
+    user wants scored).
     """
 
     frames: np.ndarray
@@ -25,6 +28,8 @@ class Demo:
     name: str = ""
     source: str = ""
     metadata: dict = field(default_factory=dict)
+    camera: str = "main"
+    views: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         where = self.source or self.name or "demo"
@@ -43,6 +48,17 @@ class Demo:
                     f"{where}: {success.shape[0] if success.ndim else 0} labels for {frames.shape[0]} frames"
                 )
             self.success = success.astype(bool)
+        views = {}
+        for name, view in dict(self.views).items():
+            view = np.asarray(view)
+            if name == self.camera:
+                raise DataError(f"{where}: view {name!r} has the name of the main camera")
+            if view.ndim != 4 or view.shape[-1] != 3 or view.dtype != np.uint8:
+                raise DataError(f"{where}: view {name!r} must be uint8 T x H x W x 3 RGB, got {view.dtype} {view.shape}")
+            if view.shape[0] != frames.shape[0]:
+                raise DataError(f"{where}: view {name!r} has {view.shape[0]} frames, the main camera {frames.shape[0]}")
+            views[name] = view
+        self.views = views
         if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float, np.number)) or not 0 < self.fps < np.inf:
             raise DataError(f"{where}: fps must be a positive finite number, got {self.fps!r}")
 
@@ -55,6 +71,18 @@ class Demo:
             f"Demo(name={self.name!r}, task={self.task!r}, condition={self.condition!r}, "
             f"frames={len(self)}x{self.frames.shape[1]}x{self.frames.shape[2]}, {labels}, fps={self.fps:g})"
         )
+
+    @property
+    def cameras(self) -> list[str]:
+        """Every camera's name, the main one first."""
+        return [self.camera, *self.views]
+
+    def camera_frames(self, camera: str) -> np.ndarray:
+        if camera == self.camera:
+            return self.frames
+        if camera not in self.views:
+            raise DataError(f"{self.source or self.name or 'demo'}: no camera {camera!r} (it has: {', '.join(self.cameras)})")
+        return self.views[camera]
 
     @property
     def labelled(self) -> bool:
@@ -77,4 +105,4 @@ class Demo:
 
     def without_labels(self) -> Demo:
         """A copy whose labels are gone, so they cannot reach training by accident."""
-        return replace(self, success=None, metadata=dict(self.metadata))
+        return replace(self, success=None, metadata=dict(self.metadata), views=dict(self.views))

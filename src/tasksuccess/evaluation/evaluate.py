@@ -307,7 +307,7 @@ def evaluate(
             + (" ..." if len(unlabelled) > 10 else "")
         )
 
-    model_name = str(getattr(classifier, "model_name", type(classifier).__name__))
+    model_name = str(getattr(classifier, "display_name", None) or getattr(classifier, "model_name", type(classifier).__name__))
     threshold = float(getattr(classifier, "threshold", 0.5))
     training = getattr(classifier, "training", None) or {}
 
@@ -324,7 +324,7 @@ def evaluate(
     ):
         start = time.perf_counter()
         if has_members:
-            members = np.asarray(classifier.member_probabilities(demo.frames, batch_size=batch_size), dtype=np.float64)
+            members = np.asarray(classifier.member_probabilities(demo, batch_size=batch_size), dtype=np.float64)
             probabilities = members.mean(axis=0)
             spreads.append(members.std(axis=0))
         else:

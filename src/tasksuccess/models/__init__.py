@@ -9,6 +9,7 @@ A new model is one new file here, imported below.
 from tasksuccess.models import fcn  # noqa: F401
 from tasksuccess.models import attention_rnn, transformer  # noqa: F401
 from tasksuccess.models import domain  # noqa: F401
+from tasksuccess.models import nasnet, spatial_mlp  # noqa: F401
 # isort: on
 from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN, TimingFCNConfig, Trunk
 from tasksuccess.models.network import SuccessNetwork, WindowNetwork

@@ -9,7 +9,7 @@ alone; CLI flags are generated from the configs' fields, with their help and cho
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Callable, ClassVar
 
 from torch import nn
@@ -34,6 +34,13 @@ class ModelConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def camera_names(self) -> list[str] | None:
+        """The camera views the model reads, in order; None: the demos' main frames only."""
+        return None
+
+    def resolve_cameras(self, demos) -> None:
+        """Fix the cameras a model reads from its training demos (for models that read several views)."""
+
 
 @dataclass(frozen=True)
 class ModelSpec:
@@ -43,6 +50,7 @@ class ModelSpec:
     objective: str  # a key of tasksuccess.training.objectives.OBJECTIVES
     needs_target: bool = False
     description: str = ""
+    training_defaults: dict = field(default_factory=dict)  # TrainConfig fields this model trains with unless told
 
     @property
     def reads(self) -> str:
@@ -60,13 +68,13 @@ _REGISTRY: dict[str, ModelSpec] = {}
 
 
 def register_model(name: str, *, config: type[ModelConfig], objective: str, needs_target: bool = False,
-                   description: str = ""):
+                   description: str = "", training_defaults: dict | None = None):
     """Decorator for a model file's build function: `config -> network`."""
 
     def register(build: Callable[[ModelConfig], nn.Module]):
         if name in _REGISTRY:
             raise ValueError(f"model {name!r} is registered twice")
-        _REGISTRY[name] = ModelSpec(name, build, config, objective, needs_target, description)
+        _REGISTRY[name] = ModelSpec(name, build, config, objective, needs_target, description, dict(training_defaults or {}))
         return build
 
     return register

@@ -26,7 +26,8 @@ from tasksuccess.training.threshold import choose_threshold
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
     """Every member's BatchNorm statistics from the target frames (AdaBN), in place."""
     device = torch.device(classifier.device)
-    images = torch.cat([classifier.preprocessing.resize(demo.frames) for demo in target])
+    cameras = classifier.model_config.camera_names()
+    images = torch.cat([classifier.preprocessing.resize_views(demo if cameras else demo.frames, cameras) for demo in target])
     context = partial(autocast, device, resolve_precision(precision, device))
     for network in classifier.networks:
         recalibrate_batch_norm(network, images, np.arange(len(images)), device, context)
@@ -34,7 +35,7 @@ def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], pre
 
 def shift_calibration_to_target(classifier: SuccessClassifier, target: list[Demo], success_fraction: float) -> None:
     """Shift the calibrated logits so that the target frames' mean P(success) is `success_fraction`, in place."""
-    logits = np.concatenate([classifier.member_logits(demo.frames) for demo in target], axis=1)
+    logits = np.concatenate([classifier.member_logits(demo) for demo in target], axis=1)
     classifier.calibration = classifier.calibration.matched_to_prior(logits, success_fraction)
 
 
@@ -55,7 +56,7 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     order = _in_order(demo_of_frame)
     held_out_probabilities = classifier.calibration.probability(logits)
     # One pass of the networks over the target frames serves both decodes.
-    target_frame_probabilities = ([classifier.member_probabilities(demo.frames).mean(axis=0) for demo in target]
+    target_frame_probabilities = ([classifier.member_probabilities(demo).mean(axis=0) for demo in target]
                                   if target else None)
     records = {}
     for decode in DECODES:

@@ -18,7 +18,9 @@ STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches
 
 
 def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "on") -> torch.Tensor:
-    """Images are float B x 3 x S x S in [0, 1]; each one gets its own crop and colours."""
+    """Images are float B x 3 x S x S (or B x V x 3 x S x S) in [0, 1]; each image gets its own crop and colours."""
+    if images.ndim == 5:  # several camera views: every view on its own
+        return augment(images.flatten(0, 1), generator, strength).unflatten(0, images.shape[:2])
     settings = STRENGTHS[strength]
     count, _, height, width = images.shape
     device = images.device

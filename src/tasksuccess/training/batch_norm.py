@@ -24,23 +24,35 @@ from tasksuccess.preprocessing import Preprocessing
 CHUNK = 64
 
 
+def adaptable_batch_norm(network: nn.Module) -> list[nn.Module]:
+    """The BatchNorm layers that train in the network's training mode (a frozen backbone's keep their statistics)."""
+    was_training = network.training
+    network.train()
+    layers = [module for module in network.modules()
+              if isinstance(module, nn.modules.batchnorm._BatchNorm) and module.training]
+    network.train(was_training)
+    return layers
+
+
 def recalibrate_batch_norm(
     network: nn.Module, images: torch.Tensor, indices: np.ndarray, device: torch.device, autocast: Callable[[], ContextManager]
 ) -> None:
     """Set the running statistics of every BatchNorm layer the forward pass reaches to those of images[indices].
 
-    Images are uint8 N x 3 x S x S. Layers off that path (the domain head, a frozen source encoder) keep theirs.
+    Images are uint8 N x [V x] 3 x S x S. Layers off that path (the domain head, a frozen source encoder) and
+    those of a frozen pretrained backbone keep theirs.
     A sequence model's statistics are its frame network's (its sequence head has no BatchNorm).
 
     Each chunk of 64 frames counts equally (a cumulative average of chunk statistics).
     """
     network = image_network(network)
-    layers = [module for module in network.modules() if isinstance(module, nn.modules.batchnorm._BatchNorm)]
+    was_training = network.training
+    layers = adaptable_batch_norm(network)
     if not layers or len(indices) < 2:
+        network.train(was_training)
         return
     momenta = [layer.momentum for layer in layers]
     kept = [copy.deepcopy(layer.state_dict()) for layer in layers]
-    was_training = network.training
     for layer in layers:
         layer.reset_running_stats()
         layer.momentum = None  # a cumulative average over the pass

@@ -13,17 +13,21 @@ from tasksuccess.training.threshold import parse_threshold
 AUGMENTATIONS = ("off", "on", "strong")
 DECODES = ("auto", "frame", "filter")
 VALIDATIONS = ("folds", "holdout")
+OPTIMIZERS = ("adam", "adamw")
 
 
 @dataclass
 class TrainConfig:
     """What every training loop needs, whatever the model. Optimiser defaults are the paper's
-    (Adam, 1e-3, batch 16). A model's own options (input size, widths, loss weights) live in its
+    (Adam, 1e-3, batch 16) unless a model registers its own (spatial-mlp: LeRobot's). A model's own options (input size, widths, loss weights) live in its
     config (`tasksuccess.models`)."""
 
     epochs: int = option(100, "most epochs per stage", minimum=1)
     batch_size: int = option(16, "frames per batch", minimum=1)
-    learning_rate: float = option(1e-3, "Adam learning rate", above=0)
+    learning_rate: float = option(1e-3, "learning rate (of the head, for a fine-tuned backbone)", above=0)
+    optimizer: str = option("adam", "adam (the paper's) or adamw", OPTIMIZERS)
+    weight_decay: float = option(0.0, "weight decay (decoupled with adamw)", minimum=0)
+    gradient_clip: float = option(0.0, "clip the gradient's norm to this (0: no clipping)", minimum=0)
     patience: int = option(10, "epochs without a better validation score before stopping", minimum=1)
     validation: str = option("folds", "folds: out-of-fold validation over demos (every demo held out once); "
                                       "holdout: early stopping on held-out demos (one network)", VALIDATIONS)
@@ -44,6 +48,8 @@ class TrainConfig:
     target_calibration: str = option("off", "on: shift the calibration so that the target frames' mean P(success) "
                                             "is the training success share", ("off", "on"))
     ema_decay: float = option(0.0, "decay of an exponential moving average of the weights (0: off)", minimum=0, below=1)
+    feature_cache: str = option("", "frozen-backbone models: a folder that keeps backbone features per frame across "
+                                    "runs (keyed by frame content, backbone and weights); empty: in memory only")
     precision: str = option("auto", "auto, fp32 or bf16", ("auto", "fp32", "bf16"))
     device: str = option("auto", "auto, cpu, cuda or cuda:N")
     seed: int = option(0, "seed of every random choice", minimum=0, maximum=MAX_SEED)

@@ -22,15 +22,17 @@ class FrameSet:
     `frame_index` say where each frame came from.
     """
 
-    images: torch.Tensor  # uint8 N x 3 x S x S
+    images: torch.Tensor  # uint8 N x 3 x S x S, or N x V x 3 x S x S for a model that reads V named cameras
     labels: torch.Tensor | None  # int64 N
     progress: torch.Tensor  # float32 N, t / (T - 1) within its demo
     demo_index: torch.Tensor  # int64 N
     frame_index: torch.Tensor  # int64 N
 
     @classmethod
-    def from_demos(cls, demos: list[Demo], preprocessing: Preprocessing, labelled: bool = True) -> FrameSet:
-        images = torch.cat([preprocessing.resize(demo.frames) for demo in demos])
+    def from_demos(cls, demos: list[Demo], preprocessing: Preprocessing, labelled: bool = True,
+                   cameras: list[str] | None = None) -> FrameSet:
+        images = torch.cat([preprocessing.resize_views(demo.frames if cameras is None else demo, cameras)
+                            for demo in demos])
         labels = None
         if labelled:
             labels = torch.from_numpy(np.concatenate([demo.success for demo in demos]).astype(np.int64))

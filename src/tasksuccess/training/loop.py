@@ -12,7 +12,7 @@ import copy
 import random
 import time
 import warnings
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import partial
 from pathlib import Path
 
@@ -27,11 +27,14 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.model_file import non_finite_weight
+from tasksuccess.models.backbone import BackboneConfig, pretrained_backbone
+from tasksuccess.models.network import image_network
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
 from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
-from tasksuccess.training.batch_norm import recalibrate_batch_norm
+from tasksuccess.training.backbone_features import FeatureCache, backbone_features
+from tasksuccess.training.batch_norm import adaptable_batch_norm, recalibrate_batch_norm
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decode
 from tasksuccess.training.embedder import reuse_embedder
@@ -39,7 +42,7 @@ from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.training.objectives import OBJECTIVES, Stage
-from tasksuccess.training.samplers import FrameSampler, TargetSampler, WindowSampler, frame_embeddings
+from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
 from tasksuccess.training.threshold import NEEDS_TARGET
 from tasksuccess.training.weight_average import WeightAverage
 
@@ -76,6 +79,8 @@ class Prepared:
     splits: list[Split]
     target_frames: FrameSet | None
     summary: dict
+    feature_cache: FeatureCache | None = None
+    features: dict = field(default_factory=dict)  # (frame set, backbone) -> a frozen backbone's features of its frames
 
 
 @dataclass
@@ -103,6 +108,16 @@ def use_stage_samplers(run: FoldRun, stage: Stage, data: Prepared, config: Train
     if stage.reads == "frame":
         run.training_sampler = FrameSampler(data.frames, device, config.augmentation)
         run.validation_sampler = FrameSampler(data.validation_frames, device)
+        return
+    if stage.reads == "features":
+        samplers = []
+        for frames in (data.frames, data.validation_frames):
+            key = (id(frames), id(run.network.backbone))  # frozen members share one backbone: computed once
+            if key not in data.features:
+                data.features[key] = backbone_features(run.network, frames.images, device, data.feature_cache,
+                                                       config.progress)
+            samplers.append(FeatureSampler(frames, data.features[key], device))
+        run.training_sampler, run.validation_sampler = samplers
         return
     window = run.objective.options.window
     embeddings = frame_embeddings(run.evaluated, data.frames, device)
@@ -158,11 +173,11 @@ def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainCon
 
 
 def prepare(train: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
-            config: TrainConfig, preprocessing: Preprocessing) -> Prepared:
-    frames = FrameSet.from_demos(train, preprocessing)
+            config: TrainConfig, preprocessing: Preprocessing, cameras: list[str] | None = None) -> Prepared:
+    frames = FrameSet.from_demos(train, preprocessing, cameras=cameras)
     validation_frames = frames
     if target_validation:
-        validation_frames = FrameSet.from_demos(target_validation, preprocessing)
+        validation_frames = FrameSet.from_demos(target_validation, preprocessing, cameras=cameras)
         splits = [Split(np.arange(len(frames)), np.arange(len(validation_frames)),
                         tuple(demo.name for demo in target_validation), ())]
         summary = {"mode": "labelled target-validation demos"}
@@ -186,11 +201,18 @@ def prepare(train: list[Demo], target: list[Demo] | None, target_validation: lis
                          "trained_on": sorted({train[int(i)].name for i in frames.demo_index[split.train_indices]}),
                          "train_frames": len(split.train_indices), "validation_frames": len(split.validation_indices)}
                         for split in splits]
-    target_frames = FrameSet.from_demos(target, preprocessing, labelled=False) if target else None
+    target_frames = FrameSet.from_demos(target, preprocessing, labelled=False, cameras=cameras) if target else None
     return Prepared(frames, validation_frames, splits, target_frames, summary)
 
 
 # ---- step 2: the epoch loop ----------------------------------------------------------------------
+
+
+def trained_state(network: nn.Module) -> dict:
+    """A copy of the weights training can change (a frozen backbone's never change, and are large)."""
+    frozen = getattr(network, "frozen", False)
+    return {key: value.detach().clone() for key, value in network.state_dict().items()
+            if not (frozen and key.startswith("backbone."))}
 
 
 def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray, config: TrainConfig) -> dict:
@@ -218,7 +240,7 @@ def selection_score(runs: list[FoldRun], results: list[dict], labels: np.ndarray
 
 
 def make_run(spec, config: TrainConfig, model_config, split: Split, frames: FrameSet, device, dtype, seed: int,
-             embedder_state: dict | None = None) -> FoldRun:
+             embedder_state: dict | None = None, backbone: nn.Module | None = None) -> FoldRun:
     torch.manual_seed(seed)
     class_weights = None
     if config.class_balance == "weight":  # the rarer class of this run's training frames weighs more
@@ -227,6 +249,8 @@ def make_run(spec, config: TrainConfig, model_config, split: Split, frames: Fram
     network = spec.build(model_config)
     if embedder_state is not None:
         network.frame_network.load_state_dict(embedder_state)
+    if backbone is not None:  # frozen, every run reads the same one; fine-tuned, each trains its own copy
+        network.use_backbone(backbone if network.frozen else copy.deepcopy(backbone))
     network = network.to(device).to(memory_format=torch.channels_last)
     objective = OBJECTIVES[spec.objective](network, config, model_config, class_weights, partial(autocast, device, dtype))
     average = WeightAverage(network, config.ema_decay) if config.ema_decay > 0 else None
@@ -286,7 +310,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             if improved or not selects:
                 best_score, best_epochs[stage.name] = record.get("score", float("nan")), epoch
                 for run, result in zip(runs, results if validating else [None] * len(runs)):
-                    run.best_state = copy.deepcopy(run.evaluated.state_dict())
+                    run.best_state = trained_state(run.evaluated)
                     run.best_logits = None if result is None else result["logits"]
             stale = 0 if improved else stale + 1
             progress.set_postfix({key: f"{value:.3f}" for key, value in record.items() if isinstance(value, float)})
@@ -296,7 +320,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             raise ConfigError(f"training {name} diverged: the held-out predictions or the weights were not finite; "
                               "lower the learning rate (nothing was saved)")
         for run in runs:
-            run.network.load_state_dict(run.best_state)
+            run.network.load_state_dict(run.best_state, strict=not getattr(run.network, "frozen", False))
             if run.average is not None:
                 run.average.restart()
     return history, best_epochs, image_passes
@@ -350,7 +374,8 @@ def fit(
         raise ConfigError(f"unknown option(s) {', '.join(unknown)} for {model_name}; training options: "
                           f"{', '.join(sorted(TrainConfig.field_names()))}; {model_name} options: "
                           f"{', '.join(item.name for item in fields(spec.config))}")
-    config = TrainConfig.from_options(**{**(config.to_dict() if config else {}), **training_options})
+    config = TrainConfig.from_options(**{**spec.training_defaults, **(config.to_dict() if config else {}),
+                                         **training_options})
     model_options = {**(model_config.to_dict() if model_config else {}), **model_options}
     embedder_state, embedder_record = None, {"source": "trained in this fit, on each fold's training demos"}
     if embedder is not None:
@@ -361,6 +386,7 @@ def fit(
     model_config = spec.make_config(**model_options)
     train = list(train)
     check_labelled(train, "training")
+    model_config.resolve_cameras(train)
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
     if config.threshold in NEEDS_TARGET and not target:
@@ -379,18 +405,22 @@ def fit(
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
     preprocessing = Preprocessing(model_config.image_size)
-    data = prepare(train, target, target_validation, config, preprocessing)  # step 1
+    data = prepare(train, target, target_validation, config, preprocessing, model_config.camera_names())  # step 1
+    backbone, backbone_record = (pretrained_backbone(model_config) if isinstance(model_config, BackboneConfig)
+                                 else (None, None))
+    if backbone is not None and model_config.frozen and config.feature_cache:
+        data.feature_cache = FeatureCache(config.feature_cache, backbone)
 
     started = time.perf_counter()  # step 2: the fold networks (and the retrained ones) epoch by epoch
     skip = ("embedder",) if embedder_state is not None else ()
-    runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index, embedder_state)
-            for index, split in enumerate(data.splits)]
+    runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index, embedder_state,
+                     backbone) for index, split in enumerate(data.splits)]
     history, best_epochs, image_passes = train_runs(runs, data, config, device, model_name, skip=skip)
     members = [run.evaluated for run in runs]
     if config.ensemble != "folds":
         everything = Split(np.arange(len(data.frames)), np.zeros(0, dtype=np.int64), (), ())
         retrained = [make_run(spec, config, model_config, everything, data.frames, device, dtype, config.seed + 1000 + index,
-                              embedder_state) for index in range(config.ensemble)]
+                              embedder_state, backbone) for index in range(config.ensemble)]
         _, _, passes = train_runs(retrained, data, config, device, f"{model_name} on all demos", epoch_budget=best_epochs,
                                   skip=skip)
         image_passes += passes
@@ -404,7 +434,8 @@ def fit(
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
                                    decode=auto_decode(spec.needs_target) if config.decode == "auto" else config.decode,
                                    device=str(device))
-    target_statistics = target is not None and (spec.needs_target or config.target_batch_norm != "off")
+    target_statistics = (target is not None and (spec.needs_target or config.target_batch_norm != "off")
+                         and bool(adaptable_batch_norm(image_network(members[0]))))
     if target_statistics:
         set_target_batch_norm(classifier, target, config.precision)
     success_fraction = float(np.concatenate([demo.success for demo in train]).mean())
@@ -425,10 +456,12 @@ def fit(
         "selection": "pooled out-of-fold log-loss after calibration" if len(runs) > 1 else "held-out supervised loss",
         "members": len(members),
         **({"embedder": embedder_record} if spec.reads == "window" else {}),
+        **({"backbone": _backbone_summary(model_config, backbone_record, data)} if backbone is not None else {}),
         "validation": data.summary,
         "out_of_fold": _held_out_summary(logits, labels, demo_of_frame, calibration),
         "calibration": classifier.calibration.to_dict(),
-        "batch_norm_statistics": "target frames (AdaBN)" if target_statistics else "running averages in training",
+        "batch_norm_statistics": ("target frames (AdaBN)" if target_statistics else "the frozen backbone's own"
+                                  if backbone is not None and model_config.frozen else "running averages in training"),
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
         "target_data": summarise_demos(target) if target else None,
@@ -436,6 +469,17 @@ def fit(
     }
     choose_thresholds(classifier, config.threshold, target)
     return classifier
+
+
+def _backbone_summary(model_config: BackboneConfig, weights: dict, data: Prepared) -> dict:
+    """Where the backbone's weights came from, and how its features were had (model.json's training.backbone)."""
+    summary = {"name": model_config.backbone, "weights": weights, "finetune": model_config.finetune}
+    if model_config.frozen:
+        summary["features"] = "computed once per frame, no augmentation (frozen backbone)"
+        if data.feature_cache is not None:
+            summary["feature_cache"] = {"folder": str(data.feature_cache.folder), "hits": data.feature_cache.hits,
+                                        "computed": data.feature_cache.computed}
+    return summary
 
 
 def _held_out_summary(logits: np.ndarray, labels: np.ndarray, demo_of_frame: np.ndarray, calibration) -> dict:

@@ -22,7 +22,7 @@ from torch import nn
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
 from tasksuccess.models.registry import ModelConfig
 from tasksuccess.training.config import TrainConfig
-from tasksuccess.training.samplers import IGNORED, Batch, WindowBatch
+from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, WindowBatch
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,13 @@ class Stage:
     name: str
     selects_on_validation: bool = True  # False: keep the last epoch (no early stopping)
     epochs_option: str = "epochs"  # the TrainConfig or model option that sets its epoch budget
-    reads: str = "frame"  # what its batches hold: "frame" (images) or "window" (windows of frame embeddings)
+    reads: str = "frame"  # what its batches hold: "frame" (images), "features" (a frozen backbone's) or "window"
+
+
+def make_optimizer(parameters, config: TrainConfig) -> torch.optim.Optimizer:
+    """Adam (the paper's) or AdamW at the configured rate and weight decay; `parameters` may be groups with their own rates."""
+    kind = torch.optim.AdamW if config.optimizer == "adamw" else torch.optim.Adam
+    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay)
 
 
 def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
@@ -74,7 +80,7 @@ class SupervisedObjective:
     ) -> None:
         self.network, self.config, self.options, self.autocast = network, config, options, autocast
         self.class_weights = class_weights
-        self.optimizer = torch.optim.Adam(self.trained_parameters(), lr=config.learning_rate)
+        self.optimizer = make_optimizer(self.trained_parameters(), config)
 
     def trained_parameters(self):
         return self.network.parameters()
@@ -98,6 +104,9 @@ class SupervisedObjective:
     def step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
+        if self.config.gradient_clip > 0:
+            torch.nn.utils.clip_grad_norm_([parameter for group in optimizer.param_groups for parameter in group["params"]],
+                                           self.config.gradient_clip)
         optimizer.step()
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
@@ -162,7 +171,7 @@ class AddaObjective(SupervisedObjective):
 
     def __init__(self, network, config, options, class_weights, autocast) -> None:
         super().__init__(network, config, options, class_weights, autocast)
-        self.domain_optimizer = torch.optim.Adam(network.domain_head.parameters(), lr=config.learning_rate)
+        self.domain_optimizer = make_optimizer(network.domain_head.parameters(), config)
 
     def trained_parameters(self):
         return self.network.classifier_parameters()
@@ -219,8 +228,8 @@ class CanonicalAddaObjective(SupervisedObjective):
         for parameter in self.network.classifier_parameters():
             parameter.requires_grad_(False)
         self.network.encoder.requires_grad_(True)
-        self.optimizer = torch.optim.Adam(self.network.encoder.parameters(), lr=self.config.learning_rate)
-        self.domain_optimizer = torch.optim.Adam(self.network.domain_head.parameters(), lr=self.config.learning_rate)
+        self.optimizer = make_optimizer(self.network.encoder.parameters(), self.config)
+        self.domain_optimizer = make_optimizer(self.network.domain_head.parameters(), self.config)
 
     def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
         if not self.adapting:
@@ -271,7 +280,7 @@ class SequenceObjective(SupervisedObjective):
         if stage.name != "sequence":
             return
         self.network.frame_network.requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.network.head_parameters(), lr=self.config.learning_rate)
+        self.optimizer = make_optimizer(self.network.head_parameters(), self.config)
         self.autocast = contextlib.nullcontext
 
     def forward(self, batch: Batch | WindowBatch, network: nn.Module | None = None) -> dict[str, torch.Tensor]:
@@ -288,10 +297,34 @@ class SequenceObjective(SupervisedObjective):
         return loss, {"class_loss": loss.item()}
 
 
+class BackboneObjective(SupervisedObjective):
+    """A pretrained backbone and a head (models/backbone.py).
+
+    Frozen (finetune="none"): one stage, "head", that reads the backbone's
+    features, computed once per frame; the head runs in fp32, as at inference.
+    Fine-tuned: the trainable backbone layers learn on augmented frames with the
+    head, at `backbone_learning_rate` times the head's rate.
+    """
+
+    def __init__(self, network, config, options, class_weights, autocast) -> None:
+        super().__init__(network, config, options, class_weights, autocast)
+        self.stages = (Stage("head", reads="features"),) if network.frozen else (Stage("train"),)
+        if network.frozen:
+            self.autocast = contextlib.nullcontext
+
+    def trained_parameters(self):
+        return self.network.parameter_groups(self.config.learning_rate)
+
+    def forward(self, batch: Batch | FeatureBatch, network: nn.Module | None = None) -> dict[str, torch.Tensor]:
+        network = self.network if network is None else network
+        return network.classify(batch.features) if isinstance(batch, FeatureBatch) else network(batch.images)
+
+
 OBJECTIVES: dict[str, type[SupervisedObjective]] = {
     "supervised": SupervisedObjective,
     "dann": DannObjective,
     "adda": AddaObjective,
     "adda-canonical": CanonicalAddaObjective,
     "sequence": SequenceObjective,
+    "backbone": BackboneObjective,
 }

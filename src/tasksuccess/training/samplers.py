@@ -1,4 +1,4 @@
-"""Batches for the epoch loop: single frames, or windows of cached frame embeddings.
+"""Batches for the epoch loop: single frames, a frozen backbone's cached features, or windows of cached embeddings.
 
 A stage of training says what it reads (`Stage.reads`); the sampler of that kind
 makes its training batches (augmented frames, or windows with their label
@@ -36,6 +36,27 @@ class WindowBatch:
     padding: torch.Tensor  # bool B x W, True before the demo's first frame
     labels: torch.Tensor  # int64 B x W, IGNORED where padded or not a training frame
     progress: torch.Tensor  # float32 B x W
+
+
+@dataclass
+class FeatureBatch:
+    features: torch.Tensor  # float B x ..., a frozen backbone's features of each frame
+    labels: torch.Tensor  # int64 B
+    progress: torch.Tensor  # float32 B
+
+
+class FeatureSampler:
+    """Batches of a frozen backbone's features, computed once per frame (no augmentation: the features are fixed)."""
+
+    def __init__(self, frames: FrameSet, features: torch.Tensor, device: torch.device) -> None:
+        self.frames, self.features, self.device = frames, features, device
+
+    def batch(self, indices: torch.Tensor) -> FeatureBatch:
+        return FeatureBatch(features=self.features[indices].to(self.device), labels=self.frames.labels[indices].to(self.device),
+                            progress=self.frames.progress[indices].to(self.device))
+
+    def training_batch(self, indices: torch.Tensor, generator: torch.Generator) -> FeatureBatch:
+        return self.batch(indices)
 
 
 class FrameSampler:
