@@ -375,6 +375,31 @@ for option, value in [("--seed", "-1"), ("--seed", str(2**40)), ("--epochs", "ab
     case("error: argument " + option, code=2)(setup)
 
 
+@case("not a timm model name")
+def train_on_an_unknown_backbone(tmp, shared, monkeypatch):
+    return train_argv(shared.data, tmp / "model", "--model", "nasnet", "--backbone", "no-such-net"), "no-such-net"
+
+
+@case("backbone weights file not found")
+def train_with_a_missing_weights_file(tmp, shared, monkeypatch):
+    missing = tmp / "resnet10t.pth"
+    return train_argv(shared.data, tmp / "model", "--model", "nasnet", "--backbone", "resnet10t", "--backbone-weights",
+                      str(missing)), missing
+
+
+@case("not a readable weights file")
+def train_with_a_corrupt_weights_file(tmp, shared, monkeypatch):
+    broken = tmp / "resnet10t.safetensors"
+    broken.write_bytes(b"\x00" * 40)
+    return train_argv(shared.data, tmp / "model", "--model", "spatial-mlp", "--backbone-weights", str(broken)), broken
+
+
+@case("no camera 'wrist'")
+def train_on_a_camera_the_demos_lack(tmp, shared, monkeypatch):
+    return (train_argv(shared.data, tmp / "model", "--model", "spatial-mlp", "--random-init", "--cameras", "main,wrist"),
+            "wrist")
+
+
 @case("unknown option(s) timing_weight for fcn")
 def train_an_option_of_another_model(tmp, shared, monkeypatch):
     return train_argv(shared.data, tmp / "model", "--timing-weight", "2"), "timing_weight"

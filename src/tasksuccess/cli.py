@@ -148,7 +148,7 @@ def train(args: argparse.Namespace) -> None:
     summary = classifier.training
     held_out = summary["out_of_fold"]
     print(
-        f"trained {args.model} on {len(demos)} demos ({summary['validation']['mode']}, {summary['members']} "
+        f"trained {classifier.display_name} on {len(demos)} demos ({summary['validation']['mode']}, {summary['members']} "
         f"network{'s' if summary['members'] > 1 else ''}): epoch {summary['best_epoch']} chosen, held-out ROC-AUC "
         f"{format_value(held_out['roc_auc'])}, log-loss {held_out['log_loss_raw']:.3f} raw / "
         f"{held_out['log_loss_calibrated']:.3f} calibrated; threshold {classifier.threshold:.3f} "

@@ -39,3 +39,25 @@ def test_without_labels_drops_labels_and_keeps_frames():
 def test_malformed_demo_is_refused_with_reason(frames, labels, message):
     with pytest.raises(DataError, match=message):
         Demo(frames, labels, name="bad")
+
+
+def test_a_demo_carries_other_cameras_checked_like_its_frames():
+    frames = np.zeros((4, 8, 8, 3), dtype=np.uint8)
+    demo = Demo(frames, np.array([0, 0, 1, 1], bool), camera="front", views={"wrist": np.ones((4, 6, 6, 3), np.uint8)})
+    assert demo.cameras == ["front", "wrist"] and demo.camera_frames("wrist").shape == (4, 6, 6, 3)
+    assert demo.without_labels().views.keys() == {"wrist"}
+    with pytest.raises(DataError, match="no camera 'top'"):
+        demo.camera_frames("top")
+    with pytest.raises(DataError, match="view 'wrist' has 3 frames"):
+        Demo(frames, None, views={"wrist": np.ones((3, 6, 6, 3), np.uint8)})
+    with pytest.raises(DataError, match="name of the main camera"):
+        Demo(frames, None, views={"main": frames})
+
+
+def test_the_folder_format_refuses_a_demo_with_several_cameras_rather_than_drop_one(tmp_path):
+    from tasksuccess.demos import write_demos
+
+    demo = Demo(np.zeros((2, 8, 8, 3), np.uint8), np.array([0, 1], bool), name="d", views={"wrist": np.zeros((2, 8, 8, 3), np.uint8)})
+    with pytest.raises(DataError, match="holds one camera"):
+        write_demos([demo], tmp_path / "out")
+    assert not (tmp_path / "out").exists()

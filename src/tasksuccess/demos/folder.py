@@ -240,6 +240,9 @@ def _write_demo_files(demo: Demo, folder: Path, image_format: str) -> None:
 def _check_kitchen_writable(demo: Demo, image_format: str) -> None:
     if not demo.labelled:
         raise DataError(f"{demo.name or 'demo'}: cannot write an unlabelled demo in the Kitchen format")
+    if demo.views:
+        raise DataError(f"{demo.name or 'demo'}: the Kitchen format holds one camera; this demo also has "
+                        f"{', '.join(demo.views)} (write a copy without views to keep only {demo.camera!r})")
     if f".{image_format.lower()}" not in IMAGE_SUFFIXES:
         raise DataError(f"image_format must be one of {', '.join(suffix[1:] for suffix in IMAGE_SUFFIXES)}, "
                         f"got {image_format!r}")

@@ -92,7 +92,7 @@ class Backbone(nn.Module):
         return self.model.forward_head(self.feature_map(images), pre_logits=True)
 
     def last_stage_parameters(self) -> list[nn.Parameter]:
-        """The parameters after the second-to-last stage: the last stage and the layers after it."""
+        """The parameters after the second-to-last stage in timm's feature_info: the layers at the final resolution."""
         stages = [info["module"] for info in self.model.feature_info]
         named = list(self.model.named_parameters())
         if len(stages) < 2:
