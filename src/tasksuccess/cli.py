@@ -51,6 +51,21 @@ POSITIVE = _whole_number(1)
 SEED = _whole_number(0, MAX_SEED)
 
 
+def _read(args: argparse.Namespace, path: str):
+    """Demos at `path` in the format the user named (or the one detected), with its reader options."""
+    from tasksuccess.demos import read_demos
+
+    return read_demos(path, format=args.format, fps=args.fps)
+
+
+def _add_format_options(parser: argparse.ArgumentParser) -> None:
+    from tasksuccess.demos import format_names
+
+    parser.add_argument("--format", default="auto", choices=["auto", *format_names()],
+                        help="data format of the demos (default: auto, detected from what is on disk)")
+    parser.add_argument("--fps", type=float, help="videos: resample to this frame rate (default: the video's own)")
+
+
 # ---- demos -------------------------------------------------------------------------------------
 
 
@@ -86,9 +101,10 @@ def demos_sim(args: argparse.Namespace) -> None:
 
 
 def demos_show(args: argparse.Namespace) -> None:
-    from tasksuccess.demos import read_demos
+    from tasksuccess.demos import detect_format
 
-    demos = read_demos(args.path)
+    demos = _read(args, args.path)
+    found = detect_format(args.path) if args.format == "auto" else args.format
     rows = []
     for demo in demos:
         labelled = demo.labelled
@@ -111,7 +127,7 @@ def demos_show(args: argparse.Namespace) -> None:
     success = sum(int(demo.success.sum()) for demo in labelled)
     labelled_frames = sum(len(demo) for demo in labelled)
     fraction = f", {100 * success / labelled_frames:.1f}% success" if labelled_frames else ""
-    print(f"\n{len(demos)} demos, {frames} frames{fraction}")
+    print(f"\n{len(demos)} demos, {frames} frames{fraction} ({found} format)")
 
 
 # ---- models ------------------------------------------------------------------------------------
@@ -132,16 +148,15 @@ def list_models(args: argparse.Namespace) -> None:
 
 
 def train(args: argparse.Namespace) -> None:
-    from tasksuccess.demos import read_demos
     from tasksuccess.training import fit
 
     out = check_folder(args.out, "model", args.overwrite)
     options = {item.name: getattr(args, item.name) for item in sum(_option_fields(), [])
                if getattr(args, item.name, None) is not None}
     options["progress"] = not args.no_progress
-    demos = read_demos(args.data)
-    target = read_demos(args.target) if args.target else None
-    target_validation = read_demos(args.target_val) if args.target_val else None
+    demos = _read(args, args.data)
+    target = _read(args, args.target) if args.target else None
+    target_validation = _read(args, args.target_val) if args.target_val else None
     classifier = fit(args.model, demos, target=target, target_validation=target_validation, embedder=args.embedder,
                      **options)
     classifier.save(out, overwrite=args.overwrite)
@@ -158,12 +173,11 @@ def train(args: argparse.Namespace) -> None:
 
 def adapt(args: argparse.Namespace) -> None:
     from tasksuccess.classifier import load
-    from tasksuccess.demos import read_demos
     from tasksuccess.training.adapt import adapt_to_target
 
     out = check_folder(args.out, "model", args.overwrite)
     classifier = load(args.model_dir)
-    target = read_demos(args.target)
+    target = _read(args, args.target)
     adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold=args.threshold)
     adapted.save(out, overwrite=args.overwrite)
     print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
@@ -173,11 +187,10 @@ def adapt(args: argparse.Namespace) -> None:
 
 def evaluate(args: argparse.Namespace) -> None:
     from tasksuccess.classifier import load
-    from tasksuccess.demos import read_demos
     from tasksuccess.evaluation import evaluate as run_evaluation
 
     classifier = load(args.model_dir)
-    demos = read_demos(args.data)
+    demos = _read(args, args.data)
     report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report,
                             progress=not args.no_progress, overwrite=args.overwrite)
     print(report.table())
@@ -193,7 +206,7 @@ def predict(args: argparse.Namespace) -> None:
         check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
     classifier = load(args.model_dir)
     decode = args.decode or classifier.decode
-    demo = read_demo(args.path)
+    demo = read_demo(args.path, format=args.format, fps=args.fps)
     probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decode=decode)
     spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decode)
@@ -274,8 +287,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--list", action="store_true", help="list the tasks and conditions")
     sim.set_defaults(handler=demos_sim)
 
-    show = demos.add_parser("show", help="summarise a folder of demos")
+    show = demos.add_parser("show", help="summarise the demos at a path (any format)")
     show.add_argument("path")
+    _add_format_options(show)
     show.set_defaults(handler=demos_show)
 
     models = commands.add_parser("models", help="list the models, what each reads and its options")
@@ -294,6 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "(default: train one first, on the same demos)")
     train_parser.add_argument("--overwrite", action="store_true", help="replace a model already saved in --out")
     train_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_format_options(train_parser)
     _add_train_options(train_parser)
     train_parser.set_defaults(handler=train)
 
@@ -306,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     adapt_parser.add_argument("--threshold", default="auto", help="rule for the new threshold (default: auto)")
     adapt_parser.add_argument("--keep-batch-norm", action="store_true",
                               help="keep the model's BatchNorm statistics (only the threshold changes)")
+    _add_format_options(adapt_parser)
     adapt_parser.set_defaults(handler=adapt)
 
     evaluate_parser = commands.add_parser("evaluate", help="metrics, plots and timings on labelled demos")
@@ -315,15 +331,17 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_parser.add_argument("--overwrite", action="store_true", help="replace a report written in --report before")
     evaluate_parser.add_argument("--batch-size", type=POSITIVE, default=64, help="inference batch size (default: 64)")
     evaluate_parser.add_argument("--no-progress", action="store_true")
+    _add_format_options(evaluate_parser)
     evaluate_parser.set_defaults(handler=evaluate)
 
     predict_parser = commands.add_parser("predict", help="P(success) per frame of a demo or a folder of frames, as CSV")
     predict_parser.add_argument("model_dir")
-    predict_parser.add_argument("path", help="a demo folder or a folder of frames")
+    predict_parser.add_argument("path", help="a demo folder, a folder of frames or a video file")
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
     predict_parser.add_argument("--overwrite", action="store_true", help="replace a CSV that predict wrote before")
     predict_parser.add_argument("--batch-size", type=POSITIVE, default=64)
     predict_parser.add_argument("--decode", choices=("frame", "filter"), help="default: the model's own")
+    _add_format_options(predict_parser)
     predict_parser.set_defaults(handler=predict)
     return parser
 

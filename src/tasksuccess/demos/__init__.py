@@ -1,7 +1,18 @@
-"""Demonstrations: the `Demo` noun, on-disk readers and writers, synthetic demos."""
+"""Demonstrations: the `Demo` noun, on-disk formats (one reader file each), synthetic demos.
+
+Importing this package registers every format; `read_demos(path, format="auto")`
+detects which one a path holds, in the order imported below (the Kitchen folder
+layout last: it accepts any folder).
+"""
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.folder import read_demo, read_demos, write_demo, write_demos
+
+# isort: off
+from tasksuccess.demos import video  # noqa: F401
+from tasksuccess.demos import folder  # noqa: F401
+# isort: on
+from tasksuccess.demos.folder import write_demo
+from tasksuccess.demos.formats import detect_format, format_names, read_demo, read_demos, write_demos
 from tasksuccess.demos.synthetic import synthesize
 
-__all__ = ["Demo", "read_demo", "read_demos", "synthesize", "write_demo", "write_demos"]
+__all__ = ["Demo", "detect_format", "format_names", "read_demo", "read_demos", "synthesize", "write_demo", "write_demos"]

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
 from tasksuccess.errors import DataError, DataWarning
 from tasksuccess.outputs import output_folder
@@ -270,3 +271,7 @@ def write_demos(demos: list[Demo], root: str | Path, image_format: str = "png", 
         for demo, name in zip(demos, names):
             _write_demo_files(demo, staging / name, image_format)
     return [root / name for name in names]
+
+
+register_format("kitchen", detect=lambda path: path.is_dir(), write=write_demos,
+                description="the paper's Kitchen layout: <demo>/Non-success/ and <demo>/Success/ image folders")(read_demos)

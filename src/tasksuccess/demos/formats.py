@@ -1,0 +1,110 @@
+"""One entry point for every on-disk format: `read_demos(path, format="auto", **options)`.
+
+Each format is a reader in its own file under `demos/`, registered by name with
+`@register_format(name, detect=...)`, as models register themselves: a new
+format is one new file, imported in `demos/__init__.py`. `format="auto"` asks
+each format, in registration order, whether the path is one of its own; the
+Kitchen folder layout answers last, for any folder.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.errors import ConfigError, DataError
+
+AUTO = "auto"
+
+
+@dataclass(frozen=True)
+class DemoFormat:
+    name: str
+    read: Callable[..., list[Demo]]  # (path, **options) -> demos
+    detect: Callable[[Path], bool]  # whether a path holds this format
+    description: str
+    write: Callable[..., object] | None = None  # (demos, path, **options)
+
+    @staticmethod
+    def options(function: Callable) -> list[str]:
+        """A reader's or writer's options: its parameters that have defaults."""
+        return [name for name, parameter in inspect.signature(function).parameters.items()
+                if parameter.default is not parameter.empty]
+
+
+_FORMATS: dict[str, DemoFormat] = {}
+
+
+def register_format(name: str, *, detect: Callable[[Path], bool], description: str, write: Callable | None = None):
+    """Decorator for a format file's reader: `read(path, option=default, ...) -> list[Demo]`."""
+
+    def register(read: Callable[..., list[Demo]]):
+        if name in _FORMATS:
+            raise ValueError(f"format {name!r} is registered twice")
+        _FORMATS[name] = DemoFormat(name, read, detect, description, write)
+        return read
+
+    return register
+
+
+def format_names() -> list[str]:
+    return list(_FORMATS)
+
+
+def demo_format(name: str) -> DemoFormat:
+    try:
+        return _FORMATS[name]
+    except KeyError:
+        raise ConfigError(f"unknown format {name!r}; known: {AUTO}, {', '.join(format_names())}") from None
+
+
+def detect_format(path: str | Path) -> str:
+    """The name of the first format that recognises `path` (a folder, or a file such as a video)."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"{path}: no such folder or file")
+    for entry in _FORMATS.values():
+        if entry.detect(path):
+            return entry.name
+    if path.is_file():
+        raise DataError(f"{path}: not a folder of demos nor a file of a format tasksuccess reads "
+                        f"({', '.join(format_names())})")
+    raise DataError(f"{path}: not a format tasksuccess reads ({', '.join(format_names())})")
+
+
+def _checked_options(entry: DemoFormat, function: Callable, options: dict) -> dict:
+    """Options the caller left at None mean 'the format's default'; one the format does not take is an error."""
+    given = {key: value for key, value in options.items() if value is not None}
+    known = entry.options(function)
+    unknown = sorted(set(given) - set(known))
+    if unknown:
+        raise ConfigError(f"the {entry.name} format takes no option {', '.join(unknown)}"
+                          f"{'; its options: ' + ', '.join(known) if known else ''}")
+    return given
+
+
+def read_demos(path: str | Path, format: str = AUTO, **options) -> list[Demo]:
+    """Every demo at `path` in the given format (or the one detected); options are the format's own (e.g. fps)."""
+    name = detect_format(path) if format == AUTO else format
+    entry = demo_format(name)
+    return entry.read(Path(path), **_checked_options(entry, entry.read, options))
+
+
+def read_demo(path: str | Path, format: str = AUTO, **options) -> Demo:
+    """The one demo at `path` (a demo folder, a folder of frames, a video file ...)."""
+    demos = read_demos(path, format, **options)
+    if len(demos) != 1:
+        raise DataError(f"{path}: holds {len(demos)} demos; pass one of them")
+    return demos[0]
+
+
+def write_demos(demos: list[Demo], path: str | Path, format: str = "kitchen", **options):
+    """Write demos in a format that has a writer (the Kitchen folder layout by default)."""
+    entry = demo_format(format)
+    if entry.write is None:
+        writers = [name for name, item in _FORMATS.items() if item.write is not None]
+        raise ConfigError(f"the {format} format has no writer; formats that write: {', '.join(writers)}")
+    return entry.write(demos, path, **_checked_options(entry, entry.write, options))
