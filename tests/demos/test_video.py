@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 from tasksuccess.cli import main
-from tasksuccess.demos import detect_format, read_demo, read_demos, write_demos
-from tasksuccess.demos import video as video_module
+from tasksuccess.demos import detect_format, read_demo, read_demos, video_files, write_demos
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.video import read_video, write_video
+from tasksuccess.demos.video_files import read_video, write_video
 from tasksuccess.errors import ConfigError, DataError
 
 
@@ -56,7 +55,7 @@ def test_av1_decodes_where_ffmpeg_has_a_decoder_and_says_so_where_not(tmp_path, 
     write_video(tmp_path / "demo.mkv", frames, fps=10, codec="libsvtav1")
     assert av.open(str(tmp_path / "demo.mkv")).streams.video[0].codec_context.codec.canonical_name == "av1"
     assert read_video(tmp_path / "demo.mkv").frames.shape == frames.shape
-    monkeypatch.setattr(video_module, "_can_decode", lambda av, codec: False)
+    monkeypatch.setattr(video_files, "_can_decode", lambda av, codec: False)
     with pytest.raises(DataError, match="no decoder for av1 video"):
         read_video(tmp_path / "demo.mkv")
 

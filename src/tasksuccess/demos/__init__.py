@@ -1,13 +1,15 @@
 """Demonstrations: the `Demo` noun, on-disk formats (one reader file each), synthetic demos.
 
 Importing this package registers every format; `read_demos(path, format="auto")`
-detects which one a path holds, in the order imported below (the Kitchen folder
-layout last: it accepts any folder).
+detects which one a path holds, in the order imported below: the more specific
+layouts first (a MIME demo folder also holds videos), the Kitchen folder layout
+last, since it accepts any folder.
 """
 
 from tasksuccess.demos.demo import Demo
 
 # isort: off
+from tasksuccess.demos import mime  # noqa: F401
 from tasksuccess.demos import video  # noqa: F401
 from tasksuccess.demos import folder  # noqa: F401
 # isort: on
