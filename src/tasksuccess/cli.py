@@ -55,7 +55,11 @@ def _read(args: argparse.Namespace, path: str):
     """Demos at `path` in the format the user named (or the one detected), with its reader options."""
     from tasksuccess.demos import read_demos
 
-    return read_demos(path, format=args.format, fps=args.fps, camera=args.camera, success_rule=args.success_rule)
+    return read_demos(path, format=args.format, **_reader_options(args))
+
+
+def _reader_options(args: argparse.Namespace) -> dict:
+    return {name: getattr(args, name) for name in ("fps", "camera", "success_rule", "episodes", "labels")}
 
 
 def _add_format_options(parser: argparse.ArgumentParser) -> None:
@@ -64,7 +68,10 @@ def _add_format_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", default="auto", choices=["auto", *format_names()],
                         help="data format of the demos (default: auto, detected from what is on disk)")
     parser.add_argument("--fps", type=float, help="videos: resample to this frame rate (default: the video's own)")
-    parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right")
+    parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right; lerobot: "
+                                         "camera feature key(s), comma-separated (default: the first)")
+    parser.add_argument("--episodes", help="lerobot: comma-separated episode indices (default: all)")
+    parser.add_argument("--labels", help="lerobot: auto (next.success, else next.reward > 0), none, or a column")
     parser.add_argument("--success-rule", help="mime: where success starts: last-fraction:F, frame:N, time:S, "
                                                "gripper-release or still (default: unlabelled)")
 
@@ -209,7 +216,7 @@ def predict(args: argparse.Namespace) -> None:
         check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
     classifier = load(args.model_dir)
     decode = args.decode or classifier.decode
-    demo = read_demo(args.path, format=args.format, fps=args.fps, camera=args.camera, success_rule=args.success_rule)
+    demo = read_demo(args.path, format=args.format, **_reader_options(args))
     probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decode=decode)
     spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decode)

@@ -9,6 +9,7 @@ last, since it accepts any folder.
 from tasksuccess.demos.demo import Demo
 
 # isort: off
+from tasksuccess.demos import lerobot  # noqa: F401
 from tasksuccess.demos import mime  # noqa: F401
 from tasksuccess.demos import video  # noqa: F401
 from tasksuccess.demos import folder  # noqa: F401
