@@ -67,11 +67,14 @@ def _add_format_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--format", default="auto", choices=["auto", *format_names()],
                         help="data format of the demos (default: auto, detected from what is on disk)")
-    parser.add_argument("--fps", type=float, help="videos: resample to this frame rate (default: the video's own)")
+    parser.add_argument("--fps", type=float, help="videos, mime: resample to this frame rate (default: the video's "
+                                                  "own); rlds: the rate the steps were recorded at (default: 10)")
     parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right; lerobot: "
-                                         "camera feature key(s), comma-separated (default: the first)")
-    parser.add_argument("--episodes", help="lerobot: comma-separated episode indices (default: all)")
-    parser.add_argument("--labels", help="lerobot: auto (next.success, else next.reward > 0), none, or a column")
+                                         "camera feature key(s), comma-separated (default: the first); rlds: "
+                                         "the image key (default: the first steps/observation/ image)")
+    parser.add_argument("--episodes", help="lerobot, rlds: comma-separated episode indices (default: all)")
+    parser.add_argument("--labels", help="lerobot: auto (next.success, else next.reward > 0), none, or a column; "
+                                         "rlds: reward (default), terminal or none")
     parser.add_argument("--success-rule", help="mime: where success starts: last-fraction:F, frame:N, time:S, "
                                                "gripper-release or still (default: unlabelled)")
 

@@ -10,6 +10,7 @@ from tasksuccess.demos.demo import Demo
 
 # isort: off
 from tasksuccess.demos import lerobot  # noqa: F401
+from tasksuccess.demos import rlds  # noqa: F401
 from tasksuccess.demos import mime  # noqa: F401
 from tasksuccess.demos import video  # noqa: F401
 from tasksuccess.demos import folder  # noqa: F401
