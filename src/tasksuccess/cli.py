@@ -88,7 +88,7 @@ def demos_synth(args: argparse.Namespace) -> None:
 
     out = check_folder(args.out, "demos")
     demos = synthesize(args.demos, condition=args.condition, seed=args.seed, size=args.size)
-    write_demos(demos, out)
+    write_demos(demos, out, format=args.format)
     print(f"wrote {len(demos)} synthetic demos ({args.condition}, seed {args.seed}) to {out}")
 
 
@@ -109,7 +109,7 @@ def demos_sim(args: argparse.Namespace) -> None:
         args.task, args.demos, condition=args.condition, seed=args.seed, size=args.size, fps=args.fps,
         failures=args.failures, success_frames=args.success_frames,
     )
-    write_demos(demos, out)
+    write_demos(demos, out, format=args.format)
     print(f"wrote {len(demos)} {args.task} demos ({args.condition}, seed {args.seed}) to {out}")
 
 
@@ -285,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--condition", default="train", help="train, unseen or random:SEED (default: train)")
     synth.add_argument("--seed", type=SEED, default=0)
     synth.add_argument("--size", type=_whole_number(16, 2048), default=96, help="frame width and height in pixels (default: 96)")
+    synth.add_argument("--format", default="kitchen", choices=("kitchen", "lerobot"),
+                       help="kitchen (folders of PNGs, default) or lerobot (a LeRobotDataset v3.0)")
     synth.set_defaults(handler=demos_synth)
 
     sim = demos.add_parser("sim", help="record Meta-World expert demos with simulator labels")
@@ -298,6 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--fps", type=float, default=10.0, help="recorded frames per second (default: 10)")
     sim.add_argument("--success-frames", type=int, help="frames kept after the first success (default: 15-30%% of a demo)")
     sim.add_argument("--list", action="store_true", help="list the tasks and conditions")
+    sim.add_argument("--format", default="kitchen", choices=("kitchen", "lerobot"),
+                     help="kitchen (folders of PNGs, default) or lerobot (a LeRobotDataset v3.0)")
     sim.set_defaults(handler=demos_sim)
 
     show = demos.add_parser("show", help="summarise the demos at a path (any format)")

@@ -122,3 +122,40 @@ def test_bad_lerobot_inputs_are_named(tmp_path):
     info.write_text(json.dumps({**json.loads(info.read_text()), "codebase_version": "v1.6"}))
     with pytest.raises(DataError, match="info.json: codebase_version 'v1.6'"):
         read_demos(tmp_path / "dataset")
+
+
+def test_the_writer_gives_a_v30_dataset_that_reads_back_as_the_same_demos(tmp_path):
+    from tasksuccess.demos import Demo, write_demos
+
+    demos = [Demo(smooth_frames(count, size=64), np.arange(count) >= count - 4, fps=FPS, task="push", name=f"d{index}",
+                  camera="front", views={"wrist": smooth_frames(count, size=64)[:, ::-1].copy()})
+             for index, count in enumerate((12, 9, 15))]
+    write_demos(demos, tmp_path / "dataset", format="lerobot")
+    info = json.loads((tmp_path / "dataset" / "meta" / "info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["total_episodes"] == 3 and info["total_frames"] == 36
+    back = read_demos(tmp_path / "dataset", camera="observation.images.front,observation.images.wrist")
+    assert [len(demo) for demo in back] == [12, 9, 15] and [demo.fps for demo in back] == [FPS] * 3
+    assert [demo.success_index for demo in back] == [8, 5, 11] and back[0].task == "push"
+    for written, read in zip(demos, back):
+        assert np.abs(read.frames.astype(int) - written.frames).mean() < 4
+        assert np.abs(read.views["observation.images.wrist"].astype(int) - written.views["wrist"]).mean() < 4
+    tasks = pq.read_table(tmp_path / "dataset" / "meta" / "tasks.parquet")
+    assert json.loads(tasks.schema.metadata[b"pandas"])["index_columns"] == ["__index_level_0__"]  # as pandas writes it
+
+
+def test_the_writer_refuses_what_a_lerobot_dataset_cannot_hold(tmp_path):
+    from tasksuccess.demos import Demo, write_demos
+
+    with pytest.raises(DataError, match="unlabelled"):
+        write_demos([Demo(smooth_frames(4), None)], tmp_path / "a", format="lerobot")
+    with pytest.raises(DataError, match="even width and height"):
+        write_demos([Demo(smooth_frames(4, size=63), np.ones(4, bool))], tmp_path / "b", format="lerobot")
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_synthetic_demos_can_be_written_as_a_lerobot_dataset_from_the_command_line(tmp_path, capsys):
+    from tasksuccess.cli import main
+
+    assert main(["demos", "synth", "--out", str(tmp_path / "synth"), "--demos", "2", "--size", "64",
+                 "--format", "lerobot"]) == 0
+    assert detect_format(tmp_path / "synth") == "lerobot" and len(read_demos(tmp_path / "synth")) == 2

@@ -23,6 +23,7 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import register_format
+from tasksuccess.demos.lerobot_writer import write_lerobot
 from tasksuccess.demos.video_files import read_video
 from tasksuccess.errors import ConfigError, DataError
 
@@ -171,7 +172,7 @@ def _labels(rows: dict, labels: str, index: int) -> np.ndarray | None:
     return np.asarray(rows[labels], dtype=np.float64).reshape(-1) > 0
 
 
-@register_format("lerobot", detect=holds_lerobot,
+@register_format("lerobot", detect=holds_lerobot, write=write_lerobot,
                  description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features")
 def read_lerobot(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "auto",
                  fps: float | None = None) -> list[Demo]:
