@@ -174,10 +174,8 @@ def _labels(rows: dict, labels: str, index: int) -> np.ndarray | None:
 
 @register_format("lerobot", detect=holds_lerobot, write=write_lerobot,
                  description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features")
-def read_lerobot(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "auto",
-                 fps: float | None = None) -> list[Demo]:
-    if fps is not None:
-        raise ConfigError("a LeRobot dataset is read at its own fps (meta/info.json); leave fps out")
+def read_lerobot(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "auto") -> list[Demo]:
+    """Every episode (or those chosen) as a demo, at the dataset's own fps (meta/info.json)."""
     info = _info(path)
     cameras = _cameras(info, camera)
     listed = _episodes(path, info)
