@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import socket
+
 import numpy as np
 import pytest
 
@@ -21,3 +23,16 @@ def square_demo(index: int, frames: int = 24, size: int = 64, success_from: int 
 @pytest.fixture
 def square_demos() -> list[Demo]:
     return [square_demo(index) for index in range(5)]
+
+
+@pytest.fixture
+def offline(monkeypatch, tmp_path):
+    """No network and no hub cache: any download attempt fails at once."""
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    monkeypatch.setenv("HF_HOME", str(tmp_path / "hf-home"))
+
+    def refuse(*args, **kwargs):
+        raise OSError("network access in a test")
+
+    monkeypatch.setattr(socket, "create_connection", refuse)
+    monkeypatch.setattr(socket.socket, "connect", refuse)

@@ -1,5 +1,4 @@
 import hashlib
-import socket
 
 import numpy as np
 import pytest
@@ -14,17 +13,6 @@ from tasksuccess.models.backbone import Backbone, pretrained_backbone
 SMALL = "resnet10t"
 
 
-@pytest.fixture
-def offline(monkeypatch, tmp_path):
-    """No network and no hub cache: any download attempt fails at once."""
-    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
-    monkeypatch.setenv("HF_HOME", str(tmp_path / "hf-home"))
-
-    def refuse(*args, **kwargs):
-        raise OSError("network access in a test")
-
-    monkeypatch.setattr(socket, "create_connection", refuse)
-    monkeypatch.setattr(socket.socket, "connect", refuse)
 
 
 def timm_weights(tmp_path, suffix: str, seed: int = 7):

@@ -108,3 +108,13 @@ def write_demos(demos: list[Demo], path: str | Path, format: str = "kitchen", **
         writers = [name for name, item in _FORMATS.items() if item.write is not None]
         raise ConfigError(f"the {format} format has no writer; formats that write: {', '.join(writers)}")
     return entry.write(demos, path, **_checked_options(entry, entry.write, options))
+
+
+def episode_indices(episodes: str | None) -> set[int] | None:
+    """`episodes="0,3,7"` as a set of indices (None: all), for the formats that hold numbered episodes."""
+    if not episodes:
+        return None
+    try:
+        return {int(value) for value in str(episodes).split(",") if value.strip()}
+    except ValueError:
+        raise ConfigError(f"episodes must be comma-separated episode indices, got {episodes!r}") from None

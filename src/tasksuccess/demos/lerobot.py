@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.formats import register_format
+from tasksuccess.demos.formats import episode_indices, register_format
 from tasksuccess.demos.lerobot_writer import write_lerobot
 from tasksuccess.demos.video_files import read_video
 from tasksuccess.errors import ConfigError, DataError
@@ -179,11 +179,8 @@ def read_lerobot(path: Path, camera: str | None = None, episodes: str | None = N
     info = _info(path)
     cameras = _cameras(info, camera)
     listed = _episodes(path, info)
-    if episodes:
-        try:
-            chosen = {int(value) for value in str(episodes).split(",") if value.strip()}
-        except ValueError:
-            raise ConfigError(f"episodes must be comma-separated episode indices, got {episodes!r}") from None
+    chosen = episode_indices(episodes)
+    if chosen is not None:
         missing = sorted(chosen - {episode["episode_index"] for episode in listed})
         if missing:
             raise ConfigError(f"no episode {missing[0]} in {path}")

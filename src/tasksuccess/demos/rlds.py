@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.formats import register_format
+from tasksuccess.demos.formats import episode_indices, register_format
 from tasksuccess.errors import ConfigError, DataError
 
 INFO_FILE = "dataset_info.json"
@@ -207,12 +207,7 @@ def read_rlds(path: Path, camera: str | None = None, episodes: str | None = None
     """Every episode (or those chosen) as a demo; `fps` is the rate the steps were recorded at (RLDS does not say)."""
     if labels not in LABEL_RULES:
         raise ConfigError(f"unknown RLDS label rule {labels!r}; rules: {', '.join(LABEL_RULES)}")
-    chosen = None
-    if episodes:
-        try:
-            chosen = {int(value) for value in str(episodes).split(",") if value.strip()}
-        except ValueError:
-            raise ConfigError(f"episodes must be comma-separated episode indices, got {episodes!r}") from None
+    chosen = episode_indices(episodes)
     demos, index = [], 0
     for shard in shards(path):
         for payload in tfrecords(shard):
