@@ -51,11 +51,15 @@ POSITIVE = _whole_number(1)
 SEED = _whole_number(0, MAX_SEED)
 
 
-def _read(args: argparse.Namespace, path: str):
-    """Demos at `path` in the format the user named (or the one detected), with its reader options."""
+def _read(args: argparse.Namespace, path: str, image_size: int | None = None):
+    """Demos at `path` in the format the user named (or the one detected), with its reader options.
+
+    They decode one at a time when used (at `image_size` when given), so a data set
+    larger than memory can be shown, predicted and scored.
+    """
     from tasksuccess.demos import read_demos
 
-    return read_demos(path, format=args.format, **_reader_options(args))
+    return read_demos(path, format=args.format, lazy=True, image_size=image_size, **_reader_options(args))
 
 
 def _reader_options(args: argparse.Namespace) -> dict:
@@ -118,8 +122,8 @@ def demos_show(args: argparse.Namespace) -> None:
 
     demos = _read(args, args.path)
     found = detect_format(args.path) if args.format == "auto" else args.format
-    rows = []
-    for demo in demos:
+    rows, frames, labelled_frames, success = [], 0, 0, 0
+    for demo in demos:  # one demo decoded at a time
         labelled = demo.labelled
         rows.append(
             {
@@ -134,11 +138,11 @@ def demos_show(args: argparse.Namespace) -> None:
                 "condition": demo.condition or "-",
             }
         )
+        frames += len(demo)
+        if labelled:
+            labelled_frames += len(demo)
+            success += int(demo.success.sum())
     print(format_table(rows, list(rows[0])))
-    frames = sum(len(demo) for demo in demos)
-    labelled = [demo for demo in demos if demo.labelled]
-    success = sum(int(demo.success.sum()) for demo in labelled)
-    labelled_frames = sum(len(demo) for demo in labelled)
     fraction = f", {100 * success / labelled_frames:.1f}% success" if labelled_frames else ""
     print(f"\n{len(demos)} demos, {frames} frames{fraction} ({found} format)")
 
@@ -190,7 +194,7 @@ def adapt(args: argparse.Namespace) -> None:
 
     out = check_folder(args.out, "model", args.overwrite)
     classifier = load(args.model_dir)
-    target = _read(args, args.target)
+    target = _read(args, args.target, classifier.preprocessing.image_size)
     adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold=args.threshold)
     adapted.save(out, overwrite=args.overwrite)
     print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
@@ -203,7 +207,7 @@ def evaluate(args: argparse.Namespace) -> None:
     from tasksuccess.evaluation import evaluate as run_evaluation
 
     classifier = load(args.model_dir)
-    demos = _read(args, args.data)
+    demos = _read(args, args.data, classifier.preprocessing.image_size)
     report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report,
                             progress=not args.no_progress, overwrite=args.overwrite)
     print(report.table())
@@ -219,7 +223,8 @@ def predict(args: argparse.Namespace) -> None:
         check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
     classifier = load(args.model_dir)
     decode = args.decode or classifier.decode
-    demo = read_demo(args.path, format=args.format, **_reader_options(args))
+    demo = read_demo(args.path, format=args.format, image_size=classifier.preprocessing.image_size,
+                     **_reader_options(args))
     probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decode=decode)
     spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decode)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tasksuccess.demos.folder import natural_key, read_demo, read_demos, write_demos
+from tasksuccess.demos import read_demos
+from tasksuccess.demos.folder import natural_key, read_demo, write_demos
 from tasksuccess.errors import DataError, DataWarning
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
+from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.errors import DataError, DataWarning
 from tasksuccess.outputs import output_folder
 
@@ -113,17 +114,19 @@ def _ordered_by_frame_number(tagged: list[tuple[Path, bool]], non_success: Path,
     return sorted(tagged, key=lambda item: (item[1], numbers[item[0]]) if restarts else (numbers[item[0]], item[1]))
 
 
-def _stack(paths: list[Path], where: Path) -> np.ndarray:
-    frames = []
+def _stack(paths: list[Path], where: Path, image_size: int | None) -> np.ndarray:
+    frames = FrameCollector(image_size)
+    first_shape = None
     for path in paths:
         frame = read_image(path)
-        if frames and frame.shape != frames[0].shape:
+        if first_shape is not None and frame.shape != first_shape:
             raise DataError(
                 f"{path}: image is {frame.shape[1]}x{frame.shape[0]} but the first frame of {where} is "
-                f"{frames[0].shape[1]}x{frames[0].shape[0]}; all frames of a demo must have one size"
+                f"{first_shape[1]}x{first_shape[0]}; all frames of a demo must have one size"
             )
-        frames.append(frame)
-    return np.stack(frames)
+        first_shape = frame.shape
+        frames.add(frame)
+    return frames.stack()
 
 
 def _read_metadata(folder: Path) -> dict:
@@ -150,8 +153,8 @@ def _fps(metadata: dict, folder: Path) -> float:
     return float(value)
 
 
-def read_demo(folder: str | Path) -> Demo:
-    """One demo folder (labelled), or a folder of plain frames (unlabelled)."""
+def demo_entry(folder: str | Path) -> DemoEntry:
+    """One demo folder (labelled), or a folder of plain frames (unlabelled), listed but not yet decoded."""
     folder = Path(folder)
     if not folder.exists():
         raise DataError(f"{folder}: no such folder")
@@ -170,16 +173,26 @@ def read_demo(folder: str | Path) -> Demo:
         paths = [path for path, _ in ordered]
         labels = np.array([label for _, label in ordered], dtype=bool)
     metadata = _read_metadata(folder)
-    return Demo(
-        frames=_stack(paths, folder),
-        success=labels,
-        fps=_fps(metadata, folder),
-        task=str(metadata.get("task", "")),
-        condition=str(metadata.get("condition", "")),
-        name=folder.name,
-        source=str(folder),
-        metadata={key: value for key, value in metadata.items() if key not in _DEMO_KEYS},
-    )
+    fps = _fps(metadata, folder)
+
+    def load(image_size: int | None) -> Demo:
+        return Demo(
+            frames=_stack(paths, folder, image_size),
+            success=labels,
+            fps=fps,
+            task=str(metadata.get("task", "")),
+            condition=str(metadata.get("condition", "")),
+            name=folder.name,
+            source=str(folder),
+            metadata={key: value for key, value in metadata.items() if key not in _DEMO_KEYS},
+        )
+
+    return DemoEntry(folder.name, str(folder), load, frames=len(paths))
+
+
+def read_demo(folder: str | Path, image_size: int | None = None) -> Demo:
+    """One demo folder (labelled), or a folder of plain frames (unlabelled)."""
+    return demo_entry(folder).load(image_size)
 
 
 def _holds_splits(root: Path) -> list[Path]:
@@ -191,7 +204,7 @@ def _holds_splits(root: Path) -> list[Path]:
     )
 
 
-def read_demos(root: str | Path) -> list[Demo]:
+def find_demos(root: str | Path) -> list[DemoEntry]:
     """All demos under `root`, in natural order of their folder names.
 
     `root` may also be a single demo folder, or a folder of plain frames (one
@@ -204,7 +217,7 @@ def read_demos(root: str | Path) -> list[Demo]:
     if not root.is_dir():
         raise DataError(f"{root}: not a folder")
     if is_demo_folder(root):
-        return [read_demo(root)]
+        return [demo_entry(root)]
     children = sorted((child for child in _children(root) if child.is_dir()), key=lambda path: natural_key(path.name))
     demo_folders = [child for child in children if is_demo_folder(child)]
     if not demo_folders:
@@ -213,11 +226,11 @@ def read_demos(root: str | Path) -> list[Demo]:
             options = ", ".join(str(split) for split in splits)
             raise DataError(f"{root}: holds splits, not demos; pass one of them: {options}")
         if _images(root):
-            return [read_demo(root)]
+            return [demo_entry(root)]
         raise DataError(
             f"{root}: no demos found (a demo is a folder with {NON_SUCCESS_FOLDER}/ and {SUCCESS_FOLDER}/ image folders)"
         )
-    return [read_demo(folder) for folder in demo_folders]
+    return [demo_entry(folder) for folder in demo_folders]
 
 
 def _write_demo_files(demo: Demo, folder: Path, image_format: str) -> None:
@@ -274,4 +287,4 @@ def write_demos(demos: list[Demo], root: str | Path, image_format: str = "png", 
 
 
 register_format("kitchen", detect=lambda path: path.is_dir(), write=write_demos,
-                description="the paper's Kitchen layout: <demo>/Non-success/ and <demo>/Success/ image folders")(read_demos)
+                description="the paper's Kitchen layout: <demo>/Non-success/ and <demo>/Success/ image folders")(find_demos)

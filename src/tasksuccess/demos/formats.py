@@ -5,6 +5,11 @@ Each format is a reader in its own file under `demos/`, registered by name with
 format is one new file, imported in `demos/__init__.py`. `format="auto"` asks
 each format, in registration order, whether the path is one of its own; the
 Kitchen folder layout answers last, for any folder.
+
+A reader scans its layout and returns one `DemoEntry` per demo, decoded only when
+loaded: `read_demos(..., lazy=True)` hands them back as `LazyDemos` (one demo in
+memory at a time), and `image_size=` decodes every frame straight to the size a
+model reads.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from pathlib import Path
 from typing import Callable
 
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.lazy import DemoEntry, LazyDemos
 from tasksuccess.errors import ConfigError, DataError
 
 AUTO = "auto"
@@ -23,7 +29,7 @@ AUTO = "auto"
 @dataclass(frozen=True)
 class DemoFormat:
     name: str
-    read: Callable[..., list[Demo]]  # (path, **options) -> demos
+    read: Callable[..., list[DemoEntry]]  # (path, **options) -> the demos found, not yet decoded
     detect: Callable[[Path], bool]  # whether a path holds this format
     description: str
     write: Callable[..., object] | None = None  # (demos, path, **options)
@@ -39,9 +45,9 @@ _FORMATS: dict[str, DemoFormat] = {}
 
 
 def register_format(name: str, *, detect: Callable[[Path], bool], description: str, write: Callable | None = None):
-    """Decorator for a format file's reader: `read(path, option=default, ...) -> list[Demo]`."""
+    """Decorator for a format file's reader: `read(path, option=default, ...) -> list[DemoEntry]`."""
 
-    def register(read: Callable[..., list[Demo]]):
+    def register(read: Callable[..., list[DemoEntry]]):
         if name in _FORMATS:
             raise ValueError(f"format {name!r} is registered twice")
         _FORMATS[name] = DemoFormat(name, read, detect, description, write)
@@ -86,19 +92,30 @@ def _checked_options(entry: DemoFormat, function: Callable, options: dict) -> di
     return given
 
 
-def read_demos(path: str | Path, format: str = AUTO, **options) -> list[Demo]:
-    """Every demo at `path` in the given format (or the one detected); options are the format's own (e.g. fps)."""
+def find_demos(path: str | Path, format: str = AUTO, **options) -> list[DemoEntry]:
+    """The demos at `path`, found but not decoded (names, frame counts where the format gives them)."""
     name = detect_format(path) if format == AUTO else format
     entry = demo_format(name)
     return entry.read(Path(path), **_checked_options(entry, entry.read, options))
 
 
-def read_demo(path: str | Path, format: str = AUTO, **options) -> Demo:
+def read_demos(path: str | Path, format: str = AUTO, *, lazy: bool = False, image_size: int | None = None,
+               **options) -> list[Demo] | LazyDemos:
+    """Every demo at `path` in the given format (or the one detected); options are the format's own (e.g. fps).
+
+    `image_size` resizes frames as they decode (as a model of that size would);
+    `lazy` returns the demos as a sequence that decodes each one when indexed.
+    """
+    demos = LazyDemos(find_demos(path, format, **options), image_size)
+    return demos if lazy else list(demos)
+
+
+def read_demo(path: str | Path, format: str = AUTO, *, image_size: int | None = None, **options) -> Demo:
     """The one demo at `path` (a demo folder, a folder of frames, a video file ...)."""
-    demos = read_demos(path, format, **options)
-    if len(demos) != 1:
-        raise DataError(f"{path}: holds {len(demos)} demos; pass one of them")
-    return demos[0]
+    entries = find_demos(path, format, **options)
+    if len(entries) != 1:
+        raise DataError(f"{path}: holds {len(entries)} demos; pass one of them")
+    return entries[0].load(image_size)
 
 
 def write_demos(demos: list[Demo], path: str | Path, format: str = "kitchen", **options):

@@ -23,6 +23,7 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import episode_indices, register_format
+from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.lerobot_writer import write_lerobot
 from tasksuccess.demos.video_files import read_video
 from tasksuccess.errors import ConfigError, DataError
@@ -116,6 +117,7 @@ def _episode_rows(root: Path, info: dict, episode: dict, cache: dict) -> dict:
     else:
         path = root / info["data_path"].format(chunk_index=episode["data/chunk_index"], file_index=episode["data/file_index"])
     if path not in cache:
+        cache.clear()  # one data file in memory at a time: episodes are read in order
         cache[path] = _read_table(path)
     table = cache[path]
     rows = [row for row, value in enumerate(table["episode_index"]) if value == index]
@@ -125,7 +127,8 @@ def _episode_rows(root: Path, info: dict, episode: dict, cache: dict) -> dict:
     return {key: [values[row] for row in rows] for key, values in table.items()}
 
 
-def _video_frames(root: Path, info: dict, episode: dict, key: str, timestamps: list[float]) -> np.ndarray:
+def _video_frames(root: Path, info: dict, episode: dict, key: str, timestamps: list[float],
+                  image_size: int | None) -> np.ndarray:
     index, fps = episode["episode_index"], float(info["fps"])
     if info["codebase_version"] == "v2.1":
         chunk = index // info.get("chunks_size", 1000)
@@ -136,7 +139,7 @@ def _video_frames(root: Path, info: dict, episode: dict, key: str, timestamps: l
                                                 file_index=episode[f"videos/{key}/file_index"])
         offset = float(episode[f"videos/{key}/from_timestamp"])
     wanted = offset + np.asarray(timestamps, dtype=np.float64)
-    video = read_video(path, start=max(0.0, wanted[0] - 0.5 / fps), end=wanted[-1] + 0.5 / fps)
+    video = read_video(path, start=max(0.0, wanted[0] - 0.5 / fps), end=wanted[-1] + 0.5 / fps, image_size=image_size)
     nearest = np.abs(video.times[None, :] - wanted[:, None]).argmin(axis=1)
     worst = np.abs(video.times[nearest] - wanted).max()
     if worst > 0.5 / fps:
@@ -145,17 +148,17 @@ def _video_frames(root: Path, info: dict, episode: dict, key: str, timestamps: l
     return video.frames[nearest]
 
 
-def _image_frames(values: list, key: str, index: int) -> np.ndarray:
+def _image_frames(values: list, key: str, index: int, image_size: int | None) -> np.ndarray:
     from PIL import Image
 
-    frames = []
+    frames = FrameCollector(image_size)
     for number, value in enumerate(values):
         data = value.get("bytes") if isinstance(value, dict) else value
         try:
-            frames.append(np.asarray(Image.open(io.BytesIO(data)).convert("RGB")))
+            frames.add(np.asarray(Image.open(io.BytesIO(data)).convert("RGB")))
         except Exception:  # noqa: BLE001 - any undecodable image
             raise DataError(f"episode {index}: {key} of frame {number} is not a decodable image") from None
-    return np.stack(frames)
+    return frames.stack()
 
 
 def _labels(rows: dict, labels: str, index: int) -> np.ndarray | None:
@@ -174,7 +177,8 @@ def _labels(rows: dict, labels: str, index: int) -> np.ndarray | None:
 
 @register_format("lerobot", detect=holds_lerobot, write=write_lerobot,
                  description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features")
-def read_lerobot(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "auto") -> list[Demo]:
+def find_lerobot(path: Path, camera: str | None = None, episodes: str | None = None,
+                 labels: str = "auto") -> list[DemoEntry]:
     """Every episode (or those chosen) as a demo, at the dataset's own fps (meta/info.json)."""
     info = _info(path)
     cameras = _cameras(info, camera)
@@ -185,18 +189,23 @@ def read_lerobot(path: Path, camera: str | None = None, episodes: str | None = N
         if missing:
             raise ConfigError(f"no episode {missing[0]} in {path}")
         listed = [episode for episode in listed if episode["episode_index"] in chosen]
-    tasks, cache, demos = _tasks(path, info), {}, []
-    for episode in listed:
+    tasks, cache = _tasks(path, info), {}
+
+    def load(episode: dict, image_size: int | None) -> Demo:
         index = episode["episode_index"]
         rows = _episode_rows(path, info, episode, cache)
         views = {}
         for key in cameras:
-            views[key] = (_video_frames(path, info, episode, key, rows["timestamp"])
-                          if info["features"][key]["dtype"] == "video" else _image_frames(rows[key], key, index))
+            views[key] = (_video_frames(path, info, episode, key, rows["timestamp"], image_size)
+                          if info["features"][key]["dtype"] == "video" else _image_frames(rows[key], key, index, image_size))
         task_index = rows.get("task_index", [None])[0]
         main = cameras[0]
-        demos.append(Demo(views.pop(main), _labels(rows, labels, index), fps=float(info["fps"]),
-                          task=str(tasks.get(task_index, "")), name=f"episode_{index:06d}", source=f"{path} episode {index}",
-                          camera=main, views=views, metadata={"format": f"lerobot {info['codebase_version']}",
-                                                              "episode_index": int(index)}))
-    return demos
+        return Demo(views.pop(main), _labels(rows, labels, index), fps=float(info["fps"]),
+                    task=str(tasks.get(task_index, "")), name=f"episode_{index:06d}", source=f"{path} episode {index}",
+                    camera=main, views=views, metadata={"format": f"lerobot {info['codebase_version']}",
+                                                        "episode_index": int(index)})
+
+    return [DemoEntry(f"episode_{episode['episode_index']:06d}", f"{path} episode {episode['episode_index']}",
+                      lambda size, episode=episode: load(episode, size),
+                      frames=int(episode["length"]) if episode.get("length") is not None else None)
+            for episode in listed]

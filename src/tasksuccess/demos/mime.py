@@ -27,7 +27,8 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import register_format
-from tasksuccess.demos.video_files import read_video
+from tasksuccess.demos.lazy import DemoEntry
+from tasksuccess.demos.video_files import read_video, video_frame_count
 from tasksuccess.errors import ConfigError, DataError
 
 JOINTS_FILE = "joint_angles.txt"
@@ -143,10 +144,10 @@ def success_labels(rule: str, folder: Path, times: np.ndarray) -> np.ndarray:
 
 
 def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | None = None,
-                   fps: float | None = None) -> Demo:
+                   fps: float | None = None, image_size: int | None = None) -> Demo:
     if camera not in CAMERAS:
         raise ConfigError(f"unknown MIME camera {camera!r}; cameras: {', '.join(CAMERAS)}")
-    video = read_video(folder / CAMERAS[camera], fps=fps)
+    video = read_video(folder / CAMERAS[camera], fps=fps, image_size=image_size)
     read_joint_angles(folder / JOINTS_FILE)  # a broken stream is an error whatever the rule
     success = success_labels(success_rule, folder, video.times) if success_rule else None
     task = folder.parent.name
@@ -158,10 +159,15 @@ def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | 
 
 @register_format("mime", detect=holds_mime,
                  description="MIME: <task>/<demo>/ with Kinect and hand-camera mp4s, joint_angles.txt, grippers")
-def read_mime(path: Path, camera: str = "rd_kinect", success_rule: str | None = None, fps: float | None = None) -> list[Demo]:
+def find_mime(path: Path, camera: str = "rd_kinect", success_rule: str | None = None,
+              fps: float | None = None) -> list[DemoEntry]:
     """A MIME demo folder, or a task folder of them, read from `camera`; labelled by `success_rule` when given."""
     from tasksuccess.demos.folder import natural_key
 
     folders = [path] if is_mime_demo(path) else sorted((child for child in path.iterdir() if is_mime_demo(child)),
                                                       key=lambda child: natural_key(child.name))
-    return [read_mime_demo(folder, camera, success_rule, fps) for folder in folders]
+    if camera not in CAMERAS:
+        raise ConfigError(f"unknown MIME camera {camera!r}; cameras: {', '.join(CAMERAS)}")
+    return [DemoEntry(f"{folder.parent.name}-{folder.name}", str(folder),
+                      lambda size, folder=folder: read_mime_demo(folder, camera, success_rule, fps, size),
+                      frames=video_frame_count(folder / CAMERAS[camera], fps)) for folder in folders]

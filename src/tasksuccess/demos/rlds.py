@@ -16,7 +16,9 @@ holding encoded images), `episodes` (comma-separated indices in shard order) and
 
 from __future__ import annotations
 
+import functools
 import io
+import itertools
 import struct
 from pathlib import Path
 
@@ -24,6 +26,7 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import episode_indices, register_format
+from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.errors import ConfigError, DataError
 
 INFO_FILE = "dataset_info.json"
@@ -62,26 +65,48 @@ def masked_crc(data: bytes) -> int:
     return (((crc >> 15) | (crc << 17)) + 0xA282EAD8) & 0xFFFFFFFF
 
 
+def _record(file, path: Path, number: int) -> bytes | None:
+    """The next record's payload from an open TFRecord file (None at its end), with both CRCs checked."""
+    header = file.read(12)
+    if not header:
+        return None
+    if len(header) < 12:
+        raise DataError(f"{path}: record {number} is cut short (the file is truncated)")
+    (length,) = struct.unpack("<Q", header[:8])
+    if masked_crc(header[:8]) != struct.unpack("<I", header[8:])[0]:
+        raise DataError(f"{path}: record {number}: the length's CRC does not match (the file is corrupt)")
+    payload, crc = file.read(length), file.read(4)
+    if len(payload) < length or len(crc) < 4:
+        raise DataError(f"{path}: record {number} is cut short (the file is truncated)")
+    if masked_crc(payload) != struct.unpack("<I", crc)[0]:
+        raise DataError(f"{path}: record {number}: the payload's CRC does not match (the file is corrupt)")
+    return payload
+
+
 def tfrecords(path: Path):
-    """The payloads of a TFRecord file, with both CRCs checked."""
-    data = path.read_bytes()
-    offset, number = 0, 0
-    while offset < len(data):
-        if offset + 12 > len(data):
-            raise DataError(f"{path}: record {number} is cut short (the file is truncated)")
-        header = data[offset : offset + 8]
-        (length,) = struct.unpack("<Q", header)
-        (length_crc,) = struct.unpack("<I", data[offset + 8 : offset + 12])
-        if masked_crc(header) != length_crc:
-            raise DataError(f"{path}: record {number}: the length's CRC does not match (the file is corrupt)")
-        start, end = offset + 12, offset + 12 + length
-        if end + 4 > len(data):
-            raise DataError(f"{path}: record {number} is cut short (the file is truncated)")
-        payload = data[start:end]
-        if masked_crc(payload) != struct.unpack("<I", data[end : end + 4])[0]:
-            raise DataError(f"{path}: record {number}: the payload's CRC does not match (the file is corrupt)")
-        yield payload
-        offset, number = end + 4, number + 1
+    """(offset, payload) of each record of a TFRecord file, read one record at a time."""
+    try:
+        with open(path, "rb") as file:
+            for number in itertools.count():
+                offset = file.tell()
+                payload = _record(file, path, number)
+                if payload is None:
+                    return
+                yield offset, payload
+    except OSError as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+
+
+def record_at(path: Path, offset: int, number: int) -> bytes:
+    try:
+        with open(path, "rb") as file:
+            file.seek(offset)
+            payload = _record(file, path, number)
+    except OSError as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+    if payload is None:
+        raise DataError(f"{path}: record {number} is gone (the file changed since it was listed)")
+    return payload
 
 
 def _varint(data: bytes, offset: int) -> tuple[int, int]:
@@ -170,16 +195,16 @@ def holds_rlds(path: Path) -> bool:
     return path.is_dir() and (path / INFO_FILE).is_file() and bool(shards(path))
 
 
-def _decode_images(values: list[bytes], key: str, where: str) -> np.ndarray:
+def _decode_images(values: list[bytes], key: str, where: str, image_size: int | None) -> np.ndarray:
     from PIL import Image
 
-    frames = []
+    frames = FrameCollector(image_size)
     for step, value in enumerate(values):
         try:
-            frames.append(np.asarray(Image.open(io.BytesIO(value)).convert("RGB")))
+            frames.add(np.asarray(Image.open(io.BytesIO(value)).convert("RGB")))
         except Exception:  # noqa: BLE001 - any undecodable image
             raise DataError(f"{where}: {key} of step {step} is not a decodable image") from None
-    return np.stack(frames)
+    return frames.stack()
 
 
 def _labels(example: dict, steps: int, rule: str, where: str) -> np.ndarray | None:
@@ -200,36 +225,49 @@ def _labels(example: dict, steps: int, rule: str, where: str) -> np.ndarray | No
     return labels
 
 
+def _example(payload: bytes, where: str) -> dict:
+    try:
+        return parse_example(payload)
+    except (ValueError, UnicodeDecodeError, struct.error) as error:
+        raise DataError(f"{where}: not a tf.train.Example ({error})") from None
+
+
 @register_format("rlds", detect=holds_rlds,
                  description="RLDS / Open X-Embodiment TFDS folder: dataset_info.json and *.tfrecord-* shards")
-def read_rlds(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "reward",
-              fps: float | None = None) -> list[Demo]:
+def find_rlds(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "reward",
+              fps: float | None = None) -> list[DemoEntry]:
     """Every episode (or those chosen) as a demo; `fps` is the rate the steps were recorded at (RLDS does not say)."""
     if labels not in LABEL_RULES:
         raise ConfigError(f"unknown RLDS label rule {labels!r}; rules: {', '.join(LABEL_RULES)}")
     chosen = episode_indices(episodes)
-    demos, index = [], 0
+    entries, index = [], 0
+
+    def load(shard: Path, offset: int, number: int, index: int, key: str, image_size: int | None) -> Demo:
+        where = f"{shard} episode {index}"
+        example = _example(record_at(shard, offset, number), where)
+        frames = _decode_images(example[key], key, where, image_size)
+        return Demo(frames, _labels(example, len(frames), labels, where), fps=fps or DEFAULT_FPS,
+                    name=f"episode_{index:06d}", source=where, camera=key.removeprefix("steps/observation/"),
+                    metadata={"format": "rlds", "labels": labels,
+                              "terminal": bool(example.get("steps/is_terminal", [0])[-1])})
+
     for shard in shards(path):
-        for payload in tfrecords(shard):
+        for number, (offset, payload) in enumerate(tfrecords(shard)):
             if chosen is None or index in chosen:
                 where = f"{shard} episode {index}"
-                try:
-                    example = parse_example(payload)
-                except (ValueError, UnicodeDecodeError, struct.error) as error:
-                    raise DataError(f"{where}: not a tf.train.Example ({error})") from None
+                example = _example(payload, where)
                 images = [key for key, values in example.items() if key.startswith("steps/observation/")
                           and values and isinstance(values[0], bytes) and values[0].startswith(IMAGE_MAGIC)]
                 key = camera or (images[0] if images else None)
                 if key is None or key not in example:
                     raise ConfigError(f"{where}: no image key {camera!r}; image keys: {', '.join(images) or 'none'}")
-                frames = _decode_images(example[key], key, where)
-                demos.append(Demo(frames, _labels(example, len(frames), labels, where), fps=fps or DEFAULT_FPS,
-                                  name=f"episode_{index:06d}", source=where, camera=key.removeprefix("steps/observation/"),
-                                  metadata={"format": "rlds", "labels": labels,
-                                            "terminal": bool(example.get("steps/is_terminal", [0])[-1])}))
+                _labels(example, len(example[key]), labels, where)  # a missing reward is an error now, not later
+                entries.append(DemoEntry(f"episode_{index:06d}", where,
+                                         functools.partial(load, shard, offset, number, index, key),
+                                         frames=len(example[key])))
             index += 1
     if chosen is not None and index and max(chosen) >= index:
         raise ConfigError(f"no episode {max(chosen)} in {path} ({index} episodes)")
-    if not demos:
+    if not entries:
         raise DataError(f"{path}: holds no episodes")
-    return demos
+    return entries

@@ -18,7 +18,8 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import register_format
-from tasksuccess.demos.video_files import Video, is_video_file, read_video
+from tasksuccess.demos.lazy import DemoEntry
+from tasksuccess.demos.video_files import Video, is_video_file, read_video, video_frame_count
 from tasksuccess.errors import DataError
 
 LABELS_FILE = "labels.csv"
@@ -81,8 +82,8 @@ def _per_frame_labels(path: Path, count: int) -> np.ndarray:
     return np.array([table[frame] for frame in range(count)], dtype=bool)
 
 
-def _read_one(path: Path, fps: float | None, labels: dict | None) -> Demo:
-    video = read_video(path, fps=fps)
+def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: int | None) -> Demo:
+    video = read_video(path, fps=fps, image_size=image_size)
     success = None
     per_frame = path.with_suffix(".csv")
     if labels is not None and path.stem in labels:
@@ -97,7 +98,7 @@ def _read_one(path: Path, fps: float | None, labels: dict | None) -> Demo:
 
 @register_format("video", detect=holds_videos,
                  description="a video file, or a folder of <demo>.mp4 with labels.csv or <demo>.csv (or no labels)")
-def read_video_demos(path: Path, fps: float | None = None) -> list[Demo]:
+def find_video_demos(path: Path, fps: float | None = None) -> list[DemoEntry]:
     """Every video at `path` (a folder of videos, or one video file) as a demo, resampled to `fps` when given."""
     folder = path.parent if path.is_file() else path
     labels = _labels_table(folder)
@@ -107,4 +108,5 @@ def read_video_demos(path: Path, fps: float | None = None) -> list[Demo]:
         unknown = sorted(set(labels) - {"column"} - names)
         if unknown:
             raise DataError(f"{folder / LABELS_FILE}: names demo {unknown[0]!r}, which has no video in {folder}")
-    return [_read_one(video, fps, labels) for video in videos]
+    return [DemoEntry(video.stem, str(video), lambda size, video=video: _read_one(video, fps, labels, size),
+                      frames=video_frame_count(video, fps)) for video in videos]

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tasksuccess.demos.lazy import FrameCollector
 from tasksuccess.errors import DataError
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm")
@@ -36,11 +37,13 @@ class Video:
     fps: float
 
 
-def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, end: float | None = None) -> Video:
+def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, end: float | None = None,
+               image_size: int | None = None) -> Video:
     """Decode the first video stream of `path` to RGB frames between `start` and `end` seconds.
 
     With `fps`, frames are resampled to that rate by time (the last frame shown at
     each tick). Seeking jumps to the keyframe before `start`, then decodes forward.
+    With `image_size`, frames are resized to it as they decode.
     """
     av = _av()
     path = Path(path)
@@ -65,7 +68,7 @@ def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, e
         origin = float(stream.start_time * stream.time_base) if stream.start_time is not None and time_base else 0.0
         if start > 0 and time_base:
             container.seek(int((origin + start) / time_base), stream=stream, backward=True, any_frame=False)
-        frames, times = [], []
+        frames, times = FrameCollector(image_size), []
         try:
             for frame in container.decode(stream):
                 moment = (float(frame.time) if frame.time is not None else len(times) / float(stream.average_rate or 30))
@@ -74,7 +77,7 @@ def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, e
                     continue
                 if end is not None and moment >= end - 1e-6:
                     break
-                frames.append(frame.to_ndarray(format="rgb24"))
+                frames.add(frame.to_ndarray(format="rgb24"))
                 times.append(moment)
         except (av.error.FFmpegError, OSError) as error:
             raise DataError(f"{path}: decoding failed after {len(frames)} frames ({_reason(error)}); the file may be "
@@ -82,8 +85,24 @@ def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, e
         native = float(stream.average_rate) if stream.average_rate else None
     if not frames:
         raise DataError(f"{path}: no frames decoded" + (f" between {start:g} s and {end:g} s" if start or end else ""))
-    video = Video(np.stack(frames), np.asarray(times, dtype=np.float64), native or _rate_of(times))
+    video = Video(frames.stack(), np.asarray(times, dtype=np.float64), native or _rate_of(times))
     return resample(video, fps) if fps is not None else video
+
+
+def video_frame_count(path: str | Path, fps: float | None = None) -> int | None:
+    """How many frames `read_video(path, fps)` will give, from the container's header (None when it does not say)."""
+    av = _av()
+    try:
+        with av.open(str(path)) as container:
+            if not container.streams.video:
+                return None
+            stream = container.streams.video[0]
+            duration = float(stream.duration * stream.time_base) if stream.duration and stream.time_base else None
+            if fps is not None and duration is not None:
+                return int(np.floor(duration * fps)) + 1
+            return int(stream.frames) or None
+    except (av.error.FFmpegError, OSError):
+        return None  # read_video says what is wrong with the file
 
 
 def _can_decode(av, codec: str) -> bool:

@@ -239,15 +239,29 @@ def _seconds(value: float | None) -> str:
     return f"{value * 1e6:.3g} µs"
 
 
-def _demo_names(demos: Sequence[Demo]) -> list[str]:
+def _distinct_name(demo: Demo, index: int, seen: dict[str, int]) -> str:
     """A distinct, readable name per demo, so rows, plots and CSV lines can be told apart."""
-    names: list[str] = []
-    seen: dict[str, int] = {}
-    for index, demo in enumerate(demos):
-        name = demo.name or (Path(demo.source).name if demo.source else "") or f"demo {index + 1}"
-        seen[name] = seen.get(name, 0) + 1
-        names.append(name if seen[name] == 1 else f"{name} ({seen[name]})")
-    return names
+    name = demo.name or (Path(demo.source).name if demo.source else "") or f"demo {index + 1}"
+    seen[name] = seen.get(name, 0) + 1
+    return name if seen[name] == 1 else f"{name} ({seen[name]})"
+
+
+@dataclass
+class _ScoredDemo:
+    """What scoring keeps of a demo once its frames are dropped."""
+
+    name: str
+    task: str
+    condition: str
+    success: np.ndarray
+    fps: float
+
+    def __len__(self) -> int:
+        return len(self.success)
+
+    @property
+    def success_index(self) -> int | None:
+        return int(np.argmax(self.success)) if self.success.any() else None
 
 
 def _first_call(demo: Demo, probabilities: np.ndarray, threshold: float) -> tuple[int | None, int | None]:
@@ -293,19 +307,12 @@ def evaluate(
     """
     if report_dir is not None:
         check_folder(report_dir, "report", overwrite, option="--report")
-    demos = list(demos)
-    if not demos:
-        raise DataError("evaluate() needs at least one labelled demo, got none")
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
         raise ConfigError(f"batch_size must be a whole number of at least 1, got {batch_size!r}")
-    names = _demo_names(demos)
-    unlabelled = [name for name, demo in zip(names, demos) if not demo.labelled]
-    if unlabelled:
-        raise DataError(
-            f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
-            + ", ".join(unlabelled[:10])
-            + (" ..." if len(unlabelled) > 10 else "")
-        )
+    if not isinstance(demos, Sequence):
+        demos = list(demos)
+    if not len(demos):
+        raise DataError("evaluate() needs at least one labelled demo, got none")
 
     model_name = str(getattr(classifier, "display_name", None) or getattr(classifier, "model_name", type(classifier).__name__))
     threshold = float(getattr(classifier, "threshold", 0.5))
@@ -319,9 +326,16 @@ def evaluate(
         decoded["filter"] = []
     spreads: list[np.ndarray] = []
     predict_seconds = 0.0
-    for name, demo in zip(
-        names, progress_bar(demos, desc=f"Evaluating {model_name}", unit="demo", enabled=progress)
-    ):
+    scored: list[_ScoredDemo] = []
+    unlabelled: list[str] = []
+    seen: dict[str, int] = {}
+    # One pass, one demo in memory at a time: a lazily read data set is decoded once, demo by demo.
+    for index, demo in enumerate(progress_bar(demos, desc=f"Evaluating {model_name}", unit="demo", enabled=progress)):
+        name = _distinct_name(demo, index, seen)
+        if not demo.labelled:
+            unlabelled.append(name)
+        if unlabelled:
+            continue
         start = time.perf_counter()
         if has_members:
             members = np.asarray(classifier.member_probabilities(demo, batch_size=batch_size), dtype=np.float64)
@@ -341,7 +355,15 @@ def evaluate(
         decoded["frame"].append(probabilities)
         if "filter" in decoded:
             decoded["filter"].append(temporal_filter.filter(probabilities))
+        scored.append(_ScoredDemo(name, demo.task, demo.condition, demo.success.copy(), float(demo.fps)))
+    if unlabelled:
+        raise DataError(
+            f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
+            + ", ".join(unlabelled[:10])
+            + (" ..." if len(unlabelled) > 10 else "")
+        )
     all_probabilities = decoded[decode if decode in decoded else "frame"]
+    demos, names = scored, [demo.name for demo in scored]
 
     all_labels = [demo.success.copy() for demo in demos]
     pooled = binary_metrics(np.concatenate(all_labels), np.concatenate(all_probabilities), threshold)

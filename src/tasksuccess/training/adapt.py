@@ -15,6 +15,7 @@ import torch
 
 from tasksuccess.classifier import DECODES, SuccessClassifier
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
@@ -89,7 +90,7 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
     """
     if not target:
         raise ConfigError("adapting to a new scene needs unlabelled target demos")
-    target = [demo.without_labels() for demo in target]
+    target = [demo.without_labels() for demo in in_memory(target, classifier.preprocessing.image_size)]
     adapted = copy.deepcopy(classifier)
     if batch_norm:
         set_target_batch_norm(adapted, target)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import random
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field, fields
@@ -24,6 +25,7 @@ from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.model_file import non_finite_weight
@@ -41,6 +43,7 @@ from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
+from tasksuccess.training.memory import check_training_memory, describe_memory, training_memory
 from tasksuccess.training.objectives import OBJECTIVES, Stage
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
 from tasksuccess.training.threshold import NEEDS_TARGET
@@ -384,13 +387,21 @@ def fit(
         embedder_state, fixed, embedder_record = reuse_embedder(embedder, model_options)
         model_options.update(fixed)
     model_config = spec.make_config(**model_options)
-    train = list(train)
-    check_labelled(train, "training")
-    model_config.resolve_cameras(train)
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
     if config.threshold in NEEDS_TARGET and not target:
         raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
+    preprocessing = Preprocessing(model_config.image_size)
+    memory = training_memory({"training": train, "target": target, "target-validation": target_validation},
+                             preprocessing.image_size, len(model_config.camera_names() or [None]))
+    check_training_memory(memory)
+    if config.progress:
+        print(describe_memory(memory), file=sys.stderr)
+    train = in_memory(train, preprocessing.image_size)
+    target = in_memory(target, preprocessing.image_size) if target else None
+    target_validation = in_memory(target_validation, preprocessing.image_size) if target_validation else None
+    check_labelled(train, "training")
+    model_config.resolve_cameras(train)
     if target_validation:
         check_labelled(target_validation, "target-validation")
     if target:
@@ -404,7 +415,6 @@ def fit(
     seed_everything(config.seed)
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
-    preprocessing = Preprocessing(model_config.image_size)
     data = prepare(train, target, target_validation, config, preprocessing, model_config.camera_names())  # step 1
     backbone, backbone_record = (pretrained_backbone(model_config) if isinstance(model_config, BackboneConfig)
                                  else (None, None))
@@ -464,6 +474,7 @@ def fit(
                                   if backbone is not None and model_config.frozen else "running averages in training"),
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
+        "memory": memory,
         "target_data": summarise_demos(target) if target else None,
         "history": history,
     }
