@@ -166,7 +166,7 @@ def test_debug_shows_the_traceback(capsys):
 
 def test_demos_sim_writes_simulator_demos_and_lists_tasks(tmp_path, capsys):
     code, out, _ = run_cli(capsys, "demos", "sim", "--list")
-    assert code == 0 and "drawer-close" in out and "random:SEED" in out
+    assert code == 0 and "drawer-close" in out and "the drawer is shut" in out and "random:SEED" in out
     code, out, _ = run_cli(capsys, "demos", "sim", "--task", "drawer-close", "--demos", "1", "--size", "64",
                            "--out", str(tmp_path / "sim"))
     demos = read_demos(tmp_path / "sim")

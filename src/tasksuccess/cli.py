@@ -101,7 +101,10 @@ def demos_sim(args: argparse.Namespace) -> None:
     from tasksuccess.demos import write_demos
 
     if args.list:
-        print(format_table([{"task": task} for task in sim.list_tasks()], ["task"]))
+        from tasksuccess.sim.tasks import task_named
+
+        rows = [{"task": task, "success looks like": task_named(task).success_looks_like} for task in sim.list_tasks()]
+        print(format_table(rows, ["task", "success looks like"]))
         print()
         rows = [{"condition": name, "look": description} for name, description in sim.list_conditions().items()]
         print(format_table(rows, ["condition", "look"]))

@@ -178,15 +178,20 @@ def _demo(recording: _Recording, simulator: _Simulator, look: Look, name: str, p
     )
 
 
+def _succeeds_and_stays(labels: list[bool]) -> bool:
+    """A successful demo's success, once reached, lasts to its end (a ball that bounces out is another placement)."""
+    return True in labels and all(labels[labels.index(True):])
+
+
 def _successful_demo(simulator: _Simulator, look: Look, seed: int, index: int, success_frames: int | None):
     for attempt in range(PLACEMENT_ATTEMPTS):
         plan = _plan(seed, _DEMO_STREAM, index, attempt, simulator.task)
         recording = simulator.roll_out(plan, frames_wanted=_length_once_successful(success_frames, plan.success_share))
-        if True in recording.labels:
+        if _succeeds_and_stays(recording.labels):
             return _demo(recording, simulator, look, f"demo_{index:03d}", plan,
                          {"seed": seed, "failure": False, "placement_attempt": attempt})
     raise RuntimeError(
-        f"{simulator.task.name}: the scripted expert failed on {PLACEMENT_ATTEMPTS} placements in a row "
+        f"{simulator.task.name}: the scripted expert failed (or lost its success) on {PLACEMENT_ATTEMPTS} placements in a row "
         f"(seed {seed}, demo {index}); this task should not be in the task table"
     )
 

@@ -2,10 +2,13 @@
 
 Only tasks whose success a camera can see (a drawer open, a ball in the net)
 and whose scripted expert succeeded on every placement and speed we tried
-(6 placements x 3 speeds from the slowest allowed up, the success flag
-staying up for as long as a demo lasts after it). Tasks whose
+(`benchmarks/sim_tasks.py`: 6 placements x speeds from the slowest allowed up,
+the success flag staying up for as long as a demo lasts after it; the rare
+roll-out that loses its success is redrawn on another placement). Tasks whose
 goal is only a floating marker (reach, pick-place) are left out: markers are
-hidden, as a real scene has none.
+hidden, as a real scene has none; so are tasks the experts fail on at some
+speeds (button-press-wall), whose success the arm hides (hand-insert), or whose
+goal lies where the distractors of the unseen looks stand (sweep).
 """
 
 from __future__ import annotations
@@ -62,6 +65,24 @@ TASKS: dict[str, SimTask] = {
         SimTask("soccer", "soccer-v3", "the ball is in the net",
                 CameraPose(lookat=(0.0, 0.8, 0.05), distance=0.9, azimuth=200.0, elevation=-35.0),
                 slowest_speed=0.5),
+        SimTask("assembly", "assembly-v3", "the ring is lowered over the peg",
+                CameraPose(lookat=(0.0, 0.72, 0.06), distance=0.8, azimuth=140.0, elevation=-30.0),
+                slowest_speed=0.8),
+        SimTask("button-press", "button-press-v3", "the button is pushed into its box",
+                CameraPose(lookat=(0.0, 0.7, 0.12), distance=0.7, azimuth=180.0, elevation=-10.0)),
+        SimTask("button-press-topdown-wall", "button-press-topdown-wall-v3", "the button behind the wall is pushed down",
+                CameraPose(lookat=(0.0, 0.85, 0.2), distance=0.85, azimuth=170.0, elevation=-15.0)),
+        SimTask("coffee-pull", "coffee-pull-v3", "the mug is pulled out from under the machine",
+                CameraPose(lookat=(0.0, 0.68, 0.05), distance=0.75, azimuth=150.0, elevation=-30.0),
+                slowest_speed=0.6),
+        SimTask("coffee-push", "coffee-push-v3", "the mug stands under the machine's spout",
+                CameraPose(lookat=(0.0, 0.68, 0.05), distance=0.75, azimuth=150.0, elevation=-30.0),
+                slowest_speed=0.5),
+        SimTask("dial-turn", "dial-turn-v3", "the dial's pointer is turned round",
+                CameraPose(lookat=(0.0, 0.72, 0.03), distance=0.6, azimuth=270.0, elevation=-45.0)),
+        SimTask("hammer", "hammer-v3", "the nail is driven into the box",
+                CameraPose(lookat=(0.2, 0.7, 0.1), distance=0.7, azimuth=180.0, elevation=-20.0),
+                slowest_speed=0.7),
     )
 }
 
