@@ -67,7 +67,7 @@ class _Recording:
     expert_first_success_step: int | None = None
 
 
-class _Simulator:
+class Simulator:
     """One environment, expert, dressed scene and renderer, reused for every demo of a call."""
 
     def __init__(self, task: SimTask, look: Look, size: int, fps: float) -> None:
@@ -95,7 +95,7 @@ class _Simulator:
         self.renderer.close()
         self.environment.close()
 
-    def _frame(self) -> np.ndarray:
+    def frame(self) -> np.ndarray:
         start = time.perf_counter()
         self.scene.follow(self.environment.model, self.environment.data)
         frame = self.renderer.render(self.scene.data, self.camera)
@@ -128,7 +128,7 @@ class _Simulator:
                 if not render:
                     return recording
             if render and step % self.stride == 0:
-                recording.frames.append(self._frame())
+                recording.frames.append(self.frame())
                 recording.labels.append(success)
                 if frames_wanted is not None and len(recording.frames) >= frames_wanted(recording):
                     return recording
@@ -153,7 +153,7 @@ def _length_once_successful(success_frames: int | None, share: float):
     return wanted
 
 
-def _demo(recording: _Recording, simulator: _Simulator, look: Look, name: str, plan: _Plan, metadata: dict) -> Demo:
+def _demo(recording: _Recording, simulator: Simulator, look: Look, name: str, plan: _Plan, metadata: dict) -> Demo:
     labels = np.array(recording.labels, dtype=bool)
     first = int(np.argmax(labels)) if labels.any() else None
     return Demo(
@@ -183,7 +183,7 @@ def _succeeds_and_stays(labels: list[bool]) -> bool:
     return True in labels and all(labels[labels.index(True):])
 
 
-def _successful_demo(simulator: _Simulator, look: Look, seed: int, index: int, success_frames: int | None):
+def _successful_demo(simulator: Simulator, look: Look, seed: int, index: int, success_frames: int | None):
     for attempt in range(PLACEMENT_ATTEMPTS):
         plan = _plan(seed, _DEMO_STREAM, index, attempt, simulator.task)
         recording = simulator.roll_out(plan, frames_wanted=_length_once_successful(success_frames, plan.success_share))
@@ -196,7 +196,7 @@ def _successful_demo(simulator: _Simulator, look: Look, seed: int, index: int, s
     )
 
 
-def _failure_demo(simulator: _Simulator, look: Look, seed: int, index: int, success_frames: int | None):
+def _failure_demo(simulator: Simulator, look: Look, seed: int, index: int, success_frames: int | None):
     plan = _plan(seed, _FAILURE_STREAM, index, 0, simulator.task)
     unstopped = simulator.roll_out(plan, render=False)
     steps_to_success = unstopped.expert_first_success_step or _EXPECTED_STEPS_TO_SUCCESS
@@ -241,7 +241,7 @@ def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0,
     look = look_for(condition, sim_task.name, seed, sim_task.camera)
     _check_arguments(num_demos, seed, size, fps, failures, success_frames)
     settle_backend()
-    simulator = _Simulator(sim_task, look, size, fps)
+    simulator = Simulator(sim_task, look, size, fps)
     demos: list[Demo] = []
     bar = _progress_bar(num_demos + failures, f"{sim_task.name} [{look.condition}]", progress)
     try:

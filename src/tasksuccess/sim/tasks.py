@@ -79,7 +79,7 @@ TASKS: dict[str, SimTask] = {
                 CameraPose(lookat=(0.0, 0.68, 0.05), distance=0.75, azimuth=150.0, elevation=-30.0),
                 slowest_speed=0.5),
         SimTask("dial-turn", "dial-turn-v3", "the dial's pointer is turned round",
-                CameraPose(lookat=(0.0, 0.72, 0.03), distance=0.6, azimuth=270.0, elevation=-45.0)),
+                CameraPose(lookat=(0.0, 0.72, 0.03), distance=0.65, azimuth=230.0, elevation=-45.0)),
         SimTask("hammer", "hammer-v3", "the nail is driven into the box",
                 CameraPose(lookat=(0.2, 0.7, 0.1), distance=0.7, azimuth=180.0, elevation=-20.0),
                 slowest_speed=0.7),

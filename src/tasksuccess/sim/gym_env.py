@@ -1,0 +1,93 @@
+"""A simulator task as a gymnasium environment whose observation holds our camera's frame.
+
+The observation is a dict: `"image"`, the task's camera in the chosen look (uint8
+H x W x 3, the frames demos are made of) and `"state"`, Meta-World's own vector.
+One step repeats the action for 80 / fps control steps, so an episode's frames
+come at the rate demos are recorded at (10 fps by default), which is what a
+sequence model's history expects. `info` keeps Meta-World's keys
+(`info["success"]` is the simulator's ground truth).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+
+from tasksuccess.errors import ConfigError
+from tasksuccess.sim.conditions import look_for
+from tasksuccess.sim.environment import MAX_STEPS, expert_action, reset_to_placement
+from tasksuccess.sim.generate import MIN_FPS, Simulator
+from tasksuccess.sim.render import settle_backend
+from tasksuccess.sim.tasks import task_named
+
+
+class SimEnv(gymnasium.Env):
+    """See `make_env`."""
+
+    metadata = {"render_modes": ["rgb_array"]}
+
+    def __init__(self, task: str, condition: str, size: int, fps: float, seed: int) -> None:
+        if not MIN_FPS <= fps <= 80:
+            raise ConfigError(f"fps must be from {MIN_FPS} to 80 (the simulator's control rate), got {fps}")
+        if not 16 <= size <= 2048:
+            raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
+        sim_task = task_named(task)
+        settle_backend()
+        self.simulator = Simulator(sim_task, look_for(condition, sim_task.name, seed, sim_task.camera), size, fps)
+        environment = self.simulator.environment
+        self.task, self.condition = sim_task.name, condition
+        self.render_mode = "rgb_array"
+        self.metadata = {**self.metadata, "render_fps": self.simulator.fps}
+        self.max_episode_steps = MAX_STEPS // self.simulator.stride
+        self.action_space = environment.action_space
+        self.observation_space = gymnasium.spaces.Dict({
+            "image": gymnasium.spaces.Box(0, 255, (size, size, 3), dtype=np.uint8),
+            "state": environment.observation_space,
+        })
+        self._state = None
+        self._image = None
+        self._steps = 0
+
+    def _observation(self) -> dict:
+        self._image = self.simulator.frame()
+        return {"image": self._image, "state": self._state}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        placement_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self._state = reset_to_placement(self.simulator.environment, placement_seed)
+        self._steps = 0
+        return self._observation(), {"placement_seed": placement_seed}
+
+    def step(self, action):
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        action = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        total = 0.0
+        for _ in range(self.simulator.stride):
+            self._state, reward, _, _, info = self.simulator.environment.step(action)
+            total += float(reward)
+        self._steps += 1
+        truncated = self._steps >= self.max_episode_steps
+        return self._observation(), total, False, truncated, {**info, "success": bool(info["success"])}
+
+    def render(self):
+        return self._image
+
+    def expert_action(self, observation: dict) -> np.ndarray:
+        """What the task's scripted expert does next (the demos' demonstrator)."""
+        return expert_action(self.simulator.expert, observation["state"])
+
+    def close(self) -> None:
+        if getattr(self, "simulator", None) is not None:
+            self.simulator.close()
+            self.simulator = None
+
+
+def make_env(task: str, condition: str = "train", size: int = 160, fps: float = 10.0, seed: int = 0) -> SimEnv:
+    """A gymnasium environment of `task` seen in `condition` at `size` x `size` pixels.
+
+    `seed` picks the look of 'unseen' conditions (as in `generate`); placements
+    come from `reset(seed=...)`. Call `close()` when done (it frees the renderer).
+    """
+    return SimEnv(task, condition, size, fps, seed)

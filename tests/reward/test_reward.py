@@ -1,0 +1,104 @@
+"""The classifier as a reward in a real gymnasium loop: a Meta-World task, its scripted expert and random actions."""
+
+import math
+
+import gymnasium
+import numpy as np
+import pytest
+
+pytest.importorskip("metaworld")
+
+from tasksuccess.errors import ConfigError, DataError  # noqa: E402
+from tasksuccess.reward import RewardFunction, SuccessReward  # noqa: E402
+from tasksuccess.sim import generate, make_env  # noqa: E402
+from tasksuccess.training import fit  # noqa: E402
+
+TASK, SIZE = "plate-slide", 64
+
+
+@pytest.fixture(scope="module")
+def classifier():
+    demos = generate(TASK, 6, size=SIZE, seed=0, failures=2, progress=False)
+    return fit("fcn", demos, image_size=SIZE, width=8, epochs=12, seed=0, progress=False)
+
+
+@pytest.fixture
+def env():
+    environment = make_env(TASK, size=SIZE)
+    yield environment
+    environment.close()
+
+
+def test_the_environment_observes_our_camera_and_the_state(env):
+    observation, info = env.reset(seed=3)
+    assert observation["image"].shape == (SIZE, SIZE, 3) and observation["image"].dtype == np.uint8
+    assert env.observation_space.contains(observation) and "placement_seed" in info
+    again, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(again["image"], observation["image"])  # the seed places the objects
+    np.testing.assert_array_equal(env.render(), again["image"])
+
+
+def test_the_expert_is_rewarded_and_stopped_once_it_succeeds(env, classifier):
+    wrapped = SuccessReward(env, classifier)
+    observation, info = wrapped.reset(seed=11)
+    assert info["success"] is False and 0.0 <= info["success_probability"] <= 1.0
+    rewards, true_success = [], []
+    for _ in range(env.max_episode_steps):
+        observation, reward, terminated, truncated, info = wrapped.step(env.expert_action(observation))
+        rewards.append(reward)
+        true_success.append(info["env_success"])
+        if terminated or truncated:
+            break
+    assert terminated and info["success"] and rewards[-1] == 1.0 and set(rewards[:-1]) <= {0.0}
+    assert info["env_success"], "the classifier ended the episode before the simulator saw success"
+    assert "env_reward" in info and info["success_probability"] >= wrapped.reward_function.threshold
+
+
+def test_random_actions_earn_nothing_and_run_on(env, classifier):
+    wrapped = SuccessReward(env, classifier, reward="probability")
+    wrapped.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        _, reward, terminated, truncated, info = wrapped.step(rng.uniform(-1, 1, 4))
+        assert not terminated and not info["env_success"] and not info["success"]
+        assert reward == pytest.approx(info["success_probability"]) and reward < wrapped.reward_function.threshold
+
+
+def test_reset_clears_the_episode_history(env, classifier):
+    classifier.decode = "filter"  # the filter's belief carries history from frame to frame
+    function = RewardFunction(classifier, reward="log-probability")
+    observation, _ = env.reset(seed=2)
+    first = function(observation["image"])
+    for _ in range(5):
+        observation, *_ = env.step(env.expert_action(observation))
+        function(observation["image"])
+    function.reset()
+    assert function.probability is None and function.stream.frames_seen == 0
+    observation, _ = env.reset(seed=2)
+    assert function(observation["image"]) == pytest.approx(first)
+    assert first == pytest.approx(math.log(function.probability))
+    classifier.decode = "frame"
+
+
+def test_frames_come_from_the_key_or_camera_asked_for(classifier):
+    frame = np.zeros((SIZE, SIZE, 3), dtype=np.uint8)
+
+    class Cameras(gymnasium.Env):  # the smallest environment whose observation is a dict of cameras
+        def reset(self, **kwargs):
+            return {"pixels": {"top": frame, "wrist": frame}}, {}
+
+        def step(self, action):
+            return {"pixels": {"top": frame, "wrist": frame}}, 0.0, False, False, {}
+
+        def render(self):
+            return None
+
+    wrapped = SuccessReward(Cameras(), classifier, observation_key="pixels", camera="top")
+    _, info = wrapped.reset()
+    assert info["success_probability"] == pytest.approx(classifier.predict_proba(frame[None])[0], abs=1e-5)
+    with pytest.raises(DataError, match="several cameras"):
+        SuccessReward(Cameras(), classifier, observation_key="pixels").reset()
+    with pytest.raises(DataError, match="no key 'image'"):
+        SuccessReward(Cameras(), classifier, observation_key="image").reset()
+    with pytest.raises(ConfigError, match="unknown reward"):
+        RewardFunction(classifier, reward="dense")
