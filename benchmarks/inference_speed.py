@@ -20,10 +20,10 @@ import torch
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.evaluation.report import format_table
+from tasksuccess.hardware import autocast, cpu_has_fast_bf16
 from tasksuccess.models import model_spec
 from tasksuccess.models.backbone import BackboneConfig
 from tasksuccess.preprocessing import Preprocessing
-from tasksuccess.training.hardware import autocast, cpu_has_fast_bf16
 
 
 def seconds_per_image(classifier: SuccessClassifier, frames: np.ndarray, batch_size: int, dtype) -> float:

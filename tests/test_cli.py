@@ -52,6 +52,13 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label", "uncertainty"}
     assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
 
+    code, out, _ = run_cli(capsys, "export", str(tmp_path / "model"), "--out", str(tmp_path / "model.onnx"))
+    assert code == 0 and (tmp_path / "model.onnx").stat().st_size > 0 and "success_probability" in out
+    code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--backend",
+                         "onnxruntime", "--precision", "fp32", "--out", str(tmp_path / "ort.csv"))
+    runtime_rows = list(csv.DictReader(io.StringIO((tmp_path / "ort.csv").read_text())))
+    assert code == 0 and [row["label"] for row in runtime_rows] == [row["label"] for row in rows]
+
     (tmp_path / "model" / "notes.txt").write_text("mine")  # --overwrite replaces what tasksuccess wrote, only that
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
                            "--epochs", "1", "--image-size", "64", "--no-progress", "--seed", "3", "--overwrite")

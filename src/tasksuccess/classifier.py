@@ -14,6 +14,7 @@ from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
 from tasksuccess.models.backbone import FeatureNetwork, weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
@@ -25,6 +26,9 @@ FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuil
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
 DECODES = ("frame", "filter")
+PRECISIONS = ("auto", "fp32", "bf16")
+BACKENDS = ("torch", "onnxruntime")
+BF16_AGREEMENT = 0.995  # share of frames whose decision bf16 must keep for precision="auto" to use it
 
 
 def package_version() -> str:
@@ -57,6 +61,7 @@ class SuccessClassifier:
         training: dict | None = None,
         device: str = "cpu",
         model_config: ModelConfig | None = None,
+        precision: str = "auto",
     ) -> None:
         self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
         if not self.networks:
@@ -77,8 +82,50 @@ class SuccessClassifier:
         self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in DECODES}
         self.training = training or {}
         self.device = device
+        self.precision = precision
+        self.runtime = None  # an ONNX Runtime session in place of the networks (use_backend)
         for network in self.networks:
             network.to(self.device).to(memory_format=torch.channels_last).eval()
+
+    @property
+    def precision(self) -> str:
+        """Inference precision: "fp32", "bf16", or "auto" (bf16 where the CPU computes it fast and training
+        measured that bf16 keeps the decisions, see `bf16_check`)."""
+        return self._precision
+
+    @precision.setter
+    def precision(self, value: str) -> None:
+        if value not in PRECISIONS:
+            raise ConfigError(f"precision must be one of {', '.join(PRECISIONS)}, got {value!r}")
+        self._precision = value
+
+    @property
+    def inference_dtype(self) -> torch.dtype | None:
+        """The autocast dtype inference runs in (None: fp32)."""
+        if self.precision == "auto":
+            check = self.training.get("bf16_check") or {}
+            if not check.get("decision_agreement", 0.0) >= BF16_AGREEMENT:
+                return None
+        return resolve_precision(self.precision, torch.device(self.device))
+
+    def use_backend(self, backend: str) -> SuccessClassifier:
+        """Run inference with PyTorch ("torch") or with ONNX Runtime on the exported networks ("onnxruntime")."""
+        if backend not in BACKENDS:
+            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+        from tasksuccess.export.onnx import OnnxRuntimeMembers, onnx_bytes
+
+        self.runtime = OnnxRuntimeMembers(onnx_bytes(self)) if backend == "onnxruntime" else None
+        return self
+
+    @property
+    def backend(self) -> str:
+        return "torch" if self.runtime is None else "onnxruntime"
+
+    def export_onnx(self, path: str | Path, overwrite: bool = False) -> Path:
+        """One ONNX file of the networks, with the preprocessing and decision settings in its metadata."""
+        from tasksuccess.export.onnx import export_onnx
+
+        return export_onnx(self, path, overwrite)
 
     @property
     def network(self) -> nn.Module:
@@ -128,9 +175,13 @@ class SuccessClassifier:
         if not count:
             return np.zeros((len(self.networks), 0))
         outputs = [[] for _ in self.networks]
-        with torch.inference_mode():
+        with torch.inference_mode(), autocast(torch.device(self.device), self.inference_dtype):
             for start in range(0, count, batch_size):
                 batch = Preprocessing.scale(resized(start)).to(self.device)
+                if self.runtime is not None:
+                    for member, logits in zip(outputs, self.runtime(batch)):
+                        member.append(logits)
+                    continue
                 shared = {}
                 for member, network in zip(outputs, self.networks):
                     network.eval()
@@ -211,6 +262,7 @@ class SuccessClassifier:
             "thresholds": {name: float(value) for name, value in self.thresholds.items()},
             "calibration": self.calibration.to_dict(),
             "temporal_filter": self.temporal_filter.to_dict() if self.temporal_filter else None,
+            "precision": self.precision,
             "parameters": int(sum(parameter.numel() for parameter in self.network.parameters())),
             "training": self.training,
         }
@@ -245,7 +297,8 @@ class SuccessClassifier:
         return directory
 
     @classmethod
-    def load(cls, directory: str | Path, device: str = "cpu") -> SuccessClassifier:
+    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "torch",
+             precision: str | None = None) -> SuccessClassifier:
         from safetensors import SafetensorError, safe_open
         from safetensors.torch import load_file
 
@@ -304,12 +357,15 @@ class SuccessClassifier:
                 network.use_backbone(networks[0].backbone)  # saved as shared: shared again
             networks.append(network)
         try:
-            return cls(networks, model_name, parts["preprocessing"], thresholds=description["thresholds"],
-                       calibration=parts["calibration"], temporal_filter=parts["temporal_filter"],
-                       decode=description["decode"], training=description.get("training", {}), device=device,
-                       model_config=parts["model_config"])
+            classifier = cls(networks, model_name, parts["preprocessing"], thresholds=description["thresholds"],
+                             calibration=parts["calibration"], temporal_filter=parts["temporal_filter"],
+                             decode=description["decode"], training=description.get("training", {}), device=device,
+                             model_config=parts["model_config"], precision=description.get("precision", "auto"))
         except ConfigError as error:
             raise ModelFileError(f"{config_path}: {error}") from None
+        if precision is not None:
+            classifier.precision = precision
+        return classifier.use_backend(backend)
 
 
 class SuccessStream:
@@ -354,7 +410,7 @@ class SuccessStream:
         classifier = self.classifier
         image = Preprocessing.scale(classifier.preprocessing.resize(frame)).to(classifier.device)
         logits = []
-        with torch.inference_mode():
+        with torch.inference_mode(), autocast(torch.device(classifier.device), classifier.inference_dtype):
             for history, network in zip(self.history, classifier.networks):
                 network.eval()
                 history.append(classifier._read_frames(network, image)[0])
@@ -380,6 +436,7 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def load(directory: str | Path, device: str = "cpu") -> SuccessClassifier:
-    """Load a classifier saved by `SuccessClassifier.save`."""
-    return SuccessClassifier.load(directory, device=device)
+def load(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None) -> SuccessClassifier:
+    """Load a classifier saved by `SuccessClassifier.save`; `backend="onnxruntime"` runs it in ONNX Runtime,
+    `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
+    return SuccessClassifier.load(directory, device=device, backend=backend, precision=precision)

@@ -206,10 +206,9 @@ def adapt(args: argparse.Namespace) -> None:
 
 
 def evaluate(args: argparse.Namespace) -> None:
-    from tasksuccess.classifier import load
     from tasksuccess.evaluation import evaluate as run_evaluation
 
-    classifier = load(args.model_dir)
+    classifier = _load(args)
     demos = _read(args, args.data, classifier.preprocessing.image_size)
     report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report,
                             progress=not args.no_progress, overwrite=args.overwrite)
@@ -218,13 +217,36 @@ def evaluate(args: argparse.Namespace) -> None:
         print(f"\nreport written to {args.report}")
 
 
-def predict(args: argparse.Namespace) -> None:
+def _add_inference_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--backend", choices=("torch", "onnxruntime"), default="torch",
+                        help="run the networks in PyTorch (default) or in ONNX Runtime")
+    parser.add_argument("--precision", choices=("auto", "fp32", "bf16"),
+                        help="inference precision (default: the model's own, saved at training)")
+
+
+def _load(args: argparse.Namespace):
     from tasksuccess.classifier import load
+
+    return load(args.model_dir, backend=args.backend, precision=args.precision)
+
+
+def export(args: argparse.Namespace) -> None:
+    from tasksuccess.classifier import load
+
+    classifier = load(args.model_dir)
+    path = classifier.export_onnx(args.out, overwrite=args.overwrite)
+    size = classifier.preprocessing.image_size
+    print(f"wrote {path}: {classifier.display_name}, {len(classifier.networks)} network(s); input 'images' float32 "
+          f"B x 3 x {size} x {size} in [0, 1] (resized bilinear with antialiasing), outputs 'member_logits' and "
+          f"'success_probability'; threshold {classifier.threshold:.3f}")
+
+
+def predict(args: argparse.Namespace) -> None:
     from tasksuccess.demos import read_demo
 
     if args.out:
         check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
-    classifier = load(args.model_dir)
+    classifier = _load(args)
     decode = args.decode or classifier.decode
     demo = read_demo(args.path, format=args.format, image_size=classifier.preprocessing.image_size,
                      **_reader_options(args))
@@ -356,6 +378,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_parser.add_argument("--overwrite", action="store_true", help="replace a report written in --report before")
     evaluate_parser.add_argument("--batch-size", type=POSITIVE, default=64, help="inference batch size (default: 64)")
     evaluate_parser.add_argument("--no-progress", action="store_true")
+    _add_inference_options(evaluate_parser)
     _add_format_options(evaluate_parser)
     evaluate_parser.set_defaults(handler=evaluate)
 
@@ -366,8 +389,16 @@ def build_parser() -> argparse.ArgumentParser:
     predict_parser.add_argument("--overwrite", action="store_true", help="replace a CSV that predict wrote before")
     predict_parser.add_argument("--batch-size", type=POSITIVE, default=64)
     predict_parser.add_argument("--decode", choices=("frame", "filter"), help="default: the model's own")
+    _add_inference_options(predict_parser)
     _add_format_options(predict_parser)
     predict_parser.set_defaults(handler=predict)
+
+    export_parser = commands.add_parser("export", help="write a trained model as an ONNX file")
+    export_parser.add_argument("model_dir")
+    export_parser.add_argument("--format", choices=("onnx",), default="onnx")
+    export_parser.add_argument("--out", required=True, help="the .onnx file to write")
+    export_parser.add_argument("--overwrite", action="store_true", help="replace an ONNX file export wrote before")
+    export_parser.set_defaults(handler=export)
     return parser
 
 

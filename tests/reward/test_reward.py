@@ -13,7 +13,7 @@ from tasksuccess.reward import RewardFunction, SuccessReward  # noqa: E402
 from tasksuccess.sim import generate, make_env  # noqa: E402
 from tasksuccess.training import fit  # noqa: E402
 
-TASK, SIZE = "plate-slide", 64
+TASK, SIZE = "drawer-open", 64
 
 
 @pytest.fixture(scope="module")

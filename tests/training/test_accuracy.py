@@ -7,15 +7,36 @@ from tasksuccess.evaluation import evaluate
 from tasksuccess.training import fit
 
 
+@pytest.fixture(scope="module")
+def five_demos():
+    return synthesize(5, condition="train", seed=0, size=64), synthesize(5, condition="train", seed=100, size=64)
+
+
+def accurate_fit(name: str, demos, **options):
+    return fit(name, demos, image_size=64, epochs=20, folds=3, augment=True, seed=0, progress=False, **options)
+
+
+@pytest.fixture(scope="module")
+def fcn(five_demos):
+    return accurate_fit("fcn", five_demos[0])
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["t-fcn", "attention-rnn", "transformer"])
-def test_five_demos_give_an_accurate_classifier_on_held_out_demos_of_the_same_condition(name):
-    """The sequence models train their FCN embedder in the same call, on each fold's demos."""
-    train = synthesize(5, condition="train", seed=0, size=64)
-    held_out = synthesize(5, condition="train", seed=100, size=64)
-    classifier = fit(name, train, image_size=64, epochs=20, folds=3, augment=True, seed=0, progress=False)
-    report = evaluate(classifier, held_out, progress=False)
-    assert report.pooled["accuracy"] > 0.9
+def test_five_demos_give_an_accurate_fcn_on_held_out_demos_of_the_same_condition(five_demos, fcn):
+    assert evaluate(fcn, five_demos[1], progress=False).pooled["accuracy"] > 0.9
+
+
+@pytest.mark.slow
+def test_five_demos_give_an_accurate_t_fcn_on_held_out_demos_of_the_same_condition(five_demos):
+    assert evaluate(accurate_fit("t-fcn", five_demos[0]), five_demos[1], progress=False).pooled["accuracy"] > 0.9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["attention-rnn", "transformer"])
+def test_sequence_models_on_a_trained_embedder_are_accurate_on_held_out_demos(name, five_demos, fcn):
+    """Training the embedder inside fit is checked in test_embedder.py; here the sequence heads read the fcn's."""
+    classifier = fit(name, five_demos[0], embedder=fcn, epochs=20, folds=3, augment=True, seed=0, progress=False)
+    assert evaluate(classifier, five_demos[1], progress=False).pooled["accuracy"] > 0.9
 
 
 @pytest.mark.slow

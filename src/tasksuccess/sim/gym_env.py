@@ -42,7 +42,8 @@ class SimEnv(gymnasium.Env):
         self.action_space = environment.action_space
         self.observation_space = gymnasium.spaces.Dict({
             "image": gymnasium.spaces.Box(0, 255, (size, size, 3), dtype=np.uint8),
-            "state": environment.observation_space,
+            # Meta-World's own space bounds the goal to zero (its goal-hidden layout); the experts read the goal
+            "state": gymnasium.spaces.Box(-np.inf, np.inf, environment.observation_space.shape, dtype=np.float64),
         })
         self._state = None
         self._image = None

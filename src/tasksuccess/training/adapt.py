@@ -17,10 +17,10 @@ from tasksuccess.classifier import DECODES, SuccessClassifier
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError
+from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.defaults import auto_threshold
-from tasksuccess.training.hardware import autocast, resolve_precision
 from tasksuccess.training.threshold import choose_threshold
 
 

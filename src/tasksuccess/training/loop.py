@@ -28,6 +28,7 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.evaluation.metrics import roc_auc
+from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig, pretrained_backbone
 from tasksuccess.models.network import image_network
@@ -37,12 +38,12 @@ from tasksuccess.progress import progress_bar
 from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
 from tasksuccess.training.backbone_features import FeatureCache, backbone_features
 from tasksuccess.training.batch_norm import adaptable_batch_norm, recalibrate_batch_norm
+from tasksuccess.training.bf16_check import bf16_check
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decode
 from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
-from tasksuccess.training.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.training.memory import check_training_memory, describe_memory, training_memory
 from tasksuccess.training.objectives import OBJECTIVES, Stage
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
@@ -479,6 +480,7 @@ def fit(
         "history": history,
     }
     choose_thresholds(classifier, config.threshold, target)
+    classifier.training["bf16_check"] = bf16_check(classifier, train)
     return classifier
 
 

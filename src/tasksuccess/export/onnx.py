@@ -1,0 +1,125 @@
+"""A trained classifier as one ONNX file, and ONNX Runtime as an inference backend.
+
+The file takes `images`: float32 B x 3 x S x S (B x V x 3 x S x S for a model that
+reads V cameras), frames resized to S x S (bilinear, antialiased) and scaled to
+[0, 1], as `Preprocessing` does; the batch size is free. It gives `member_logits`
+(M x B x 2, each ensemble member's class logits) and `success_probability` (B, the
+members' mean calibrated P(success)). Its metadata holds the preprocessing, the
+calibration, the thresholds and the temporal filter as JSON, so the file alone is
+enough to decide. Sequence models (which read windows of frame embeddings) are
+not exported.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from tasksuccess.errors import ConfigError, ModelFileError
+
+OPSET = 18
+
+
+def _onnx_runtime():
+    try:
+        import onnxruntime
+    except ImportError:
+        raise ConfigError("the ONNX Runtime backend needs onnxruntime: pip install 'tasksuccess[onnx]'") from None
+    return onnxruntime
+
+
+class _Exported(nn.Module):
+    """Every member on the same images, their class logits stacked and their calibrated mean."""
+
+    def __init__(self, classifier) -> None:
+        super().__init__()
+        self.members = nn.ModuleList(classifier.networks)
+        calibration = classifier.calibration
+        self.scale, self.offset = float(calibration.scale), float(calibration.bias + calibration.shift)
+
+    def forward(self, images: torch.Tensor):
+        logits = torch.stack([member(images)["logits"].float() for member in self.members])
+        success = logits[..., 1] - logits[..., 0]
+        return logits, torch.sigmoid(self.scale * success + self.offset).mean(dim=0)
+
+
+def _input_shape(classifier) -> tuple[int, ...]:
+    size = classifier.preprocessing.image_size
+    cameras = classifier.model_config.camera_names()
+    return (2, 3, size, size) if cameras is None else (2, len(cameras), 3, size, size)
+
+
+def onnx_bytes(classifier) -> bytes:
+    """The classifier's networks as an ONNX model (see the module's docstring for its inputs and outputs)."""
+    if classifier.reads == "window":
+        raise ConfigError(f"{classifier.model_name} reads windows of frames; only frame models export to ONNX")
+    module = _Exported(classifier).eval()
+    example = torch.rand(_input_shape(classifier))
+    buffer = io.BytesIO()
+    with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # the TorchScript exporter: exact, and needs no onnxscript
+        torch.onnx.export(module, (example,), buffer, input_names=["images"],
+                          output_names=["member_logits", "success_probability"],
+                          dynamic_axes={"images": {0: "batch"}, "member_logits": {1: "batch"},
+                                        "success_probability": {0: "batch"}},
+                          opset_version=OPSET, dynamo=False)
+    return _with_metadata(buffer.getvalue(), classifier)
+
+
+def _with_metadata(model_bytes: bytes, classifier) -> bytes:
+    import onnx
+
+    model = onnx.load_from_string(model_bytes)
+    description = classifier.describe()
+    for key in ("model_name", "preprocessing", "model_config", "calibration", "thresholds", "decode", "temporal_filter",
+                "package_version"):
+        entry = model.metadata_props.add()
+        entry.key, entry.value = f"tasksuccess.{key}", json.dumps(description[key])
+    return model.SerializeToString()
+
+
+def _written_here(path: Path) -> bool:
+    """An ONNX file this package exported (its metadata names a tasksuccess model)."""
+    try:
+        import onnx
+
+        return any(entry.key == "tasksuccess.model_name" for entry in onnx.load(str(path), load_external_data=False).metadata_props)
+    except Exception:  # noqa: BLE001 - anything unreadable is not ours
+        return False
+
+
+def export_onnx(classifier, path: str | Path, overwrite: bool = False) -> Path:
+    """Write `onnx_bytes(classifier)` to `path`, completely or not at all; never over a file of someone else's."""
+    from tasksuccess.outputs import output_file
+
+    path = Path(path)
+    if path.suffix != ".onnx":
+        raise ConfigError(f"{path}: an ONNX file's name ends in .onnx")
+    model = onnx_bytes(classifier)
+    with output_file(path, overwrite, made_here=_written_here) as temporary:
+        temporary.write_bytes(model)
+    return path
+
+
+class OnnxRuntimeMembers:
+    """Runs every member of a classifier in one ONNX Runtime session: images -> M x B x 2 class logits."""
+
+    def __init__(self, model: bytes, threads: int | None = None) -> None:
+        onnxruntime = _onnx_runtime()
+        options = onnxruntime.SessionOptions()
+        if threads:
+            options.intra_op_num_threads = threads
+        try:
+            self.session = onnxruntime.InferenceSession(model, options, providers=["CPUExecutionProvider"])
+        except Exception as error:  # noqa: BLE001 - ONNX Runtime raises its own kinds
+            raise ModelFileError(f"ONNX Runtime cannot run the exported model ({error})") from None
+
+    def __call__(self, images: torch.Tensor) -> torch.Tensor:
+        feed = {"images": np.ascontiguousarray(images.numpy(), dtype=np.float32)}
+        return torch.from_numpy(self.session.run(["member_logits"], feed)[0])
