@@ -1,83 +1,169 @@
-"""Per-image inference time on this machine, fp32 and bf16, at several batch sizes, and live (one frame per call).
+"""Inference and training speed on this machine, fp32 / bf16 / ONNX Runtime, and bf16's accuracy against fp32.
 
-The sequence models' per-image time includes embedding each frame once and reading
-its window; "stream" is `classifier.stream().update(frame)`, what an RL loop calls.
+Speed: images per second of one network per model (`--members` for an ensemble) at
+batch 1 (one `predict_proba` call per frame), batch 32, and "stream" (one
+`classifier.stream().update(frame)` per frame, what `SuccessReward` calls each
+step), on frames already at the model's input size (as `make_env(size=160)` gives).
+A sequence model's time includes embedding the frame and reading its window.
 
-    .venv/bin/python benchmarks/inference_speed.py [--image-size 160] [--frames 256] [--models fcn transformer]
+Accuracy (`--accuracy`): t-fcn and t-fcn-adda trained at 160x160 on simulator demos
+(5 train-look demos, 5 unlabelled unseen-look target demos, 5 unseen-look test
+demos per task), scored on the test demos in fp32 and in bf16 at the model's own
+threshold; also training images per second from the fit record. Results are
+cached per (task, model) in `--out`, so a rerun resumes.
+
+    .venv/bin/python benchmarks/inference_speed.py
+    .venv/bin/python benchmarks/inference_speed.py --models t-fcn t-fcn-adda --compile --profile
+    MUJOCO_GL=egl .venv/bin/python benchmarks/inference_speed.py --accuracy --out runs/bf16-accuracy.json
     .venv/bin/python benchmarks/inference_speed.py --frames 32 --models nasnet nasnet:resnet18 spatial-mlp
-
-Backbone models (`nasnet`, `nasnet:BACKBONE`, `spatial-mlp`) run at their backbone's own input size
-(NASNet-A Large 331, resnet18 224, resnet10t 176), with random weights (the time does not depend on them).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.evaluation.report import format_table
-from tasksuccess.hardware import autocast, cpu_has_fast_bf16
+from tasksuccess.hardware import cpu_has_fast_bf16
 from tasksuccess.models import model_spec
 from tasksuccess.models.backbone import BackboneConfig
 from tasksuccess.preprocessing import Preprocessing
 
-
-def seconds_per_image(classifier: SuccessClassifier, frames: np.ndarray, batch_size: int, dtype) -> float:
-    device = torch.device(classifier.device)
-    with autocast(device, dtype):
-        classifier.predict_proba(frames[:batch_size], batch_size=batch_size)  # warm-up
-        started = time.perf_counter()
-        classifier.predict_proba(frames, batch_size=batch_size)
-    return (time.perf_counter() - started) / len(frames)
+FRAME_MODELS = ["fcn", "t-fcn", "dann", "adda", "t-fcn-adda"]
+SEQUENCE_MODELS = ["attention-rnn", "transformer"]
 
 
-def seconds_per_stream_update(classifier: SuccessClassifier, frames: np.ndarray, dtype) -> float:
-    device = torch.device(classifier.device)
-    stream = classifier.stream()
-    with autocast(device, dtype):
+def build_classifier(name: str, image_size: int, members: int) -> SuccessClassifier:
+    """A classifier of untrained networks (speed does not depend on the weights); `nasnet:resnet18` names a backbone."""
+    model, _, backbone = name.partition(":")
+    spec = model_spec(model)
+    if issubclass(spec.config, BackboneConfig):
+        options = {"backbone": backbone} if backbone else {}
+        config = spec.make_config(**options, **({"cameras": "main"} if model == "spatial-mlp" else {}))
+    else:
+        config = spec.make_config(image_size=image_size)
+    networks = [spec.build(config) for _ in range(members)]
+    return SuccessClassifier(networks, model, Preprocessing(config.image_size), model_config=config)
+
+
+def images_per_second(classifier: SuccessClassifier, frames: np.ndarray, batch) -> float:
+    if batch == "stream":
+        stream = classifier.stream()
         stream.update(frames[0])  # warm-up
         stream.reset()
         started = time.perf_counter()
         for frame in frames:
             stream.update(frame)
-    return (time.perf_counter() - started) / len(frames)
-
-
-def build_classifier(name: str, image_size: int) -> SuccessClassifier:
-    """A classifier with one untrained network; `nasnet:resnet18` is nasnet with that backbone."""
-    model, _, backbone = name.partition(":")
-    spec = model_spec(model)
-    if issubclass(spec.config, BackboneConfig):
-        options = {"backbone": backbone} if backbone else {}
-        config = spec.make_config(**options, **({"cameras": "main"} if hasattr(spec.config, "cameras") else {}))
     else:
-        config = spec.make_config(image_size=image_size)
-    return SuccessClassifier(spec.build(config), model, Preprocessing(config.image_size), model_config=config)
+        classifier.predict_proba(frames[:batch], batch_size=batch)  # warm-up
+        started = time.perf_counter()
+        for start in range(0, len(frames), batch):
+            classifier.predict_proba(frames[start : start + batch], batch_size=batch)
+    return len(frames) / (time.perf_counter() - started)
+
+
+def speed_rows(models: list[str], image_size: int, frame_count: int, members: int, compiled: bool) -> list[dict]:
+    rows = []
+    for name in models:
+        classifier = build_classifier(name, image_size, members)
+        size = classifier.preprocessing.image_size
+        frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
+        variants = [("fp32", "torch")] + ([("bf16", "torch")] if cpu_has_fast_bf16() else [])
+        if classifier.reads == "frame":
+            variants.append(("fp32", "onnxruntime"))
+            if compiled:
+                variants.append((variants[1][0] if len(variants) > 2 else "fp32", "torch.compile"))
+        for precision, backend in variants:
+            classifier.precision = precision
+            classifier.use_backend("onnxruntime" if backend == "onnxruntime" else "torch")
+            if backend == "torch.compile":
+                classifier.compile()
+                classifier.predict_proba(frames[:1], batch_size=1)  # compiles for batch 1 (the stream's shape too)
+            for batch in (1, 32, "stream"):
+                rate = images_per_second(classifier, frames, batch)
+                rows.append({"model": name, "input": size, "members": members, "precision": precision,
+                             "backend": backend, "batch": batch, "ms / image": 1000 / rate, "images / s": rate})
+        classifier.use_backend("torch")
+        classifier.compiled = {}
+    return rows
+
+
+def profile_stream(name: str, image_size: int) -> str:
+    """Where the time of one bf16 stream update goes: the operators that take the most of it."""
+    from torch.profiler import ProfilerActivity, profile
+
+    classifier = build_classifier(name, image_size, 1)
+    classifier.precision = "bf16" if cpu_has_fast_bf16() else "fp32"
+    frames = np.random.default_rng(0).integers(0, 256, (40, image_size, image_size, 3), dtype=np.uint8)
+    stream = classifier.stream()
+    for frame in frames[:10]:
+        stream.update(frame)
+    with profile(activities=[ProfilerActivity.CPU], record_shapes=True) as recorded:
+        for frame in frames[10:]:
+            stream.update(frame)
+    return recorded.key_averages(group_by_input_shape=True).table(sort_by="self_cpu_time_total", row_limit=14,
+                                                                  max_name_column_width=32, max_shapes_column_width=40)
+
+
+def accuracy_rows(out: Path, tasks: list[str], epochs: int) -> list[dict]:
+    from tasksuccess.evaluation import evaluate
+    from tasksuccess.sim import generate
+    from tasksuccess.training import fit
+
+    done = json.loads(out.read_text()) if out.exists() else {}
+    for task in tasks:
+        for model in ("t-fcn", "t-fcn-adda"):
+            key = f"{task}/{model}"
+            if key in done:
+                continue
+            train = generate(task, 5, condition="train", seed=0, size=160, progress=False)
+            target = generate(task, 5, condition="unseen", seed=1, size=160, progress=False)
+            test = generate(task, 5, condition="unseen", seed=2, size=160, progress=False)
+            classifier = fit(model, train, target=[demo.without_labels() for demo in target], image_size=160,
+                             epochs=epochs, seed=0, progress=False)
+            row = {"task": task, "model": model, "epochs": epochs, "threshold": classifier.threshold,
+                   "train images / s": classifier.training["image_passes"] / classifier.training["seconds"],
+                   "bf16 check agreement": classifier.training["bf16_check"].get("decision_agreement")}
+            for precision in ("fp32", "bf16"):
+                classifier.precision = precision
+                pooled = evaluate(classifier, test, progress=False).pooled
+                row[f"ACC {precision}"], row[f"F1 {precision}"] = pooled["accuracy"], pooled["f1"]
+            done[key] = row
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(json.dumps(done, indent=2))
+            print(f"{key}: done", flush=True)
+    return [done[f"{task}/{model}"] for task in tasks for model in ("t-fcn", "t-fcn-adda")]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--image-size", type=int, default=160)
     parser.add_argument("--frames", type=int, default=256)
-    parser.add_argument("--models", nargs="+", default=["fcn", "t-fcn", "attention-rnn", "transformer"])
+    parser.add_argument("--members", type=int, default=1, help="networks per classifier (fit's default ensemble: 3)")
+    parser.add_argument("--models", nargs="+", default=FRAME_MODELS + SEQUENCE_MODELS)
+    parser.add_argument("--profile", action="store_true", help="also profile one bf16 stream update of each model")
+    parser.add_argument("--compile", action="store_true", help="also time frame models through classifier.compile()")
+    parser.add_argument("--accuracy", action="store_true", help="bf16 against fp32 on trained models instead of speed")
+    parser.add_argument("--tasks", nargs="+", default=["drawer-close", "window-open"])
+    parser.add_argument("--epochs", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=Path("runs/bf16-accuracy.json"))
     args = parser.parse_args()
-    frames = np.random.default_rng(0).integers(0, 256, (args.frames, 240, 320, 3), dtype=np.uint8)
-    rows = []
-    precisions = [("fp32", None)] + ([("bf16", torch.bfloat16)] if cpu_has_fast_bf16() else [])
-    for name in args.models:
-        classifier = build_classifier(name, args.image_size)
-        for label, dtype in precisions:
-            for batch_size in (1, 16, 64, "stream"):
-                seconds = (seconds_per_stream_update(classifier, frames, dtype) if batch_size == "stream"
-                           else seconds_per_image(classifier, frames, batch_size, dtype))
-                rows.append({"model": name, "input": classifier.preprocessing.image_size, "precision": label, "batch": batch_size, "ms / image": 1000 * seconds,
-                             "images / s": 1 / seconds})
-    print(f"{torch.get_num_threads()} threads, 320x240 frames resized to the input size")
+    if args.accuracy:
+        rows = accuracy_rows(args.out, args.tasks, args.epochs)
+        print(format_table(rows, list(rows[0]), digits=3))
+        return
+    print(f"{torch.get_num_threads()} threads, {args.frames} frames at the input size")
+    rows = speed_rows(args.models, args.image_size, args.frames, args.members, args.compile)
     print(format_table(rows, list(rows[0]), digits=2))
+    if args.profile:
+        for name in args.models:
+            print(f"\n{name}: one stream update, operators by their own time\n{profile_stream(name, args.image_size)}")
 
 
 if __name__ == "__main__":

@@ -197,3 +197,12 @@ def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_de
     stream = loaded.stream()
     [stream.update(frame) for frame in frames]
     assert len(stream.history[0]) == 3
+
+def test_compiled_inference_gives_the_eager_numbers(square_demos):
+    spec = model_spec("fcn")
+    config = spec.make_config(image_size=64, width=4)
+    torch.manual_seed(0)
+    classifier = SuccessClassifier(spec.build(config), "fcn", Preprocessing(64), model_config=config, precision="fp32")
+    eager = classifier.predict_proba(square_demos[0].frames[:4], batch_size=4)
+    classifier.compile()
+    np.testing.assert_allclose(classifier.predict_proba(square_demos[0].frames[:4], batch_size=4), eager, atol=1e-5)

@@ -2,6 +2,7 @@ import csv
 import io
 import json
 
+import numpy as np
 import pytest
 from conftest import square_demo
 
@@ -39,7 +40,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn", "--out", str(tmp_path / "narrow"),
                            "--epochs", "1", "--image-size", "64", "--width", "8", "--timing-weight", "0.5", "--no-progress")
     saved = json.loads((tmp_path / "narrow" / "model.json").read_text())["model_config"]
-    assert code == 0 and saved == {"image_size": 64, "width": 8, "timing_weight": 0.5}, err
+    assert code == 0 and saved == {"image_size": 64, "width": 8, "cameras": "", "timing_weight": 0.5}, err
 
     code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report", str(tmp_path / "eval"),
                            "--no-progress")
@@ -179,6 +180,24 @@ def test_demos_sim_writes_simulator_demos_and_lists_tasks(tmp_path, capsys):
     demos = read_demos(tmp_path / "sim")
     assert code == 0 and len(demos) == 1 and demos[0].task == "drawer-close"
     assert demos[0].frames.shape[1:] == (64, 64, 3) and demos[0].success.any()
+
+
+def test_simulator_demos_from_two_cameras_train_a_model_that_reads_both(tmp_path, capsys):
+    code, _, err = run_cli(capsys, "demos", "sim", "--task", "drawer-close", "--demos", "2", "--failures", "1", "--size",
+                           "64", "--cameras", "main,top", "--format", "lerobot", "--out", str(tmp_path / "sim"))
+    assert code == 0, err
+    keys = "observation.images.main,observation.images.top"
+    demos = read_demos(tmp_path / "sim", camera=keys)  # the LeRobot reader reads the first camera unless told
+    assert demos[0].cameras == keys.split(",")
+    assert not np.array_equal(demos[0].frames, demos[0].views["observation.images.top"])
+    code, out, err = run_cli(capsys, "train", str(tmp_path / "sim"), "--camera", keys, "--model", "fcn", "--cameras", "all",
+                             "--image-size", "64", "--width", "8", "--epochs", "1", "--out", str(tmp_path / "model"),
+                             "--no-progress")
+    saved = json.loads((tmp_path / "model" / "model.json").read_text())["model_config"]
+    assert code == 0 and saved["cameras"] == "observation.images.main,observation.images.top", err
+    code, _, err = run_cli(capsys, "demos", "sim", "--task", "drawer-close", "--cameras", "main,top", "--out",
+                           str(tmp_path / "kitchen"))
+    assert code == 1 and "--format lerobot" in err and not (tmp_path / "kitchen").exists()
 
 
 def test_train_with_target_and_target_validation_folders(tmp_path, capsys, data_folder):

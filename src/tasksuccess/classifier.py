@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from collections import deque
 from pathlib import Path
@@ -84,6 +85,7 @@ class SuccessClassifier:
         self.device = device
         self.precision = precision
         self.runtime = None  # an ONNX Runtime session in place of the networks (use_backend)
+        self.compiled: dict[int, nn.Module] = {}  # id(network) -> its torch.compile'd forward (compile())
         for network in self.networks:
             network.to(self.device).to(memory_format=torch.channels_last).eval()
 
@@ -115,6 +117,18 @@ class SuccessClassifier:
         from tasksuccess.export.onnx import OnnxRuntimeMembers, onnx_bytes
 
         self.runtime = OnnxRuntimeMembers(onnx_bytes(self)) if backend == "onnxruntime" else None
+        return self
+
+    def compile(self) -> SuccessClassifier:
+        """Inference through torch.compile'd copies of the networks, in the precision in use now (bf16 copies hold
+        bf16 weights, so no cast per call). Frame models. The first call at each batch shape compiles (tens of
+        seconds); later changes to the networks or the precision are not seen until compile() is called again."""
+        if self.reads == "window":
+            raise ConfigError(f"compile() serves frame models; {self.model_name} reads windows")
+        dtype = self.inference_dtype or torch.float32
+        self.compiled = {id(network): torch.compile(copy.deepcopy(network).eval().to(dtype), dynamic=False)
+                         for network in self.networks}
+        self.compiled_dtype = dtype
         return self
 
     @property
@@ -205,6 +219,8 @@ class SuccessClassifier:
             if key not in shared:
                 shared[key] = network.features(images)
             return network.classify(shared[key])["logits"].float().cpu()
+        if id(network) in self.compiled:
+            return self.compiled[id(network)](images.to(self.compiled_dtype))["logits"].float().cpu()
         return network(images)["logits"].float().cpu()
 
     def _window_logits(self, network: nn.Module, embeddings: torch.Tensor, ends: torch.Tensor) -> torch.Tensor:

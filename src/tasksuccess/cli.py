@@ -111,10 +111,12 @@ def demos_sim(args: argparse.Namespace) -> None:
         return
     if not args.task or not args.out:
         raise ConfigError("demos sim needs --task and --out (or --list to see the tasks)")
+    if "," in args.cameras and args.format == "kitchen":
+        raise ConfigError("the Kitchen format holds one camera; record several with --format lerobot")
     out = check_folder(args.out, "demos")
     demos = sim.generate(
         args.task, args.demos, condition=args.condition, seed=args.seed, size=args.size, fps=args.fps,
-        failures=args.failures, success_frames=args.success_frames,
+        failures=args.failures, success_frames=args.success_frames, cameras=args.cameras,
     )
     write_demos(demos, out, format=args.format)
     print(f"wrote {len(demos)} {args.task} demos ({args.condition}, seed {args.seed}) to {out}")
@@ -329,6 +331,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--size", type=int, default=160, help="frame width and height (default: 160)")
     sim.add_argument("--fps", type=float, default=10.0, help="recorded frames per second (default: 10)")
     sim.add_argument("--success-frames", type=int, help="frames kept after the first success (default: 15-30%% of a demo)")
+    sim.add_argument("--cameras", default="main", help="cameras to record, e.g. main,top (main, left, right, top; "
+                     "more than one needs --format lerobot)")
     sim.add_argument("--list", action="store_true", help="list the tasks and conditions")
     sim.add_argument("--format", default="kitchen", choices=("kitchen", "lerobot"),
                      help="kitchen (folders of PNGs, default) or lerobot (a LeRobotDataset v3.0)")

@@ -102,3 +102,16 @@ def test_frames_come_from_the_key_or_camera_asked_for(classifier):
         SuccessReward(Cameras(), classifier, observation_key="image").reset()
     with pytest.raises(ConfigError, match="unknown reward"):
         RewardFunction(classifier, reward="dense")
+
+
+def test_the_environment_can_observe_from_several_cameras():
+    environment = make_env(TASK, size=SIZE, cameras="main,top")
+    try:
+        observation, _ = environment.reset(seed=3)
+        assert list(observation["cameras"]) == ["main", "top"] and environment.observation_space.contains(observation)
+        np.testing.assert_array_equal(observation["cameras"]["main"], observation["image"])
+        assert np.abs(observation["cameras"]["top"].astype(int) - observation["image"]).mean() > 10
+    finally:
+        environment.close()
+    with pytest.raises(ConfigError, match="unknown simulator camera"):
+        make_env(TASK, size=SIZE, cameras="main,wrist")

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from tasksuccess.errors import ConfigError
+from tasksuccess.models.cameras import camera_list, resolve_all_cameras
 from tasksuccess.models.registry import ModelConfig, register_model
 from tasksuccess.options import option
 
@@ -26,6 +28,14 @@ TRUNK_MULTIPLIERS = (1, 2, 4, 4)
 class FCNConfig(ModelConfig):
     width: int = option(PAPER_WIDTH, "filters of the first conv block; later blocks are 2x and 4x it (the paper: 64)",
                         minimum=4, maximum=256)
+    cameras: str = option("", "camera views to read and fuse, comma-separated ('all': every view of the training "
+                              "demos; empty: the main camera alone, the paper's network)")
+
+    def camera_names(self) -> list[str] | None:
+        return camera_list(self.cameras)
+
+    def resolve_cameras(self, demos) -> None:
+        self.cameras = resolve_all_cameras(self.cameras, demos)
 
 
 @dataclass
@@ -63,6 +73,34 @@ class Trunk(nn.Sequential):
         return self.out_channels * side * side
 
 
+class MultiViewTrunk(nn.Module):
+    """One trunk over every camera's frame (B x V x 3 x S x S); the V maps are concatenated and fused by a
+    1x1 conv block back to the trunk's width, so the rest of the network is unchanged."""
+
+    def __init__(self, trunk: Trunk, views: int) -> None:
+        super().__init__()
+        self.trunk, self.views, self.out_channels = trunk, views, trunk.out_channels
+        self.fuse = nn.Sequential(nn.Conv2d(views * trunk.out_channels, trunk.out_channels, kernel_size=1),
+                                  nn.ReLU(inplace=True), nn.BatchNorm2d(trunk.out_channels))
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        if not torch.jit.is_tracing() and (images.ndim != 5 or images.shape[1] != self.views):
+            raise ConfigError(f"this network reads {self.views} camera views (B x {self.views} x 3 x S x S), "
+                              f"got {tuple(images.shape)}")
+        maps = self.trunk(images.flatten(0, 1))
+        return self.fuse(maps.unflatten(0, images.shape[:2]).flatten(1, 2))
+
+    def feature_size(self, image_size: int) -> int:
+        return self.trunk.feature_size(image_size)
+
+
+def make_trunk(config: FCNConfig) -> Trunk | MultiViewTrunk:
+    """The paper's trunk, or for a model that reads named cameras one trunk shared by the views and fused."""
+    trunk = Trunk(config.width)
+    cameras = config.camera_names()
+    return trunk if cameras is None else MultiViewTrunk(trunk, len(cameras))
+
+
 class _TrunkEncoder(nn.Module):
     """The trunk is the encoder whose map domain heads read."""
 
@@ -79,9 +117,9 @@ class _TrunkEncoder(nn.Module):
 class FCN(_TrunkEncoder):
     """Trunk, two more conv blocks (128, 64), a 2-filter conv and global average pooling."""
 
-    def __init__(self, width: int = PAPER_WIDTH) -> None:
+    def __init__(self, width: int = PAPER_WIDTH, trunk: nn.Module | None = None) -> None:
         super().__init__()
-        self.trunk = Trunk(width)
+        self.trunk = trunk or Trunk(width)
         self.head = nn.Sequential(
             conv_block(self.trunk.out_channels, 2 * width),
             conv_block(2 * width, width),
@@ -110,9 +148,9 @@ class TimingFCN(_TrunkEncoder):
     Dense(2) for the class path and Dense(1) for the timing path.
     """
 
-    def __init__(self, width: int = PAPER_WIDTH) -> None:
+    def __init__(self, width: int = PAPER_WIDTH, trunk: nn.Module | None = None) -> None:
         super().__init__()
-        self.trunk = Trunk(width)
+        self.trunk = trunk or Trunk(width)
         trunk_width = self.trunk.out_channels
         self.class_stage1, self.timing_stage1 = conv_block(trunk_width, 2 * width), conv_block(trunk_width, 2 * width)
         self.class_stage2, self.timing_stage2 = conv_block(4 * width, width), conv_block(4 * width, width)
@@ -150,10 +188,10 @@ class TimingFCN(_TrunkEncoder):
 @register_model("fcn", config=FCNConfig, objective="supervised",
                 description="the paper's FCN: trunk, two conv blocks, conv 2, GAP")
 def build_fcn(config: FCNConfig) -> FCN:
-    return FCN(config.width)
+    return FCN(config.width, make_trunk(config))
 
 
 @register_model("t-fcn", config=TimingFCNConfig, objective="supervised",
                 description="FCN with a cross-linked timing path (class + timing losses)")
 def build_timing_fcn(config: TimingFCNConfig) -> TimingFCN:
-    return TimingFCN(config.width)
+    return TimingFCN(config.width, make_trunk(config))

@@ -17,6 +17,7 @@ from typing import ClassVar
 import torch
 from torch import nn
 
+from tasksuccess.errors import ConfigError
 from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN
 from tasksuccess.options import option
 
@@ -38,6 +39,8 @@ class SequenceConfig(FCNConfig):
 
 
 def build_embedder(config: SequenceConfig) -> nn.Module:
+    if config.cameras:
+        raise ConfigError("sequence models read one camera; cameras=... is for the frame models (fcn, t-fcn, ...)")
     return EMBEDDERS[config.embedder_model](config.width)
 
 

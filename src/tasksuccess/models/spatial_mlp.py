@@ -18,10 +18,9 @@ from torch import nn
 
 from tasksuccess.errors import ConfigError
 from tasksuccess.models.backbone import BackboneConfig, FeatureNetwork, single_logit
+from tasksuccess.models.cameras import ALL_CAMERAS, camera_list, resolve_all_cameras
 from tasksuccess.models.registry import register_model
 from tasksuccess.options import option
-
-ALL_CAMERAS = "all"
 
 
 @dataclass
@@ -37,18 +36,10 @@ class SpatialMLPConfig(BackboneConfig):
     dropout: float = option(0.1, "dropout before each camera's Linear and in the MLP", minimum=0, below=1)
 
     def camera_names(self) -> list[str] | None:
-        if self.cameras == ALL_CAMERAS:
-            return None
-        return [name.strip() for name in self.cameras.split(",") if name.strip()]
+        return camera_list(self.cameras)
 
     def resolve_cameras(self, demos) -> None:
-        """'all' becomes the cameras every training demo has, in the first demo's order."""
-        if self.cameras != ALL_CAMERAS:
-            return
-        shared = set.intersection(*(set(demo.cameras) for demo in demos))
-        self.cameras = ",".join(camera for camera in demos[0].cameras if camera in shared)
-        if not self.cameras:
-            raise ConfigError("the training demos share no camera name; name the cameras to read (cameras=...)")
+        self.cameras = resolve_all_cameras(self.cameras, demos)
 
 
 class SpatialLearnedEmbeddings(nn.Module):

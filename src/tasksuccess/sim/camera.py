@@ -72,3 +72,25 @@ class CameraShift:
     distance: float = 0.0
     azimuth: float = 0.0
     elevation: float = 0.0
+
+
+# The cameras a simulator demo can record: the task's own ("main") and views around it.
+VIEWS: dict[str, CameraShift] = {
+    "main": CameraShift(),
+    "left": CameraShift(azimuth=-50.0),
+    "right": CameraShift(azimuth=50.0),
+    "top": CameraShift(distance=0.15, elevation=-35.0),
+}
+
+
+def view_names(cameras) -> list[str]:
+    """Validated camera names, the main camera first: 'main,top' or ['main', 'top']."""
+    from tasksuccess.errors import ConfigError
+
+    names = [name.strip() for name in (cameras.split(",") if isinstance(cameras, str) else cameras) if name.strip()]
+    unknown = [name for name in names if name not in VIEWS]
+    if unknown or not names:
+        raise ConfigError(f"unknown simulator camera {', '.join(unknown) or '(none)'}; cameras: {', '.join(VIEWS)}")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"a camera is named twice in {', '.join(names)}")
+    return ["main", *[name for name in names if name != "main"]]

@@ -17,6 +17,7 @@ import numpy as np
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError
 from tasksuccess.progress import progress_bar
+from tasksuccess.sim.camera import VIEWS, view_names
 from tasksuccess.sim.conditions import Look, list_conditions, look_for
 from tasksuccess.sim.environment import (
     MAX_STEPS,
@@ -62,7 +63,7 @@ def _plan(seed: int, stream: int, index: int, attempt: int, task: SimTask) -> _P
 
 @dataclass
 class _Recording:
-    frames: list[np.ndarray] = field(default_factory=list)
+    frames: list[dict[str, np.ndarray]] = field(default_factory=list)  # camera name -> frame, per recorded step
     labels: list[bool] = field(default_factory=list)
     expert_first_success_step: int | None = None
 
@@ -70,7 +71,7 @@ class _Recording:
 class Simulator:
     """One environment, expert, dressed scene and renderer, reused for every demo of a call."""
 
-    def __init__(self, task: SimTask, look: Look, size: int, fps: float) -> None:
+    def __init__(self, task: SimTask, look: Look, size: int, fps: float, cameras: tuple[str, ...] = ("main",)) -> None:
         self.task = task
         self.environment = make_environment(task.env_name)
         try:
@@ -78,7 +79,8 @@ class Simulator:
             self.stride = max(1, round(control_rate(self.environment) / fps))
             self.fps = control_rate(self.environment) / self.stride
             self.scene = LookScene(self.environment.model_name, self.environment.model, look)
-            self.camera = task.camera.moved(look.camera_shift).to_mujoco()
+            pose = task.camera.moved(look.camera_shift)
+            self.cameras = {name: pose.moved(VIEWS[name]).to_mujoco() for name in view_names(cameras)}
             self.renderer = OffscreenRenderer(self.scene.model, size, size)
         except BaseException:
             self.environment.close()
@@ -95,13 +97,14 @@ class Simulator:
         self.renderer.close()
         self.environment.close()
 
-    def frame(self) -> np.ndarray:
+    def views(self) -> dict[str, np.ndarray]:
+        """The scene now, from every camera (the main one first)."""
         start = time.perf_counter()
         self.scene.follow(self.environment.model, self.environment.data)
-        frame = self.renderer.render(self.scene.data, self.camera)
+        frames = {name: self.renderer.render(self.scene.data, camera) for name, camera in self.cameras.items()}
         self.render_seconds += time.perf_counter() - start
-        self.frames_rendered += 1
-        return frame
+        self.frames_rendered += len(frames)
+        return frames
 
     def roll_out(self, plan: _Plan, *, stop_expert_at: int | None = None, frames_wanted=None,
                  render: bool = True) -> _Recording:
@@ -128,7 +131,7 @@ class Simulator:
                 if not render:
                     return recording
             if render and step % self.stride == 0:
-                recording.frames.append(self.frame())
+                recording.frames.append(self.views())
                 recording.labels.append(success)
                 if frames_wanted is not None and len(recording.frames) >= frames_wanted(recording):
                     return recording
@@ -156,8 +159,10 @@ def _length_once_successful(success_frames: int | None, share: float):
 def _demo(recording: _Recording, simulator: Simulator, look: Look, name: str, plan: _Plan, metadata: dict) -> Demo:
     labels = np.array(recording.labels, dtype=bool)
     first = int(np.argmax(labels)) if labels.any() else None
+    names = list(simulator.cameras)
     return Demo(
-        frames=np.stack(recording.frames),
+        frames=np.stack([views["main"] for views in recording.frames]),
+        views={name: np.stack([views[name] for views in recording.frames]) for name in names[1:]},
         success=labels,
         fps=simulator.fps,
         task=simulator.task.name,
@@ -228,9 +233,11 @@ def _check_arguments(num_demos: int, seed: int, size: int, fps: float, failures:
 
 def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0, size: int = 160,
              fps: float = 10.0, failures: int = 0, progress: bool = True,
-             success_frames: int | None = None) -> list[Demo]:
+             success_frames: int | None = None, cameras=("main",)) -> list[Demo]:
     """Successful expert demos (then `failures` stopped-part-way demos) of `task` under `condition`.
 
+    `cameras` (e.g. "main,top"; see `sim.camera.VIEWS`) records more views of the
+    same moments: `demo.frames` is the task's own camera, `demo.views` the others.
     `success_frames` fixes how many frames a demo keeps from its first success
     on; by default it is drawn per demo so that 15-30% of the frames are
     successes. Frames are taken every round(80 / fps) control steps, so the
@@ -241,7 +248,7 @@ def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0,
     look = look_for(condition, sim_task.name, seed, sim_task.camera)
     _check_arguments(num_demos, seed, size, fps, failures, success_frames)
     settle_backend()
-    simulator = Simulator(sim_task, look, size, fps)
+    simulator = Simulator(sim_task, look, size, fps, tuple(view_names(cameras)))
     demos: list[Demo] = []
     bar = _progress_bar(num_demos + failures, f"{sim_task.name} [{look.condition}]", progress)
     try:

@@ -1,7 +1,9 @@
 """A simulator task as a gymnasium environment whose observation holds our camera's frame.
 
 The observation is a dict: `"image"`, the task's camera in the chosen look (uint8
-H x W x 3, the frames demos are made of) and `"state"`, Meta-World's own vector.
+H x W x 3, the frames demos are made of) and `"state"`, Meta-World's own vector;
+with several `cameras`, also `"cameras"`: camera name -> frame (the main one too),
+what a multi-camera classifier reads.
 One step repeats the action for 80 / fps control steps, so an episode's frames
 come at the rate demos are recorded at (10 fps by default), which is what a
 sequence model's history expects. `info` keeps Meta-World's keys
@@ -14,6 +16,7 @@ import gymnasium
 import numpy as np
 
 from tasksuccess.errors import ConfigError
+from tasksuccess.sim.camera import view_names
 from tasksuccess.sim.conditions import look_for
 from tasksuccess.sim.environment import MAX_STEPS, expert_action, reset_to_placement
 from tasksuccess.sim.generate import MIN_FPS, Simulator
@@ -26,22 +29,27 @@ class SimEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"]}
 
-    def __init__(self, task: str, condition: str, size: int, fps: float, seed: int) -> None:
+    def __init__(self, task: str, condition: str, size: int, fps: float, seed: int, cameras=("main",)) -> None:
         if not MIN_FPS <= fps <= 80:
             raise ConfigError(f"fps must be from {MIN_FPS} to 80 (the simulator's control rate), got {fps}")
         if not 16 <= size <= 2048:
             raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
         sim_task = task_named(task)
         settle_backend()
-        self.simulator = Simulator(sim_task, look_for(condition, sim_task.name, seed, sim_task.camera), size, fps)
+        look = look_for(condition, sim_task.name, seed, sim_task.camera)
+        self.simulator = Simulator(sim_task, look, size, fps, tuple(view_names(cameras)))
         environment = self.simulator.environment
         self.task, self.condition = sim_task.name, condition
         self.render_mode = "rgb_array"
         self.metadata = {**self.metadata, "render_fps": self.simulator.fps}
         self.max_episode_steps = MAX_STEPS // self.simulator.stride
         self.action_space = environment.action_space
+        image = gymnasium.spaces.Box(0, 255, (size, size, 3), dtype=np.uint8)
+        spaces = {"image": image}
+        if len(self.simulator.cameras) > 1:
+            spaces["cameras"] = gymnasium.spaces.Dict({name: image for name in self.simulator.cameras})
         self.observation_space = gymnasium.spaces.Dict({
-            "image": gymnasium.spaces.Box(0, 255, (size, size, 3), dtype=np.uint8),
+            **spaces,
             # Meta-World's own space bounds the goal to zero (its goal-hidden layout); the experts read the goal
             "state": gymnasium.spaces.Box(-np.inf, np.inf, environment.observation_space.shape, dtype=np.float64),
         })
@@ -50,8 +58,12 @@ class SimEnv(gymnasium.Env):
         self._steps = 0
 
     def _observation(self) -> dict:
-        self._image = self.simulator.frame()
-        return {"image": self._image, "state": self._state}
+        views = self.simulator.views()
+        self._image = views["main"]
+        observation = {"image": self._image, "state": self._state}
+        if len(views) > 1:
+            observation["cameras"] = views
+        return observation
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -85,10 +97,11 @@ class SimEnv(gymnasium.Env):
             self.simulator = None
 
 
-def make_env(task: str, condition: str = "train", size: int = 160, fps: float = 10.0, seed: int = 0) -> SimEnv:
-    """A gymnasium environment of `task` seen in `condition` at `size` x `size` pixels.
+def make_env(task: str, condition: str = "train", size: int = 160, fps: float = 10.0, seed: int = 0,
+             cameras=("main",)) -> SimEnv:
+    """A gymnasium environment of `task` seen in `condition` at `size` x `size` pixels (from `cameras`).
 
     `seed` picks the look of 'unseen' conditions (as in `generate`); placements
     come from `reset(seed=...)`. Call `close()` when done (it frees the renderer).
     """
-    return SimEnv(task, condition, size, fps, seed)
+    return SimEnv(task, condition, size, fps, seed, cameras)
