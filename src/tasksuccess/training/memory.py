@@ -51,15 +51,18 @@ def training_memory(groups: dict[str, object], image_size: int, views: int) -> d
 
 
 def _frames_text(estimate: dict) -> str:
-    frames = sum(count for count in estimate["frames"].values() if count)
+    counts = {role: count for role, count in estimate["frames"].items() if count}
+    frames = sum(counts.values())
     size = estimate["image_size"]
-    return f"{frames:,} frames at {size}x{size}" + (f" from {estimate['views']} cameras" if estimate["views"] > 1 else "")
+    roles = f" ({' + '.join(f'{count:,} {role}' for role, count in counts.items())})" if len(counts) > 1 else ""
+    return (f"{frames:,} frames{roles} at {size}x{size}"
+            + (f" from {estimate['views']} cameras" if estimate["views"] > 1 else ""))
 
 
 def describe_memory(estimate: dict) -> str:
     available = estimate["available_bytes"]
     unknown = [role for role, count in estimate["frames"].items() if count is None]
-    return (f"training frames: {_frames_text(estimate)}, about {estimate['bytes'] / GIB:.2f} GiB in memory"
+    return (f"frames in memory for training: {_frames_text(estimate)}, about {estimate['bytes'] / GIB:.2f} GiB"
             + (f" ({available / GIB:.1f} GiB free)" if available is not None else "")
             + (f"; the {' and '.join(unknown)} demos' frame counts are known only once decoded" if unknown else ""))
 
