@@ -13,12 +13,14 @@ from tasksuccess.training import fit, memory
 from tasksuccess.training.memory import check_training_memory, training_memory
 
 
-def test_the_estimate_counts_each_frame_at_the_training_size_twice_when_decoded_for_training(square_demos):
-    lazy = LazyDemos([])
+def test_the_estimate_counts_each_frame_at_the_training_size_twice_when_decoded_for_training(square_demos, tmp_path):
     estimate = training_memory({"training": square_demos, "target": None}, 96, 1)
     assert estimate["bytes"] == 5 * 24 * 3 * 96 * 96  # demos already in memory: only the FrameSet copy
     assert estimate["frames"] == {"training": 120}
-    assert training_memory({"training": lazy}, 96, 2)["bytes"] == 0
+    write_demos(square_demos, tmp_path / "demos")
+    lazy = read_demos(tmp_path / "demos", lazy=True)
+    assert training_memory({"training": lazy}, 96, 2)["bytes"] == 2 * 5 * 24 * 3 * 96 * 96 * 2  # two copies, two views
+    assert training_memory({"training": LazyDemos([])}, 96, 2)["bytes"] == 0
 
 
 def test_training_more_than_fits_is_refused_before_any_frame_is_decoded(tmp_path, square_demos, monkeypatch):

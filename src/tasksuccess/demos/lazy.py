@@ -54,7 +54,10 @@ class FrameCollector:
         return sum(len(chunk) for chunk in self.chunks) + len(self.pending)
 
     def stack(self) -> np.ndarray:
+        """uint8 T x H x W x 3; with no frames, an empty array that `Demo` refuses with the demo's name."""
         self._flush()
+        if not self.chunks:
+            return np.zeros((0, 0, 0, 3), dtype=np.uint8)
         return np.concatenate(self.chunks) if len(self.chunks) > 1 else self.chunks[0]
 
 

@@ -29,7 +29,7 @@ class RewardFunction:
         self.classifier = classifier
         self.reward = reward
         self.success_reward = float(success_reward)
-        self.threshold = float(classifier.threshold_for(classifier.decode) if threshold is None else threshold)
+        self.threshold = float(classifier.threshold if threshold is None else threshold)
         self.stream = classifier.stream()
         self.probability: float | None = None
 

@@ -71,8 +71,9 @@ class _Recording:
 class Simulator:
     """One environment, expert, dressed scene and renderer, reused for every demo of a call."""
 
-    def __init__(self, task: SimTask, look: Look, size: int, fps: float, cameras: tuple[str, ...] = ("main",)) -> None:
+    def __init__(self, task: SimTask, look: Look, size: int, fps: float, cameras=("main",)) -> None:
         self.task = task
+        camera_names = view_names(cameras)  # checked before the environment is built
         self.environment = make_environment(task.env_name)
         try:
             self.expert = make_expert(task.env_name)
@@ -80,7 +81,7 @@ class Simulator:
             self.fps = control_rate(self.environment) / self.stride
             self.scene = LookScene(self.environment.model_name, self.environment.model, look)
             pose = task.camera.moved(look.camera_shift)
-            self.cameras = {name: pose.moved(VIEWS[name]).to_mujoco() for name in view_names(cameras)}
+            self.cameras = {name: pose.moved(VIEWS[name]).to_mujoco() for name in camera_names}
             self.renderer = OffscreenRenderer(self.scene.model, size, size)
         except BaseException:
             self.environment.close()
@@ -214,6 +215,15 @@ def _failure_demo(simulator: Simulator, look: Look, seed: int, index: int, succe
                  {"seed": seed, "failure": True, "expert_stopped_at_step": stop_at})
 
 
+def check_frame_settings(size: int, fps: float) -> None:
+    """The frame size and rate the simulator can record (for demos and for `make_env` alike)."""
+    if not 16 <= size <= 2048:
+        raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
+    if not MIN_FPS <= fps <= 80:
+        raise ConfigError(f"fps must be from {MIN_FPS} (below that a demo holds too few frames before its success) "
+                          f"to 80 (the simulator's control rate), got {fps}")
+
+
 def _check_arguments(num_demos: int, seed: int, size: int, fps: float, failures: int,
                      success_frames: int | None) -> None:
     if seed < 0:
@@ -222,11 +232,7 @@ def _check_arguments(num_demos: int, seed: int, size: int, fps: float, failures:
         raise ConfigError(f"the numbers of demos and failures must not be negative (got {num_demos} and {failures})")
     if num_demos + failures == 0:
         raise ConfigError("asked for no demos: give num_demos or failures above 0")
-    if not 16 <= size <= 2048:
-        raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
-    if not MIN_FPS <= fps <= 80:
-        raise ConfigError(f"fps must be from {MIN_FPS} (below that a demo holds too few frames before its success) "
-                          f"to 80 (the simulator's control rate), got {fps}")
+    check_frame_settings(size, fps)
     if success_frames is not None and success_frames < 1:
         raise ConfigError(f"success_frames must be at least 1, got {success_frames}")
 
@@ -248,7 +254,7 @@ def generate(task: str, num_demos: int, condition: str = "train", seed: int = 0,
     look = look_for(condition, sim_task.name, seed, sim_task.camera)
     _check_arguments(num_demos, seed, size, fps, failures, success_frames)
     settle_backend()
-    simulator = Simulator(sim_task, look, size, fps, tuple(view_names(cameras)))
+    simulator = Simulator(sim_task, look, size, fps, cameras)
     demos: list[Demo] = []
     bar = _progress_bar(num_demos + failures, f"{sim_task.name} [{look.condition}]", progress)
     try:

@@ -15,11 +15,9 @@ from __future__ import annotations
 import gymnasium
 import numpy as np
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.sim.camera import view_names
 from tasksuccess.sim.conditions import look_for
 from tasksuccess.sim.environment import MAX_STEPS, expert_action, reset_to_placement
-from tasksuccess.sim.generate import MIN_FPS, Simulator
+from tasksuccess.sim.generate import Simulator, check_frame_settings
 from tasksuccess.sim.render import settle_backend
 from tasksuccess.sim.tasks import task_named
 
@@ -30,14 +28,11 @@ class SimEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(self, task: str, condition: str, size: int, fps: float, seed: int, cameras=("main",)) -> None:
-        if not MIN_FPS <= fps <= 80:
-            raise ConfigError(f"fps must be from {MIN_FPS} to 80 (the simulator's control rate), got {fps}")
-        if not 16 <= size <= 2048:
-            raise ConfigError(f"frame size must be between 16 and 2048 pixels, got {size}")
+        check_frame_settings(size, fps)
         sim_task = task_named(task)
         settle_backend()
         look = look_for(condition, sim_task.name, seed, sim_task.camera)
-        self.simulator = Simulator(sim_task, look, size, fps, tuple(view_names(cameras)))
+        self.simulator = Simulator(sim_task, look, size, fps, cameras)
         environment = self.simulator.environment
         self.task, self.condition = sim_task.name, condition
         self.render_mode = "rgb_array"
