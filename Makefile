@@ -7,15 +7,18 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 SYSTEM_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6
+# The experiment report's test opens report.html in headless Chromium.
+TEST_PACKAGES   := chromium
 SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test install system-packages clean
+.PHONY: demo test install system-packages test-packages clean
 
 install: $(STAMP)
 
-system-packages:
-	@missing=""; for p in $(SYSTEM_PACKAGES); do \
+system-packages test-packages: PACKAGES = $(if $(filter test-packages,$@),$(TEST_PACKAGES),$(SYSTEM_PACKAGES))
+system-packages test-packages:
+	@missing=""; for p in $(PACKAGES); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
@@ -30,7 +33,7 @@ $(STAMP): pyproject.toml | system-packages
 	$(BIN)/python -m pip install -q -e ".[sim,test]"
 	touch $(STAMP)
 
-test: install
+test: install test-packages
 	$(BIN)/python -m pytest -q
 
 demo: install

@@ -26,7 +26,7 @@ from pathlib import Path
 from tasksuccess.errors import DataError
 
 MANIFEST = ".tasksuccess.json"
-KINDS = ("demos", "demo", "model", "report")
+KINDS = ("demos", "demo", "model", "report", "cell")
 _LEGACY_MODEL_FILES = ("model.json", "model.safetensors")  # model folders saved before manifests
 
 

@@ -1,1 +1,6 @@
-"""The paper's protocol and the end-to-end jobs built on the public API."""
+"""The paper's protocol: plans, the grid runner and its report; `make demo`'s job (experiments.demo)."""
+
+from tasksuccess.experiments.plan import Cell, Plan, load_plan
+from tasksuccess.experiments.runner import ExperimentRun, run_experiment, write_experiment_report
+
+__all__ = ["Cell", "ExperimentRun", "Plan", "load_plan", "run_experiment", "write_experiment_report"]

@@ -212,12 +212,24 @@ def _hub_reachable() -> bool:
         return False
 
 
+def _how_to_get_weights(config: BackboneConfig) -> str:
+    return ("pass --backbone-weights PATH (a timm, safetensors or PyTorch state dict of "
+            f"{config.backbone}; Python: backbone_weights=PATH), connect to the internet for timm's hub "
+            "download, or pass --random-init (random_init=True) to train from random weights")
+
+
+def check_weights_available(config: BackboneConfig) -> None:
+    """Raise the error `pretrained_backbone` would, before long work: no weights file, no random start
+    and no hub to download from."""
+    if not config.backbone_weights and not config.random_init and not _hub_reachable():
+        raise ConfigError(f"{config.backbone}: no backbone weights: timm's hub ({HUB_HOST}) cannot be reached; "
+                          f"{_how_to_get_weights(config)}")
+
+
 def pretrained_backbone(config: BackboneConfig) -> tuple[Backbone, dict]:
     """The backbone with its starting weights, and the record of where they came from (for model.json)."""
     backbone = Backbone(config.backbone)
-    how_to = ("pass --backbone-weights PATH (a timm, safetensors or PyTorch state dict of "
-              f"{config.backbone}; Python: backbone_weights=PATH), connect to the internet for timm's hub "
-              "download, or pass --random-init (random_init=True) to train from random weights")
+    how_to = _how_to_get_weights(config)
     if config.backbone_weights:
         path = Path(config.backbone_weights).expanduser().resolve()
         state = read_state_dict(path)
@@ -226,8 +238,7 @@ def pretrained_backbone(config: BackboneConfig) -> tuple[Backbone, dict]:
     if config.random_init:
         return backbone, {"source": "random", "pretrained": False}
     hub_name = backbone.model.pretrained_cfg.get("hf_hub_id") or config.backbone
-    if not _hub_reachable():
-        raise ConfigError(f"{config.backbone}: no backbone weights: timm's hub ({HUB_HOST}) cannot be reached; {how_to}")
+    check_weights_available(config)
     try:
         state = _timm().create_model(config.backbone, pretrained=True, num_classes=0).state_dict()
     except Exception as error:  # noqa: BLE001 - network, hub and cache errors alike

@@ -1,0 +1,119 @@
+"""One cell of the grid: train one model on one task's first N demos with one seed, then test it.
+
+`run_cell` is what a worker process or a Ray task runs. It takes only plain
+data (a `CellJob`), writes the cell's folder completely or not at all
+(`cells/<name>/`: record.json, the saved model, the evaluation report) and
+returns the record. The record holds the cell's settings and their fingerprint,
+so a later run knows whether the cell is still valid for its plan.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from tasksuccess.experiments.plan import Cell
+
+RECORD_FILE = "record.json"
+# The metrics a cell keeps from its evaluation (pooled over every test frame, as the paper reports them).
+METRICS = ("accuracy", "precision", "recall", "f1", "average_precision", "roc_auc", "tpr", "tnr")
+
+
+@dataclass(frozen=True)
+class CellJob:
+    cell: Cell
+    settings: dict  # Plan.cell_settings(cell)
+    fingerprint: str
+    options: dict  # what fit gets besides the seed
+    data_folder: str
+    data_settings: dict
+    folder: str  # the cell's folder, made by run_cell
+    threads: int
+    target_demos: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def set_threads(threads: int) -> None:
+    """The same number of threads for a cell wherever it runs: the numbers depend on it (reductions
+    split over threads add up in another order), so a parallel run matches a serial one."""
+    import torch
+
+    os.environ["OMP_NUM_THREADS"] = str(threads)
+    torch.set_num_threads(threads)
+
+
+def run_cell(job: CellJob) -> dict:
+    """Train, save, evaluate and record one cell; returns its record."""
+    from tasksuccess.evaluation import evaluate
+    from tasksuccess.experiments.data import cell_demos
+    from tasksuccess.outputs import output_folder
+    from tasksuccess.training import fit
+
+    set_threads(job.threads)
+    started_at, started = _now(), time.perf_counter()
+    cell = job.cell
+    train, target, test = cell_demos(Path(job.data_folder), job.data_settings, cell.demos, job.target_demos,
+                                     job.options.get("image_size"))
+    classifier = fit(cell.model, train, target=target, seed=cell.seed, progress=False, **job.options)
+    with output_folder(job.folder, "cell", overwrite=True) as staging:
+        classifier.save(staging / "model")
+        report = evaluate(classifier, test, report_dir=staging / "report", progress=False)
+        record = {
+            "cell": asdict(cell),
+            "name": cell.name,
+            "fingerprint": job.fingerprint,
+            "settings": job.settings,
+            "metrics": {key: report.pooled[key] for key in METRICS},
+            "test_frames": report.pooled["n_frames"],
+            "calibration": {key: report.calibration[key] for key in ("ece", "brier")},
+            "threshold": {"value": float(classifier.threshold), "rule": classifier.training["threshold"]["rule"],
+                          "decode": classifier.decode},
+            "timing": {**{key: report.timing[key] for key in ("train_seconds", "train_seconds_per_image",
+                                                              "test_seconds_per_image", "train_image_passes")},
+                       "cell_seconds": time.perf_counter() - started},
+            "data": {"folder": job.data_folder, "train": [demo.name for demo in train],
+                     "target": [demo.name for demo in target or []], "test": list(report.demo_names)},
+            "model_folder": "model",
+            "report_folder": "report",
+            "best_epoch": classifier.training.get("best_epoch"),
+            "started_at": started_at,
+            "finished_at": _now(),
+            "host": platform.node(),
+            "process": os.getpid(),
+            "threads": job.threads,
+            "version": _version(),
+        }
+        (staging / RECORD_FILE).write_text(json.dumps(_json_safe(record), indent=1) + "\n", encoding="utf-8")
+    return _json_safe(record)
+
+
+def read_record(folder: Path) -> dict | None:
+    """A finished cell's record, or None when the cell has not finished."""
+    try:
+        record = json.loads((folder / RECORD_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and "fingerprint" in record else None
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _version() -> str:
+    from tasksuccess import __version__
+
+    return __version__
+
+
+def _json_safe(value):
+    from tasksuccess.evaluation.report import json_safe
+
+    return json_safe(value)

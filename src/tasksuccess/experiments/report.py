@@ -1,0 +1,177 @@
+"""The experiment's report: one self-contained report.html, the same tables as Markdown, every cell as CSV and JSON.
+
+report.html needs no network and no other file: its figures are PNGs inlined as
+data URIs and its style is inline. Each figure marks itself once the browser
+has decoded it (`data-decoded="WIDTHxHEIGHT"`) and shows a visible notice if it
+cannot be decoded, so a broken figure is seen, not silently missing.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import json
+from datetime import datetime, timezone
+from pathlib import Path
+
+from tasksuccess.evaluation.report import json_safe
+from tasksuccess.experiments.figures import plot_over_time, plot_roc_pr, plot_sweep
+from tasksuccess.experiments.plan import Plan
+from tasksuccess.experiments.tables import Table, all_tables
+from tasksuccess.outputs import output_folder
+
+REPORT_FOLDER = "report"
+HTML_FILE = "report.html"
+MARKDOWN_FILE = "tables.md"
+CSV_FILE = "cells.csv"
+JSON_FILE = "cells.json"
+CSV_COLUMNS = ("name", "model", "task", "demos", "seed", "accuracy", "precision", "recall", "f1", "average_precision",
+               "roc_auc", "tpr", "tnr", "ece", "brier", "threshold", "threshold_rule", "decode", "test_frames",
+               "train_seconds", "train_seconds_per_image", "test_seconds_per_image", "cell_seconds", "finished_at",
+               "model_folder")
+
+STYLE = """
+body { font-family: system-ui, -apple-system, 'Segoe UI', sans-serif; margin: 2em auto; max-width: 1280px;
+       padding: 0 1em; color: #222; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.2em; margin-top: 2em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.86em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.55em; }
+th { background: #f2f4f7; } td.number { text-align: right; font-variant-numeric: tabular-nums; }
+p.note { color: #555; font-size: 0.9em; max-width: 70em; }
+figure { margin: 1em 0; } img { max-width: 100%; border: 1px solid #eee; }
+.broken { color: #b00; font-weight: bold; }
+.scroll { overflow-x: auto; }
+"""
+
+
+def write_report(out: Path, plan: Plan, records: list[dict]) -> Path:
+    """Write <out>/report/ (report.html, tables.md, cells.csv, cells.json and the figures' PNGs), completely."""
+    out = Path(out)
+    tables = all_tables(plan, records)
+    with output_folder(out / REPORT_FOLDER, "report", overwrite=True) as staging:
+        figures = _figures(plan, out, records, staging)
+        (staging / HTML_FILE).write_text(render_html(plan, tables, figures, len(plan.cells()), len(records)),
+                                         encoding="utf-8")
+        (staging / MARKDOWN_FILE).write_text(render_markdown(plan, tables), encoding="utf-8")
+        (staging / JSON_FILE).write_text(json.dumps(json_safe(records), indent=1) + "\n", encoding="utf-8")
+        _write_csv(records, staging / CSV_FILE)
+    return out / REPORT_FOLDER / HTML_FILE
+
+
+def _figures(plan: Plan, out: Path, records: list[dict], folder: Path) -> list[tuple[str, str, Path]]:
+    """(id, caption, PNG path) of each figure there is data for."""
+    if not records:
+        return []
+    figures = []
+    if len(plan.demos) > 1:
+        figures.append(("sweep", "Accuracy and F1 against the number of training demos, one line per model.",
+                        plot_sweep(plan, records, folder / "sweep.png")))
+    figures.append(("over-time", "P(success) over the first test demo of each task, every model on the same axes; "
+                                 "the dashed line is the labelled success.",
+                    plot_over_time(plan, out, records, folder / "over_time.png")))
+    figures.append(("roc-pr", "ROC and precision-recall curves per model over every test frame of every task; the "
+                              "areas in the legends.", plot_roc_pr(plan, out, records, folder / "roc_pr.png")))
+    return figures
+
+
+def _html_table(table: Table) -> str:
+    parts = [f'<div class="scroll"><table id="table-{table.id}">']
+    if table.groups and any(label for label, _ in table.groups):
+        parts.append("<tr>" + "".join(f'<th colspan="{span}">{html.escape(label)}</th>' for label, span in table.groups)
+                     + "</tr>")
+        # Under a group, the column's last word (e.g. "ACC" under "drawer-close"); ungrouped columns in full.
+        labels, position = [], 0
+        for group, span in table.groups:
+            labels += [column.rsplit(" ", 1)[-1] if group else column for column in table.columns[position:position + span]]
+            position += span
+    else:
+        labels = table.columns
+    parts.append("<tr>" + "".join(f"<th>{html.escape(label)}</th>" for label in labels) + "</tr>")
+    for row, texts in zip(table.rows, table.text_rows()):
+        cells = []
+        for value, text in zip(row, texts):
+            numeric = not isinstance(value, str) or text == "n/a"
+            cells.append(f'<td class="number">{html.escape(text)}</td>' if numeric else f"<td>{html.escape(text)}</td>")
+        parts.append("<tr>" + "".join(cells) + "</tr>")
+    parts.append("</table></div>")
+    return "\n".join(parts)
+
+
+def _figure_html(figure_id: str, caption: str, path: Path) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return (f'<figure id="figure-{figure_id}"><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}" '
+            f"onload=\"this.dataset.decoded = this.naturalWidth + 'x' + this.naturalHeight\" "
+            f"onerror=\"this.dataset.decoded = 'failed'; this.insertAdjacentHTML('afterend', "
+            f"'<p class=broken>This figure could not be decoded.</p>')\">"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
+def render_html(plan: Plan, tables: list[Table], figures: list[tuple[str, str, Path]], cells: int, finished: int) -> str:
+    title = plan.title or "tasksuccess experiment"
+    made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    status = (f"{finished} of {cells} cells finished" + ("" if finished == cells else
+              " (the run is incomplete: rerun the same command to finish it)"))
+    body = [f"<h1>{html.escape(title)}</h1>",
+            f"<p>{html.escape(_summary(plan))}</p>",
+            f'<p id="status">{html.escape(status)}; report written {made}.</p>']
+    by_id = {table.id: table for table in tables}
+    order = [("accuracy", None), ("rates", None), ("paper", None), ("sweep", "sweep"), (None, "over-time"),
+             (None, "roc-pr"), ("timing", None), ("settings", None)]
+    figure_by_id = {figure_id: (caption, path) for figure_id, caption, path in figures}
+    for table_id, figure_id in order:
+        if table_id in by_id:
+            table = by_id[table_id]
+            body.append(f"<h2>{html.escape(table.title)}</h2>")
+            body.append(_html_table(table))
+            if table.note:
+                body.append(f'<p class="note">{html.escape(table.note)}</p>')
+        if figure_id in figure_by_id:
+            caption, path = figure_by_id[figure_id]
+            if table_id is None:
+                body.append(f"<h2>{html.escape(caption.split(',')[0].split(';')[0])}</h2>")
+            body.append(_figure_html(figure_id, caption, path))
+    body.append("<h2>The plan</h2>")
+    body.append(f"<pre>{html.escape(plan.text or json.dumps(plan.to_dict(), indent=1))}</pre>")
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>{html.escape(title)}</title><style>{STYLE}</style></head>\n<body>\n"
+            + "\n".join(body) + "\n</body></html>\n")
+
+
+def _summary(plan: Plan) -> str:
+    data = plan.data
+    source = {"sim": "Meta-World simulator demos", "synthetic": "synthetic demos"}.get(data.source, f"demos from {data.source}")
+    return (f"{len(plan.models)} model(s) x {len(data.tasks)} task(s) x {len(plan.demos)} demo count(s) "
+            f"{list(plan.demos)} x {len(plan.seeds)} seed(s): {source}; trained in the {data.train!r} look, tested on "
+            f"{data.test_demos} demos of the {data.unseen!r} look (with {data.target_demos} unlabelled target demos "
+            f"of it); {plan.image_size}x{plan.image_size} frames, at most {plan.epochs} epochs, {plan.threads} thread(s) "
+            f"per cell. Metrics pool every test frame of a task; thresholds come from training data and the "
+            f"unlabelled target frames, never from test labels.")
+
+
+def render_markdown(plan: Plan, tables: list[Table]) -> str:
+    lines = [f"<!-- written by `tasksuccess experiment report`; {_summary(plan)} -->", ""]
+    for table in tables:
+        if table.id == "settings":
+            continue  # one row per cell: in cells.csv
+        lines += [f"**{table.title}**", "", "| " + " | ".join(table.columns) + " |",
+                  "|" + "|".join("---" for _ in table.columns) + "|"]
+        lines += ["| " + " | ".join(row) + " |" for row in table.text_rows()]
+        if table.note:
+            lines += ["", table.note]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _write_csv(records: list[dict], path: Path) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as file:
+        writer = csv.writer(file)
+        writer.writerow(CSV_COLUMNS)
+        for record in records:
+            row = {**record["cell"], **record["metrics"], **record["calibration"], **record["timing"],
+                   "name": record["name"], "threshold": record["threshold"]["value"],
+                   "threshold_rule": record["threshold"]["rule"], "decode": record["threshold"]["decode"],
+                   "test_frames": record["test_frames"], "finished_at": record["finished_at"],
+                   "model_folder": f"cells/{record['name']}/{record['model_folder']}"}
+            writer.writerow(["" if row.get(column) is None else row[column] for column in CSV_COLUMNS])
+
