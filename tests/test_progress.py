@@ -38,3 +38,17 @@ def test_a_terminal_gets_a_live_bar_and_disabled_bars_print_nothing():
     for _ in progress_bar(range(3), enabled=False, file=log):
         pass
     assert log.getvalue() == ""
+
+
+def test_a_resumed_bar_counts_the_work_done_before():
+    log = io.StringIO()
+    with progress_bar(total=8, desc="Cells", unit="cell", file=log, initial=2) as bar:
+        for _ in range(6):
+            bar.update(1)
+    lines = log.getvalue().splitlines()
+    # A line per quarter of the work not yet reported (the first quarter was done before), then the end.
+    assert [line.split(",")[0] for line in lines] == ["Cells: 4/8 cell (50%)", "Cells: 6/8 cell (75%)",
+                                                      "Cells: 8/8 cell (100%)"]
+    terminal = Terminal()
+    with progress_bar(total=8, desc="Cells", file=terminal, initial=6) as bar:
+        assert bar.n == 6

@@ -18,12 +18,14 @@ PLAIN_LINES = 4  # plain lines per bar off a terminal, besides the last one
 
 
 def progress_bar(iterable: Iterable | None = None, *, total: int | None = None, desc: str = "", unit: str = "it",
-                 enabled: bool = True, file=None):
-    """A tqdm bar when `file` (standard error by default) is a terminal; plain lines when not."""
+                 enabled: bool = True, file=None, initial: int = 0):
+    """A tqdm bar when `file` (standard error by default) is a terminal; plain lines when not.
+
+    `initial` counts work done before (a resumed run), left out of the bar's rate."""
     file = file or sys.stderr
     if enabled and not _is_terminal(file):
-        return PlainProgress(iterable, total=total, desc=desc, unit=unit, file=file)
-    return tqdm(iterable, total=total, desc=desc, unit=unit, disable=not enabled, file=file)
+        return PlainProgress(iterable, total=total, desc=desc, unit=unit, file=file, initial=initial)
+    return tqdm(iterable, total=total, desc=desc, unit=unit, disable=not enabled, file=file, initial=initial)
 
 
 def _is_terminal(file) -> bool:
@@ -37,13 +39,13 @@ class PlainProgress:
     """The part of tqdm's interface this project uses, printing a line per quarter of the work."""
 
     def __init__(self, iterable: Iterable | None = None, *, total: int | None = None, desc: str = "",
-                 unit: str = "it", file=None) -> None:
+                 unit: str = "it", file=None, initial: int = 0) -> None:
         self.iterable = iterable
         self.total = total if total is not None else (len(iterable) if hasattr(iterable, "__len__") else None)
         self.desc, self.unit, self.file = desc, unit, file or sys.stderr
-        self.n, self.postfix, self.closed = 0, "", False
+        self.n, self.postfix, self.closed = initial, "", False
         self.started = time.perf_counter()
-        self._printed_at = 0
+        self._printed_at = initial * PLAIN_LINES // self.total if self.total else 0
 
     def __iter__(self) -> Iterator:
         started = 0

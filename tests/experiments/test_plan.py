@@ -131,3 +131,21 @@ def test_a_cells_fingerprint_changes_with_what_its_numbers_depend_on_only():
     fcn_only = tiny(**{"grid.models": ["fcn"]})
     fcn_only.pop("models")
     assert print_of(fcn_only) == same
+
+
+def test_the_plan_in_the_readme_is_a_valid_plan():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    text = re.search(r"```toml\n(\[data\].*?)```", readme, re.S).group(1)
+    plan = plan_from_dict(__import__("tomllib").loads(text), "README.md", text)
+    assert len(plan.cells()) == 3 * 2 * 4 * 3
+    assert plan.cell_options("t-fcn-adda")["domain_weight"] == 1.0 and plan.cell_options("fcn")["augment"] == "strong"
+
+
+def test_a_plan_survives_its_json_round_trip():
+    plan = plan_from_dict(tiny(**{"report.main_demos": 2}))
+    again = plan_from_dict(plan.to_dict())
+    assert again.cells() == plan.cells() and again.table_demos == 2
+    assert [again.cell_settings(cell) for cell in again.cells()] == [plan.cell_settings(cell) for cell in plan.cells()]

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 import shutil
-import tomllib
 from dataclasses import replace
 
 import numpy as np
 import pytest
+import tomllib
+import torch
 
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.evaluate import EvaluationReport
@@ -111,7 +112,9 @@ def test_test_labels_never_reach_training_or_the_threshold(tiny_experiment, cell
         (demo / "Non-success").rename(demo / "Success")
         (demo / "was-success").rename(demo / "Non-success")
     job = cell_job(plan, tiny_experiment.out, cell)
+    threads = torch.get_num_threads()
     flipped = run_cell(replace(job, data_folder=str(data), folder=str(tmp_path / "cell")))
+    assert torch.get_num_threads() == threads, "a cell run in this process leaves its threads as they were"
     original = cell_records(tiny_experiment.out)[cell.name]
     assert flipped["threshold"] == original["threshold"]
     assert flipped["metrics"]["accuracy"] == pytest.approx(1 - original["metrics"]["accuracy"])

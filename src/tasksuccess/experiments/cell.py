@@ -13,6 +13,8 @@ import json
 import os
 import platform
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -34,7 +36,7 @@ class CellJob:
     data_settings: dict
     folder: str  # the cell's folder, made by run_cell
     threads: int
-    target_demos: int
+    target_demos: int | None  # None: every demo of the target folder
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -49,14 +51,35 @@ def set_threads(threads: int) -> None:
     torch.set_num_threads(threads)
 
 
+@contextmanager
+def using_threads(threads: int) -> Iterator[None]:
+    """`set_threads` for a while; the caller's threads (and OMP_NUM_THREADS) come back after."""
+    import torch
+
+    previous, variable = torch.get_num_threads(), os.environ.get("OMP_NUM_THREADS")
+    set_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+        if variable is None:
+            os.environ.pop("OMP_NUM_THREADS", None)
+        else:
+            os.environ["OMP_NUM_THREADS"] = variable
+
+
 def run_cell(job: CellJob) -> dict:
-    """Train, save, evaluate and record one cell; returns its record."""
+    """Train, save, evaluate and record one cell, with the plan's threads; returns its record."""
+    with using_threads(job.threads):
+        return _run_cell(job)
+
+
+def _run_cell(job: CellJob) -> dict:
     from tasksuccess.evaluation import evaluate
     from tasksuccess.experiments.data import cell_demos
     from tasksuccess.outputs import output_folder
     from tasksuccess.training import fit
 
-    set_threads(job.threads)
     started_at, started = _now(), time.perf_counter()
     cell = job.cell
     train, target, test = cell_demos(Path(job.data_folder), job.data_settings, cell.demos, job.target_demos,

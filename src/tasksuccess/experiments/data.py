@@ -96,9 +96,9 @@ def record_data(job: DataJob, progress: bool = False) -> dict:
     return record
 
 
-def cell_demos(folder: Path, settings: dict, train_demos: int, target_demos: int, image_size: int):
-    """The first `train_demos` training demos, every test demo and the target demos (labels dropped), decoded
-    at the model's size; test demos stay lazy (decoded one at a time while scored)."""
+def cell_demos(folder: Path, settings: dict, train_demos: int, target_demos: int | None, image_size: int | None):
+    """The first `train_demos` training demos, every test demo and the first `target_demos` target demos (all of
+    them for None; labels dropped), decoded at the model's size; test demos stay lazy (decoded while scored)."""
     from tasksuccess.demos import read_demos
 
     options = {"format": settings["format"]} if settings["source"] not in ("sim", "synthetic") else {}
@@ -107,8 +107,9 @@ def cell_demos(folder: Path, settings: dict, train_demos: int, target_demos: int
         raise DataError(f"{folder / 'train'}: holds {len(train)} demos; the grid asks for {train_demos}")
     train = [train[index] for index in range(train_demos)]
     target = None
-    if target_demos and (folder / "target").is_dir():
+    if target_demos != 0 and (folder / "target").is_dir():
         found = read_demos(folder / "target", lazy=True, image_size=image_size, **options)
-        target = [found[index].without_labels() for index in range(min(target_demos, len(found)))]
+        count = len(found) if target_demos is None else min(target_demos, len(found))
+        target = [found[index].without_labels() for index in range(count)]
     test = read_demos(folder / "test", lazy=True, image_size=image_size, **options)
     return train, target, test

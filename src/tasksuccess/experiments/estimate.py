@@ -1,12 +1,11 @@
 """How long a plan's cells will take here, said before they start.
 
-Seconds per training demo and epoch, at 64x64 on one thread of this project's
-2-core development machine (AVX-512/AMX), measured on 5 simulator demos of
-drawer-close at 20 fps (about 36 frames each), training with the library's
-defaults (3 folds, 20 epochs) and testing on 5 unseen-look demos. A cell is
-assumed to scale with demos x epochs x pixels / threads; early stopping makes
-the estimate an upper bound. Once cells finish, the progress bar's time left
-comes from their measured pace instead.
+Seconds per training demo and epoch, at 64x64 on one thread, from the quick
+preset's cells on this project's 2-core development machine (AVX-512/AMX; 2
+workers of 1 thread; 5 simulator demos of about 36 frames at 20 fps per cell,
+the library's defaults: 3 folds, up to 20 epochs with early stopping, 5 test
+demos). A cell is assumed to scale with demos x epochs x pixels / threads. Once
+cells finish, the progress bar's time left comes from their measured pace instead.
 """
 
 from __future__ import annotations
@@ -16,17 +15,20 @@ from collections.abc import Sequence
 from tasksuccess.experiments.plan import Cell, Plan
 
 REFERENCE_SIZE = 64
-SECONDS_PER_DEMO_EPOCH = {  # measured with benchmarks/experiment_cost.py
-    "fcn": 0.69,
-    "t-fcn": 0.75,
-    "attention-rnn": 1.52,
-    "transformer": 1.52,
-    "dann": 0.80,
-    "adda": 1.20,
-    "t-fcn-adda": 1.50,
+SECONDS_PER_DEMO_EPOCH = {  # runs/quick/report/cells.json: mean cell_seconds / (5 demos x 20 epochs)
+    "fcn": 0.80,
+    "t-fcn": 0.87,
+    "attention-rnn": 1.70,
+    "transformer": 1.00,
+    "dann": 1.36,
+    "adda": 1.26,
+    "t-fcn-adda": 1.36,
 }
-UNKNOWN_MODEL = 1.5  # a model registered later, not measured
-NASNET_SECONDS_PER_DEMO = 20.0  # frozen features at 331x331, once per frame; the head's epochs are cheap
+UNKNOWN_MODEL = 1.7  # a model registered later, not measured: the slowest measured
+# nasnet: frozen features at 331x331, once per frame (the head's epochs are cheap). timm's nasnetalarge
+# takes 1.0 s per image on one thread here in bf16 (2.0 s in fp32); a demo has about 36 frames, and the
+# training demos pass once more for the bf16 check.
+NASNET_SECONDS_PER_DEMO = 40.0
 
 
 def cell_seconds(plan: Plan, cell: Cell) -> float:

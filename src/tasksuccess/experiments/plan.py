@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from importlib import resources
 from pathlib import Path
+
+import tomllib
 
 from tasksuccess.errors import ConfigError
 
@@ -97,6 +98,7 @@ class Plan:
     main_demos: int | None = None  # the demo count of the paper's tables (default: 5, else the largest)
     title: str = ""
     text: str = ""  # the plan as written, kept beside the results
+    syntax: str = "toml"  # of the text: toml or yaml
 
     def cells(self) -> list[Cell]:
         """Every cell, in the order they run: task, then demo count, seed and model."""
@@ -132,10 +134,13 @@ class Plan:
                 "test_demos": self.data.test_demos, "threads": self.threads}
 
     def to_dict(self) -> dict:
-        return {"data": {**asdict(self.data), "tasks": list(self.data.tasks)}, "models": list(self.models),
-                "demos": list(self.demos), "seeds": list(self.seeds), "image_size": self.image_size,
-                "epochs": self.epochs, "options": self.options, "model_options": self.model_options,
-                "threads": self.threads, "main_demos": self.table_demos, "title": self.title}
+        """The plan in a plan's own sections: `plan_from_dict(plan.to_dict())` gives it back."""
+        report = {"title": self.title, **({"main_demos": self.main_demos} if self.main_demos is not None else {})}
+        return {"data": {**asdict(self.data), "tasks": list(self.data.tasks)},
+                "grid": {"models": list(self.models), "demos": list(self.demos), "seeds": list(self.seeds),
+                         "image_size": self.image_size, "epochs": self.epochs},
+                "options": dict(self.options), "models": {name: dict(value) for name, value in self.model_options.items()},
+                "report": report, "run": {"threads": self.threads}}
 
 
 def fingerprint(settings: dict) -> str:
@@ -153,18 +158,19 @@ def load_plan(source: str | Path) -> Plan:
     """A plan from a preset name (`quick`, `paper`) or a .toml / .yaml file."""
     path = Path(source)
     if str(source) in PRESETS and not path.exists():
-        text, where = preset_text(str(source)), f"preset {source}"
-        raw = _parse_toml(text, where)
-    else:
-        if not path.is_file():
-            raise ConfigError(f"{path}: no such plan file (and not a preset: {', '.join(PRESETS)})")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as error:
-            raise ConfigError(f"{path}: cannot be read as text ({error})") from None
-        where = str(path)
-        raw = _parse_yaml(text, where) if path.suffix.lower() in (".yaml", ".yml") else _parse_toml(text, where)
-    return plan_from_dict(raw, where, text)
+        return plan_from_text(preset_text(str(source)), f"preset {source}")
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such plan file (and not a preset: {', '.join(PRESETS)})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: cannot be read as text ({error})") from None
+    return plan_from_text(text, str(path), "yaml" if path.suffix.lower() in (".yaml", ".yml") else "toml")
+
+
+def plan_from_text(text: str, where: str, syntax: str = "toml") -> Plan:
+    raw = _parse_yaml(text, where) if syntax == "yaml" else _parse_toml(text, where)
+    return plan_from_dict(raw, where, text, syntax)
 
 
 def _parse_toml(text: str, where: str) -> dict:
@@ -188,7 +194,7 @@ def _parse_yaml(text: str, where: str) -> dict:
     return raw
 
 
-def plan_from_dict(raw: dict, where: str = "plan", text: str = "") -> Plan:
+def plan_from_dict(raw: dict, where: str = "plan", text: str = "", syntax: str = "toml") -> Plan:
     """Check every key and value, naming the plan and the key when one is wrong."""
     unknown = sorted(set(raw) - set(SECTIONS))
     if unknown:
@@ -233,7 +239,8 @@ def plan_from_dict(raw: dict, where: str = "plan", text: str = "") -> Plan:
         raise ConfigError(f"{where}: report.main_demos = {main_demos!r} is not one of grid.demos {list(demos)}")
     plan = Plan(data=data, models=models, demos=demos, seeds=seeds, image_size=image_size, epochs=epochs,
                 options=dict(raw.get("options", {})), model_options={key: dict(value) for key, value in model_options.items()},
-                threads=threads, main_demos=main_demos, title=str(report.get("title", "")), text=text)
+                threads=threads, main_demos=main_demos, title=str(report.get("title", "")), text=text,
+                syntax=syntax)
     _check_options(plan, where)
     return plan
 

@@ -38,6 +38,7 @@ class RayCluster:
 
     def __enter__(self):
         ray = _ray()
+        self.connected_here = not ray.is_initialized()  # a caller's own Ray session stays theirs
         try:
             ray.init(address=self.address, log_to_driver=False, ignore_reinit_error=True,
                      runtime_env={"env_vars": {"OMP_NUM_THREADS": str(self.threads),
@@ -48,7 +49,8 @@ class RayCluster:
         return self
 
     def __exit__(self, *exc_info) -> None:
-        _ray().shutdown()
+        if self.connected_here:
+            _ray().shutdown()
 
     def map(self, function, jobs):
         from tasksuccess.experiments.runner import _as_finished
@@ -62,7 +64,7 @@ class RayCluster:
                 if job.data_folder not in archives:
                     archives[job.data_folder] = ray.put(pack(Path(job.data_folder)))
                 data = archives[job.data_folder]
-            futures[self.remote.remote(function, job, data, self.threads).future()] = job
+            futures[self.remote.remote(function, job, data).future()] = job
         for job, result, error in _as_finished(futures):
             if error is None:
                 record, archive = result
@@ -74,11 +76,8 @@ class RayCluster:
             yield job, result, error
 
 
-def _run_remotely(function, job, data_archive: bytes | None, threads: int):
+def _run_remotely(function, job, data_archive: bytes | None):
     """On a Ray node: run the job in a scratch folder and return (its result, its folder as an archive)."""
-    from tasksuccess.experiments.cell import set_threads
-
-    set_threads(threads)
     with tempfile.TemporaryDirectory(prefix="tasksuccess-ray-") as scratch:
         scratch = Path(scratch)
         if isinstance(job, CellJob):

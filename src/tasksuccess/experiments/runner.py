@@ -1,6 +1,6 @@
 """`run_experiment`: every cell of a plan, resumable, serially, in local processes or on a Ray cluster.
 
-The output folder holds the plan (`plan.toml` as written, `plan.json` as read),
+The output folder holds the plan (`plan.toml` or `plan.yaml` as written, `plan.json` as read),
 the demos (`data/`), one folder per finished cell (`cells/<name>/`, written
 completely or not at all) and the report. A rerun skips every cell whose record
 matches its settings and runs the rest, so a killed run loses at most the cells
@@ -35,8 +35,8 @@ from tasksuccess.outputs import folder_kind, write_text_atomically
 from tasksuccess.progress import progress_bar
 
 EXPERIMENT_FILE = "experiment.json"  # says this folder is an experiment of ours
-PLAN_TEXT_FILE = "plan.toml"
-PLAN_FILE = "plan.json"
+PLAN_SYNTAXES = ("toml", "yaml")  # the plan as written: plan.toml or plan.yaml
+PLAN_FILE = "plan.json"  # the plan as read
 LOCK_FILE = ".lock"
 CELLS = "cells"
 DATA = "data"
@@ -74,7 +74,8 @@ def cell_job(plan: Plan, out: Path, cell) -> CellJob:
     settings = plan.cell_settings(cell)
     return CellJob(cell=cell, settings=settings, fingerprint=fingerprint(settings), options=plan.cell_options(cell.model),
                    data_folder=str(data_folder(plan, out, cell.task, cell.seed)), data_settings=plan.data_settings(),
-                   folder=str(out / CELLS / cell.name), threads=plan.threads, target_demos=plan.data.target_demos)
+                   folder=str(out / CELLS / cell.name), threads=plan.threads,
+                   target_demos=plan.data.target_demos if plan.data.generated else None)
 
 
 def run_experiment(plan: Plan, out: str | Path, *, workers: int | None = None, ray_address: str | None = None,
@@ -125,8 +126,12 @@ def write_experiment_report(out: str | Path, plan: Plan | None = None) -> list[d
 
     out = Path(out).absolute()
     plan = plan or read_plan(out)
-    records = [record for record in (read_record(out / CELLS / cell.name) for cell in plan.cells())
-               if record is not None]
+    jobs = [cell_job(plan, out, cell) for cell in plan.cells()]
+    records = []
+    for job in jobs:  # a record of other settings (a cell the plan changed) is not this plan's
+        record = read_record(Path(job.folder))
+        if record is not None and record["fingerprint"] == job.fingerprint:
+            records.append(record)
     write_report(out, plan, records)
     return records
 
@@ -189,19 +194,22 @@ class _locked:
 def _write_plan(plan: Plan, out: Path) -> None:
     write_text_atomically(out / PLAN_FILE, json.dumps(plan.to_dict(), indent=1) + "\n")
     if plan.text:
-        write_text_atomically(out / PLAN_TEXT_FILE, plan.text)
+        for syntax in PLAN_SYNTAXES:  # one copy of the plan as written, in its own syntax
+            (out / f"plan.{syntax}").unlink(missing_ok=True)
+        write_text_atomically(out / f"plan.{plan.syntax}", plan.text)
 
 
 def read_plan(out: Path) -> Plan:
-    """The plan a run in `out` used, as it was written."""
-    from tasksuccess.experiments.plan import plan_from_dict, _parse_toml
+    """The plan the last run in `out` used."""
+    from tasksuccess.experiments.plan import plan_from_dict
 
-    path = out / PLAN_TEXT_FILE
+    path = out / PLAN_FILE
     if not (out / EXPERIMENT_FILE).is_file() or not path.is_file():
-        raise DataError(f"{out}: not an experiment folder (no {EXPERIMENT_FILE} and {PLAN_TEXT_FILE}); "
+        raise DataError(f"{out}: not an experiment folder (no {EXPERIMENT_FILE} and {PLAN_FILE}); "
                         f"run `tasksuccess experiment run PLAN --out {out}` first")
-    text = path.read_text(encoding="utf-8")
-    return plan_from_dict(_parse_toml(text, str(path)), str(path), text)
+    texts = [(out / f"plan.{syntax}", syntax) for syntax in PLAN_SYNTAXES if (out / f"plan.{syntax}").is_file()]
+    text, syntax = (texts[0][0].read_text(encoding="utf-8"), texts[0][1]) if texts else ("", "toml")
+    return plan_from_dict(json.loads(path.read_text(encoding="utf-8")), str(path), text, syntax)
 
 
 def _finished_cells(jobs: list[CellJob]) -> tuple[set[str], list[tuple[CellJob, dict]]]:
@@ -277,22 +285,13 @@ def _warn_oversubscribed(workers: int, threads: int, ray_address: str | None) ->
 
 
 class _Inline:
-    """Cells one after another in this process (workers=1): errors and interrupts as plain Python."""
-
-    def __init__(self, threads: int) -> None:
-        self.threads = threads
+    """Cells one after another in this process (workers=1), each with the plan's threads (run_cell sets them)."""
 
     def __enter__(self):
-        import torch
-
-        self.previous = torch.get_num_threads()
-        set_threads(self.threads)
         return self
 
     def __exit__(self, *exc_info) -> None:
-        import torch
-
-        torch.set_num_threads(self.previous)
+        pass
 
     def map(self, function, jobs) -> Iterator[tuple[object, object, BaseException | None]]:
         for job in jobs:
@@ -336,7 +335,7 @@ def _executor(workers: int, threads: int, ray_address: str | None):
         from tasksuccess.experiments.ray_cluster import RayCluster
 
         return RayCluster(ray_address, threads)
-    return _Inline(threads) if workers == 1 else _Processes(workers, threads)
+    return _Inline() if workers == 1 else _Processes(workers, threads)
 
 
 def _record_data(executor, jobs: list[DataJob], progress: bool, log) -> None:
@@ -357,8 +356,7 @@ def _record_data(executor, jobs: list[DataJob], progress: bool, log) -> None:
 def _run_cells(executor, jobs: list[CellJob], total: int, estimate: float, progress: bool,
                log) -> tuple[list[str], list[str]]:
     started, done, ran, failed = time.perf_counter(), 0, [], []
-    bar = progress_bar(total=total, desc="Cells", unit="cell", enabled=progress)
-    bar.update(total - len(jobs))
+    bar = progress_bar(total=total, desc="Cells", unit="cell", enabled=progress, initial=total - len(jobs))
     bar.set_postfix_str(f"about {format_duration(estimate)} left (estimate)")
     with bar:
         for job, record, error in executor.map(run_cell, jobs):

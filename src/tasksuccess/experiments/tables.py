@@ -31,7 +31,7 @@ PAPER_RESULTS = {
     "t-fcn-adda": {"Kitchen": (0.973, 0.945, 0.964), "MIME": (0.955, 0.840, 0.907)},
 }
 PAPER_DEMOS = 5
-PAPER_TEST_SECONDS = {"nasnet": 0.80, "fcn": 0.028, "t-fcn": 0.056}  # per image, on a GTX 750 Ti
+PAPER_TEST_SECONDS = {"nasnet": 0.80, "fcn": 0.028, "t-fcn": 0.056}  # per image, on a GTX 750 Ti (the paper's)
 METRIC_LABELS = {"accuracy": "ACC", "f1": "F1", "average_precision": "AP", "tpr": "TPR", "tnr": "TNR",
                  "roc_auc": "ROC-AUC", "precision": "Precision", "recall": "Recall"}
 
@@ -63,17 +63,17 @@ class Table:
     rows: list[list] = field(default_factory=list)
     note: str = ""
     groups: list[tuple[str, int]] = field(default_factory=list)  # a header row above: (label, columns spanned)
+    digits: dict[str, int] = field(default_factory=dict)  # decimals of a column's numbers (default 3)
 
     def text_rows(self) -> list[list[str]]:
-        return [[cell_text(value) for value in row] for row in self.rows]
+        digits = [self.digits.get(column, 3) for column in self.columns]
+        return [[cell_text(value, places) for value, places in zip(row, digits)] for row in self.rows]
 
 
-def cell_text(value) -> str:
+def cell_text(value, digits: int = 3) -> str:
     if isinstance(value, Spread):
         return str(value)
-    if isinstance(value, float):
-        return format_value(value) if abs(value) >= 0.01 or value == 0 else f"{value:.2g}"
-    return format_value(value)
+    return format_value(value, digits)
 
 
 def _by_cell(records: list[dict]) -> dict[tuple, dict]:
@@ -152,24 +152,28 @@ def timing_table(plan: Plan, records: list[dict]) -> Table:
     by_model = defaultdict(list)
     for record in records:
         by_model[record["cell"]["model"]].append(record)
-    columns = ["Model", "Training s/image", "Test s/image", "Paper test s/image (GTX 750 Ti)", "Cell minutes", "Cells"]
+    columns = ["Model", "Training ms/image", "Test ms/image", "Paper test ms/image (GTX 750 Ti)", "Seconds per cell",
+               "Cells"]
     table = Table("timing", "Training and test time per image", columns,
+                  digits={"Training ms/image": 1, "Test ms/image": 1, "Paper test ms/image (GTX 750 Ti)": 0,
+                          "Seconds per cell": 0},
                   note=f"Means over this plan's finished cells, {plan.threads} thread(s) per cell; training time per "
                        f"image passed through the network (every epoch, fold and member), test time per test frame "
                        f"(batch 64, P(success) of every member).")
     for model in plan.models:
         cells = by_model.get(model, [])
         timing = [cell["timing"] for cell in cells]
-        table.rows.append([model, _mean([t["train_seconds_per_image"] for t in timing]),
-                           _mean([t["test_seconds_per_image"] for t in timing]), PAPER_TEST_SECONDS.get(model),
-                           _mean([t["cell_seconds"] / 60 for t in timing]), len(cells)])
+        paper = PAPER_TEST_SECONDS.get(model)
+        table.rows.append([model, _mean([t["train_seconds_per_image"] * 1e3 for t in timing]),
+                           _mean([t["test_seconds_per_image"] * 1e3 for t in timing]), paper * 1e3 if paper else None,
+                           _mean([t["cell_seconds"] for t in timing]), len(cells)])
     return table
 
 
 def settings_table(plan: Plan, records: list[dict]) -> Table:
     columns = ["Cell", "Model", "Task", "Demos", "Seed", "Image size", "Epochs (best)", "Threshold", "Rule",
-               "Decode", "Test frames", "Minutes", "Finished", "Model folder"]
-    table = Table("settings", "Every cell and its settings", columns,
+               "Decode", "Test frames", "Seconds", "Finished", "Model folder"]
+    table = Table("settings", "Every cell and its settings", columns, digits={"Seconds": 0},
                   note="Every option a cell trained with is in cells.json (settings.options); the model folder "
                        "loads with tasksuccess.load().")
     for record in sorted(records, key=lambda r: r["name"]):
@@ -177,7 +181,7 @@ def settings_table(plan: Plan, records: list[dict]) -> Table:
         table.rows.append([record["name"], cell["model"], cell["task"], cell["demos"], cell["seed"],
                            options.get("image_size", "model's own"), f"{options.get('epochs')} ({record.get('best_epoch')})",
                            record["threshold"]["value"], record["threshold"]["rule"], record["threshold"]["decode"],
-                           record["test_frames"], record["timing"]["cell_seconds"] / 60, record["finished_at"][:19],
+                           record["test_frames"], record["timing"]["cell_seconds"], record["finished_at"][:19],
                            f"cells/{record['name']}/{record['model_folder']}"])
     return table
 
