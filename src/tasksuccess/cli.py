@@ -278,7 +278,7 @@ def experiment_run(args: argparse.Namespace) -> None:
         print(f"{args.plan}: {len(plan.cells())} cells ({len(plan.models)} models x {len(plan.data.tasks)} tasks x "
               f"{len(plan.demos)} demo counts x {len(plan.seeds)} seeds); estimated {format_duration(seconds / workers)} "
               f"on this machine with {workers} worker(s) of {plan.threads} thread(s) ({format_duration(seconds)} of "
-              f"one worker's time; an upper bound: early stopping ends many cells sooner)")
+              f"one worker's time; from the quick preset's cells here, scaled by demos, epochs and pixels)")
         return
     if not args.out:
         raise ConfigError("experiment run needs --out DIR (the folder for data, cells and report)")

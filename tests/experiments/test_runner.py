@@ -124,3 +124,16 @@ def test_test_labels_never_reach_training_or_the_threshold(tiny_experiment, cell
         np.testing.assert_array_equal(a, b)
     saved = json.loads((tmp_path / "cell" / "model" / "model.json").read_text())
     assert saved["threshold"] == original["threshold"]["value"]
+
+
+def test_two_runs_cannot_share_an_experiment_folder(tiny_experiment, tmp_path):
+    import fcntl
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "experiment.json").write_text('{"kind": "tasksuccess experiment"}\n')
+    with open(out / ".lock", "a+") as lock:  # as a run in another process holds it
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(DataError, match="another run is using this experiment folder"):
+            run_experiment(load_plan(tiny_experiment.plan_path), out, workers=1, progress=False)
+    assert sorted(path.name for path in out.iterdir()) == [".lock", "experiment.json"]

@@ -38,9 +38,6 @@ class CellJob:
     threads: int
     target_demos: int | None  # None: every demo of the target folder
 
-    def to_dict(self) -> dict:
-        return asdict(self)
-
 
 def set_threads(threads: int) -> None:
     """The same number of threads for a cell wherever it runs: the numbers depend on it (reductions

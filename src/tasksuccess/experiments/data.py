@@ -19,7 +19,6 @@ from tasksuccess.experiments.plan import Plan, fingerprint
 from tasksuccess.outputs import write_text_atomically
 
 DATA_FILE = "data.json"
-SPLITS = ("train", "test", "target")
 
 
 @dataclass(frozen=True)

@@ -16,15 +16,15 @@ from tasksuccess.experiments.plan import Cell, Plan
 
 REFERENCE_SIZE = 64
 SECONDS_PER_DEMO_EPOCH = {  # runs/quick/report/cells.json: mean cell_seconds / (5 demos x 20 epochs)
-    "fcn": 0.80,
-    "t-fcn": 0.87,
-    "attention-rnn": 1.70,
-    "transformer": 1.00,
-    "dann": 1.36,
-    "adda": 1.26,
-    "t-fcn-adda": 1.36,
+    "fcn": 0.70,
+    "t-fcn": 0.81,
+    "attention-rnn": 1.25,
+    "transformer": 0.75,
+    "dann": 1.04,
+    "adda": 1.11,
+    "t-fcn-adda": 1.23,
 }
-UNKNOWN_MODEL = 1.7  # a model registered later, not measured: the slowest measured
+UNKNOWN_MODEL = 1.25  # a model registered later, not measured: the slowest measured
 # nasnet: frozen features at 331x331, once per frame (the head's epochs are cheap). timm's nasnetalarge
 # takes 1.0 s per image on one thread here in bf16 (2.0 s in fp32); a demo has about 36 frames, and the
 # training demos pass once more for the bf16 check.

@@ -59,19 +59,20 @@ def write_report(out: Path, plan: Plan, records: list[dict]) -> Path:
     return out / REPORT_FOLDER / HTML_FILE
 
 
-def _figures(plan: Plan, out: Path, records: list[dict], folder: Path) -> list[tuple[str, str, Path]]:
-    """(id, caption, PNG path) of each figure there is data for."""
+def _figures(plan: Plan, out: Path, records: list[dict], folder: Path) -> dict[str, tuple[str, str, Path]]:
+    """Figure id -> (title, caption, PNG path), for each figure there is data for."""
     if not records:
-        return []
-    figures = []
+        return {}
+    figures = {}
     if len(plan.demos) > 1:
-        figures.append(("sweep", "Accuracy and F1 against the number of training demos, one line per model.",
-                        plot_sweep(plan, records, folder / "sweep.png")))
-    figures.append(("over-time", "P(success) over the first test demo of each task, every model on the same axes; "
-                                 "the dashed line is the labelled success.",
-                    plot_over_time(plan, out, records, folder / "over_time.png")))
-    figures.append(("roc-pr", "ROC and precision-recall curves per model over every test frame of every task; the "
-                              "areas in the legends.", plot_roc_pr(plan, out, records, folder / "roc_pr.png")))
+        figures["sweep"] = ("", "Accuracy and F1 against the number of training demos, one line per model.",
+                            plot_sweep(plan, records, folder / "sweep.png"))
+    figures["over-time"] = ("P(success) over time", "P(success) over the first test demo of each task, every model on "
+                            "the same axes; the dashed line is the labelled success.",
+                            plot_over_time(plan, out, records, folder / "over_time.png"))
+    figures["roc-pr"] = ("ROC and precision-recall curves", "ROC and precision-recall curves per model over every "
+                         "test frame of every task; the areas in the legends.",
+                         plot_roc_pr(plan, out, records, folder / "roc_pr.png"))
     return figures
 
 
@@ -107,7 +108,13 @@ def _figure_html(figure_id: str, caption: str, path: Path) -> str:
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
-def render_html(plan: Plan, tables: list[Table], figures: list[tuple[str, str, Path]], cells: int, finished: int) -> str:
+# The page, top to bottom: (table id, figure id); a figure without a table gets its own heading.
+LAYOUT = (("accuracy", None), ("rates", None), ("paper", None), ("sweep", "sweep"), (None, "over-time"),
+          (None, "roc-pr"), ("timing", None), ("settings", None))
+
+
+def render_html(plan: Plan, tables: list[Table], figures: dict[str, tuple[str, str, Path]], cells: int,
+                finished: int) -> str:
     title = plan.title or "tasksuccess experiment"
     made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     status = (f"{finished} of {cells} cells finished" + ("" if finished == cells else
@@ -116,20 +123,17 @@ def render_html(plan: Plan, tables: list[Table], figures: list[tuple[str, str, P
             f"<p>{html.escape(_summary(plan))}</p>",
             f'<p id="status">{html.escape(status)}; report written {made}.</p>']
     by_id = {table.id: table for table in tables}
-    order = [("accuracy", None), ("rates", None), ("paper", None), ("sweep", "sweep"), (None, "over-time"),
-             (None, "roc-pr"), ("timing", None), ("settings", None)]
-    figure_by_id = {figure_id: (caption, path) for figure_id, caption, path in figures}
-    for table_id, figure_id in order:
+    for table_id, figure_id in LAYOUT:
         if table_id in by_id:
             table = by_id[table_id]
             body.append(f"<h2>{html.escape(table.title)}</h2>")
             body.append(_html_table(table))
             if table.note:
                 body.append(f'<p class="note">{html.escape(table.note)}</p>')
-        if figure_id in figure_by_id:
-            caption, path = figure_by_id[figure_id]
-            if table_id is None:
-                body.append(f"<h2>{html.escape(caption.split(',')[0].split(';')[0])}</h2>")
+        if figure_id in figures:
+            heading, caption, path = figures[figure_id]
+            if heading:
+                body.append(f"<h2>{html.escape(heading)}</h2>")
             body.append(_figure_html(figure_id, caption, path))
     body.append("<h2>The plan</h2>")
     body.append(f"<pre>{html.escape(plan.text or json.dumps(plan.to_dict(), indent=1))}</pre>")

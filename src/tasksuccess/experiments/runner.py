@@ -22,6 +22,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -87,7 +88,7 @@ def run_experiment(plan: Plan, out: str | Path, *, workers: int | None = None, r
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
     _check_models_can_train(plan)
-    with _locked(out):
+    with _held(out):
         jobs = [cell_job(plan, out, cell) for cell in plan.cells()]
         finished, stale = _finished_cells(jobs)
         if stale and not overwrite:
@@ -162,33 +163,23 @@ def _field_names(config_class) -> set[str]:
 # ---- the output folder -----------------------------------------------------------------------------
 
 
-class _locked:
-    """The output folder, checked to be ours (or new) and held by this run alone."""
-
-    def __init__(self, out: Path) -> None:
-        self.out = out
-
-    def __enter__(self) -> Path:
-        out = self.out
-        if out.exists() and not out.is_dir():
-            raise DataError(f"{out}: exists and is not a folder; choose another --out")
-        if out.is_dir() and any(out.iterdir()) and not (out / EXPERIMENT_FILE).is_file():
-            raise DataError(f"{out}: is not empty and is not an experiment folder of tasksuccess; choose another "
-                            f"--out (nothing was written)")
-        out.mkdir(parents=True, exist_ok=True)
-        self.handle = open(out / LOCK_FILE, "a+")
+@contextmanager
+def _held(out: Path) -> Iterator[Path]:
+    """The output folder, checked to be ours (or new) and held by this run alone while it runs."""
+    if out.exists() and not out.is_dir():
+        raise DataError(f"{out}: exists and is not a folder; choose another --out")
+    if out.is_dir() and any(out.iterdir()) and not (out / EXPERIMENT_FILE).is_file():
+        raise DataError(f"{out}: is not empty and is not an experiment folder of tasksuccess; choose another "
+                        f"--out (nothing was written)")
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / LOCK_FILE, "a+") as lock:
         try:
-            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released when this process ends, however it ends
         except BlockingIOError:
-            self.handle.close()
             raise DataError(f"{out}: another run is using this experiment folder; wait for it to end") from None
         if not (out / EXPERIMENT_FILE).is_file():
             write_text_atomically(out / EXPERIMENT_FILE, json.dumps({"kind": "tasksuccess experiment"}) + "\n")
-        return out
-
-    def __exit__(self, *exc_info) -> None:
-        fcntl.flock(self.handle, fcntl.LOCK_UN)
-        self.handle.close()
+        yield out
 
 
 def _write_plan(plan: Plan, out: Path) -> None:

@@ -157,9 +157,10 @@ def timing_table(plan: Plan, records: list[dict]) -> Table:
     table = Table("timing", "Training and test time per image", columns,
                   digits={"Training ms/image": 1, "Test ms/image": 1, "Paper test ms/image (GTX 750 Ti)": 0,
                           "Seconds per cell": 0},
-                  note=f"Means over this plan's finished cells, {plan.threads} thread(s) per cell; training time per "
-                       f"image passed through the network (every epoch, fold and member), test time per test frame "
-                       f"(batch 64, P(success) of every member).")
+                  note=f"Means over this plan's finished cells on this machine's CPU, {plan.threads} thread(s) per "
+                       f"cell; training time per image passed through the network (every epoch, fold and member), "
+                       f"test time per test frame (batch 64, P(success) of every member). The paper's test times "
+                       f"are on a GTX 750 Ti GPU at its own image sizes.")
     for model in plan.models:
         cells = by_model.get(model, [])
         timing = [cell["timing"] for cell in cells]
