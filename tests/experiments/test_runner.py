@@ -137,3 +137,26 @@ def test_two_runs_cannot_share_an_experiment_folder(tiny_experiment, tmp_path):
         with pytest.raises(DataError, match="another run is using this experiment folder"):
             run_experiment(load_plan(tiny_experiment.plan_path), out, workers=1, progress=False)
     assert sorted(path.name for path in out.iterdir()) == [".lock", "experiment.json"]
+
+
+def test_a_folder_source_reads_each_tasks_splits_where_they_lie(tmp_path, cell_records):
+    from tasksuccess.demos import write_demos
+    from tasksuccess.demos.synthetic import synthesize
+
+    data = tmp_path / "kitchen"
+    write_demos(synthesize(2, seed=0, size=64, task="pour"), data / "pour" / "train")
+    write_demos(synthesize(1, condition="unseen", seed=1, size=64, task="pour"), data / "pour" / "test")
+    write_demos(synthesize(1, condition="unseen", seed=2, size=64, task="pour"), data / "pour" / "target")
+    before = {path: path.stat().st_mtime_ns for path in data.rglob("*")}
+    plan = plan_from_dict({"data": {"source": str(data)}, "grid": {"models": ["fcn"], "demos": [2], "image_size": 64,
+                                                                   "epochs": 1},
+                           "options": {"folds": 2, "precision": "fp32"}})
+    assert plan.data.tasks == ("pour",)
+    run = run_experiment(plan, tmp_path / "out", workers=1, progress=False)
+    record = cell_records(tmp_path / "out")["pour__fcn__demos-2__seed-0"]
+    assert run.ran == ["pour__fcn__demos-2__seed-0"]
+    assert record["data"]["folder"] == str(data / "pour") and len(record["data"]["train"]) == 2
+    assert len(record["data"]["target"]) == 1 and len(record["data"]["test"]) == 1
+    assert not (tmp_path / "out" / "data").exists(), "a folder source is read where it lies, not copied"
+    assert {path: path.stat().st_mtime_ns for path in data.rglob("*")} == before
+    assert "demos from" in (tmp_path / "out" / "report" / "report.html").read_text()

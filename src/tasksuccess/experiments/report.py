@@ -144,13 +144,17 @@ def render_html(plan: Plan, tables: list[Table], figures: dict[str, tuple[str, s
 
 def _summary(plan: Plan) -> str:
     data = plan.data
-    source = {"sim": "Meta-World simulator demos", "synthetic": "synthetic demos"}.get(data.source, f"demos from {data.source}")
+    if data.generated:
+        source = {"sim": "Meta-World simulator demos", "synthetic": "synthetic demos"}[data.source]
+        splits = (f"{source}; trained in the {data.train!r} look, tested on {data.test_demos} demos of the "
+                  f"{data.unseen!r} look (with {data.target_demos} unlabelled target demos of it)")
+    else:
+        splits = (f"demos from {data.source}: trained on each task's train/ folder, tested on its test/ folder "
+                  f"(with its target/ folder, labels unread, where there is one)")
     return (f"{len(plan.models)} model(s) x {len(data.tasks)} task(s) x {len(plan.demos)} demo count(s) "
-            f"{list(plan.demos)} x {len(plan.seeds)} seed(s): {source}; trained in the {data.train!r} look, tested on "
-            f"{data.test_demos} demos of the {data.unseen!r} look (with {data.target_demos} unlabelled target demos "
-            f"of it); {plan.image_size}x{plan.image_size} frames, at most {plan.epochs} epochs, {plan.threads} thread(s) "
-            f"per cell. Metrics pool every test frame of a task; thresholds come from training data and the "
-            f"unlabelled target frames, never from test labels.")
+            f"{list(plan.demos)} x {len(plan.seeds)} seed(s): {splits}; {plan.image_size}x{plan.image_size} frames, "
+            f"at most {plan.epochs} epochs, {plan.threads} thread(s) per cell. Metrics pool every test frame of a "
+            f"task; thresholds come from training data and the unlabelled target frames, never from test labels.")
 
 
 def render_markdown(plan: Plan, tables: list[Table]) -> str:
