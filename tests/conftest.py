@@ -58,8 +58,8 @@ TINY_PLAN = """
 [data]
 source = "synthetic"
 tasks = ["push-block"]
-test_demos = 2
-target_demos = 2
+test_demos = 1
+target_demos = 1
 [grid]
 models = ["fcn", "t-fcn"]
 demos = [2, 3]

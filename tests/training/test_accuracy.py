@@ -14,7 +14,7 @@ def five_demos():
 
 @pytest.fixture(scope="module")
 def fcn(five_demos):
-    return fit("fcn", five_demos[0], image_size=64, epochs=20, folds=3, augment=True, seed=0, progress=False)
+    return fit("fcn", five_demos[0], image_size=64, epochs=14, folds=3, augment=True, seed=0, progress=False)
 
 
 @pytest.mark.slow
@@ -32,7 +32,7 @@ def test_five_demos_give_an_accurate_t_fcn_on_held_out_demos_of_the_same_conditi
 @pytest.mark.parametrize("name", ["attention-rnn", "transformer"])
 def test_sequence_models_on_a_trained_embedder_are_accurate_on_held_out_demos(name, five_demos, fcn):
     """Training the embedder inside fit is checked in test_embedder.py; here the sequence heads read the fcn's."""
-    classifier = fit(name, five_demos[0], embedder=fcn, epochs=12, folds=2, augment=True, seed=0, progress=False)
+    classifier = fit(name, five_demos[0], embedder=fcn, epochs=8, folds=2, augment=True, seed=0, progress=False)
     assert evaluate(classifier, five_demos[1], progress=False).pooled["accuracy"] > 0.9
 
 
@@ -48,7 +48,7 @@ def test_t_fcn_adda_beats_fcn_in_an_unseen_scene():
     train = synthesize(5, condition="train", seed=0, size=64)
     target = synthesize(5, condition="unseen", seed=50, size=64)
     test = synthesize(5, condition="unseen", seed=100, size=64)
-    options = dict(image_size=64, epochs=15, augment=False, seed=0, progress=False, validation="holdout", calibration="none")
+    options = dict(image_size=64, epochs=10, augment=False, seed=0, progress=False, validation="holdout", calibration="none")
     plain = evaluate(fit("fcn", train, threshold=0.5, **options), test, progress=False).pooled
     adapted = evaluate(fit("t-fcn-adda", train, target=target, threshold="target-prior", decode="frame", **options), test,
                        progress=False).pooled

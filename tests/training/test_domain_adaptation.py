@@ -27,7 +27,7 @@ def target_demos(flip: bool = False):
 
 @pytest.mark.parametrize("model", ["dann", "adda", "adda-canonical", "t-fcn-adda"])
 def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model):
-    options = {**FAST, **QUICK_ADAPTATION.get(model, {})}
+    options = {**FAST, "folds": 2, "precision": "fp32", **QUICK_ADAPTATION.get(model, {})}
     first = fit(model, square_demos, target=target_demos(), **options)
     flipped = fit(model, square_demos, target=target_demos(flip=True), **options)
     for network, flipped_network in zip(first.networks, flipped.networks, strict=True):
