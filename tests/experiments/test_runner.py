@@ -160,3 +160,12 @@ def test_a_folder_source_reads_each_tasks_splits_where_they_lie(tmp_path, cell_r
     assert not (tmp_path / "out" / "data").exists(), "a folder source is read where it lies, not copied"
     assert {path: path.stat().st_mtime_ns for path in data.rglob("*")} == before
     assert "demos from" in (tmp_path / "out" / "report" / "report.html").read_text()
+
+
+def test_a_model_without_its_pretrained_weights_fails_before_any_cell_runs(offline, tmp_path):
+    plan = plan_from_dict({"data": {"source": "synthetic", "tasks": ["push-block"]},
+                           "grid": {"models": ["fcn", "nasnet"], "demos": [2], "epochs": 1}})
+    with pytest.raises(ConfigError) as error:
+        run_experiment(plan, tmp_path / "out", workers=1, progress=False)
+    assert "nasnet" in str(error.value) and "[models.nasnet]" in str(error.value)
+    assert not (tmp_path / "out").exists()
