@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 MAX_DEMOS_PLOTTED = 48
 
 
-def _save(figure: Figure, path: str | Path) -> Path:
+def save_figure(figure: Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(figure)
@@ -77,7 +77,7 @@ def plot_probabilities_over_time(report: EvaluationReport, path: str | Path) -> 
         axes_grid.flat[0].legend(handles, legend_labels, loc="upper left", fontsize=7)
     shown = "" if count == len(report.probabilities) else f" (first {count} of {len(report.probabilities)} demos)"
     figure.suptitle(f"{report.model_name}: P(success) over time{shown}", x=0.01, ha="left", fontsize=11)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def _undefined(axes, message: str) -> None:
@@ -116,7 +116,7 @@ def plot_roc_pr(report: EvaluationReport, path: str | Path) -> Path:
     pr_axes.set_title("Precision-recall curve (the paper's \"AUC\")", fontsize=10)
 
     figure.suptitle(f"{report.model_name}: {len(labels)} frames of {len(report.labels)} demos", fontsize=11)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_reliability(report: EvaluationReport, path: str | Path) -> Path:
@@ -134,4 +134,4 @@ def plot_reliability(report: EvaluationReport, path: str | Path) -> Path:
     counts.bar([row["low"] + width / 2 for row in bins], [row["frames"] for row in bins], width=width * 0.9,
                color="tab:grey")
     counts.set(xlabel="P(success), binned", ylabel="frames")
-    return _save(figure, path)
+    return save_figure(figure, path)

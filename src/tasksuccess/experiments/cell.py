@@ -73,6 +73,7 @@ def run_cell(job: CellJob) -> dict:
 
 def _run_cell(job: CellJob) -> dict:
     from tasksuccess.evaluation import evaluate
+    from tasksuccess.evaluation.report import json_safe, write_json
     from tasksuccess.experiments.data import cell_demos
     from tasksuccess.outputs import output_folder
     from tasksuccess.training import fit
@@ -110,8 +111,8 @@ def _run_cell(job: CellJob) -> dict:
             "threads": job.threads,
             "version": _version(),
         }
-        (staging / RECORD_FILE).write_text(json.dumps(_json_safe(record), indent=1) + "\n", encoding="utf-8")
-    return _json_safe(record)
+        write_json(record, staging / RECORD_FILE)
+    return json_safe(record)
 
 
 def read_record(folder: Path) -> dict | None:
@@ -131,9 +132,3 @@ def _version() -> str:
     from tasksuccess import __version__
 
     return __version__
-
-
-def _json_safe(value):
-    from tasksuccess.evaluation.report import json_safe
-
-    return json_safe(value)

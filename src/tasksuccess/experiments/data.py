@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tasksuccess.errors import DataError
-from tasksuccess.experiments.plan import Plan, fingerprint
+from tasksuccess.experiments.plan import SOURCES, Plan, fingerprint
 from tasksuccess.outputs import write_text_atomically
 
 DATA_FILE = "data.json"
@@ -35,7 +35,7 @@ class DataJob:
 
     @property
     def needs_recording(self) -> bool:
-        return self.settings["source"] in ("sim", "synthetic")
+        return self.settings["source"] in SOURCES
 
 
 def data_jobs(plan: Plan, out: Path) -> list[DataJob]:
@@ -100,7 +100,7 @@ def cell_demos(folder: Path, settings: dict, train_demos: int, target_demos: int
     them for None; labels dropped), decoded at the model's size; test demos stay lazy (decoded while scored)."""
     from tasksuccess.demos import read_demos
 
-    options = {"format": settings["format"]} if settings["source"] not in ("sim", "synthetic") else {}
+    options = {} if settings["source"] in SOURCES else {"format": settings["format"]}
     train = read_demos(folder / "train", lazy=True, image_size=image_size, **options)
     if len(train) < train_demos:
         raise DataError(f"{folder / 'train'}: holds {len(train)} demos; the grid asks for {train_demos}")

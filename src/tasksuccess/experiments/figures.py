@@ -13,9 +13,9 @@ from matplotlib.figure import Figure
 
 from tasksuccess.evaluation.evaluate import EvaluationReport
 from tasksuccess.evaluation.metrics import average_precision, precision_recall_curve, roc_auc, roc_curve
-from tasksuccess.evaluation.plots import _save
+from tasksuccess.evaluation.plots import save_figure
 from tasksuccess.experiments.plan import Plan
-from tasksuccess.experiments.tables import _by_cell, _task_mean_per_seed
+from tasksuccess.experiments.tables import records_by_cell, task_mean_per_seed
 
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive",
            "tab:cyan", "tab:grey")
@@ -28,14 +28,14 @@ def _colour(plan: Plan, model: str) -> str:
 def plot_sweep(plan: Plan, records: list[dict], path: Path) -> Path:
     """ACC and F1 against the number of training demos: mean over tasks, one line per model, the band spanning
     the seeds (each seed's mean over tasks)."""
-    index = _by_cell(records)
+    index = records_by_cell(records)
     figure = Figure(figsize=(10.0, 4.2), layout="constrained")
     panels = figure.subplots(1, 2, sharex=True)
     for axes, metric, label in zip(panels, ("accuracy", "f1"), ("ACC", "F1")):
         for model in plan.models:
             counts, means, lows, highs = [], [], [], []
             for demos in sorted(plan.demos):
-                values = _task_mean_per_seed(plan, index, model, demos, metric)
+                values = task_mean_per_seed(plan, index, model, demos, metric)
                 if values:
                     counts.append(demos)
                     means.append(np.mean(values))
@@ -54,7 +54,7 @@ def plot_sweep(plan: Plan, records: list[dict], path: Path) -> Path:
     panels[0].legend(fontsize=8, loc="lower right")
     spread = f"; bands: range over {len(plan.seeds)} seeds" if len(plan.seeds) > 1 else ""
     figure.suptitle(f"Demo-count sweep, tested in the {plan.data.unseen!r} look{spread}", fontsize=11)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def _cell_report(out: Path, record: dict) -> EvaluationReport:
@@ -63,7 +63,7 @@ def _cell_report(out: Path, record: dict) -> EvaluationReport:
 
 def _shown_cells(plan: Plan, records: list[dict], task: str) -> list[dict]:
     """The table's cells of one task: the table's demo count and the first seed that finished."""
-    index = _by_cell(records)
+    index = records_by_cell(records)
     for seed in plan.seeds:
         cells = [index[key] for key in ((model, task, plan.table_demos, seed) for model in plan.models) if key in index]
         if cells:
@@ -93,7 +93,7 @@ def plot_over_time(plan: Plan, out: Path, records: list[dict], path: Path, demo_
     panels[-1].set_xlabel("frame")
     panels[0].legend(fontsize=7, loc="upper left", ncols=3)
     figure.suptitle(f"P(success) over time, {plan.table_demos} training demos, {plan.data.unseen!r} look", fontsize=11)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_roc_pr(plan: Plan, out: Path, records: list[dict], path: Path) -> Path:
@@ -127,4 +127,4 @@ def plot_roc_pr(plan: Plan, out: Path, records: list[dict], path: Path) -> Path:
     pr_axes.set_title("Precision-recall curves (AP, the paper's \"AUC\")", fontsize=10)
     pr_axes.legend(fontsize=7, loc="lower left")
     figure.suptitle(f"Every test frame of every task, {plan.table_demos} training demos, first seed", fontsize=11)
-    return _save(figure, path)
+    return save_figure(figure, path)

@@ -119,6 +119,15 @@ class Plan:
         grid = {"epochs": self.epochs} if _pretrained(model) else {"image_size": self.image_size, "epochs": self.epochs}
         return {**grid, **shared, **self.model_options.get(model, {})}
 
+    def model_config(self, model: str):
+        """The model's config with this plan's options for it (the training options left out)."""
+        from tasksuccess.models.registry import model_spec
+        from tasksuccess.training import TrainConfig
+
+        options = self.cell_options(model)
+        return model_spec(model).config(**{key: value for key, value in options.items()
+                                           if key not in TrainConfig.field_names()})
+
     def data_settings(self) -> dict:
         """What a task's demos depend on (besides the task and the seed); the number recorded comes later."""
         settings = asdict(self.data)
@@ -287,7 +296,6 @@ def _has_target_folders(data: DataPlan) -> bool:
 
 def _check_options(plan: Plan, where: str) -> None:
     """Every option known and valid for the models it goes to, before anything runs."""
-    from tasksuccess.models.registry import model_spec
     from tasksuccess.training import TrainConfig
 
     for reserved in ("seed", "progress"):
@@ -303,10 +311,9 @@ def _check_options(plan: Plan, where: str) -> None:
             raise ConfigError(f"{where}: [models.{model}]: unknown option(s) {', '.join(unknown)} for {model} "
                               f"(see `tasksuccess models`)")
         options = plan.cell_options(model)
-        training = {key: value for key, value in options.items() if key in TrainConfig.field_names()}
         try:
-            TrainConfig.from_options(**training)
-            model_spec(model).config(**{key: value for key, value in options.items() if key not in training})
+            TrainConfig.from_options(**{key: value for key, value in options.items() if key in TrainConfig.field_names()})
+            plan.model_config(model)
         except (ConfigError, TypeError) as error:
             raise ConfigError(f"{where}: {model}: {error}") from None
 

@@ -116,8 +116,6 @@ def _unpack_into(data: bytes, folder: Path) -> None:
 
 
 def _rewrite_record(folder: Path, record: dict) -> None:
-    import json
+    from tasksuccess.evaluation.report import write_json
 
-    from tasksuccess.outputs import write_text_atomically
-
-    write_text_atomically(folder / RECORD_FILE, json.dumps(record, indent=1) + "\n")
+    write_json(record, folder / RECORD_FILE)

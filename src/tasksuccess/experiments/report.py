@@ -15,7 +15,7 @@ import json
 from datetime import datetime, timezone
 from pathlib import Path
 
-from tasksuccess.evaluation.report import json_safe
+from tasksuccess.evaluation.report import write_json
 from tasksuccess.experiments.figures import plot_over_time, plot_roc_pr, plot_sweep
 from tasksuccess.experiments.plan import Plan
 from tasksuccess.experiments.tables import Table, all_tables
@@ -54,7 +54,7 @@ def write_report(out: Path, plan: Plan, records: list[dict]) -> Path:
         (staging / HTML_FILE).write_text(render_html(plan, tables, figures, len(plan.cells()), len(records)),
                                          encoding="utf-8")
         (staging / MARKDOWN_FILE).write_text(render_markdown(plan, tables), encoding="utf-8")
-        (staging / JSON_FILE).write_text(json.dumps(json_safe(records), indent=1) + "\n", encoding="utf-8")
+        write_json(records, staging / JSON_FILE)
         _write_csv(records, staging / CSV_FILE)
     return out / REPORT_FOLDER / HTML_FILE
 

@@ -127,12 +127,8 @@ def write_experiment_report(out: str | Path, plan: Plan | None = None) -> list[d
 
     out = Path(out).absolute()
     plan = plan or read_plan(out)
-    jobs = [cell_job(plan, out, cell) for cell in plan.cells()]
-    records = []
-    for job in jobs:  # a record of other settings (a cell the plan changed) is not this plan's
-        record = read_record(Path(job.folder))
-        if record is not None and record["fingerprint"] == job.fingerprint:
-            records.append(record)
+    finished, _ = _finished_cells([cell_job(plan, out, cell) for cell in plan.cells()])
+    records = list(finished.values())  # a record of other settings (a cell the plan changed) is not this plan's
     write_report(out, plan, records)
     return records
 
@@ -140,24 +136,15 @@ def write_experiment_report(out: str | Path, plan: Plan | None = None) -> list[d
 def _check_models_can_train(plan: Plan) -> None:
     """A model that cannot get its pretrained weights here fails now, not after hours of other cells."""
     from tasksuccess.models.backbone import BackboneConfig, check_weights_available
-    from tasksuccess.models.registry import model_spec
 
     for model in plan.models:
-        spec = model_spec(model)
-        if issubclass(spec.config, BackboneConfig):
-            options = plan.cell_options(model)
-            config = spec.config(**{key: value for key, value in options.items() if key in _field_names(spec.config)})
+        config = plan.model_config(model)
+        if isinstance(config, BackboneConfig):
             try:
                 check_weights_available(config)
             except ConfigError as error:
                 raise ConfigError(f"{model}: {error}; in a plan, set backbone_weights or random_init under "
                                   f"[models.{model}], or take {model} out of grid.models") from None
-
-
-def _field_names(config_class) -> set[str]:
-    from dataclasses import fields
-
-    return {item.name for item in fields(config_class)}
 
 
 # ---- the output folder -----------------------------------------------------------------------------
@@ -203,15 +190,16 @@ def read_plan(out: Path) -> Plan:
     return plan_from_dict(json.loads(path.read_text(encoding="utf-8")), str(path), text, syntax)
 
 
-def _finished_cells(jobs: list[CellJob]) -> tuple[set[str], list[tuple[CellJob, dict]]]:
-    """Cells finished under their current settings, and finished cells whose settings changed."""
-    finished, stale = set(), []
+def _finished_cells(jobs: list[CellJob]) -> tuple[dict[str, dict], list[tuple[CellJob, dict]]]:
+    """Records of the cells finished under their current settings (by name), and finished cells whose
+    settings changed, with their records."""
+    finished, stale = {}, []
     for job in jobs:
         record = read_record(Path(job.folder))
         if record is None:
             continue
         if record["fingerprint"] == job.fingerprint:
-            finished.add(job.cell.name)
+            finished[job.cell.name] = record
         else:
             stale.append((job, record))
     return finished, stale

@@ -76,11 +76,11 @@ def cell_text(value, digits: int = 3) -> str:
     return format_value(value, digits)
 
 
-def _by_cell(records: list[dict]) -> dict[tuple, dict]:
+def records_by_cell(records: list[dict]) -> dict[tuple, dict]:
     return {(r["cell"]["model"], r["cell"]["task"], r["cell"]["demos"], r["cell"]["seed"]): r for r in records}
 
 
-def _task_mean_per_seed(plan: Plan, index: dict, model: str, demos: int, metric: str) -> list[float]:
+def task_mean_per_seed(plan: Plan, index: dict, model: str, demos: int, metric: str) -> list[float]:
     """The mean over tasks of one seed's cells, for each seed whose every task finished."""
     means = []
     for seed in plan.seeds:
@@ -97,7 +97,7 @@ def _seeds(plan: Plan, index: dict, model: str, task: str, demos: int, metric: s
 
 def metric_table(plan: Plan, records: list[dict], metrics: Sequence[str], table_id: str, title: str) -> Table:
     """One row per model; per task the metrics, then their mean over tasks (the paper's Table layout)."""
-    index, demos = _by_cell(records), plan.table_demos
+    index, demos = records_by_cell(records), plan.table_demos
     labels = [METRIC_LABELS[metric] for metric in metrics]
     columns = ["Model"] + [f"{task} {label}" for task in plan.data.tasks for label in labels] + [f"Mean {label}" for label in labels]
     table = Table(table_id, title, columns, groups=[("", 1)] + [(task, len(metrics)) for task in plan.data.tasks]
@@ -106,14 +106,14 @@ def metric_table(plan: Plan, records: list[dict], metrics: Sequence[str], table_
         row = [model]
         for task in plan.data.tasks:
             row += [spread(_seeds(plan, index, model, task, demos, metric)) for metric in metrics]
-        row += [spread(_task_mean_per_seed(plan, index, model, demos, metric)) for metric in metrics]
+        row += [spread(task_mean_per_seed(plan, index, model, demos, metric)) for metric in metrics]
         table.rows.append(row)
     return table
 
 
 def paper_table(plan: Plan, records: list[dict]) -> Table:
     """Our mean over tasks beside the paper's means on Kitchen and MIME, for the paper's setting only."""
-    index, demos = _by_cell(records), plan.table_demos
+    index, demos = records_by_cell(records), plan.table_demos
     columns = ["Model", "Ours ACC", "Ours F1", "Ours AP", "Kitchen ACC", "Kitchen F1", "Kitchen AP",
                "MIME ACC", "MIME F1", "MIME AP"]
     matches = demos == PAPER_DEMOS and plan.data.unseen != plan.data.train
@@ -127,7 +127,7 @@ def paper_table(plan: Plan, records: list[dict]) -> Table:
     table = Table("paper", "Ours beside the paper", columns, note=note,
                   groups=[("", 1), ("Ours", 3), ("Paper, Kitchen", 3), ("Paper, MIME", 3)])
     for model in plan.models:
-        ours = [spread(_task_mean_per_seed(plan, index, model, demos, metric)) if matches else None
+        ours = [spread(task_mean_per_seed(plan, index, model, demos, metric)) if matches else None
                 for metric in ("accuracy", "f1", "average_precision")]
         paper = PAPER_RESULTS.get(model, {})
         table.rows.append([model] + ours + list(paper.get("Kitchen", (None,) * 3)) + list(paper.get("MIME", (None,) * 3)))
@@ -136,14 +136,14 @@ def paper_table(plan: Plan, records: list[dict]) -> Table:
 
 def sweep_table(plan: Plan, records: list[dict]) -> Table:
     """ACC and F1 against the number of training demos, mean over tasks (spread over seeds)."""
-    index = _by_cell(records)
+    index = records_by_cell(records)
     columns = ["Model"] + [f"{demos} demos {label}" for demos in plan.demos for label in ("ACC", "F1")]
     table = Table("sweep", "Accuracy and F1 against the number of training demos (mean over tasks)", columns,
                   groups=[("", 1)] + [(f"{demos} training demo{'s' if demos > 1 else ''}", 2) for demos in plan.demos])
     for model in plan.models:
         row = [model]
         for demos in plan.demos:
-            row += [spread(_task_mean_per_seed(plan, index, model, demos, metric)) for metric in ("accuracy", "f1")]
+            row += [spread(task_mean_per_seed(plan, index, model, demos, metric)) for metric in ("accuracy", "f1")]
         table.rows.append(row)
     return table
 
