@@ -30,7 +30,7 @@ from itertools import product
 from pathlib import Path
 
 import numpy as np
-from reliability_data import cells, load_cell
+from reliability_data import SPLITS, cells, load_cell, split_of
 
 from tasksuccess.decision import TemporalFilter, fit_calibration
 from tasksuccess.evaluation.metrics import binary_metrics, expected_calibration_error, roc_auc
@@ -52,9 +52,12 @@ BACKBONE_MODELS = {
     "spatial-mlp": ("spatial-mlp", {"random_init": True}),
 }
 MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS)
-BASE = dict(image_size=64, epochs=15, patience=5, folds=3, augment="on")
+SETTINGS = {  # name -> training options every cell starts from; results of each are kept apart
+    "quick": dict(image_size=64, epochs=15, patience=5, folds=3, augment="on"),  # issue 8's, to fit 2 cores
+    "demo": dict(image_size=96, epochs=40),  # what `make demo` runs (the library's defaults otherwise)
+}
 BACKBONE_BASE = dict(image_size=0)  # the backbone's own input size (331, 224, 176); frames are upscaled from 96
-VARIANTS = {  # name -> training options on top of BASE; "old" is the selection before out-of-fold validation
+VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the selection before out-of-fold validation
     "new": {},
     "old": {"validation": "holdout", "calibration": "none", "patience": 10},
     "strong-augment": {"augment": "strong"},
@@ -64,6 +67,7 @@ VARIANTS = {  # name -> training options on top of BASE; "old" is the selection 
     "size-96": {"image_size": 96},
     "augment-off": {"augment": "off"},
     "no-balance": {"class_balance": "none"},
+    "target-timing": {"target_timing": True},  # issue 22: timing loss on the unlabelled target frames too
 }
 OLD_MODELS = ("fcn", "t-fcn-adda")
 CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior")  # "+prior": shifted to the target share
@@ -109,11 +113,17 @@ def result_path(root: Path, variant: str, model: str, task: str, seed: int, look
     return root / variant / model / f"{task}-seed{seed}-{look.replace(':', '-')}.json"
 
 
+def results_root(args) -> Path:
+    """Where the runs of one setting are kept ("quick" keeps issue 8's folder)."""
+    return Path(args.out) / ("results" if args.settings == "quick" else f"results-{args.settings}")
+
+
 def run(args) -> None:
-    root, data = Path(args.out) / "results", Path(args.out) / "data"
+    root, data = results_root(args), Path(args.out) / "data"
     jobs = [(variant, model) for variant in args.variants for model in args.models
             if variant != "old" or model in OLD_MODELS or args.old_for_all]
-    chosen = [cell for cell in cells() if (not args.tasks or cell[0] in args.tasks)
+    every_cell = [cell for split in args.splits for cell in cells(split)]
+    chosen = [cell for cell in every_cell if (not args.tasks or cell[0] in args.tasks)
               and (not args.looks or cell[2].split(":")[0] in args.looks) and (not args.seeds or cell[1] in args.seeds)]
     started = time.perf_counter()
     for variant, name in jobs:
@@ -128,7 +138,7 @@ def run(args) -> None:
                 continue
             train, target, test = load_cell(data, task, seed, look)
             target = [demo.without_labels() for demo in target]
-            options = {**BASE, **VARIANTS[variant], **model_options, "seed": seed, "progress": False}
+            options = {**SETTINGS[args.settings], **VARIANTS[variant], **model_options, "seed": seed, "progress": False}
             clock = time.perf_counter()
             if adapts:
                 classifier = fit(model, train, target=target, **options)
@@ -230,7 +240,7 @@ def old_policy(model: str) -> tuple:
 
 
 def report(args, default_policy: dict) -> None:
-    results = load_results(Path(args.out) / "results")
+    results = load_results(results_root(args))
     rows = []
     for model in MODELS:
         for variant, label in (("old", "old selection"), ("new", "new defaults")):
@@ -340,6 +350,10 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", help="only these tasks")
     parser.add_argument("--looks", nargs="+", choices=("unseen", "random"), help="only these looks")
     parser.add_argument("--seeds", nargs="+", type=int, help="only these seeds")
+    parser.add_argument("--settings", default="quick", choices=list(SETTINGS),
+                        help="quick: 64 px, up to 15 epochs (issue 8); demo: make demo's 96 px, up to 40 epochs")
+    parser.add_argument("--splits", nargs="+", default=["chosen-on"], choices=SPLITS,
+                        help="chosen-on: the cells defaults are chosen on; held-out: tasks that never choose anything")
     parser.add_argument("--old-for-all", action="store_true", help="the old selection for every model")
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()

@@ -18,6 +18,10 @@ from tasksuccess.demos import read_demos, write_demos
 
 TASKS = ("drawer-open", "drawer-close", "window-open", "window-close", "button-press-topdown", "bin-picking", "soccer")
 SEEDED_TASKS = ("drawer-close", "window-open", "button-press-topdown")  # also run with seeds 1 and 2
+# Issue 22: tasks that never choose a default; their cells are reported beside the others (seed 0 only).
+HELD_OUT_TASKS = ("button-press", "button-press-topdown-wall", "dial-turn", "assembly", "coffee-pull", "coffee-push",
+                  "hammer")
+SPLITS = ("chosen-on", "held-out")
 DEMOS = 5
 SIZE = 96
 FPS = 20.0
@@ -28,10 +32,17 @@ def looks(seed: int) -> tuple[str, str]:
     return "unseen", f"random:{11 + seed}"
 
 
-def cells() -> list[tuple[str, int, str]]:
-    """(task, seed, look) of every benchmark cell."""
-    pairs = [(task, 0) for task in TASKS] + [(task, seed) for seed in (1, 2) for task in SEEDED_TASKS]
+def cells(split: str = "chosen-on") -> list[tuple[str, int, str]]:
+    """(task, seed, look) of every cell of a split: "chosen-on" (defaults are chosen here) or "held-out"."""
+    if split == "held-out":
+        pairs = [(task, 0) for task in HELD_OUT_TASKS]
+    else:
+        pairs = [(task, 0) for task in TASKS] + [(task, seed) for seed in (1, 2) for task in SEEDED_TASKS]
     return [(task, seed, look) for task, seed in pairs for look in looks(seed)]
+
+
+def split_of(task: str) -> str:
+    return "held-out" if task in HELD_OUT_TASKS else "chosen-on"
 
 
 def _split_folder(root: Path, task: str, seed: int, split: str) -> Path:
@@ -68,8 +79,9 @@ def load_cell(root: Path, task: str, seed: int, look: str):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/bench-reliability/data")
+    parser.add_argument("--splits", nargs="+", default=list(SPLITS), choices=SPLITS)
     args = parser.parse_args()
-    for task, seed, look in cells():
+    for task, seed, look in [cell for split in args.splits for cell in cells(split)]:
         train, target, test = load_cell(Path(args.out), task, seed, look)
         print(f"{task} seed {seed} {look}: {sum(map(len, train))} train, {sum(map(len, target))} target, "
               f"{sum(map(len, test))} test frames", flush=True)

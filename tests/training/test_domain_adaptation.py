@@ -11,7 +11,7 @@ from tasksuccess.errors import ConfigError
 from tasksuccess.models import build_network, model_spec
 from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.objectives import AddaObjective, CanonicalAddaObjective, DannObjective
-from tasksuccess.training.samplers import Batch
+from tasksuccess.training.samplers import Batch, TargetBatch
 
 FAST = dict(epochs=2, image_size=64, progress=False)
 QUICK_ADAPTATION = {"adda-canonical": {"adaptation_epochs": 1}}  # an option of that model alone
@@ -25,9 +25,10 @@ def target_demos(flip: bool = False):
     return demos
 
 
-@pytest.mark.parametrize("model", ["dann", "adda", "adda-canonical", "t-fcn-adda"])
-def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model):
-    options = {**FAST, "folds": 2, "precision": "fp32", **QUICK_ADAPTATION.get(model, {})}
+@pytest.mark.parametrize("model, model_options", [("dann", {}), ("adda", {}), ("adda-canonical", {}), ("t-fcn-adda", {}),
+                                                   ("t-fcn", {"target_timing": True})])
+def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model, model_options):
+    options = {**FAST, "folds": 2, "precision": "fp32", **QUICK_ADAPTATION.get(model, {}), **model_options}
     first = fit(model, square_demos, target=target_demos(), **options)
     flipped = fit(model, square_demos, target=target_demos(flip=True), **options)
     for network, flipped_network in zip(first.networks, flipped.networks, strict=True):
@@ -58,7 +59,7 @@ def test_dann_follows_ganins_schedule_unless_lambda_is_fixed():
 def source_and_target_batch(size: int = 64):
     generator = torch.Generator().manual_seed(0)
     batch = Batch(torch.rand(6, 3, size, size, generator=generator), torch.tensor([0, 1] * 3), torch.linspace(0, 1, 6))
-    return batch, torch.rand(6, 3, size, size, generator=generator)
+    return batch, TargetBatch(torch.rand(6, 3, size, size, generator=generator), torch.linspace(0, 1, 6))
 
 
 def test_adda_holds_the_domain_head_fixed_while_the_classifier_learns():

@@ -41,6 +41,12 @@ class FCNConfig(ModelConfig):
 @dataclass
 class TimingFCNConfig(FCNConfig):
     timing_weight: float = option(1.0, "weight of the timing MSE against cross-entropy", minimum=0)
+    target_timing: bool = option(False, "train the timing path on the unlabelled target demos' frames too (their "
+                                        "timing t/(T-1) needs no success label; needs target demos)")
+
+    @property
+    def learns_from_target(self) -> bool:
+        return self.target_timing
 
 
 def conv_block(in_channels: int, out_channels: int) -> nn.Sequential:

@@ -41,6 +41,11 @@ class ModelConfig:
     def resolve_cameras(self, demos) -> None:
         """Fix the cameras a model reads from its training demos (for models that read several views)."""
 
+    @property
+    def learns_from_target(self) -> bool:
+        """Whether an option of this model trains on unlabelled target frames (so `fit` needs target demos)."""
+        return False
+
 
 @dataclass(frozen=True)
 class ModelSpec:

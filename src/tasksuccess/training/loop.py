@@ -163,11 +163,11 @@ def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainCon
                             config.class_balance == "sample")
     for number, indices in enumerate(batches):
         batch = sampler.training_batch(indices, generator)
-        target_images = target.draw(len(indices), generator) if target is not None and objective.reads_target else None
-        logs = objective.train_step(batch, target_images, progress=progress_at(number / len(batches)))
+        target_batch = target.draw(len(indices), generator) if target is not None and objective.reads_target else None
+        logs = objective.train_step(batch, target_batch, progress=progress_at(number / len(batches)))
         if run.average is not None:
             run.average.update()
-        passes += len(indices) + (0 if target_images is None else len(target_images))
+        passes += len(indices) + (0 if target_batch is None else len(target_batch.images))
         for key, value in logs.items():
             sums[key] = sums.get(key, 0.0) + value
     return {key: value / len(batches) for key, value in sums.items()}, passes
@@ -390,6 +390,9 @@ def fit(
     model_config = spec.make_config(**model_options)
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
+    if model_config.learns_from_target and not target:
+        raise ConfigError(f"{model_name} with target_timing trains on target frames: pass unlabelled target demos "
+                          "(target=... / --target DIR) or turn target_timing off")
     if config.threshold in NEEDS_TARGET and not target:
         raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
     preprocessing = Preprocessing(model_config.image_size)

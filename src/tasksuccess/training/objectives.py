@@ -3,7 +3,9 @@
 Every objective owns its optimiser(s) and exposes `supervised_loss`, the loss on
 labelled source frames that validation (early stopping) also uses: cross-entropy
 on the class logits, plus the timing MSE when the network predicts timing (T-FCN).
-Domain-adaptation objectives also take a batch of unlabelled target frames.
+Domain-adaptation objectives also take a batch of unlabelled target frames, and so
+does a timing network with `target_timing` on: a target frame's timing t/(T-1)
+needs no success label, so the timing path learns the new look too.
 Objectives trained in stages (canonical ADDA, the sequence models) list them in
 `stages`; each stage says whether it reads frames or windows of frames.
 """
@@ -22,7 +24,7 @@ from torch import nn
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
 from tasksuccess.models.registry import ModelConfig
 from tasksuccess.training.config import TrainConfig
-from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, WindowBatch
+from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, TargetBatch, WindowBatch
 
 
 @dataclass(frozen=True)
@@ -65,10 +67,10 @@ def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
 
 
 class SupervisedObjective:
-    """Class-weighted cross-entropy, plus timing MSE (the model's `timing_weight`) for networks that predict timing."""
+    """Class-weighted cross-entropy, plus timing MSE (the model's `timing_weight`) for networks that predict timing,
+    on the target frames too with the model's `target_timing`."""
 
     stages = (Stage("train"),)
-    reads_target = False  # whether train_step takes a batch of unlabelled target frames
 
     def __init__(
         self,
@@ -81,6 +83,15 @@ class SupervisedObjective:
         self.network, self.config, self.options, self.autocast = network, config, options, autocast
         self.class_weights = class_weights
         self.optimizer = make_optimizer(self.trained_parameters(), config)
+
+    @property
+    def target_timing(self) -> bool:
+        return bool(getattr(self.options, "target_timing", False))
+
+    @property
+    def reads_target(self) -> bool:
+        """Whether train_step takes a batch of unlabelled target frames."""
+        return self.target_timing
 
     def trained_parameters(self):
         return self.network.parameters()
@@ -109,24 +120,41 @@ class SupervisedObjective:
                                            self.config.gradient_clip)
         optimizer.step()
 
-    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
-        with self.autocast():
-            outputs = self.forward(batch)
+    def target_loss(self, target_outputs: dict[str, torch.Tensor], target: TargetBatch,
+                    logs: dict[str, float]) -> torch.Tensor | float:
+        """The timing MSE on target frames with `target_timing` (their timing is known, their success is not)."""
+        if not self.target_timing:
+            return 0.0
+        loss = F.mse_loss(target_outputs["timing"].float(), target.progress)
+        logs["target_timing_loss"] = loss.item()
+        return getattr(self.options, "timing_weight", 1.0) * loss
+
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
+        if self.target_timing:
+            outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
+        else:
+            with self.autocast():
+                outputs = self.forward(batch)
         loss, logs = self.supervised_loss(outputs, batch)
+        if self.target_timing:
+            loss = loss + self.target_loss(target_outputs, target, logs)
         self.step(self.optimizer, loss)
         return logs
 
 
 def source_and_target_outputs(network: nn.Module, source: torch.Tensor, target: torch.Tensor, autocast):
-    """Source outputs, and trunk features of source then target frames.
+    """The outputs on source frames and on target frames.
 
     The domains pass separately, so BatchNorm normalises each with its own
     statistics, as inference does once the statistics are the target's (AdaBN).
     """
     with autocast():
-        source_outputs = network(source)
-        target_features = network(target)["features"]
-    return source_outputs, torch.cat([source_outputs["features"], target_features])
+        return network(source), network(target)
+
+
+def both_domains_features(source_outputs: dict, target_outputs: dict) -> torch.Tensor:
+    """Trunk features of the source then the target frames, what a domain head reads."""
+    return torch.cat([source_outputs["features"], target_outputs["features"]])
 
 
 class DannObjective(SupervisedObjective):
@@ -141,16 +169,17 @@ class DannObjective(SupervisedObjective):
     def reversal_strength(self, progress: float) -> float:
         return self.options.domain_lambda * domain_ramp(progress, self.options.domain_schedule)
 
-    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
         count = len(batch.images)
-        labels = domain_labels(count, len(target_images), batch.images.device)
+        labels = domain_labels(count, len(target.images), batch.images.device)
         strength = self.reversal_strength(progress)
-        outputs, features = source_and_target_outputs(self.network, batch.images, target_images, self.autocast)
+        outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
+        features = both_domains_features(outputs, target_outputs)
         with self.autocast():
             domain_logits = self.network.domain_head(reverse_gradient(features, strength))
         loss, logs = self.supervised_loss(outputs, batch)
         domain_loss = F.cross_entropy(domain_logits.float(), labels)
-        self.step(self.optimizer, loss + domain_loss)
+        self.step(self.optimizer, loss + domain_loss + self.target_loss(target_outputs, target, logs))
         logs.update(domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels), reversal=strength)
         return logs
 
@@ -176,20 +205,21 @@ class AddaObjective(SupervisedObjective):
     def trained_parameters(self):
         return self.network.classifier_parameters()
 
-    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
         count, device = len(batch.images), batch.images.device
         domain_head = self.network.domain_head
         domain_head.eval()
-        outputs, features = source_and_target_outputs(self.network, batch.images, target_images, self.autocast)
+        outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
+        features = both_domains_features(outputs, target_outputs)
         with self.autocast():
             fooled_logits = domain_head(features)
         loss, logs = self.supervised_loss(outputs, batch)
-        fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target_images), device, inverted=True))
+        fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target.images), device, inverted=True))
         weight = self.options.domain_weight * domain_ramp(progress, self.options.domain_schedule)
-        self.step(self.optimizer, loss + weight * fooling_loss)
+        self.step(self.optimizer, loss + weight * fooling_loss + self.target_loss(target_outputs, target, logs))
 
         domain_head.train()
-        labels = domain_labels(count, len(target_images), device)
+        labels = domain_labels(count, len(target.images), device)
         with self.autocast():
             domain_logits = domain_head(features.detach())
         domain_loss = F.cross_entropy(domain_logits.float(), labels)
@@ -231,9 +261,10 @@ class CanonicalAddaObjective(SupervisedObjective):
         self.optimizer = make_optimizer(self.network.encoder.parameters(), self.config)
         self.domain_optimizer = make_optimizer(self.network.domain_head.parameters(), self.config)
 
-    def train_step(self, batch: Batch, target_images: torch.Tensor | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
         if not self.adapting:
-            return super().train_step(batch, target_images, progress)
+            return super().train_step(batch, target, progress)
+        target_images = target.images
         count, device = len(batch.images), batch.images.device
         network, domain_head = self.network, self.network.domain_head
         network.source_encoder.eval()

@@ -31,6 +31,12 @@ class Batch:
 
 
 @dataclass
+class TargetBatch:
+    images: torch.Tensor  # float B x 3 x S x S, unlabelled target frames
+    progress: torch.Tensor  # float32 B, t / (T - 1) within their demo: known without any success label
+
+
+@dataclass
 class WindowBatch:
     embeddings: torch.Tensor  # float B x W x E, zeros at padded steps
     padding: torch.Tensor  # bool B x W, True before the demo's first frame
@@ -81,10 +87,11 @@ class TargetSampler:
     def __init__(self, frames: FrameSet, device: torch.device, augmentation: str | None = None) -> None:
         self.frames, self.device, self.augmentation = frames, device, augmentation
 
-    def draw(self, count: int, generator: torch.Generator) -> torch.Tensor:
+    def draw(self, count: int, generator: torch.Generator) -> TargetBatch:
         chosen = torch.randint(len(self.frames), (count,), generator=generator)
         images = Preprocessing.scale(self.frames.images[chosen]).to(self.device)
-        return augment(images, generator, self.augmentation) if self.augmentation else images
+        images = augment(images, generator, self.augmentation) if self.augmentation else images
+        return TargetBatch(images, self.frames.progress[chosen].to(self.device))
 
 
 class WindowSampler:

@@ -1,0 +1,55 @@
+import contextlib
+
+import pytest
+import torch
+from conftest import square_demo
+
+from tasksuccess.errors import ConfigError
+from tasksuccess.models import build_network, model_spec
+from tasksuccess.training import TrainConfig, fit
+from tasksuccess.training.objectives import SupervisedObjective
+from tasksuccess.training.samplers import Batch, TargetBatch
+
+FAST = dict(epochs=1, image_size=64, folds=2, precision="fp32", progress=False)
+
+
+def objective(target_timing: bool) -> SupervisedObjective:
+    torch.manual_seed(0)
+    network = build_network("t-fcn", 64)
+    options = model_spec("t-fcn").make_config(image_size=64, target_timing=target_timing)
+    return SupervisedObjective(network, TrainConfig(), options, None, contextlib.nullcontext)
+
+
+def batches(target_progress: torch.Tensor):
+    generator = torch.Generator().manual_seed(0)
+    source = Batch(torch.rand(4, 3, 64, 64, generator=generator), torch.tensor([0, 1, 0, 1]), torch.linspace(0, 1, 4))
+    return source, TargetBatch(torch.rand(4, 3, 64, 64, generator=generator), target_progress)
+
+
+def test_target_frames_reach_the_timing_loss_through_their_timing_alone():
+    plain = objective(target_timing=False)
+    assert not plain.reads_target
+    assert "target_timing_loss" not in plain.train_step(*batches(torch.linspace(0, 1, 4)))
+
+    first, second = objective(target_timing=True), objective(target_timing=True)
+    assert first.reads_target
+    logs = first.train_step(*batches(torch.linspace(0, 1, 4)))
+    other = second.train_step(*batches(torch.linspace(1, 0, 4)))  # the same frames at other times in their episode
+    assert logs["class_loss"] == other["class_loss"] and logs["target_timing_loss"] != other["target_timing_loss"]
+    weights, other_weights = first.network.state_dict(), second.network.state_dict()
+    assert not all(torch.equal(weights[key], other_weights[key]) for key in weights)
+
+
+def test_target_timing_changes_training_and_is_recorded(square_demos):
+    target = [square_demo(index, seed=7).without_labels() for index in range(2)]
+    plain = fit("t-fcn", square_demos, target=target, **FAST)
+    timed = fit("t-fcn", square_demos, target=target, target_timing=True, **FAST)
+    assert "target_timing_loss" in timed.training["history"][0] and "target_timing_loss" not in plain.training["history"][0]
+    assert timed.model_config.target_timing and not plain.model_config.target_timing
+    weights, timed_weights = plain.network.state_dict(), timed.network.state_dict()
+    assert not all(torch.equal(weights[key], timed_weights[key]) for key in weights)
+
+
+def test_target_timing_without_target_demos_is_refused(square_demos):
+    with pytest.raises(ConfigError, match="target_timing trains on target frames: pass unlabelled target demos"):
+        fit("t-fcn", square_demos, target_timing=True, **FAST)
