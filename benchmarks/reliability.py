@@ -40,7 +40,7 @@ from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decode, auto_threshold
-from tasksuccess.training.threshold import best_threshold, blend, target_prior_threshold
+from tasksuccess.training.threshold import best_threshold, blend, mixture_valley_threshold, target_prior_threshold
 
 DEFAULTS_CHOSEN_ON = ("fcn", "t-fcn", "dann", "t-fcn-adda")  # the policy ranking (training/defaults.py) reads these
 SEQUENCE_MODELS = ("attention-rnn", "transformer")  # issue 10: scored with the plain models' default policy
@@ -71,7 +71,7 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
 }
 OLD_MODELS = ("fcn", "t-fcn-adda")
 CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior")  # "+prior": shifted to the target share
-RULES = (0.5, "f1", "balanced", "target-prior", "blend")
+RULES = (0.5, "f1", "balanced", "target-prior", "blend", "target-mixture")
 
 
 def model_of(name: str) -> tuple[str, dict]:
@@ -131,6 +131,7 @@ def run(args) -> None:
         if model_options:
             model_options = {**model_options, **BACKBONE_BASE, "feature_cache": str(Path(args.out) / "features")}
         adapts = model_spec(model).needs_target
+        reads_target = adapts or VARIANTS[variant].get("target_timing", False)
         shared = {}  # (task, seed) -> a plain model trained once for both looks
         for task, seed, look in chosen:
             path = result_path(root, variant, name, task, seed, look)
@@ -140,7 +141,7 @@ def run(args) -> None:
             target = [demo.without_labels() for demo in target]
             options = {**SETTINGS[args.settings], **VARIANTS[variant], **model_options, "seed": seed, "progress": False}
             clock = time.perf_counter()
-            if adapts:
+            if reads_target:
                 classifier = fit(model, train, target=target, **options)
                 records = {"adabn": record_of(classifier, target, test, time.perf_counter() - clock)}
             else:
@@ -185,6 +186,8 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
         threshold = target_prior_threshold(target, record["success_fraction"])
     elif rule == "blend":
         threshold = blend(best_threshold(held_labels, held, "f1"), target_prior_threshold(target, record["success_fraction"]))
+    elif rule == "target-mixture":
+        threshold = mixture_valley_threshold(target)[0] or best_threshold(held_labels, held, "f1")
     else:
         threshold = float(rule)
     truth = np.concatenate(record["test_labels"]).astype(bool)

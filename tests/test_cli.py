@@ -23,7 +23,7 @@ def run_cli(capsys, *argv):
 
 
 def test_every_command_has_help(capsys):
-    for command in (["demos", "synth"], ["demos", "sim"], ["demos", "show"], ["train"], ["adapt"], ["evaluate"], ["predict"],
+    for command in (["demos", "synth"], ["demos", "sim"], ["demos", "show"], ["train"], ["adapt"], ["ensemble"], ["evaluate"], ["predict"],
                     ["models"]):
         with pytest.raises(SystemExit) as exit_info:
             build_parser().parse_args([*command, "--help"])

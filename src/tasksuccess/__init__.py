@@ -10,6 +10,7 @@ __version__ = "0.1.0"
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.demos import Demo, read_demo, read_demos, write_demos
+from tasksuccess.ensemble import ModelEnsemble
 from tasksuccess.errors import ConfigError, DataError, ModelFileError, TaskSuccessError
 from tasksuccess.models.registry import model_names
 from tasksuccess.training import TrainConfig, adapt_to_target, fit
@@ -23,6 +24,6 @@ def evaluate(classifier, demos, **options):
 
 
 __all__ = [
-    "ConfigError", "DataError", "Demo", "ModelFileError", "SuccessClassifier", "TaskSuccessError", "TrainConfig",
+    "ConfigError", "DataError", "Demo", "ModelEnsemble", "ModelFileError", "SuccessClassifier", "TaskSuccessError", "TrainConfig",
     "adapt_to_target", "evaluate", "fit", "load", "model_names", "read_demo", "read_demos", "write_demos",
 ]

@@ -405,14 +405,18 @@ class SuccessStream:
         self.history = ([deque(maxlen=classifier.model_config.window) for _ in classifier.networks]
                         if classifier.reads == "window" else [])
 
-    def update(self, frame) -> float:
+    def member_probabilities(self, frame) -> np.ndarray:
+        """Every member's calibrated P(success) of this frame, before any decode (the episode's next frame)."""
         classifier = self.classifier
         if classifier.reads == "window":
-            members = classifier.calibration.probability(self._window_logits(as_frame_batch(frame)[-1:]))
-        elif classifier.model_config.camera_names() is None:
-            members = classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
-        else:  # one frame per camera: a dict of camera name -> frame
-            members = classifier.member_probabilities(frame)[:, -1]
+            return classifier.calibration.probability(self._window_logits(as_frame_batch(frame)[-1:]))
+        if classifier.model_config.camera_names() is None:
+            return classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
+        return classifier.member_probabilities(frame)[:, -1]  # one frame per camera: a dict of camera name -> frame
+
+    def update(self, frame) -> float:
+        classifier = self.classifier
+        members = self.member_probabilities(frame)
         probability = float(members.mean())
         if classifier.decode == "filter":
             self.belief = classifier.temporal_filter.update(self.belief, probability)
@@ -452,7 +456,11 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
-def load(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None) -> SuccessClassifier:
-    """Load a classifier saved by `SuccessClassifier.save`; `backend="onnxruntime"` runs it in ONNX Runtime,
-    `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
+def load(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None):
+    """Load a classifier saved by `SuccessClassifier.save` (or a `ModelEnsemble`); `backend="onnxruntime"` runs it
+    in ONNX Runtime, `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
+    from tasksuccess.ensemble import ENSEMBLE_FILE, ModelEnsemble
+
+    if (Path(directory) / ENSEMBLE_FILE).is_file():
+        return ModelEnsemble.load(directory, device=device, backend=backend, precision=precision)
     return SuccessClassifier.load(directory, device=device, backend=backend, precision=precision)

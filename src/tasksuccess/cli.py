@@ -207,6 +207,18 @@ def adapt(args: argparse.Namespace) -> None:
           f"{'the model' if args.keep_batch_norm else 'the target frames'}; saved to {out}")
 
 
+def ensemble(args: argparse.Namespace) -> None:
+    from tasksuccess.classifier import SuccessClassifier
+    from tasksuccess.ensemble import ModelEnsemble
+
+    out = check_folder(args.out, "model", args.overwrite)
+    combined = ModelEnsemble([SuccessClassifier.load(path) for path in args.model_dirs], threshold=args.threshold,
+                             decode=args.decode)
+    combined.save(out, overwrite=args.overwrite)
+    print(f"saved {combined.display_name} ({len(combined.networks)} networks, threshold {combined.threshold:.3f}, "
+          f"{combined.decode} decode) to {out}")
+
+
 def evaluate(args: argparse.Namespace) -> None:
     from tasksuccess.evaluation import evaluate as run_evaluation
 
@@ -415,6 +427,17 @@ def build_parser() -> argparse.ArgumentParser:
                               help="keep the model's BatchNorm statistics (only the threshold changes)")
     _add_format_options(adapt_parser)
     adapt_parser.set_defaults(handler=adapt)
+
+    ensemble_parser = commands.add_parser("ensemble", help="combine saved models (of any models) into one ensemble, "
+                                                           "averaged after calibration")
+    ensemble_parser.add_argument("model_dirs", nargs="+", metavar="MODEL_DIR", help="two or more saved models")
+    ensemble_parser.add_argument("--out", required=True, help="folder for the ensemble; must not exist or be empty")
+    ensemble_parser.add_argument("--overwrite", action="store_true", help="replace a model saved in --out before")
+    ensemble_parser.add_argument("--threshold", type=float, help="decision threshold (default: the logit-space mean "
+                                                                 "of the models' own)")
+    ensemble_parser.add_argument("--decode", choices=("frame", "filter"), default="frame",
+                                 help="filter: the first model's temporal filter over the averaged P(success)")
+    ensemble_parser.set_defaults(handler=ensemble)
 
     evaluate_parser = commands.add_parser("evaluate", help="metrics, plots and timings on labelled demos")
     evaluate_parser.add_argument("model_dir")

@@ -8,6 +8,8 @@ import numpy as np
 
 from tasksuccess.errors import DataError
 
+MAIN_CAMERA = "main"  # the name of a demo's own frames among its camera views
+
 
 @dataclass(eq=False)
 class Demo:
@@ -28,7 +30,7 @@ class Demo:
     name: str = ""
     source: str = ""
     metadata: dict = field(default_factory=dict)
-    camera: str = "main"
+    camera: str = MAIN_CAMERA
     views: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

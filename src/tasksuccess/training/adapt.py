@@ -16,6 +16,7 @@ import torch
 from tasksuccess.classifier import DECODES, SuccessClassifier
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
+from tasksuccess.ensemble import ModelEnsemble
 from tasksuccess.errors import ConfigError
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.models.registry import model_spec
@@ -90,6 +91,10 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
     """
     if not target:
         raise ConfigError("adapting to a new scene needs unlabelled target demos")
+    if isinstance(classifier, ModelEnsemble):  # each model adapts on its own; the threshold follows theirs
+        return ModelEnsemble([adapt_to_target(member, target, batch_norm=batch_norm, calibration=calibration,
+                                              threshold=threshold) for member in classifier.classifiers],
+                             decode=classifier.decode)
     target = [demo.without_labels() for demo in in_memory(target, classifier.preprocessing.image_size)]
     adapted = copy.deepcopy(classifier)
     if batch_norm:

@@ -13,6 +13,11 @@ measured, not a given (training/defaults.py says which rule won where). The rule
 - "blend": halfway (in logit space) between the "f1" and "target-prior" thresholds:
   the out-of-fold choice, moved towards where the new scene's frames sit, for when
   neither the training look nor the success share of the target demos can be trusted;
+- "target-mixture": the valley between the two components of a Gaussian mixture
+  fitted to the target frames' logits: where a target frame is as likely to belong
+  to the high component as to the low one. It assumes no success share, only that
+  the new scene's frames fall into two groups; where they do not (one component
+  nearly empty or the two overlapping), it falls back to the "f1" threshold;
 - a number in (0, 1);
 - "auto": the rule chosen by measurement (training/defaults.py).
 
@@ -29,9 +34,12 @@ from tasksuccess.errors import ConfigError
 from tasksuccess.evaluation.metrics import binary_metrics
 
 VALIDATION_RULES = ("f1", "balanced")
-RULES = ("auto", *VALIDATION_RULES, "target-prior", "blend")
-NEEDS_TARGET = ("target-prior", "blend")
+RULES = ("auto", *VALIDATION_RULES, "target-prior", "blend", "target-mixture")
+NEEDS_TARGET = ("target-prior", "blend", "target-mixture")
 LOGIT_CLIP = 1e-6
+MIXTURE_ITERATIONS = 200
+MIXTURE_MIN_WEIGHT = 0.03  # a component with fewer of the frames than this is no group
+MIXTURE_MIN_SEPARATION = 2.0  # component means at least this many (pooled) standard deviations apart
 
 
 def parse_threshold(rule: str | float) -> str | float:
@@ -93,6 +101,32 @@ def target_prior_threshold(target_probabilities, success_fraction: float) -> flo
     return float(np.clip(np.quantile(probabilities, 1.0 - success_fraction), LOGIT_CLIP, 1.0 - LOGIT_CLIP))
 
 
+def mixture_valley_threshold(target_probabilities) -> tuple[float | None, dict]:
+    """The valley of a two-component Gaussian mixture over the target frames' logits (EM from the quartiles),
+    or None where the frames do not form two groups; with the fitted mixture."""
+    x = _logit(np.asarray(target_probabilities, dtype=np.float64))
+    means = np.quantile(x, [0.25, 0.75]).astype(np.float64)
+    variances = np.full(2, max(x.var() / 4, 1e-3))
+    weights = np.array([0.5, 0.5])
+    for _ in range(MIXTURE_ITERATIONS):
+        density = weights * np.exp(-0.5 * (x[:, None] - means) ** 2 / variances) / np.sqrt(variances)
+        responsibility = density / np.maximum(density.sum(axis=1, keepdims=True), 1e-300)
+        mass = responsibility.sum(axis=0) + 1e-12
+        weights, means = mass / len(x), (responsibility * x[:, None]).sum(axis=0) / mass
+        variances = np.maximum((responsibility * (x[:, None] - means) ** 2).sum(axis=0) / mass, 1e-3)
+    low, high = np.argsort(means)
+    record = {"weights": [float(weights[low]), float(weights[high])], "means": [float(means[low]), float(means[high])],
+              "stds": [float(np.sqrt(variances[low])), float(np.sqrt(variances[high]))]}
+    separation = (means[high] - means[low]) / np.sqrt(0.5 * (variances[low] + variances[high]))
+    if weights.min() < MIXTURE_MIN_WEIGHT or separation < MIXTURE_MIN_SEPARATION:
+        return None, record
+    grid = np.linspace(means[low], means[high], 2001)
+    log_density = np.log(weights) - 0.5 * (grid[:, None] - means) ** 2 / variances - 0.5 * np.log(variances)
+    crossing = np.flatnonzero(log_density[:, high] >= log_density[:, low])[0]
+    valley = 1.0 / (1.0 + np.exp(-grid[crossing]))
+    return float(np.clip(valley, LOGIT_CLIP, 1.0 - LOGIT_CLIP)), record
+
+
 def choose_threshold(rule, validation_labels, validation_probabilities, target_probabilities=None,
                      success_fraction: float | None = None) -> tuple[float, dict]:
     """The threshold of a resolved rule (not "auto"), and a record of how it was chosen for model.json."""
@@ -104,12 +138,19 @@ def choose_threshold(rule, validation_labels, validation_probabilities, target_p
     if rule in NEEDS_TARGET:
         if target_probabilities is None:
             raise ConfigError(f"threshold={rule} needs target demos; pass target=... (--target DIR) or another rule")
-        value = prior = target_prior_threshold(target_probabilities, success_fraction)
-        record = {"rule": rule, "training_success_fraction": success_fraction}
-        if rule == "blend":
-            f1 = best_threshold(validation_labels, validation_probabilities, "f1")
-            value = blend(f1, prior)
-            record.update(f1_threshold=f1, target_prior_threshold=prior)
+        if rule == "target-mixture":
+            value, mixture = mixture_valley_threshold(target_probabilities)
+            record = {"rule": rule, "mixture": mixture}
+            if value is None:
+                value = best_threshold(validation_labels, validation_probabilities, "f1")
+                record["fallback"] = "f1: the target frames do not form two groups"
+        else:
+            value = prior = target_prior_threshold(target_probabilities, success_fraction)
+            record = {"rule": rule, "training_success_fraction": success_fraction}
+            if rule == "blend":
+                f1 = best_threshold(validation_labels, validation_probabilities, "f1")
+                value = blend(f1, prior)
+                record.update(f1_threshold=f1, target_prior_threshold=prior)
         return value, {**record, "value": value, "target_frames": int(len(target_probabilities)),
                        "target_success_fraction_at_threshold": float((np.asarray(target_probabilities) >= value).mean())}
     value = float(parse_threshold(rule))

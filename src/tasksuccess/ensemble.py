@@ -1,0 +1,179 @@
+"""`ModelEnsemble`: classifiers of different models judging together (say a `t-fcn` and a pretrained head).
+
+Each classifier keeps its own preprocessing, calibration and BatchNorm statistics;
+the ensemble's P(success) of a frame is the mean of every network's calibrated
+P(success), and their spread is its uncertainty, as for the members of one
+classifier. Models that err in different ways on a new look then correct each
+other. It offers what a `SuccessClassifier` offers to evaluation, streaming and
+the reward wrappers, and it saves as one folder: `ensemble.json` and each
+classifier's own saved folder under `members/`.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tasksuccess.classifier import DECODES, SuccessClassifier
+from tasksuccess.demos.demo import MAIN_CAMERA
+from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.outputs import output_folder
+
+ENSEMBLE_FILE = "ensemble.json"
+ENSEMBLE_FORMAT = 1
+
+
+class ModelEnsemble:
+    """Several trained classifiers averaged after calibration; `threshold` defaults to the logit-space mean of
+    theirs (of the frame decode), and `decode="filter"` uses the first classifier's temporal filter."""
+
+    model_name = "ensemble"
+
+    def __init__(self, classifiers: list[SuccessClassifier], threshold: float | None = None, decode: str = "frame") -> None:
+        self.classifiers = list(classifiers)
+        if len(self.classifiers) < 2:
+            raise ConfigError("an ensemble of models needs at least two classifiers")
+        if decode not in DECODES:
+            raise ConfigError(f"decode must be one of {', '.join(DECODES)}, got {decode!r}")
+        cameras = {tuple(classifier.model_config.camera_names() or [MAIN_CAMERA]) for classifier in self.classifiers}
+        if len(cameras) > 1:
+            raise ConfigError("the classifiers of an ensemble must read the same cameras; they read "
+                              + " / ".join(", ".join(names) for names in sorted(cameras)))
+        self.temporal_filter = self.classifiers[0].temporal_filter
+        if decode == "filter" and self.temporal_filter is None:
+            raise ConfigError("decode='filter' needs the first classifier's temporal filter")
+        self.decode = decode
+        if threshold is None:  # the logit-space mean of the classifiers' own
+            own = np.array([classifier.threshold_for("frame") for classifier in self.classifiers])
+            threshold = float(1.0 / (1.0 + np.exp(-np.mean(np.log(own) - np.log1p(-own)))))
+        if not 0.0 < float(threshold) < 1.0:
+            raise ConfigError(f"the ensemble's threshold must be in (0, 1), got {threshold!r}")
+        self.thresholds = {name: float(threshold) for name in DECODES}
+
+    @property
+    def networks(self) -> list:
+        return [network for classifier in self.classifiers for network in classifier.networks]
+
+    @property
+    def model_config(self):
+        """A member's config, for callers that ask which cameras to pass (every member reads the same ones; one that
+        names none takes plain frames, which a member that names the main camera alone also takes)."""
+        return min((classifier.model_config for classifier in self.classifiers),
+                   key=lambda config: len(config.camera_names() or []))
+
+    @property
+    def preprocessing(self):
+        """The largest input size of the members: frames read at it serve every member, which resizes them itself."""
+        return max((classifier.preprocessing for classifier in self.classifiers), key=lambda item: item.image_size)
+
+    @property
+    def display_name(self) -> str:
+        return "ensemble of " + " + ".join(classifier.display_name for classifier in self.classifiers)
+
+    @property
+    def training(self) -> dict:
+        return {"seconds": sum(classifier.training.get("seconds", 0.0) for classifier in self.classifiers),
+                "image_passes": sum(classifier.training.get("image_passes", 0) for classifier in self.classifiers),
+                "members": [classifier.display_name for classifier in self.classifiers]}
+
+    @property
+    def threshold(self) -> float:
+        return self.thresholds[self.decode]
+
+    def threshold_for(self, decode: str) -> float:
+        return self.thresholds[decode]
+
+    def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
+        """Calibrated P(success) of every network of every classifier, networks x T."""
+        return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
+
+    def predict_proba(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
+        probabilities = self.member_probabilities(frames, batch_size).mean(axis=0)
+        if (decode or self.decode) == "filter":
+            probabilities = self.temporal_filter.filter(probabilities)
+        return probabilities.astype(np.float32)
+
+    def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
+        return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
+
+    def predict(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
+        decode = decode or self.decode
+        return self.predict_proba(frames, batch_size, decode) >= self.thresholds[decode]
+
+    def export_onnx(self, path, overwrite: bool = False):
+        raise ConfigError("an ensemble of models is exported member by member: export each saved model under "
+                          "its members/ folder")
+
+    def stream(self) -> EnsembleStream:
+        return EnsembleStream(self)
+
+    def save(self, directory: str | Path, overwrite: bool = False) -> Path:
+        """One folder: ensemble.json and each classifier saved under members/<index>/, written completely or not at all."""
+        directory = Path(directory)
+        with output_folder(directory, "model", overwrite) as staging:
+            names = []
+            for index, classifier in enumerate(self.classifiers):
+                names.append(f"members/{index}")
+                classifier.save(staging / names[-1])
+            description = {"format": ENSEMBLE_FORMAT, "kind": "ensemble", "members": names,
+                           "member_models": [classifier.display_name for classifier in self.classifiers],
+                           "decode": self.decode, "thresholds": self.thresholds}
+            (staging / ENSEMBLE_FILE).write_text(json.dumps(description, indent=2) + "\n", encoding="utf-8")
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "torch",
+             precision: str | None = None) -> ModelEnsemble:
+        path = Path(directory) / ENSEMBLE_FILE
+        try:
+            description = json.loads(path.read_text(encoding="utf-8"))
+            members, thresholds, decode = description["members"], description["thresholds"], description["decode"]
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as error:
+            raise ModelFileError(f"{path}: not an ensemble description ({type(error).__name__}: {error})") from None
+        if description.get("format") != ENSEMBLE_FORMAT:
+            raise ModelFileError(f"{path}: ensemble format {description.get('format')!r}; this version reads "
+                                 f"{ENSEMBLE_FORMAT}")
+        for name in members:
+            if not isinstance(name, str) or Path(name).is_absolute() or ".." in Path(name).parts:
+                raise ModelFileError(f"{path}: member {name!r} is not a folder inside the ensemble")
+        classifiers = [SuccessClassifier.load(Path(directory) / name, device=device, backend=backend, precision=precision)
+                       for name in members]
+        try:
+            ensemble = cls(classifiers, threshold=thresholds["frame"], decode=decode)
+        except ConfigError as error:
+            raise ModelFileError(f"{path}: {error}") from None
+        ensemble.thresholds = {name: float(thresholds[name]) for name in DECODES}
+        return ensemble
+
+
+class EnsembleStream:
+    """Each classifier's own stream (a sequence model keeps its window), pooled frame by frame."""
+
+    def __init__(self, ensemble: ModelEnsemble) -> None:
+        self.ensemble = ensemble
+        self.streams = [classifier.stream() for classifier in ensemble.classifiers]
+        self.reset()
+
+    def reset(self) -> None:
+        for stream in self.streams:
+            stream.reset()
+        self.belief = float("nan")
+        self.probability: float | None = None
+        self.uncertainty: float | None = None
+        self.frames_seen = 0
+
+    def update(self, frame) -> float:
+        members = np.concatenate([stream.member_probabilities(frame) for stream in self.streams])
+        probability = float(members.mean())
+        if self.ensemble.decode == "filter":
+            self.belief = self.ensemble.temporal_filter.update(self.belief, probability)
+            probability = self.belief
+        self.probability, self.uncertainty = probability, float(members.std())
+        self.frames_seen += 1
+        return probability
+
+    @property
+    def success(self) -> bool | None:
+        return None if self.probability is None else self.probability >= self.ensemble.threshold
