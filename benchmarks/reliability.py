@@ -50,6 +50,8 @@ BACKBONE_MODELS = {
     "nasnet": ("nasnet", {"random_init": True}),
     "nasnet-resnet18": ("nasnet", {"backbone": "resnet18", "random_init": True}),
     "spatial-mlp": ("spatial-mlp", {"random_init": True}),
+    # issue 22: ImageNet weights that install from the package index (models/packaged_weights.py)
+    "spatial-mlp-lite0": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0"}),
 }
 MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS)
 SETTINGS = {  # name -> training options every cell starts from; results of each are kept apart
@@ -68,6 +70,8 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
     "augment-off": {"augment": "off"},
     "no-balance": {"class_balance": "none"},
     "target-timing": {"target_timing": True},  # issue 22: timing loss on the unlabelled target frames too
+    "randconv": {"augment": "randconv"},  # issue 22: augmentation towards new looks, one by one
+    "camera-augment": {"augment": "camera"},
 }
 OLD_MODELS = ("fcn", "t-fcn-adda")
 CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior")  # "+prior": shifted to the target share

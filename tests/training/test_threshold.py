@@ -9,7 +9,7 @@ from tasksuccess.training.threshold import best_threshold, choose_threshold, par
 
 def test_numbers_and_rules_are_accepted_and_anything_else_is_refused():
     assert parse_threshold("0.3") == 0.3 and parse_threshold(0.7) == 0.7
-    for rule in ("auto", "f1", "balanced", "target-prior"):
+    for rule in ("auto", "f1", "balanced", "target-prior", "blend", "target-mixture"):
         assert parse_threshold(rule) == rule
     for bad in ("1.0", 0, "high", True):
         with pytest.raises(ConfigError, match="threshold"):
@@ -62,3 +62,31 @@ def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):
         model.save(tmp_path / model.model_name)
         loaded = load(tmp_path / model.model_name)
         assert loaded.thresholds == model.thresholds and loaded.threshold == model.threshold
+
+
+def two_groups(successes: int, seed: int = 0) -> np.ndarray:
+    """Target-frame probabilities: a low group of 300 frames and a high group of `successes`, logits -4 and +3."""
+    generator = np.random.default_rng(seed)
+    logits = np.concatenate([generator.normal(-4, 1, 300), generator.normal(3, 1.2, successes)])
+    return 1 / (1 + np.exp(-logits))
+
+
+def test_target_mixture_finds_the_valley_whatever_the_success_share():
+    labels, validation = np.array([0, 0, 1, 1], bool), np.array([0.1, 0.2, 0.8, 0.9])
+    for successes in (40, 150, 600):  # 12%, 33% and 67% of the target frames succeed
+        target = two_groups(successes)
+        value, record = choose_threshold("target-mixture", labels, validation, target, success_fraction=0.3)
+        assert record["rule"] == "target-mixture" and "fallback" not in record
+        logit = np.log(value / (1 - value))
+        assert -2.0 < logit < 1.5  # between the groups, not at a quantile that the share would set
+        truth = np.arange(len(target)) >= 300
+        assert ((target >= value) == truth).mean() > 0.99
+
+
+def test_target_mixture_falls_back_to_f1_where_the_frames_form_one_group():
+    labels, validation = np.array([0, 0, 1, 1], bool), np.array([0.1, 0.2, 0.8, 0.9])
+    one_group = 1 / (1 + np.exp(-np.random.default_rng(1).normal(0, 1, 400)))
+    value, record = choose_threshold("target-mixture", labels, validation, one_group)
+    assert "fallback" in record and value == best_threshold(labels, validation, "f1")
+    with pytest.raises(ConfigError, match="threshold=target-mixture needs target demos"):
+        choose_threshold("target-mixture", labels, validation)

@@ -4,6 +4,11 @@
 "strong" goes towards what a new scene brings: larger shifts (a moved camera),
 stronger jitter and a random colour mix (other lights, a colour cast), blur and
 noise (another camera), and a few flat-coloured patches (distractors).
+"camera": "on" with small rotations and larger shifts and zooms (a camera that
+moved). "randconv": "on" with random convolutions (Xu et al., ICLR 2021): half
+of the images pass through a random 1x1, 3x3 or 5x5 convolution, rescaled to
+their own mean and spread and blended with the original, so that textures and
+colours change while shapes stay.
 """
 
 from __future__ import annotations
@@ -11,10 +16,28 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches
-    "on": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0),
-    "strong": dict(shift=0.15, jitter=0.4, mix=0.15, blur=0.3, noise=0.03, patches=2),
+STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches, rotation (degrees), randconv probability
+    "on": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0),
+    "strong": dict(shift=0.15, jitter=0.4, mix=0.15, blur=0.3, noise=0.03, patches=2, rotate=0.0, randconv=0.0),
+    "camera": dict(shift=0.12, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=8.0, randconv=0.0),
+    "randconv": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.5),
 }
+RANDCONV_KERNELS = (1, 3, 5)
+
+
+def random_convolution(images: torch.Tensor, chosen: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """Each chosen image through its own random convolution (one kernel size per batch), back at its mean and
+    spread per channel, blended with the original by a random share."""
+    count, channels, height, width = images.shape
+    size = RANDCONV_KERNELS[int(torch.randint(len(RANDCONV_KERNELS), (1,), generator=generator))]
+    weight = torch.randn(count * channels, channels, size, size, generator=generator) / (channels * size * size) ** 0.5
+    convolved = F.conv2d(F.pad(images.reshape(1, count * channels, height, width), [size // 2] * 4, mode="reflect"),
+                         weight.to(images.device), groups=count).reshape(images.shape)
+    mean, spread = images.mean(dim=(2, 3), keepdim=True), images.std(dim=(2, 3), keepdim=True)
+    convolved = (convolved - convolved.mean(dim=(2, 3), keepdim=True)) / (convolved.std(dim=(2, 3), keepdim=True) + 1e-6)
+    convolved = convolved * spread + mean
+    share = torch.rand(count, 1, 1, 1, generator=generator).to(images.device) * chosen
+    return share * convolved + (1.0 - share) * images
 
 
 def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "on") -> torch.Tensor:
@@ -30,8 +53,10 @@ def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "o
 
     shift, jitter = settings["shift"], settings["jitter"]
     scale = uniform(1.0 - shift, 1.0)
+    angle = uniform(-settings["rotate"], settings["rotate"]) * (torch.pi / 180.0)
     theta = torch.zeros(count, 2, 3, device=device)
-    theta[:, 0, 0] = theta[:, 1, 1] = scale
+    theta[:, 0, 0] = theta[:, 1, 1] = scale * torch.cos(angle)
+    theta[:, 0, 1], theta[:, 1, 0] = -scale * torch.sin(angle), scale * torch.sin(angle)
     theta[:, :, 2] = uniform(-shift, shift, 2)
     grid = F.affine_grid(theta, list(images.shape), align_corners=False)
     images = F.grid_sample(images, grid, mode="bilinear", padding_mode="border", align_corners=False)
@@ -41,6 +66,8 @@ def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "o
     images = (images - mean) * uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1) + mean
     gray = images.mean(dim=1, keepdim=True)
     images = (images - gray) * uniform(1.0 - jitter, 1.0 + jitter, 1, 1, 1) + gray
+    if settings["randconv"]:
+        images = random_convolution(images, (uniform(0.0, 1.0, 1, 1, 1) < settings["randconv"]).float(), generator)
     if settings["mix"]:
         mix = torch.eye(3, device=device) + uniform(-settings["mix"], settings["mix"], 3, 3)
         images = torch.einsum("bij,bjhw->bihw", mix, images)

@@ -10,7 +10,7 @@ from tasksuccess.options import MAX_SEED, check_options, option
 from tasksuccess.training.threshold import RULES as THRESHOLD_RULES
 from tasksuccess.training.threshold import parse_threshold
 
-AUGMENTATIONS = ("off", "on", "strong")
+AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv")
 DECODES = ("auto", "frame", "filter")
 VALIDATIONS = ("folds", "holdout")
 OPTIMIZERS = ("adam", "adamw")
@@ -36,7 +36,8 @@ class TrainConfig:
     ensemble: str = option("folds", "the shipped model: 'folds' (the fold networks as an ensemble) or K "
                                     "(K networks retrained on all demos for the chosen epochs, seeds seed..seed+K-1)")
     augment: str = option("on", "training-frame augmentation: off, on (shift/crop, colour jitter), strong "
-                                 "(also hue, blur, noise, patches, larger shifts)", AUGMENTATIONS)
+                                 "(also hue, blur, noise, patches, larger shifts), camera (on, with small rotations "
+                                 "and larger shifts), randconv (on, with random convolutions)", AUGMENTATIONS)
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
                                 ("weight", "sample", "none"))
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)

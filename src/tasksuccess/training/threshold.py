@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tasksuccess.decision.mixture import TwoGroups
 from tasksuccess.errors import ConfigError
 from tasksuccess.evaluation.metrics import binary_metrics
 
@@ -37,9 +38,6 @@ VALIDATION_RULES = ("f1", "balanced")
 RULES = ("auto", *VALIDATION_RULES, "target-prior", "blend", "target-mixture")
 NEEDS_TARGET = ("target-prior", "blend", "target-mixture")
 LOGIT_CLIP = 1e-6
-MIXTURE_ITERATIONS = 200
-MIXTURE_MIN_WEIGHT = 0.03  # a component with fewer of the frames than this is no group
-MIXTURE_MIN_SEPARATION = 2.0  # component means at least this many (pooled) standard deviations apart
 
 
 def parse_threshold(rule: str | float) -> str | float:
@@ -102,29 +100,10 @@ def target_prior_threshold(target_probabilities, success_fraction: float) -> flo
 
 
 def mixture_valley_threshold(target_probabilities) -> tuple[float | None, dict]:
-    """The valley of a two-component Gaussian mixture over the target frames' logits (EM from the quartiles),
-    or None where the frames do not form two groups; with the fitted mixture."""
-    x = _logit(np.asarray(target_probabilities, dtype=np.float64))
-    means = np.quantile(x, [0.25, 0.75]).astype(np.float64)
-    variances = np.full(2, max(x.var() / 4, 1e-3))
-    weights = np.array([0.5, 0.5])
-    for _ in range(MIXTURE_ITERATIONS):
-        density = weights * np.exp(-0.5 * (x[:, None] - means) ** 2 / variances) / np.sqrt(variances)
-        responsibility = density / np.maximum(density.sum(axis=1, keepdims=True), 1e-300)
-        mass = responsibility.sum(axis=0) + 1e-12
-        weights, means = mass / len(x), (responsibility * x[:, None]).sum(axis=0) / mass
-        variances = np.maximum((responsibility * (x[:, None] - means) ** 2).sum(axis=0) / mass, 1e-3)
-    low, high = np.argsort(means)
-    record = {"weights": [float(weights[low]), float(weights[high])], "means": [float(means[low]), float(means[high])],
-              "stds": [float(np.sqrt(variances[low])), float(np.sqrt(variances[high]))]}
-    separation = (means[high] - means[low]) / np.sqrt(0.5 * (variances[low] + variances[high]))
-    if weights.min() < MIXTURE_MIN_WEIGHT or separation < MIXTURE_MIN_SEPARATION:
-        return None, record
-    grid = np.linspace(means[low], means[high], 2001)
-    log_density = np.log(weights) - 0.5 * (grid[:, None] - means) ** 2 / variances - 0.5 * np.log(variances)
-    crossing = np.flatnonzero(log_density[:, high] >= log_density[:, low])[0]
-    valley = 1.0 / (1.0 + np.exp(-grid[crossing]))
-    return float(np.clip(valley, LOGIT_CLIP, 1.0 - LOGIT_CLIP)), record
+    """The valley of a two-group mixture over the target frames' logits (decision/mixture.py), or None where
+    they form no two groups; with the fitted mixture."""
+    groups = TwoGroups.fit(target_probabilities)
+    return (groups.valley() if groups.separated else None), groups.to_dict()
 
 
 def choose_threshold(rule, validation_labels, validation_probabilities, target_probabilities=None,
