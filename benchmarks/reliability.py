@@ -33,6 +33,7 @@ import numpy as np
 from reliability_data import SPLITS, cells, load_cell, split_of
 
 from tasksuccess.decision import TemporalFilter, fit_calibration
+from tasksuccess.decision.mixture import TwoGroups
 from tasksuccess.evaluation.metrics import binary_metrics, expected_calibration_error, roc_auc
 from tasksuccess.evaluation.report import format_table
 from tasksuccess.models.registry import model_spec
@@ -74,7 +75,8 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
     "camera-augment": {"augment": "camera"},
 }
 OLD_MODELS = ("fcn", "t-fcn-adda")
-CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior")  # "+prior": shifted to the target share
+CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior",  # "+prior": shifted to the target share
+                "temperature+mixture", "temperature+entropy")  # issue 22: fitted to the target frames (no labels)
 RULES = (0.5, "f1", "balanced", "target-prior", "blend", "target-mixture")
 
 
@@ -169,13 +171,15 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
     labels = np.asarray(record["oof_labels"], dtype=bool)
     logits = np.asarray(record["oof_logits"])
     demos = np.asarray(record["oof_demos"])
-    calibrator = fit_calibration(logits, labels, calibration.removesuffix("+prior"))
-    if calibration.endswith("+prior"):
+    method, _, to_target = calibration.partition("+")
+    calibrator = fit_calibration(logits, labels, method)
+    if to_target == "prior":
         calibrator = calibrator.matched_to_prior(np.concatenate(record["target_logits"], axis=1), record["success_fraction"])
     temporal_filter = TemporalFilter.from_dict(record["filter"])
+    target_mapping = target_calibration(to_target, calibrator, record)
 
     def decoded(member_logits, decode=decode):
-        probabilities = calibrator.probability(np.asarray(member_logits)).mean(axis=0)
+        probabilities = target_mapping(calibrator.probability(np.asarray(member_logits)).mean(axis=0))
         return temporal_filter.filter(probabilities) if decode == "filter" else probabilities
 
     test = [decoded(member) for member in record["test_logits"]]
@@ -205,12 +209,114 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
             "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
 
 
-def load_results(root: Path) -> dict:
+def binary_entropy(probabilities: np.ndarray) -> float:
+    clipped = np.clip(probabilities, 1e-7, 1 - 1e-7)
+    return float(-(clipped * np.log(clipped) + (1 - clipped) * np.log(1 - clipped)).mean())
+
+
+def target_calibration(kind: str, calibrator, record: dict):
+    """A map of the calibrated probabilities fitted to the target frames (no label read), or the identity.
+
+    "mixture": the posterior of the high group of a two-group mixture over the target frames' logits;
+    "entropy": a temperature that gives the target frames the mean entropy of the out-of-fold predictions.
+    """
+    if kind not in ("mixture", "entropy"):
+        return lambda probabilities: probabilities
+    target = np.concatenate([calibrator.probability(np.asarray(member)).mean(axis=0) for member in record["target_logits"]])
+    if kind == "mixture":
+        groups = TwoGroups.fit(target)
+        return groups.posterior if groups.separated else (lambda probabilities: probabilities)
+    wanted = binary_entropy(calibrator.probability(np.asarray(record["oof_logits"])))
+    target_logits = np.log(np.clip(target, 1e-7, 1)) - np.log(np.clip(1 - target, 1e-7, 1))
+    low, high = np.log(0.05), np.log(20.0)  # entropy grows with the temperature: bisect on its log
+    for _ in range(40):
+        middle = 0.5 * (low + high)
+        low, high = ((middle, high) if binary_entropy(1 / (1 + np.exp(-target_logits / np.exp(middle)))) < wanted
+                     else (low, middle))
+    temperature = np.exp(0.5 * (low + high))
+
+    def rescaled(probabilities):
+        logit = np.log(np.clip(probabilities, 1e-7, 1)) - np.log(np.clip(1 - probabilities, 1e-7, 1))
+        return 1 / (1 + np.exp(-logit / temperature))
+
+    return rescaled
+
+
+def task_of(cell: str) -> str:
+    return re.match(r"(.*)-seed\d+-", cell).group(1)
+
+
+def load_results(root: Path, split: str = "chosen-on") -> dict:
+    """variant -> model -> cell -> stored records, for the cells of one split."""
     results = {}
     for path in sorted(root.glob("*/*/*.json")):
+        if split_of(task_of(path.stem)) != split:
+            continue
         variant, model = path.parent.parent.name, path.parent.name
         results.setdefault(variant, {}).setdefault(model, {})[path.stem] = json.loads(path.read_text())
     return results
+
+
+# ---- issue 22: both splits side by side ---------------------------------------------------------------
+
+
+def policy_of(model: str, default_policy: dict) -> tuple:
+    return default_policy[model_spec(model_of(model)[0]).needs_target]
+
+
+def split_report(args, default_policy: dict) -> None:
+    """Every variant and model on the chosen-on and the held-out split; decision policies ranked on the chosen-on
+    split with their held-out figures beside them (which never chose anything)."""
+    by_split = {split: load_results(results_root(args), split) for split in SPLITS}
+    rows = []
+    for variant in VARIANTS:
+        for model in MODELS:
+            for split in SPLITS:
+                cells_of = by_split[split].get(variant, {}).get(model, {})
+                if not cells_of:
+                    continue
+                calibration, rule, decode, batch_norm = policy_of(model, default_policy)
+                scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
+                rows.append({**summary_row(f"{model}: {variant}, {split}", scores),
+                             "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores]))})
+    if not rows:
+        return
+    print(format_table(rows, list(rows[0]), title=f"Settings {args.settings}: each variant with the default decision "
+                                                  "policy, chosen-on and held-out splits"))
+    print()
+    for variant in VARIANTS:
+        for model in MODELS:
+            chosen, held = (by_split[split].get(variant, {}).get(model, {}) for split in SPLITS)
+            if not chosen:
+                continue
+            batch_norm = policy_of(model, default_policy)[3]
+            policy_rows = []
+            for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
+                row = summary_row(f"{calibration}, {rule}, {decode}",
+                                  [score(record[batch_norm], calibration, rule, decode) for record in chosen.values()])
+                if held:
+                    held_row = summary_row("", [score(record[batch_norm], calibration, rule, decode)
+                                                for record in held.values()])
+                    row.update({f"held-out {key}": held_row[key] for key in ("mean ACC", "worst ACC", "mean F1", "ECE")})
+                policy_rows.append(row)
+            policy_rows.sort(key=lambda row: -row["mean ACC"])
+            print(format_table(policy_rows[:15], list(policy_rows[0]),
+                               title=f"{model} ({variant}, settings {args.settings}): the 15 best decision policies on "
+                                     "the chosen-on split, best mean first, beside the held-out split"))
+            print()
+    per_cell = []
+    for split in SPLITS:
+        for variant, models in by_split[split].items():
+            for model, cells_of in models.items():
+                calibration, rule, decode, batch_norm = policy_of(model, default_policy)
+                for name, record in cells_of.items():
+                    entry = score(record[batch_norm], calibration, rule, decode)
+                    per_cell.append({"split": split, "variant": variant, "model": model, "cell": name,
+                                     "ACC": entry["accuracy"], "F1": entry["f1"], "ROC-AUC": entry["roc_auc"],
+                                     "ECE": entry["ece"],
+                                     "threshold": entry["threshold"], "seconds": record[batch_norm]["seconds"]})
+    print(format_table(per_cell, list(per_cell[0]), title=f"Settings {args.settings}: every cell, default policy"))
+    print()
 
 
 def policy_ranking(results: dict) -> list[dict]:
@@ -366,7 +472,9 @@ def main() -> None:
     args = parser.parse_args()
     if not args.report_only:
         run(args)
-    report(args, DEFAULT_POLICY)
+    if args.settings == "quick":
+        report(args, DEFAULT_POLICY)
+    split_report(args, DEFAULT_POLICY)
 
 
 if __name__ == "__main__":
