@@ -53,10 +53,12 @@ def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "o
 
     shift, jitter = settings["shift"], settings["jitter"]
     scale = uniform(1.0 - shift, 1.0)
-    angle = uniform(-settings["rotate"], settings["rotate"]) * (torch.pi / 180.0)
     theta = torch.zeros(count, 2, 3, device=device)
-    theta[:, 0, 0] = theta[:, 1, 1] = scale * torch.cos(angle)
-    theta[:, 0, 1], theta[:, 1, 0] = -scale * torch.sin(angle), scale * torch.sin(angle)
+    theta[:, 0, 0] = theta[:, 1, 1] = scale
+    if settings["rotate"]:  # drawn only when asked, so that "on" and "strong" draw what they always drew
+        angle = uniform(-settings["rotate"], settings["rotate"]) * (torch.pi / 180.0)
+        theta[:, 0, 0] = theta[:, 1, 1] = scale * torch.cos(angle)
+        theta[:, 0, 1], theta[:, 1, 0] = -scale * torch.sin(angle), scale * torch.sin(angle)
     theta[:, :, 2] = uniform(-shift, shift, 2)
     grid = F.affine_grid(theta, list(images.shape), align_corners=False)
     images = F.grid_sample(images, grid, mode="bilinear", padding_mode="border", align_corners=False)
