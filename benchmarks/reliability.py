@@ -264,6 +264,28 @@ def policy_of(model: str, default_policy: dict) -> tuple:
     return default_policy[model_spec(model_of(model)[0]).needs_target]
 
 
+def ensemble_score(records: list[dict], rule) -> dict:
+    """Test metrics of models averaged after calibration (ModelEnsemble), each with its own temperature calibration
+    fitted on its out-of-fold predictions, at threshold `rule` (a number or "target-mixture")."""
+    def calibrated(record, key):
+        calibrator = fit_calibration(np.asarray(record["oof_logits"]), np.asarray(record["oof_labels"], dtype=bool),
+                                     "temperature")
+        return [calibrator.probability(np.asarray(member)) for member in record[key]]
+
+    test = [np.concatenate(members) for members in zip(*(calibrated(record, "test_logits") for record in records))]
+    target = np.concatenate([np.concatenate(members).mean(axis=0)
+                             for members in zip(*(calibrated(record, "target_logits") for record in records))])
+    probabilities = np.concatenate([members.mean(axis=0) for members in test])
+    threshold = (mixture_valley_threshold(target)[0] or 0.5) if rule == "target-mixture" else float(rule)
+    truth = np.concatenate(records[0]["test_labels"]).astype(bool)
+    metrics = binary_metrics(truth, probabilities, threshold)
+    return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
+            "ece": expected_calibration_error(truth, probabilities), "threshold": threshold, "uncertainty_auc": None}
+
+
+ENSEMBLES = {"t-fcn + spatial-mlp-lite0": ("t-fcn", "spatial-mlp-lite0")}  # issue 22, part 4
+
+
 def split_report(args, default_policy: dict) -> None:
     """Every variant and model on the chosen-on and the held-out split; decision policies ranked on the chosen-on
     split with their held-out figures beside them (which never chose anything)."""
@@ -278,6 +300,17 @@ def split_report(args, default_policy: dict) -> None:
                 calibration, rule, decode, batch_norm = policy_of(model, default_policy)
                 scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
                 rows.append({**summary_row(f"{model}: {variant}, {split}", scores),
+                             "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores]))})
+    for name, members in ENSEMBLES.items():
+        for split in SPLITS:
+            found = [by_split[split].get("new", {}).get(member, {}) for member in members]
+            shared = sorted(set.intersection(*(set(cells_of) for cells_of in found)))
+            if not shared:
+                continue
+            for rule in (0.5, "target-mixture"):
+                scores = [ensemble_score([cells_of[cell][policy_of(member, default_policy)[3]]
+                                          for member, cells_of in zip(members, found)], rule) for cell in shared]
+                rows.append({**summary_row(f"ensemble {name} ({rule}): new, {split}", scores),
                              "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores]))})
     if not rows:
         return
