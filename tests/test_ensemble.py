@@ -95,4 +95,5 @@ def test_an_ensemble_adapts_member_by_member(two_models):
     adapted = ts.adapt_to_target(ModelEnsemble([timing, head]), target)
     assert isinstance(adapted, ModelEnsemble) and len(adapted.classifiers) == 2
     assert adapted.classifiers[0].training["batch_norm_statistics"] == "target frames (AdaBN)"
+    assert timing.decode == "frame" and adapted.classifiers[0].decode == "filter"  # decode="auto", now with target demos
     assert adapted.classifiers[0] is not timing  # the originals are left as they were

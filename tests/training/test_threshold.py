@@ -90,3 +90,16 @@ def test_target_mixture_falls_back_to_f1_where_the_frames_form_one_group():
     assert "fallback" in record and value == best_threshold(labels, validation, "f1")
     with pytest.raises(ConfigError, match="threshold=target-mixture needs target demos"):
         choose_threshold("target-mixture", labels, validation)
+
+
+def test_auto_with_target_demos_filters_and_matches_the_training_share_and_without_reads_each_frame(square_demos):
+    target = [square_demo(index, seed=3).without_labels() for index in range(2)]
+    options = dict(epochs=1, image_size=64, folds=2, width=8, progress=False)
+    adapted = fit("t-fcn", square_demos, target=target, **options)
+    assert adapted.decode == "filter" and adapted.calibration.shift != 0.0 and adapted.threshold == 0.5
+    target_probabilities = np.concatenate([adapted.member_probabilities(demo).mean(axis=0) for demo in target])
+    assert target_probabilities.mean() == pytest.approx(adapted.training["data"]["success_fraction"], abs=0.02)
+    plain = fit("t-fcn", square_demos, **options)
+    assert plain.decode == "frame" and plain.calibration.shift == 0.0
+    kept = fit("t-fcn", square_demos, target=target, decode="frame", target_calibration="off", **options)
+    assert kept.decode == "frame" and kept.calibration.shift == 0.0

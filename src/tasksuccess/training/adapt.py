@@ -21,7 +21,7 @@ from tasksuccess.errors import ConfigError
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
-from tasksuccess.training.defaults import auto_threshold
+from tasksuccess.training.defaults import auto_decode, auto_threshold
 from tasksuccess.training.threshold import choose_threshold
 
 
@@ -101,6 +101,8 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
         set_target_batch_norm(adapted, target)
     if calibration:
         shift_calibration_to_target(adapted, target, classifier.training["data"]["success_fraction"])
+    if (classifier.training.get("config") or {}).get("decode") == "auto" and adapted.temporal_filter is not None:
+        adapted.decode = auto_decode(True)  # what fit would have chosen with these target demos
     adapted.training["calibration"] = adapted.calibration.to_dict()
     choose_thresholds(adapted, threshold, target)
     adapted.training["batch_norm_statistics"] = ("target frames (AdaBN)" if batch_norm

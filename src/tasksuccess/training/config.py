@@ -43,11 +43,11 @@ class TrainConfig:
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
     threshold: str | float = option("auto", f"decision threshold: {', '.join(THRESHOLD_RULES)} or a number in (0, 1)")
     decode: str = option("auto", "frame: each frame on its own; filter: causal two-state filter over the episode; "
-                                 "auto: as measured (frame for plain models, filter for domain adaptation)", DECODES)
+                                 "auto: as measured (filter when target demos are given, frame otherwise)", DECODES)
     target_batch_norm: str = option("on", "BatchNorm statistics from the unlabelled target frames (AdaBN) when "
                                           "target demos are given (always on for domain-adaptation models)", ("on", "off"))
-    target_calibration: str = option("off", "on: shift the calibration so that the target frames' mean P(success) "
-                                            "is the training success share", ("off", "on"))
+    target_calibration: str = option("on", "on: with target demos, shift the calibration so that the target frames' "
+                                           "mean P(success) is the training success share", ("off", "on"))
     ema_decay: float = option(0.0, "decay of an exponential moving average of the weights (0: off)", minimum=0, below=1)
     feature_cache: str = option("", "frozen-backbone models: a folder that keeps backbone features per frame across "
                                     "runs (keyed by frame content, backbone and weights); empty: in memory only")

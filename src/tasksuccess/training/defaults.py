@@ -1,8 +1,9 @@
-"""What `threshold="auto"` and `decode="auto"` mean, as measured by benchmarks/reliability.py.
+"""What `threshold="auto"`, `decode="auto"` and the target calibration mean, as measured by benchmarks/reliability.py.
 
-Chosen on 7 simulator tasks in two unseen looks each (and seeds 1-2 on three
-tasks), over every cell of both plain models (fcn, t-fcn) or both adaptation
-models (dann, t-fcn-adda), with AdaBN from the target frames: see
+Issue 8 chose the thresholds on 7 simulator tasks in two unseen looks each (and
+seeds 1-2 on three tasks) at 64 px and up to 15 epochs; issue 22 measured again at
+the settings users run (`make demo`: 96 px, up to 40 epochs) on a split that
+chooses and a held-out split of other tasks that never chose anything: see
 benchmarks/README.md for the tables these come from.
 """
 
@@ -12,16 +13,21 @@ from __future__ import annotations
 # 0.5: the out-of-fold predictions of the training look are nearly separated, so a threshold
 # chosen on them is arbitrary for a new look. Without target frames the F1 threshold of the
 # out-of-fold predictions beats 0.5. Adaptation models are best halfway between that F1
-# threshold and the target prior, and read through the temporal filter; the filter hurts
-# plain models (it locked onto early false alarms in some cells).
+# threshold and the target prior.
 THRESHOLD_WITH_TARGET = {False: 0.5, True: "blend"}  # by "is a domain-adaptation model"
 THRESHOLD_WITHOUT_TARGET = "f1"
-DECODE = {False: "frame", True: "filter"}
+# With target frames every model reads through the temporal filter, its calibration shifted so
+# that the target frames' mean P(success) is the training success share (target_calibration
+# "on"): at make demo's settings this took t-fcn from 0.922 to 0.968 mean accuracy where the
+# defaults are chosen and from 0.959 to 0.971 on the held-out tasks; the networks rank the new
+# look's frames well (ROC-AUC 0.99) and the errors were isolated frames near the success onset.
+DECODE_WITH_TARGET = "filter"
+DECODE_WITHOUT_TARGET = "frame"
 
 
 def auto_threshold(has_target: bool, adapts: bool):
     return THRESHOLD_WITH_TARGET[adapts] if has_target else THRESHOLD_WITHOUT_TARGET
 
 
-def auto_decode(adapts: bool) -> str:
-    return DECODE[adapts]
+def auto_decode(has_target: bool) -> str:
+    return DECODE_WITH_TARGET if has_target else DECODE_WITHOUT_TARGET

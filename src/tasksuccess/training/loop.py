@@ -446,7 +446,7 @@ def fit(
     calibration = fit_calibration(logits, labels, config.calibration)
     classifier = SuccessClassifier(members, model_name, preprocessing, model_config=model_config, calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
-                                   decode=auto_decode(spec.needs_target) if config.decode == "auto" else config.decode,
+                                   decode=auto_decode(bool(target)) if config.decode == "auto" else config.decode,
                                    device=str(device))
     target_statistics = (target is not None and (spec.needs_target or config.target_batch_norm != "off")
                          and bool(adaptable_batch_norm(image_network(members[0]))))
