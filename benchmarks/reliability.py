@@ -265,22 +265,28 @@ def policy_of(model: str, default_policy: dict) -> tuple:
 
 
 def ensemble_score(records: list[dict], rule) -> dict:
-    """Test metrics of models averaged after calibration (ModelEnsemble), each with its own temperature calibration
-    fitted on its out-of-fold predictions, at threshold `rule` (a number or "target-mixture")."""
+    """Test metrics of models averaged after calibration (ModelEnsemble) with the default policy: each model's
+    temperature calibration shifted to the training share on its target frames, the first model's temporal filter,
+    threshold `rule` (a number or "target-mixture")."""
     def calibrated(record, key):
         calibrator = fit_calibration(np.asarray(record["oof_logits"]), np.asarray(record["oof_labels"], dtype=bool),
                                      "temperature")
+        calibrator = calibrator.matched_to_prior(np.concatenate(record["target_logits"], axis=1), record["success_fraction"])
         return [calibrator.probability(np.asarray(member)) for member in record[key]]
 
-    test = [np.concatenate(members) for members in zip(*(calibrated(record, "test_logits") for record in records))]
-    target = np.concatenate([np.concatenate(members).mean(axis=0)
-                             for members in zip(*(calibrated(record, "target_logits") for record in records))])
-    probabilities = np.concatenate([members.mean(axis=0) for members in test])
+    temporal_filter = TemporalFilter.from_dict(records[0]["filter"])
+
+    def pooled(key, decode="filter"):
+        means = [np.concatenate(members).mean(axis=0) for members in zip(*(calibrated(record, key) for record in records))]
+        return np.concatenate([temporal_filter.filter(mean) if decode == "filter" else mean for mean in means])
+
+    probabilities, target = pooled("test_logits"), pooled("target_logits")
     threshold = (mixture_valley_threshold(target)[0] or 0.5) if rule == "target-mixture" else float(rule)
     truth = np.concatenate(records[0]["test_labels"]).astype(bool)
     metrics = binary_metrics(truth, probabilities, threshold)
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
-            "ece": expected_calibration_error(truth, probabilities), "threshold": threshold, "uncertainty_auc": None}
+            "ece": expected_calibration_error(truth, pooled("test_logits", "frame")), "threshold": threshold,
+            "uncertainty_auc": None}
 
 
 ENSEMBLES = {"t-fcn + spatial-mlp-lite0": ("t-fcn", "spatial-mlp-lite0")}  # issue 22, part 4
