@@ -464,8 +464,9 @@ def report(args, default_policy: dict) -> None:
             row["test ms/img"] = 1000 * np.mean([record["plain"]["test_seconds_per_image"] for record in cells_of.values()])
             backbone_rows.append(row)
     if backbone_rows:
-        print(format_table(backbone_rows, list(backbone_rows[0]), title="Backbone models (issue 11), random init: "
-                                                                       "not pretrained; the plain models' default policy"))
+        print(format_table(backbone_rows, list(backbone_rows[0]), title="Backbone models (issues 11 and 22; each "
+                                                                       "row names where its weights came from); the "
+                                                                       "plain models' default policy"))
         print()
     if per_cell:
         print(format_table(per_cell, list(per_cell[0]), title="New defaults, every cell"))
