@@ -397,13 +397,17 @@ class SuccessStream:
         self.reset()
 
     def reset(self) -> None:
+        self.clear()
+        classifier = self.classifier
+        self.history = ([deque(maxlen=classifier.model_config.window) for _ in classifier.networks]
+                        if classifier.reads == "window" else [])
+
+    def clear(self) -> None:
+        """Forget the episode's decision state: the filter's belief and the last frame's numbers."""
         self.belief = float("nan")
         self.probability: float | None = None
         self.uncertainty: float | None = None
         self.frames_seen = 0
-        classifier = self.classifier
-        self.history = ([deque(maxlen=classifier.model_config.window) for _ in classifier.networks]
-                        if classifier.reads == "window" else [])
 
     def member_probabilities(self, frame) -> np.ndarray:
         """Every member's calibrated P(success) of this frame, before any decode (the episode's next frame)."""

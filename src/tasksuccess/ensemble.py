@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.classifier import DECODES, SuccessClassifier
+from tasksuccess.classifier import DECODES, SuccessClassifier, SuccessStream
+from tasksuccess.decision.calibration import probability_logit, sigmoid
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.outputs import output_folder
@@ -46,8 +47,8 @@ class ModelEnsemble:
             raise ConfigError("decode='filter' needs the first classifier's temporal filter")
         self.decode = decode
         if threshold is None:  # the logit-space mean of the classifiers' own
-            own = np.array([classifier.threshold_for("frame") for classifier in self.classifiers])
-            threshold = float(1.0 / (1.0 + np.exp(-np.mean(np.log(own) - np.log1p(-own)))))
+            own = [classifier.threshold_for("frame") for classifier in self.classifiers]
+            threshold = float(sigmoid(probability_logit(own).mean()))
         if not 0.0 < float(threshold) < 1.0:
             raise ConfigError(f"the ensemble's threshold must be in (0, 1), got {threshold!r}")
         self.thresholds = {name: float(threshold) for name in DECODES}
@@ -148,32 +149,18 @@ class ModelEnsemble:
         return ensemble
 
 
-class EnsembleStream:
-    """Each classifier's own stream (a sequence model keeps its window), pooled frame by frame."""
+class EnsembleStream(SuccessStream):
+    """Each classifier's own stream (a sequence model keeps its window), their networks pooled frame by frame and
+    decoded as `SuccessStream` decodes (the ensemble's decode, filter and threshold)."""
 
     def __init__(self, ensemble: ModelEnsemble) -> None:
-        self.ensemble = ensemble
         self.streams = [classifier.stream() for classifier in ensemble.classifiers]
-        self.reset()
+        super().__init__(ensemble)
 
     def reset(self) -> None:
+        self.clear()
         for stream in self.streams:
             stream.reset()
-        self.belief = float("nan")
-        self.probability: float | None = None
-        self.uncertainty: float | None = None
-        self.frames_seen = 0
 
-    def update(self, frame) -> float:
-        members = np.concatenate([stream.member_probabilities(frame) for stream in self.streams])
-        probability = float(members.mean())
-        if self.ensemble.decode == "filter":
-            self.belief = self.ensemble.temporal_filter.update(self.belief, probability)
-            probability = self.belief
-        self.probability, self.uncertainty = probability, float(members.std())
-        self.frames_seen += 1
-        return probability
-
-    @property
-    def success(self) -> bool | None:
-        return None if self.probability is None else self.probability >= self.ensemble.threshold
+    def member_probabilities(self, frame) -> np.ndarray:
+        return np.concatenate([stream.member_probabilities(frame) for stream in self.streams])

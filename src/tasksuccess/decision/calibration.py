@@ -37,6 +37,15 @@ def sigmoid(values) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(0.5 * values))
 
 
+PROBABILITY_CLIP = 1e-6
+
+
+def probability_logit(probabilities) -> np.ndarray:
+    """The inverse of `sigmoid`, probabilities clipped to [1e-6, 1 - 1e-6] so that 0 and 1 stay finite."""
+    probabilities = np.clip(np.asarray(probabilities, dtype=np.float64), PROBABILITY_CLIP, 1.0 - PROBABILITY_CLIP)
+    return np.log(probabilities) - np.log1p(-probabilities)
+
+
 def log_loss(labels, probabilities, epsilon: float = 1e-7) -> float:
     labels = np.asarray(labels, dtype=np.float64)
     probabilities = np.clip(np.asarray(probabilities, dtype=np.float64), epsilon, 1.0 - epsilon)

@@ -13,15 +13,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from tasksuccess.decision.calibration import PROBABILITY_CLIP, probability_logit
+
 ITERATIONS = 200
 MIN_WEIGHT = 0.03  # a component with fewer of the frames than this is no group
 MIN_SEPARATION = 2.0  # component means at least this many (pooled) standard deviations apart
-CLIP = 1e-6
-
-
-def _logit(probabilities) -> np.ndarray:
-    probabilities = np.clip(np.asarray(probabilities, dtype=np.float64), CLIP, 1.0 - CLIP)
-    return np.log(probabilities) - np.log1p(-probabilities)
 
 
 @dataclass(frozen=True)
@@ -35,7 +31,7 @@ class TwoGroups:
     @classmethod
     def fit(cls, probabilities) -> TwoGroups:
         """EM from the quartiles, deterministic."""
-        x = _logit(probabilities)
+        x = probability_logit(probabilities)
         means = np.quantile(x, [0.25, 0.75]).astype(np.float64)
         variances = np.full(2, max(x.var() / 4, 1e-3))
         weights = np.array([0.5, 0.5])
@@ -61,7 +57,7 @@ class TwoGroups:
 
     def posterior(self, probabilities) -> np.ndarray:
         """P(high group | logit) of each probability."""
-        log_density = self._log_densities(_logit(probabilities))
+        log_density = self._log_densities(probability_logit(probabilities))
         return 1.0 / (1.0 + np.exp(np.clip(log_density[..., 0] - log_density[..., 1], -500, 500)))
 
     def valley(self) -> float:
@@ -69,7 +65,7 @@ class TwoGroups:
         grid = np.linspace(self.means[0], self.means[1], 2001)
         log_density = self._log_densities(grid)
         crossing = grid[np.flatnonzero(log_density[:, 1] >= log_density[:, 0])[0]]
-        return float(np.clip(1.0 / (1.0 + np.exp(-crossing)), CLIP, 1.0 - CLIP))
+        return float(np.clip(1.0 / (1.0 + np.exp(-crossing)), PROBABILITY_CLIP, 1.0 - PROBABILITY_CLIP))
 
     def to_dict(self) -> dict:
         return asdict(self)

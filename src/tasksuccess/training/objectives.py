@@ -134,11 +134,9 @@ class SupervisedObjective:
             outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
         else:
             with self.autocast():
-                outputs = self.forward(batch)
+                outputs, target_outputs = self.forward(batch), None
         loss, logs = self.supervised_loss(outputs, batch)
-        if self.target_timing:
-            loss = loss + self.target_loss(target_outputs, target, logs)
-        self.step(self.optimizer, loss)
+        self.step(self.optimizer, loss + self.target_loss(target_outputs, target, logs))
         return logs
 
 

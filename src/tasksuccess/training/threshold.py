@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tasksuccess.decision.calibration import PROBABILITY_CLIP, probability_logit
 from tasksuccess.decision.mixture import TwoGroups
 from tasksuccess.errors import ConfigError
 from tasksuccess.evaluation.metrics import binary_metrics
@@ -37,7 +38,6 @@ from tasksuccess.evaluation.metrics import binary_metrics
 VALIDATION_RULES = ("f1", "balanced")
 RULES = ("auto", *VALIDATION_RULES, "target-prior", "blend", "target-mixture")
 NEEDS_TARGET = ("target-prior", "blend", "target-mixture")
-LOGIT_CLIP = 1e-6
 
 
 def parse_threshold(rule: str | float) -> str | float:
@@ -51,11 +51,6 @@ def parse_threshold(rule: str | float) -> str | float:
     if isinstance(rule, bool) or value is None or not 0.0 < value < 1.0:
         raise ConfigError(f"invalid training option threshold={rule!r}; use {', '.join(RULES)} or a number in (0, 1)")
     return value
-
-
-def _logit(probability: np.ndarray) -> np.ndarray:
-    probability = np.clip(probability, LOGIT_CLIP, 1.0 - LOGIT_CLIP)
-    return np.log(probability) - np.log1p(-probability)
 
 
 def best_threshold(labels, probabilities, rule: str) -> float:
@@ -83,20 +78,20 @@ def best_threshold(labels, probabilities, rule: str) -> float:
     upper = candidates[run[0]]
     lower = candidates[run[-1] + 1] if run[-1] + 1 < len(candidates) else candidates[run[-1]]
     if lower == upper:
-        return float(np.clip(upper, LOGIT_CLIP, 1.0 - LOGIT_CLIP))
+        return float(np.clip(upper, PROBABILITY_CLIP, 1.0 - PROBABILITY_CLIP))
     return blend(upper, lower)
 
 
 def blend(first: float, second: float) -> float:
     """The logit-space midpoint of two thresholds."""
-    middle = 0.5 * (_logit(np.array([first]))[0] + _logit(np.array([second]))[0])
+    middle = 0.5 * (probability_logit(np.array([first]))[0] + probability_logit(np.array([second]))[0])
     return float(1.0 / (1.0 + np.exp(-middle)))
 
 
 def target_prior_threshold(target_probabilities, success_fraction: float) -> float:
     """The threshold that calls `success_fraction` of the target frames success."""
     probabilities = np.asarray(target_probabilities, dtype=np.float64)
-    return float(np.clip(np.quantile(probabilities, 1.0 - success_fraction), LOGIT_CLIP, 1.0 - LOGIT_CLIP))
+    return float(np.clip(np.quantile(probabilities, 1.0 - success_fraction), PROBABILITY_CLIP, 1.0 - PROBABILITY_CLIP))
 
 
 def mixture_valley_threshold(target_probabilities) -> tuple[float | None, dict]:
