@@ -53,6 +53,7 @@ BACKBONE_MODELS = {
     "spatial-mlp": ("spatial-mlp", {"random_init": True}),
     # issue 22: ImageNet weights that install from the package index (models/packaged_weights.py)
     "spatial-mlp-lite0": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0"}),
+    "spatial-mlp-lite0-last-stage": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0", "finetune": "last-stage"}),
 }
 MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS)
 SETTINGS = {  # name -> training options every cell starts from; results of each are kept apart
@@ -156,7 +157,8 @@ def run(args) -> None:
                 classifier, seconds = shared[(task, seed)]
                 records = {"plain": record_of(classifier, target, test, seconds)}
                 # a frozen backbone keeps its own BatchNorm statistics: AdaBN changes nothing, so it is not rerun
-                records["adabn"] = (records["plain"] if model_options else
+                frozen = model_options and model_options.get("finetune", "none") == "none"
+                records["adabn"] = (records["plain"] if frozen else
                                     record_of(adapt_to_target(classifier, target), target, test, seconds))
             write_atomic(path, records)
             print(f"[{(time.perf_counter() - started) / 60:5.1f} min] {variant:14s} {name:10s} {task} seed {seed} "
