@@ -19,7 +19,9 @@ class Demo:
     `views` holds the frames of other cameras recorded at the same times (name ->
     uint8 T x H' x W' x 3), for models that read several views. `success` is bool
     T, or None when the labels are unknown (unlabelled target data, or frames a
-    user wants scored).
+    user wants scored). `times` holds each frame's time in seconds where the
+    source gives one (a video's timestamps, so variable frame rates show); else
+    frame i is at i / fps.
     """
 
     frames: np.ndarray
@@ -32,6 +34,7 @@ class Demo:
     metadata: dict = field(default_factory=dict)
     camera: str = MAIN_CAMERA
     views: dict[str, np.ndarray] = field(default_factory=dict)
+    times: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = self.source or self.name or "demo"
@@ -63,6 +66,11 @@ class Demo:
         self.views = views
         if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float, np.number)) or not 0 < self.fps < np.inf:
             raise DataError(f"{where}: fps must be a positive finite number, got {self.fps!r}")
+        if self.times is not None:
+            times = np.asarray(self.times, dtype=np.float64)
+            if times.shape != (frames.shape[0],) or not np.isfinite(times).all() or (np.diff(times) <= 0).any():
+                raise DataError(f"{where}: frame times must be {frames.shape[0]} finite, increasing seconds")
+            self.times = times
 
     def __len__(self) -> int:
         return int(self.frames.shape[0])
@@ -85,6 +93,11 @@ class Demo:
         if camera not in self.views:
             raise DataError(f"{self.source or self.name or 'demo'}: no camera {camera!r} (it has: {', '.join(self.cameras)})")
         return self.views[camera]
+
+    @property
+    def frame_times(self) -> np.ndarray:
+        """Each frame's time in seconds: the source's timestamps where it has them, else i / fps."""
+        return self.times if self.times is not None else np.arange(len(self)) / float(self.fps)
 
     @property
     def labelled(self) -> bool:
