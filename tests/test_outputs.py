@@ -1,4 +1,8 @@
+import errno
 import json
+import os
+import stat
+from pathlib import Path
 
 import pytest
 
@@ -76,3 +80,43 @@ def test_a_file_is_replaced_in_one_step_and_only_when_allowed(tmp_path):
             raise RuntimeError
     assert path.read_text() == "frame,p_success\n"
     assert [item.name for item in tmp_path.iterdir()] == ["out.csv"]
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o002])
+def test_outputs_get_the_permissions_of_the_users_umask(tmp_path, mask):
+    previous = os.umask(mask)
+    try:
+        with output_folder(tmp_path / "model", "model") as staging:
+            (staging / "model.json").write_text("{}")
+        with output_file(tmp_path / "predictions.csv") as temporary:
+            temporary.write_text("frame\n")
+    finally:
+        os.umask(previous)
+    assert stat.S_IMODE((tmp_path / "model").stat().st_mode) == 0o777 & ~mask
+    for file in (tmp_path / "model" / "model.json", tmp_path / "model" / MANIFEST, tmp_path / "predictions.csv"):
+        assert stat.S_IMODE(file.stat().st_mode) == 0o666 & ~mask, file
+
+
+def test_a_full_disk_is_one_error_naming_the_destination_and_leaves_nothing(tmp_path):
+    def fill(_):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(DataError, match=r"model: no space left on device while writing it"):
+        with output_folder(tmp_path / "model", "model") as staging:
+            fill(staging)
+    with pytest.raises(DataError, match=r"p.csv: no space left on device"):
+        with output_file(tmp_path / "p.csv") as temporary:
+            fill(temporary)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo"])
+def test_outputs_that_are_not_regular_files_are_refused_even_with_overwrite(tmp_path, kind):
+    if kind == "fifo":
+        path = tmp_path / "pipe"
+        os.mkfifo(path)
+    else:
+        path = Path("/dev/zero")
+    with pytest.raises(DataError, match="is not a regular file"):
+        with output_file(path, overwrite=True, made_here=lambda _: True):
+            pass

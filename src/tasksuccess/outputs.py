@@ -7,7 +7,9 @@ manifest in it (`.tasksuccess.json`) says what kind of folder it is and which
 files the project wrote. Only a folder whose manifest names the same kind may be
 overwritten, only when asked, and then only the files the project wrote there
 are replaced: whatever a user added stays. Single files (CSVs) go to a temporary
-name and are renamed over the destination in one step.
+name and are renamed over the destination in one step. What is written gets the
+permissions the user's umask gives (a lab's shared model stays readable), and a
+full disk is one line naming the destination.
 
 `check_folder` and `check_file` are also called before long work, so that an
 output path that cannot be written is found before the training, not after it.
@@ -15,6 +17,7 @@ output path that cannot be written is found before the training, not after it.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -83,6 +86,8 @@ def check_file(path: str | Path, overwrite: bool = False, option: str = "--out",
     path = Path(path)
     if path.is_dir():
         raise DataError(f"{path}: is a folder; {option} takes a file name")
+    if path.exists() and not path.is_file():  # a device, FIFO or socket would be read or block forever
+        raise DataError(f"{path}: is not a regular file; {option} takes a file name")
     if path.exists():
         if not overwrite:
             raise DataError(f"{path}: already exists; pass --overwrite to replace it, or choose another {option}")
@@ -117,9 +122,11 @@ def output_folder(path: str | Path, kind: str, overwrite: bool = False, option: 
     check_folder(path, kind, overwrite, option)
     path.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.partial-"))
+    os.chmod(staging, 0o777 & ~_umask())
     try:
-        yield staging
-        _commit(staging, path, kind, overwrite, option)
+        with _disk_full_named(path):
+            yield staging
+            _commit(staging, path, kind, overwrite, option)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
@@ -158,8 +165,10 @@ def output_file(path: str | Path, overwrite: bool = False, option: str = "--out"
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.partial-")
     os.close(handle)
+    os.chmod(temporary, 0o666 & ~_umask())
     try:
-        yield Path(temporary)
+        with _disk_full_named(path):
+            yield Path(temporary)
         os.replace(temporary, path)
     finally:
         Path(temporary).unlink(missing_ok=True)
@@ -169,7 +178,38 @@ def write_text_atomically(path: Path, text: str) -> None:
     """Replace `path` with `text` in one step (a temporary file beside it, then a rename)."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.partial")
     try:
-        temporary.write_text(text, encoding="utf-8")
+        with _disk_full_named(path):
+            temporary.write_text(text, encoding="utf-8")
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+def _umask() -> int:
+    """The process's umask (reading it means setting it; it is set straight back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+class _DiskFull(DataError):
+    """Raised inside a write; an enclosing output renames it after its own destination."""
+
+
+def _out_of_space(error: BaseException) -> bool:
+    if isinstance(error, _DiskFull):
+        return True
+    if isinstance(error, OSError):
+        return error.errno in (errno.ENOSPC, errno.EDQUOT)
+    return "No space left on device" in str(error) or "StorageFull" in str(error)  # safetensors' own error
+
+
+@contextmanager
+def _disk_full_named(path: Path) -> Iterator[None]:
+    """A full disk (or quota) while writing becomes one line naming the destination; nothing partial stays."""
+    try:
+        yield
+    except Exception as error:
+        if not _out_of_space(error):
+            raise
+        raise _DiskFull(f"{path}: no space left on device while writing it (nothing was written)") from None

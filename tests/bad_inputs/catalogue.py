@@ -55,6 +55,9 @@ def tree(root: Path) -> dict[str, str]:
             found[os.path.relpath(os.path.join(folder, name), root)] = "folder"
         for name in files:
             path = os.path.join(folder, name)
+            if not os.path.isfile(path):  # a FIFO or device: opening it could block or never end
+                found[os.path.relpath(path, root)] = "not a regular file"
+                continue
             with open(path, "rb") as file:
                 found[os.path.relpath(path, root)] = hashlib.sha256(file.read()).hexdigest()
     return found
