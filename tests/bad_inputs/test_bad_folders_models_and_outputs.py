@@ -81,16 +81,38 @@ def corrupt_jpeg(tmp, shared, monkeypatch):
     return show(data)[0], jpeg
 
 
-@case("too large to be a camera frame")
-def decompression_bomb(tmp, shared, monkeypatch):
-    data = demo_copy(tmp, shared)
+def huge_png(width: int, height: int, pixels: bool = True) -> bytes:
+    """A one-bit black PNG of that size: a few kilobytes on disk, `width * height` pixels decoded."""
 
     def chunk(kind: bytes, body: bytes) -> bytes:
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
 
-    header = struct.pack(">IIBBBBB", 40000, 40000, 1, 0, 0, 0, 0)  # 1.6 gigapixels, one bit each
-    first_frame(data).write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IEND", b""))
+    header = struct.pack(">IIBBBBB", width, height, 1, 0, 0, 0, 0)
+    rows = zlib.compress(bytes(1 + (width + 7) // 8) * height, 9) if pixels else b""
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + (chunk(b"IDAT", rows) if pixels else b"") + chunk(b"IEND", b"")
+
+
+@case("too large to be a camera frame")
+def decompression_bomb(tmp, shared, monkeypatch):
+    data = demo_copy(tmp, shared)
+    first_frame(data).write_bytes(huge_png(40000, 40000, pixels=False))  # 1.6 gigapixels: past Pillow's error limit
     return show(data)[0], first_frame(data)
+
+
+@case("too large to be a camera frame")
+def image_past_pillows_warning_limit(tmp, shared, monkeypatch):
+    data = demo_copy(tmp, shared)
+    first_frame(data).write_bytes(huge_png(12000, 12000))  # 144 megapixels: Pillow only warns
+    return show(data)[0], first_frame(data)
+
+
+@case("which does not exist")
+def dangling_link_among_the_frames(tmp, shared, monkeypatch):
+    data = demo_copy(tmp, shared)
+    link = first_frame(data)
+    link.unlink()
+    link.symlink_to(tmp / "gone.png")
+    return show(data)[0], link
 
 
 @case("all frames of a demo must have one size")
@@ -196,6 +218,11 @@ def demo_json_fps_inf_text(tmp, shared, monkeypatch):
 @case("fps must be a positive finite number")
 def demo_json_fps_overflow(tmp, shared, monkeypatch):
     return with_demo_json(tmp, shared, '{"fps": 1e999}')
+
+
+@case("fps must be a positive finite number up to 1000")
+def demo_json_fps_absurd(tmp, shared, monkeypatch):
+    return with_demo_json(tmp, shared, '{"fps": 1e308}')
 
 
 @case("fps must be a positive finite number")

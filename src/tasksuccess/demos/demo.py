@@ -11,6 +11,9 @@ from tasksuccess.errors import DataError
 MAIN_CAMERA = "main"  # the name of a demo's own frames among its camera views
 
 
+MAX_FPS = 1000  # beyond any camera a robot records with; larger values are a unit or typing mistake
+
+
 @dataclass(eq=False)
 class Demo:
     """Frames in time order with a per-frame success label.
@@ -64,8 +67,8 @@ class Demo:
                 raise DataError(f"{where}: view {name!r} has {view.shape[0]} frames, the main camera {frames.shape[0]}")
             views[name] = view
         self.views = views
-        if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float, np.number)) or not 0 < self.fps < np.inf:
-            raise DataError(f"{where}: fps must be a positive finite number, got {self.fps!r}")
+        if isinstance(self.fps, bool) or not isinstance(self.fps, (int, float, np.number)) or not 0 < self.fps <= MAX_FPS:
+            raise DataError(f"{where}: fps must be a positive finite number up to {MAX_FPS}, got {self.fps!r}")
         if self.times is not None:
             times = np.asarray(self.times, dtype=np.float64)
             if times.shape != (frames.shape[0],) or not np.isfinite(times).all() or (np.diff(times) <= 0).any():

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.demo import MAX_FPS, Demo
 from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
@@ -148,8 +148,8 @@ def _read_metadata(folder: Path) -> dict:
 
 def _fps(metadata: dict, folder: Path) -> float:
     value = metadata.get("fps", 10.0)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < float("inf"):
-        raise DataError(f"{folder / METADATA_FILE}: fps must be a positive finite number, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= MAX_FPS:
+        raise DataError(f"{folder / METADATA_FILE}: fps must be a positive finite number up to {MAX_FPS}, got {value!r}")
     return float(value)
 
 
