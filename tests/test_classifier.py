@@ -42,6 +42,12 @@ def test_predict_proba_accepts_one_frame_and_any_frame_size(classifier):
     assert classifier.predict_proba(np.zeros((3, 240, 320, 3), np.uint8)).shape == (3,)
 
 
+def test_a_list_of_frames_of_two_sizes_is_one_clear_error(classifier):
+    frames = [np.zeros((64, 64, 3), np.uint8), np.zeros((48, 64, 3), np.uint8)]
+    with pytest.raises(DataError, match=r"frame 0 is \(64, 64, 3\), frame 1 is \(48, 64, 3\)"):
+        classifier.predict_proba(frames)
+
+
 def test_float_frames_are_refused_with_a_hint(classifier):
     with pytest.raises(DataError, match="multiply by 255"):
         classifier.predict_proba(np.zeros((2, 64, 64, 3), np.float32))

@@ -21,7 +21,7 @@ from tasksuccess.models.backbone import FeatureNetwork, weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
 from tasksuccess.outputs import output_folder
-from tasksuccess.preprocessing import Preprocessing, as_frame_batch
+from tasksuccess.preprocessing import Preprocessing, as_frame_batch, as_one_frame
 
 FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuilt from
 WEIGHTS_FILE = "model.safetensors"
@@ -413,10 +413,12 @@ class SuccessStream:
         """Every member's calibrated P(success) of this frame, before any decode (the episode's next frame)."""
         classifier = self.classifier
         if classifier.reads == "window":
-            return classifier.calibration.probability(self._window_logits(as_frame_batch(frame)[-1:]))
+            return classifier.calibration.probability(self._window_logits(as_one_frame(frame)))
         if classifier.model_config.camera_names() is None:
-            return classifier.member_probabilities(as_frame_batch(frame)[-1:])[:, 0]
-        return classifier.member_probabilities(frame)[:, -1]  # one frame per camera: a dict of camera name -> frame
+            return classifier.member_probabilities(as_one_frame(frame))[:, 0]
+        if isinstance(frame, dict):  # one frame per camera
+            return classifier.member_probabilities({name: as_one_frame(view) for name, view in frame.items()})[:, 0]
+        return classifier.member_probabilities(as_one_frame(frame))[:, 0]
 
     def update(self, frame) -> float:
         classifier = self.classifier

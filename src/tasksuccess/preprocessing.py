@@ -78,7 +78,12 @@ class Preprocessing:
 def as_frame_batch(frames) -> np.ndarray:
     """Accept one frame (H x W x 3), a list of frames or a T x H x W x 3 array."""
     if isinstance(frames, (list, tuple)):
-        frames = np.stack([np.asarray(frame) for frame in frames]) if frames else np.zeros((0,))
+        frames = [np.asarray(frame) for frame in frames]
+        for index, frame in enumerate(frames[1:], 1):
+            if frame.shape != frames[0].shape:
+                raise DataError(f"frames of one call must have one shape: frame 0 is {frames[0].shape}, frame {index} "
+                                f"is {frame.shape} (resize them first, or score them in separate calls)")
+        frames = np.stack(frames) if frames else np.zeros((0,))
     frames = np.asarray(frames)
     if frames.ndim == 3:
         frames = frames[None]
@@ -89,3 +94,12 @@ def as_frame_batch(frames) -> np.ndarray:
             raise DataError("frames must be uint8 in 0..255; got floats in [0, 1] (multiply by 255 and cast to uint8)")
         raise DataError(f"frames must be uint8 in 0..255, got {frames.dtype}")
     return frames
+
+
+def as_one_frame(frame) -> np.ndarray:
+    """One H x W x 3 frame (or a batch that holds exactly one) as a batch of one; a stream reads frame by frame."""
+    batch = as_frame_batch(frame)
+    if len(batch) != 1:
+        raise DataError(f"a stream's update takes one frame (H x W x 3), got a batch of {len(batch)}; "
+                        "score many frames with predict_proba")
+    return batch

@@ -8,7 +8,7 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import find_demos
 from tasksuccess.demos.lazy import RESIZE_CHUNK, LazyDemos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import DataError
+from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.preprocessing import Preprocessing
 
 
@@ -30,6 +30,15 @@ def test_a_folder_is_listed_without_decoding_and_each_demo_decodes_when_indexed(
     assert isinstance(lazy[:2], LazyDemos) and [demo.name for demo in lazy[:2]] == ["demo_0", "demo_1"]
     with pytest.raises(DataError, match=broken.name):
         lazy[2]
+
+
+@pytest.mark.parametrize("size", [0, -3, 2.5, True])
+def test_an_image_size_that_is_not_a_positive_whole_number_is_refused(tmp_path, size):
+    write_demos([striped_demo(0, 4)], tmp_path / "demos")
+    with pytest.raises(ConfigError, match=f"image_size must be a whole number of pixels from 1.*got {size!r}"):
+        read_demos(tmp_path / "demos", lazy=True, image_size=size)
+    with pytest.raises(ConfigError, match="image_size must be"):
+        read_demo(tmp_path / "demos" / "demo_0", image_size=size)
 
 
 def test_frames_resized_while_decoding_equal_the_models_own_resize(tmp_path):

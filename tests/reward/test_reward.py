@@ -100,8 +100,24 @@ def test_frames_come_from_the_key_or_camera_asked_for(classifier):
         SuccessReward(Cameras(), classifier, observation_key="pixels").reset()
     with pytest.raises(DataError, match="no key 'image'"):
         SuccessReward(Cameras(), classifier, observation_key="image").reset()
+    with pytest.raises(DataError, match="no camera 'no-such-camera' in the observation"):
+        SuccessReward(Cameras(), classifier, observation_key="pixels", camera="no-such-camera").reset()
     with pytest.raises(ConfigError, match="unknown reward"):
         RewardFunction(classifier, reward="dense")
+
+
+def test_a_camera_the_observation_lacks_is_refused(env, classifier):
+    with pytest.raises(DataError, match="camera='no-such-camera' was given, but the observation holds one image"):
+        SuccessReward(env, classifier, camera="no-such-camera").reset(seed=0)
+
+
+def test_the_reward_and_the_stream_take_one_frame_not_a_batch(classifier):
+    batch = np.zeros((5, SIZE, SIZE, 3), dtype=np.uint8)
+    with pytest.raises(DataError, match="takes one frame .* got a batch of 5"):
+        RewardFunction(classifier)(batch)
+    with pytest.raises(DataError, match="takes one frame .* got a batch of 5"):
+        classifier.stream().update(batch)
+    assert 0 <= classifier.stream().update(batch[:1]) <= 1  # a batch of one is one frame
 
 
 def test_the_environment_can_observe_from_several_cameras():

@@ -7,6 +7,7 @@ import tasksuccess.training.loop as fit_module
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.models import TimingFCNConfig
 from tasksuccess.training import fit
+from tasksuccess.training.adapt import adapt_to_target
 from tasksuccess.training.frames import split_validation
 from tasksuccess.training.objectives import SupervisedObjective
 from tasksuccess.training.samplers import Batch
@@ -132,10 +133,12 @@ def test_a_diverging_run_is_an_error_not_a_saved_model(square_demos):
         fit("fcn", square_demos, learning_rate=1e12, epochs=2, folds=2, image_size=64, progress=False)
 
 
-def test_a_target_of_a_few_frames_trains_with_a_warning(square_demos):
+def test_a_target_of_a_few_frames_trains_and_adapts_with_a_warning(square_demos):
     one_frame = square_demo(7, frames=1, success_from=1).without_labels()
     with pytest.warns(DataWarning, match="only 1 target frame given"):
-        fit("fcn", square_demos, target=[one_frame], epochs=1, folds=2, image_size=64, progress=False)
+        classifier = fit("fcn", square_demos, target=[one_frame], epochs=1, folds=2, image_size=64, progress=False)
+    with pytest.warns(DataWarning, match="only 1 target frame given"):
+        adapt_to_target(classifier, [one_frame])
 
 
 def test_training_too_few_frames_to_validate_is_refused():

@@ -106,16 +106,23 @@ def read_demos(path: str | Path, format: str = AUTO, *, lazy: bool = False, imag
     `image_size` resizes frames as they decode (as a model of that size would);
     `lazy` returns the demos as a sequence that decodes each one when indexed.
     """
+    _check_image_size(image_size)
     demos = LazyDemos(find_demos(path, format, **options), image_size)
     return demos if lazy else list(demos)
 
 
 def read_demo(path: str | Path, format: str = AUTO, *, image_size: int | None = None, **options) -> Demo:
     """The one demo at `path` (a demo folder, a folder of frames, a video file ...)."""
+    _check_image_size(image_size)
     entries = find_demos(path, format, **options)
     if len(entries) != 1:
         raise DataError(f"{path}: holds {len(entries)} demos; pass one of them")
     return entries[0].load(image_size)
+
+
+def _check_image_size(image_size) -> None:
+    if image_size is not None and (isinstance(image_size, bool) or not isinstance(image_size, int) or image_size < 1):
+        raise ConfigError(f"image_size must be a whole number of pixels from 1 (None: frames as stored), got {image_size!r}")
 
 
 def write_demos(demos: list[Demo], path: str | Path, format: str = "kitchen", **options):

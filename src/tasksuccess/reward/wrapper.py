@@ -45,7 +45,12 @@ class SuccessReward(gymnasium.Wrapper):
             if self.camera is None:
                 raise DataError(f"the observation holds several cameras ({', '.join(map(str, frame))}); "
                                 "pick the one the classifier was trained on with camera=...")
+            if self.camera not in frame:
+                raise DataError(f"no camera {self.camera!r} in the observation (it has: {', '.join(map(str, frame))})")
             frame = frame[self.camera]
+        elif self.camera is not None and not self.multi_camera:
+            raise DataError(f"camera={self.camera!r} was given, but the observation holds one image, not a dict of "
+                            "cameras; leave camera out")
         if frame is None:
             raise DataError("no frame to score: the observation holds no image and env.render() returned None "
                             "(make the environment with render_mode='rgb_array')")

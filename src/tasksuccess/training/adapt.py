@@ -8,6 +8,7 @@ saved model, once frames of the robot's new scene have been recorded.
 from __future__ import annotations
 
 import copy
+import warnings
 from functools import partial
 
 import numpy as np
@@ -17,7 +18,7 @@ from tasksuccess.classifier import DECODES, SuccessClassifier
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.ensemble import ModelEnsemble
-from tasksuccess.errors import ConfigError
+from tasksuccess.errors import ConfigError, DataWarning
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
@@ -82,6 +83,16 @@ def _in_order(demo_of_frame: np.ndarray) -> list[int]:
     return list(dict.fromkeys(demo_of_frame.tolist()))
 
 
+MIN_TARGET_FRAMES = 16  # below this, target statistics and thresholds rest on almost nothing
+
+
+def warn_if_few_target_frames(target: list[Demo]) -> None:
+    count = sum(len(demo) for demo in target)
+    if count < MIN_TARGET_FRAMES:
+        warnings.warn(f"only {count} target frame{'s' if count != 1 else ''} given; adaptation and target thresholds "
+                      f"from fewer than {MIN_TARGET_FRAMES} frames are unreliable", DataWarning, stacklevel=3)
+
+
 def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_norm: bool = True,
                     calibration: bool = True, threshold="auto") -> SuccessClassifier:
     """A copy of `classifier` for the scene of the unlabelled `target` demos; the original is left as it was.
@@ -96,6 +107,7 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
                                               threshold=threshold) for member in classifier.classifiers],
                              decode=classifier.decode)
     target = [demo.without_labels() for demo in in_memory(target, classifier.preprocessing.image_size)]
+    warn_if_few_target_frames(target)
     adapted = copy.deepcopy(classifier)
     if batch_norm:
         set_target_batch_norm(adapted, target)

@@ -12,7 +12,6 @@ import copy
 import random
 import sys
 import time
-import warnings
 from dataclasses import dataclass, field, fields
 from functools import partial
 from pathlib import Path
@@ -26,7 +25,7 @@ from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid,
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
-from tasksuccess.errors import ConfigError, DataError, DataWarning
+from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
@@ -35,7 +34,8 @@ from tasksuccess.models.network import image_network
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
-from tasksuccess.training.adapt import choose_thresholds, set_target_batch_norm, shift_calibration_to_target
+from tasksuccess.training.adapt import (choose_thresholds, set_target_batch_norm, shift_calibration_to_target,
+                                        warn_if_few_target_frames)
 from tasksuccess.training.backbone_features import FeatureCache, backbone_features
 from tasksuccess.training.batch_norm import adaptable_batch_norm, recalibrate_batch_norm
 from tasksuccess.training.bf16_check import bf16_check
@@ -51,7 +51,6 @@ from tasksuccess.training.threshold import NEEDS_TARGET
 from tasksuccess.training.weight_average import WeightAverage
 
 VALIDATION_BATCH_SIZE = 64
-MIN_TARGET_FRAMES = 16  # below this, target statistics and thresholds rest on almost nothing
 
 
 def seed_everything(seed: int) -> None:
@@ -410,11 +409,7 @@ def fit(
         check_labelled(target_validation, "target-validation")
     if target:
         target = [demo.without_labels() for demo in target]
-        target_count = sum(len(demo) for demo in target)
-        if target_count < MIN_TARGET_FRAMES:
-            warnings.warn(f"only {target_count} target frame{'s' if target_count != 1 else ''} given; adaptation "
-                          f"and target thresholds from fewer than {MIN_TARGET_FRAMES} frames are unreliable",
-                          DataWarning, stacklevel=2)
+        warn_if_few_target_frames(target)
 
     seed_everything(config.seed)
     device = resolve_device(config.device)
