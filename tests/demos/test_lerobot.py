@@ -1,5 +1,7 @@
 import io
 import json
+import os
+import shutil
 
 import numpy as np
 import pyarrow as pa
@@ -116,7 +118,7 @@ def test_bad_lerobot_inputs_are_named(tmp_path):
         read_demos(tmp_path / "dataset", episodes="0,7")
     video = tmp_path / "dataset" / "videos" / TOP / "chunk-000" / "file-000.mp4"
     video.unlink()
-    with pytest.raises(DataError, match="file-000.mp4: no such video file"):
+    with pytest.raises(DataError, match="file-000.mp4: missing"):
         read_demos(tmp_path / "dataset")
     info = tmp_path / "dataset" / "meta" / "info.json"
     info.write_text(json.dumps({**json.loads(info.read_text()), "codebase_version": "v1.6"}))
@@ -159,3 +161,216 @@ def test_synthetic_demos_can_be_written_as_a_lerobot_dataset_from_the_command_li
     assert main(["demos", "synth", "--out", str(tmp_path / "synth"), "--demos", "2", "--size", "64",
                  "--format", "lerobot"]) == 0
     assert detect_format(tmp_path / "synth") == "lerobot" and len(read_demos(tmp_path / "synth")) == 2
+
+
+# ---- two cameras, and what a dataset may not say (issue 23) ------------------------------------
+
+FRONT, SIDE = "observation.images.front", "observation.images.side"
+
+
+def two_camera_dataset(root, count=(6, 5), size=32):
+    """A v3.0 dataset from the project's writer with cameras front and side (side mirrored, so they differ)."""
+    from tasksuccess.demos import Demo, write_demos
+
+    demos = [Demo(smooth_frames(n, size=size), np.arange(n) >= n - 2, fps=FPS, task="push", name=f"d{index}",
+                  camera="front", views={"side": smooth_frames(n, size=size)[:, :, ::-1].copy()})
+             for index, n in enumerate(count)]
+    write_demos(demos, root, format="lerobot")
+    return root
+
+
+def edit_info(root, **changes):
+    path = root / "meta" / "info.json"
+    info = json.loads(path.read_text())
+    for key, value in changes.items():
+        if value is None:
+            info.pop(key, None)
+        else:
+            info[key] = value
+    path.write_text(json.dumps(info))
+    return path
+
+
+def edit_parquet(path, change):
+    """Rewrite a parquet file with `change(columns)` applied to its columns (a dict of lists)."""
+    columns = pq.read_table(path).to_pydict()
+    change(columns)
+    pq.write_table(pa.table(columns), path)
+
+
+def test_camera_all_reads_every_camera_key_in_info_order_and_demos_say_which(tmp_path):
+    root = two_camera_dataset(tmp_path / "dataset")
+    (default,) = read_demos(root, episodes="0")
+    assert default.cameras == [FRONT] and default.metadata["cameras"] == [FRONT]
+    every = read_demos(root, camera="all")
+    assert [demo.cameras for demo in every] == [[FRONT, SIDE]] * 2
+    assert every[0].metadata["cameras"] == [FRONT, SIDE]
+    assert np.abs(every[0].views[SIDE].astype(int) - smooth_frames(6, size=32)[:, :, ::-1]).mean() < 4
+    assert read_demos(root, camera=[SIDE, FRONT])[0].cameras == [SIDE, FRONT]  # a list from Python works too
+    write_v30(tmp_path / "mixed")
+    assert read_demos(tmp_path / "mixed", camera="all")[0].cameras == [TOP, WRIST]  # a video and an image feature
+    with pytest.raises(ConfigError, match="names a camera twice"):
+        read_demos(root, camera=f"{FRONT},{FRONT}")
+
+
+@pytest.mark.parametrize("reader_camera", [["--camera", "all"], []])
+def test_train_with_cameras_all_reads_both_cameras_of_a_lerobot_dataset(tmp_path, capsys, reader_camera):
+    """--cameras all reads every camera key, whether or not --camera all is also given; predict then reads them too."""
+    from tasksuccess.cli import main
+
+    root = two_camera_dataset(tmp_path / "dataset", count=(8, 8, 8), size=64)
+    code = main(["train", str(root), *reader_camera, "--model", "fcn", "--cameras", "all", "--image-size", "64",
+                 "--width", "4", "--epochs", "1", "--folds", "2", "--out", str(tmp_path / "model"), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    saved = json.loads((tmp_path / "model" / "model.json").read_text())["model_config"]
+    assert saved["cameras"] == f"{FRONT},{SIDE}"
+    code = main(["predict", str(tmp_path / "model"), str(root), "--episodes", "0"])
+    assert code == 0 and len(capsys.readouterr().out.splitlines()) == 9
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"features": "nope"}, "features is 'nope'"),
+    ({"features": {FRONT: "video"}}, f"feature '{FRONT}' is 'video'"),
+    ({"features": {FRONT: {"shape": [32, 32, 3]}}}, f"feature '{FRONT}' has no 'dtype'"),
+    ({"features": {FRONT: {"dtype": "video"}}}, f"feature '{FRONT}' has no 'shape'"),
+    ({"features": {FRONT: {"dtype": 3, "shape": [1]}}}, "has dtype 3"),
+    ({"features": {FRONT: {"dtype": "video", "shape": "32x32"}}}, "has shape '32x32'"),
+    ({"fps": 0}, "fps must be a positive finite number, got 0"),
+    ({"fps": "ten"}, "got 'ten'"),
+    ({"fps": float("nan")}, "got nan"),
+    ({"fps": True}, "got True"),
+    ({"codebase_version": None}, "has no 'codebase_version'"),
+    ({"codebase_version": "v9.9"}, "codebase_version 'v9.9'"),
+    ({"codebase_version": ["v3.0"]}, "codebase_version ['v3.0']"),
+    ({"total_episodes": "two"}, "total_episodes 'two'"),
+    ({"total_episodes": 5}, "total_episodes is 5 but the episode metadata lists 2"),
+    ({"chunks_size": 0}, "chunks_size 0"),
+    ({"data_path": 7}, "data_path 7"),
+    ({"video_path": None}, "video_path None"),
+    ({"data_path": "data/chunk-{chunk:03d}/file-{file_index:03d}.parquet"}, "has the field {chunk}"),
+    ({"data_path": "data/{chunk_index:0999999d}.parquet"}, "has the field {chunk_index}"),
+    ({"data_path": "data/{chunk_index"}, "is not a path template"),
+])
+def test_a_malformed_info_json_is_one_line_naming_it_and_the_key(tmp_path, changes, words):
+    root = two_camera_dataset(tmp_path / "dataset")
+    path = edit_info(root, **changes)
+    with pytest.raises(DataError) as error:
+        read_demos(root)
+    message = str(error.value)
+    assert words in message and str(path) in message and "\n" not in message, message
+
+
+def test_info_json_that_is_not_an_object_is_named(tmp_path):
+    root = two_camera_dataset(tmp_path / "dataset")
+    (root / "meta" / "info.json").write_text("[1, 2]")
+    with pytest.raises(DataError, match="info.json: holds list, not a JSON object"):
+        read_demos(root)
+
+
+def test_path_templates_and_links_that_leave_the_dataset_are_refused(tmp_path):
+    root = two_camera_dataset(tmp_path / "dataset")
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    data = root / "data" / "chunk-000" / "file-000.parquet"
+    (outside / "x.parquet").write_bytes(data.read_bytes())  # a readable parquet waits outside
+    (outside / "x.mp4").write_bytes((root / "videos" / FRONT / "chunk-000" / "file-000.mp4").read_bytes())
+    for changes in ({"data_path": "../outside/x.parquet"}, {"data_path": str(outside / "x.parquet")},
+                    {"video_path": "../outside/x.mp4"}, {"video_path": "videos/{video_key}/../../../outside/x.mp4"}):
+        copy = tmp_path / f"copy{len(list(tmp_path.iterdir()))}"
+        shutil.copytree(root, copy)
+        edit_info(copy, **changes)
+        with pytest.raises(DataError, match="outside the dataset") as error:
+            read_demos(copy)
+        assert "info.json" in str(error.value) and "episode 0" in str(error.value)
+
+
+def test_links_are_followed_as_in_a_hub_snapshot(tmp_path):
+    """A hub snapshot's files are links into the cache's blobs/, outside the snapshot's folder."""
+    root = two_camera_dataset(tmp_path / "dataset")
+    blobs = tmp_path / "blobs"
+    blobs.mkdir()
+    for path in [path for path in root.rglob("*") if path.is_file()]:
+        blob = blobs / f"{len(list(blobs.iterdir()))}"
+        path.rename(blob)
+        path.symlink_to(os.path.relpath(blob, path.parent))
+    assert len(read_demos(root)) == 2
+
+
+def _rows_of_episode_0_say_episode_9(columns):
+    columns["episode_index"] = [9 if value == 0 else value for value in columns["episode_index"]]
+
+
+@pytest.mark.parametrize("file, change, words", [
+    ("data", lambda c: c.pop("frame_index"), "has no frame_index column"),
+    ("data", lambda c: c.pop("timestamp"), "has no timestamp column"),
+    ("data", lambda c: c.update(episode_index=[str(v) for v in c["episode_index"]]), "holds no rows of episode 0"),
+    ("data", _rows_of_episode_0_say_episode_9, "holds no rows of episode 0"),
+    ("data", lambda c: c.update(episode_index=[0] * len(c["episode_index"])), "holds 11 rows of episode 0, its "
+                                                                               "metadata says length 6"),
+    ("data", lambda c: c.update(frame_index=[None] * len(c["frame_index"])), "frame_index None"),
+    ("data", lambda c: c.update(frame_index=[0] * len(c["frame_index"])), "two rows with one frame_index"),
+    ("data", lambda c: c.update(timestamp=["soon"] * len(c["timestamp"])), "timestamp 'soon'"),
+    ("data", lambda c: c.update(timestamp=[float("nan")] * len(c["timestamp"])), "timestamp nan"),
+    ("data", lambda c: c.update(timestamp=[0.0] * len(c["timestamp"])), "timestamps do not increase"),
+    ("data", lambda c: c.update({"next.success": ["yes"] * len(c["next.success"])}), "next.success 'yes'"),
+    ("data", lambda c: c.update({"next.success": [None] * len(c["next.success"])}), "next.success None"),
+    ("episodes", lambda c: c.pop("episode_index"), "has no episode_index column"),
+    ("episodes", lambda c: c.update(episode_index=["a", "b"]), "episode_index 'a'"),
+    ("episodes", lambda c: c.update(episode_index=[0, 0]), "episode 0 is listed twice"),
+    ("episodes", lambda c: c.update(length=[6.5, 5.0]), "has length 6.5"),
+    ("episodes", lambda c: c.update({"data/chunk_index": ["x", "y"]}), "data/chunk_index 'x'"),
+    ("episodes", lambda c: c.pop("data/file_index"), "has no data/file_index"),
+    ("episodes", lambda c: c.update({f"videos/{FRONT}/from_timestamp": [float("inf"), 0.6]}), "from_timestamp inf"),
+])
+def test_malformed_parquet_columns_are_one_line_naming_the_file_and_episode(tmp_path, file, change, words):
+    root = two_camera_dataset(tmp_path / "dataset")
+    path = root / ("data" if file == "data" else "meta/episodes") / "chunk-000" / "file-000.parquet"
+    edit_parquet(path, change)
+    with pytest.raises(DataError) as error:
+        read_demos(root)
+    message = str(error.value)
+    assert words in message and str(path) in message and "\n" not in message, message
+
+
+def test_reward_labels_that_are_not_numbers_are_refused(tmp_path):
+    root = two_camera_dataset(tmp_path / "dataset")
+    path = root / "data" / "chunk-000" / "file-000.parquet"
+    edit_parquet(path, lambda c: c.update({"next.reward": ["1.0"] * len(c["next.reward"])}))
+    with pytest.raises(DataError, match="next.reward '1.0'"):
+        read_demos(root, labels="next.reward")
+
+
+def test_image_features_that_are_not_images_or_change_size_are_refused(tmp_path):
+    write_v30(tmp_path / "dataset")
+    path = tmp_path / "dataset" / "data" / "chunk-000" / "file-000.parquet"
+    edit_parquet(path, lambda c: c[WRIST].__setitem__(3, {"bytes": png(np.zeros((8, 8, 3), np.uint8)), "path": None}))
+    with pytest.raises(DataError, match=f"episode 0: {WRIST} of frame 3 is 8x8, frame 0 48x48"):
+        read_demos(tmp_path / "dataset", camera=WRIST)
+    edit_parquet(path, lambda c: c.update({WRIST: list(range(len(c[WRIST])))}))
+    with pytest.raises(DataError, match=f"{WRIST} of frame 0 is not a decodable image"):
+        read_demos(tmp_path / "dataset", camera=WRIST)
+
+
+@pytest.mark.parametrize("file", ["data/chunk-000/file-000.parquet", "meta/episodes/chunk-000/file-000.parquet"])
+def test_a_parquet_that_is_not_parquet_is_named(tmp_path, file):
+    root = two_camera_dataset(tmp_path / "dataset")
+    (root / file).write_bytes(b"PAR1 not really")
+    with pytest.raises(DataError, match="not a readable parquet file"):
+        read_demos(root)
+
+
+def test_v21_episode_lines_that_are_not_objects_are_named(tmp_path):
+    write_v21(tmp_path / "dataset")
+    (tmp_path / "dataset" / "meta" / "episodes.jsonl").write_text('{"episode_index": 0, "length": 12}\n[1]\n')
+    with pytest.raises(DataError, match="episodes.jsonl: line 2 is \\[1\\], not an object"):
+        read_demos(tmp_path / "dataset")
+
+
+def test_only_the_chosen_episodes_files_must_be_there(tmp_path):
+    write_v21(tmp_path / "dataset")  # LeRobot downloads only the files of the episodes asked for
+    (tmp_path / "dataset" / "data" / "chunk-000" / "episode_000000.parquet").unlink()
+    (tmp_path / "dataset" / "videos" / "chunk-000" / TOP / "episode_000000.mp4").unlink()
+    assert [demo.name for demo in read_demos(tmp_path / "dataset", episodes="1")] == ["episode_000001"]
+    with pytest.raises(DataError, match="episode_000000.parquet: missing .*episode 0"):
+        read_demos(tmp_path / "dataset")

@@ -8,21 +8,33 @@ keeps one parquet and one mp4 per episode, listed in `meta/episodes.jsonl`.
 Image features of dtype "image" are PNG/JPEG bytes in the parquet.
 
 Options: `camera` (a feature key, or several comma-separated: the first is the
-demo's main camera, the others its views; default the first video or image
-feature), `episodes` (comma-separated indices; default all) and `labels`
-(`auto`: `next.success`, else `next.reward > 0`; `none`; or a column name).
+demo's main camera, the others its views; `all`: every video and image feature
+in info.json's order; default the first video or image feature), `episodes`
+(comma-separated indices; default all) and `labels` (`auto`: `next.success`,
+else `next.reward > 0`; `none`; or a column name).
+
+A dataset is data someone else wrote, so nothing in it is trusted: every value
+the reader uses is checked and a bad one is refused with one line naming the
+file, the episode and the value, and every file it names (through the path
+templates, or a symbolic link) must lie inside the dataset's folder.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import math
+import os
+import re
+import string
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import episode_indices, register_format
+from tasksuccess.demos.images import to_rgb
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.lerobot_writer import write_lerobot
 from tasksuccess.demos.video_files import read_video
@@ -30,10 +42,69 @@ from tasksuccess.errors import ConfigError, DataError
 
 INFO_FILE = Path("meta") / "info.json"
 VERSIONS = ("v2.1", "v3.0")
+CAMERA_DTYPES = ("video", "image")
+ALL_CAMERAS = "all"
+FORMAT_SPEC = re.compile(r"0?\d{0,2}d?")  # what LeRobot's templates use ({episode_index:06d}); no huge widths
 
 
 def holds_lerobot(path: Path) -> bool:
     return path.is_dir() and (path / INFO_FILE).is_file()
+
+
+def _shown(value) -> str:
+    """A value from the dataset as a message shows it: its repr, cut short, on one line."""
+    try:
+        text = repr(value)
+    except ValueError:  # an int of more digits than Python will print
+        return f"a {type(value).__name__} too long to show"
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _reason(error: Exception) -> str:
+    """An exception's first line, short, for the end of a one-line message."""
+    return (str(error).splitlines() or [""])[0][:200] or type(error).__name__
+
+
+def _whole(value) -> int | None:
+    """`value` as an int >= 0 (a whole float too, as pandas may store one); None when it is not one."""
+    if isinstance(value, (bool, np.bool_)):
+        return None
+    if isinstance(value, (int, np.integer)) and value >= 0:
+        return int(value)
+    if isinstance(value, (float, np.floating)) and math.isfinite(value) and value >= 0 and float(value).is_integer():
+        return int(value)
+    return None
+
+
+def _finite(value) -> float | None:
+    """`value` as a finite float; None for bools, strings, None, NaN and infinities."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        return None
+    try:
+        return float(value) if math.isfinite(value) else None
+    except OverflowError:  # an int too large for a float
+        return None
+
+
+def _inside(root: Path, path: Path, named_by: str, template: str | None = None) -> Path:
+    """`path` when the metadata names a file inside the dataset; else one line saying which.
+
+    Inside is judged by the path as named (`..` resolved, links not): a link to a
+    file elsewhere is followed, as in a Hugging Face hub snapshot, whose files link
+    into the cache's blobs/.
+    """
+    try:
+        outside = not Path(os.path.normpath(path.absolute())).is_relative_to(Path(os.path.normpath(root.absolute())))
+        exists = not outside and path.is_file()
+    except (OSError, ValueError, RuntimeError) as error:  # too long, a NUL byte, a symlink loop
+        raise DataError(f"{path}: not a usable file name ({_reason(error)}; named by {named_by})") from None
+    if outside:
+        given = f" {_shown(template)}" if template is not None else ""
+        raise DataError(f"{path}: outside the dataset {root} (named by {named_by}{given}); tasksuccess reads only "
+                        "files a dataset's metadata names inside its folder: fix the metadata")
+    if not exists:
+        raise DataError(f"{path}: missing (named by {named_by})")
+    return path
 
 
 def _parquet():
@@ -44,168 +115,348 @@ def _parquet():
     return parquet
 
 
-def _read_table(path: Path):
-    if not path.is_file():
-        raise DataError(f"{path}: missing (named by the dataset's metadata)")
+def _read_table(path: Path) -> dict[str, list]:
     try:
         return _parquet().read_table(path).to_pydict()
     except Exception as error:  # noqa: BLE001 - pyarrow raises several kinds for a broken file
-        raise DataError(f"{path}: not a readable parquet file ({str(error).splitlines()[0]})") from None
+        raise DataError(f"{path}: not a readable parquet file ({_reason(error)})") from None
 
 
 def _info(root: Path) -> dict:
-    path = root / INFO_FILE
+    """meta/info.json, with every value the reader uses checked."""
+    path = _inside(root, root / INFO_FILE, "the LeRobot layout")
     try:
         info = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise DataError(f"{path}: not readable JSON ({error})") from None
-    version = info.get("codebase_version") if isinstance(info, dict) else None
-    if version not in VERSIONS:
-        raise DataError(f"{path}: codebase_version {version!r}; tasksuccess reads LeRobotDataset {', '.join(VERSIONS)}")
+    except (OSError, ValueError, RecursionError) as error:  # ValueError: bad UTF-8, bad JSON, a huge int
+        raise DataError(f"{path}: not readable JSON ({_reason(error)})") from None
+    if not isinstance(info, dict):
+        raise DataError(f"{path}: holds {type(info).__name__}, not a JSON object")
+    if "codebase_version" not in info:
+        raise DataError(f"{path}: has no 'codebase_version'; tasksuccess reads LeRobotDataset {', '.join(VERSIONS)}")
+    if info["codebase_version"] not in VERSIONS:
+        raise DataError(f"{path}: codebase_version {_shown(info['codebase_version'])}; tasksuccess reads "
+                        f"LeRobotDataset {', '.join(VERSIONS)}")
     for key in ("fps", "features", "data_path"):
         if key not in info:
             raise DataError(f"{path}: has no {key!r}")
+    fps = _finite(info["fps"])
+    if fps is None or fps <= 0:
+        raise DataError(f"{path}: fps must be a positive finite number, got {_shown(info['fps'])}")
+    features = info["features"]
+    if not isinstance(features, dict):
+        raise DataError(f"{path}: features is {_shown(features)}, not an object of feature name -> description")
+    for name, feature in features.items():
+        if not isinstance(feature, dict):
+            raise DataError(f"{path}: feature {name!r} is {_shown(feature)}, not an object with dtype and shape")
+        for key in ("dtype", "shape"):
+            if key not in feature:
+                raise DataError(f"{path}: feature {name!r} has no {key!r}")
+        shape = feature["shape"]
+        if not isinstance(feature["dtype"], str):
+            raise DataError(f"{path}: feature {name!r} has dtype {_shown(feature['dtype'])}, not a name")
+        if not isinstance(shape, list) or any(_whole(size) is None for size in shape):
+            raise DataError(f"{path}: feature {name!r} has shape {_shown(shape)}, not a list of sizes")
+        if feature["dtype"] in CAMERA_DTYPES and not name.isprintable():
+            raise DataError(f"{path}: camera feature {name!r} has a name with control characters")
+    if not isinstance(info["data_path"], str):
+        raise DataError(f"{path}: data_path {_shown(info['data_path'])} is not a path template")
+    has_videos = any(feature["dtype"] == "video" for feature in features.values())
+    if has_videos and not isinstance(info.get("video_path"), str):
+        raise DataError(f"{path}: video_path {_shown(info.get('video_path'))} is not a path template, and the "
+                        "dataset has video features")
+    if "chunks_size" in info and not _whole(info["chunks_size"]):
+        raise DataError(f"{path}: chunks_size {_shown(info['chunks_size'])} is not a whole number above 0")
+    if "total_episodes" in info and _whole(info["total_episodes"]) is None:
+        raise DataError(f"{path}: total_episodes {_shown(info['total_episodes'])} is not a whole number")
     return info
 
 
-def _episodes(root: Path, info: dict) -> list[dict]:
-    """One dict per episode, with where its rows and videos are."""
-    if info["codebase_version"] == "v2.1":
-        path = root / "meta" / "episodes.jsonl"
-        try:
-            return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-            raise DataError(f"{path}: not readable JSON lines ({error})") from None
-    files = sorted((root / "meta" / "episodes").glob("*/*.parquet"))
-    if not files:
-        raise DataError(f"{root / 'meta' / 'episodes'}: holds no episode parquet files")
-    episodes = []
-    for path in files:
-        table = _read_table(path)
-        episodes += [{key: values[row] for key, values in table.items()} for row in range(len(table["episode_index"]))]
-    return sorted(episodes, key=lambda episode: episode["episode_index"])
-
-
-def _tasks(root: Path, info: dict) -> dict[int, str]:
-    try:
-        if info["codebase_version"] == "v2.1":
-            lines = (root / "meta" / "tasks.jsonl").read_text(encoding="utf-8").splitlines()
-            return {entry["task_index"]: entry["task"] for entry in map(json.loads, filter(str.strip, lines))}
-        table = _read_table(root / "meta" / "tasks.parquet")
-        names = table.get("task") or table.get("__index_level_0__") or []
-        return dict(zip(table["task_index"], names))
-    except (OSError, KeyError, ValueError, DataError):
-        return {}
-
-
-def _cameras(info: dict, camera: str | None) -> list[str]:
-    images = [key for key, feature in info["features"].items() if feature.get("dtype") in ("video", "image")]
+def _cameras(info: dict, camera, where: Path) -> list[str]:
+    """The camera keys to read, the main one first: those named, every one (`all`), or the first."""
+    images = [key for key, feature in info["features"].items() if feature["dtype"] in CAMERA_DTYPES]
     if not images:
-        raise DataError("the dataset has no video or image feature")
-    chosen = [name.strip() for name in camera.split(",")] if camera else images[:1]
+        raise DataError(f"{where}: the dataset has no video or image feature")
+    if camera is None or camera == "":
+        return images[:1]
+    if isinstance(camera, str):
+        chosen = [name.strip() for name in camera.split(",") if name.strip()]
+    elif isinstance(camera, (list, tuple)) and all(isinstance(name, str) for name in camera):
+        chosen = list(camera)
+    else:
+        raise ConfigError(f"camera must be a feature key, several comma-separated, or {ALL_CAMERAS!r}; "
+                          f"got {_shown(camera)}")
+    if chosen == [ALL_CAMERAS]:
+        return images
     for name in chosen:
         if name not in images:
-            raise ConfigError(f"no camera {name!r} in the dataset; its cameras: {', '.join(images)}")
+            raise ConfigError(f"no camera {name!r} in the dataset {where}; its cameras: {', '.join(images)} "
+                              f"(or {ALL_CAMERAS})")
+    if len(set(chosen)) != len(chosen):
+        raise ConfigError(f"camera {_shown(camera)} names a camera twice")
     return chosen
 
 
-def _episode_rows(root: Path, info: dict, episode: dict, cache: dict) -> dict:
-    index = episode["episode_index"]
+def _filled(root: Path, info: dict, key: str, index: int, **fields) -> Path:
+    """The file that info.json's template `key` names for one episode, checked to lie inside the dataset."""
+    where = root / INFO_FILE
+    template = info[key]
+    try:
+        parts = list(string.Formatter().parse(template))
+    except ValueError as error:
+        raise DataError(f"{where}: {key} {_shown(template)} is not a path template ({_reason(error)})") from None
+    for _, name, spec, conversion in parts:
+        if name is not None and (name not in fields or conversion or not FORMAT_SPEC.fullmatch(spec or "")):
+            raise DataError(f"{where}: {key} {_shown(template)} has the field {{{name}}}; LeRobot's "
+                            f"{info['codebase_version']} templates use {', '.join('{' + f + '}' for f in fields)}")
+    try:
+        path = root / template.format(**fields)
+    except (ValueError, TypeError) as error:
+        raise DataError(f"{where}: {key} {_shown(template)} cannot be filled for episode {index} ({_reason(error)})") from None
+    return _inside(root, path, f"{where} {key}, episode {index}", template)
+
+
+@dataclass(frozen=True)
+class _Episode:
+    """One episode as its metadata describes it, checked: where its rows are and each chosen video camera's file."""
+
+    index: int
+    length: int | None
+    data: Path
+    videos: dict[str, tuple[Path, float]]  # video camera key -> (its file, the episode's start time in it)
+
+
+def _listed(root: Path, info: dict) -> list[tuple[str, dict]]:
+    """Each episode's raw metadata, with the file (and row) it came from for messages."""
     if info["codebase_version"] == "v2.1":
-        chunk = index // info.get("chunks_size", 1000)
-        path = root / info["data_path"].format(episode_chunk=chunk, episode_index=index)
+        path = _inside(root, root / "meta" / "episodes.jsonl", "the LeRobot v2.1 layout")
+        try:
+            lines = [line for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+            entries = [json.loads(line) for line in lines]
+        except (OSError, ValueError, RecursionError) as error:  # ValueError: bad UTF-8, bad JSON, a huge int
+            raise DataError(f"{path}: not readable JSON lines ({_reason(error)})") from None
+        for number, entry in enumerate(entries, 1):
+            if not isinstance(entry, dict):
+                raise DataError(f"{path}: line {number} is {_shown(entry)}, not an object")
+        return [(f"{path} line {number}", entry) for number, entry in enumerate(entries, 1)]
+    folder = root / "meta" / "episodes"
+    files = sorted(folder.glob("*/*.parquet"))
+    if not files:
+        raise DataError(f"{folder}: holds no episode parquet files")
+    listed = []
+    for path in files:
+        table = _read_table(_inside(root, path, "the LeRobot v3.0 layout"))
+        if "episode_index" not in table:
+            raise DataError(f"{path}: has no episode_index column")
+        listed += [(f"{path} row {row}", {key: values[row] for key, values in table.items()})
+                   for row in range(len(table["episode_index"]))]
+    return listed
+
+
+def _episodes(root: Path, info: dict, cameras: list[str], chosen: set[int] | None) -> list[_Episode]:
+    """The chosen episodes (None: all), in index order, with their files found and checked.
+
+    Every episode's metadata is checked, but only the chosen ones' files must be
+    there: LeRobot downloads just the files of the episodes asked for.
+    """
+    listed = {}
+    for where, entry in _listed(root, info):
+        index = _whole(entry.get("episode_index"))
+        if index is None:
+            raise DataError(f"{where}: episode_index {_shown(entry.get('episode_index'))} is not a whole number")
+        if index in listed:
+            raise DataError(f"{where}: episode {index} is listed twice (also at {listed[index][0]})")
+        length = entry.get("length")
+        if length is not None and not _whole(length):
+            raise DataError(f"{where}: episode {index} has length {_shown(length)}, not a whole number above 0")
+        listed[index] = where, entry
+    total = info.get("total_episodes")
+    if total is not None and int(total) != len(listed):
+        raise DataError(f"{root / INFO_FILE}: total_episodes is {total} but the episode metadata lists "
+                        f"{len(listed)}; the dataset is incomplete")
+    if chosen is not None:
+        missing = sorted(chosen - set(listed))
+        if missing:
+            raise ConfigError(f"no episode {missing[0]} in {root}")
+    videos = [key for key in cameras if info["features"][key]["dtype"] == "video"]
+    return [_located(root, info, videos, index, *listed[index]) for index in sorted(listed)
+            if chosen is None or index in chosen]
+
+
+def _located(root: Path, info: dict, videos: list[str], index: int, where: str, entry: dict) -> _Episode:
+    """One episode's data file and video files, from info.json's templates and (v3.0) its metadata row."""
+
+    def number(column: str, convert=_whole):
+        if column not in entry:
+            raise DataError(f"{where}: episode {index} has no {column} (a v3.0 episode's files are found by it)")
+        value = convert(entry[column])
+        if value is None or value < 0:
+            kind = "a whole number" if convert is _whole else "a number >= 0"
+            raise DataError(f"{where}: episode {index} has {column} {_shown(entry[column])}, not {kind}")
+        return value
+
+    if info["codebase_version"] == "v2.1":
+        chunk = index // _whole(info.get("chunks_size", 1000))
+        data = _filled(root, info, "data_path", index, episode_chunk=chunk, episode_index=index)
+        files = {key: (_filled(root, info, "video_path", index, episode_chunk=chunk, video_key=key,
+                               episode_index=index), 0.0) for key in videos}
     else:
-        path = root / info["data_path"].format(chunk_index=episode["data/chunk_index"], file_index=episode["data/file_index"])
+        data = _filled(root, info, "data_path", index, chunk_index=number("data/chunk_index"),
+                       file_index=number("data/file_index"))
+        files = {key: (_filled(root, info, "video_path", index, video_key=key,
+                               chunk_index=number(f"videos/{key}/chunk_index"),
+                               file_index=number(f"videos/{key}/file_index")),
+                       number(f"videos/{key}/from_timestamp", _finite)) for key in videos}
+    length = entry.get("length")
+    return _Episode(index, None if length is None else _whole(length), data, files)
+
+
+def _tasks(root: Path, info: dict) -> dict[int, str]:
+    """Task index -> task text; a missing or broken tasks file only leaves the demos' task names empty."""
+    name = "tasks.jsonl" if info["codebase_version"] == "v2.1" else "tasks.parquet"
+    path = root / "meta" / name
+    if not path.exists():
+        return {}
+    _inside(root, path, "the LeRobot layout")
+    try:
+        if info["codebase_version"] == "v2.1":
+            lines = path.read_text(encoding="utf-8").splitlines()
+            return {entry["task_index"]: str(entry["task"]) for entry in map(json.loads, filter(str.strip, lines))}
+        table = _read_table(path)
+        names = table.get("task") or table.get("__index_level_0__") or []
+        return {index: str(name) for index, name in zip(table["task_index"], names)}
+    except (OSError, KeyError, ValueError, TypeError, RecursionError, DataError):
+        return {}
+
+
+def _episode_rows(episode: _Episode, info: dict, cameras: list[str], cache: dict) -> dict[str, list]:
+    """The episode's rows in frame order, with the columns the reader uses checked."""
+    path, index = episode.data, episode.index
     if path not in cache:
         cache.clear()  # one data file in memory at a time: episodes are read in order
-        cache[path] = _read_table(path)
-    table = cache[path]
-    rows = [row for row, value in enumerate(table["episode_index"]) if value == index]
+        table = _read_table(path)
+        groups = {}  # episode index -> its rows, found in one pass over a file of many episodes
+        for row, value in enumerate(table.get("episode_index", [])):
+            groups.setdefault(_whole(value), []).append(row)
+        cache[path] = table, groups
+    table, groups = cache[path]
+    needed = ["episode_index", "frame_index"]
+    needed += ["timestamp"] if episode.videos else []
+    needed += [key for key in cameras if info["features"][key]["dtype"] == "image"]
+    for column in needed:
+        if column not in table:
+            raise DataError(f"{path}: has no {column} column (episode {index} needs it)")
+    rows = groups.get(index, [])
     if not rows:
         raise DataError(f"{path}: holds no rows of episode {index}")
-    rows.sort(key=lambda row: table["frame_index"][row])
-    return {key: [values[row] for row in rows] for key, values in table.items()}
+    if episode.length is not None and len(rows) != episode.length:
+        raise DataError(f"{path}: holds {len(rows)} row{'s' if len(rows) != 1 else ''} of episode {index}, its metadata "
+                        f"says length {episode.length}")
+    frame_index = [_whole(table["frame_index"][row]) for row in rows]
+    for row, value in zip(rows, frame_index):
+        if value is None:
+            raise DataError(f"{path}: episode {index} has frame_index {_shown(table['frame_index'][row])}, "
+                            "not a whole number")
+    if len(set(frame_index)) != len(frame_index):
+        raise DataError(f"{path}: episode {index} has two rows with one frame_index")
+    rows = [row for _, row in sorted(zip(frame_index, rows))]
+    chosen = {key: [values[row] for row in rows] for key, values in table.items()}
+    if episode.videos:
+        times = [_finite(value) for value in chosen["timestamp"]]
+        for number, (time, value) in enumerate(zip(times, chosen["timestamp"])):
+            if time is None:
+                raise DataError(f"{path}: episode {index} frame {number} has timestamp {_shown(value)}, not a number")
+        if any(later <= earlier for earlier, later in zip(times, times[1:])):
+            raise DataError(f"{path}: episode {index}'s timestamps do not increase with frame_index")
+        chosen["timestamp"] = times
+    return chosen
 
 
-def _video_frames(root: Path, info: dict, episode: dict, key: str, timestamps: list[float],
+def _video_frames(episode: _Episode, key: str, timestamps: list[float], fps: float,
                   image_size: int | None) -> np.ndarray:
-    index, fps = episode["episode_index"], float(info["fps"])
-    if info["codebase_version"] == "v2.1":
-        chunk = index // info.get("chunks_size", 1000)
-        path = root / info["video_path"].format(episode_chunk=chunk, video_key=key, episode_index=index)
-        offset = 0.0
-    else:
-        path = root / info["video_path"].format(video_key=key, chunk_index=episode[f"videos/{key}/chunk_index"],
-                                                file_index=episode[f"videos/{key}/file_index"])
-        offset = float(episode[f"videos/{key}/from_timestamp"])
+    path, offset = episode.videos[key]
     wanted = offset + np.asarray(timestamps, dtype=np.float64)
     video = read_video(path, start=max(0.0, wanted[0] - 0.5 / fps), end=wanted[-1] + 0.5 / fps, image_size=image_size)
     nearest = np.abs(video.times[None, :] - wanted[:, None]).argmin(axis=1)
     worst = np.abs(video.times[nearest] - wanted).max()
     if worst > 0.5 / fps:
-        raise DataError(f"{path}: episode {index} has no video frame within half a frame of {worst:.3f} s off; the "
-                        "video is shorter than its metadata says")
+        raise DataError(f"{path}: episode {episode.index} has no video frame within half a frame of {worst:.3f} s off; "
+                        "the video is shorter than its metadata says")
     return video.frames[nearest]
 
 
-def _image_frames(values: list, key: str, index: int, image_size: int | None) -> np.ndarray:
+def _image_frames(values: list, key: str, path: Path, index: int, image_size: int | None) -> np.ndarray:
     from PIL import Image
 
-    frames = FrameCollector(image_size)
+    frames, size = FrameCollector(image_size), None
     for number, value in enumerate(values):
         data = value.get("bytes") if isinstance(value, dict) else value
         try:
-            frames.add(np.asarray(Image.open(io.BytesIO(data)).convert("RGB")))
-        except Exception:  # noqa: BLE001 - any undecodable image
-            raise DataError(f"episode {index}: {key} of frame {number} is not a decodable image") from None
+            with Image.open(io.BytesIO(data)) as image:
+                image.load()
+                frame = to_rgb(image)
+        except Exception:  # noqa: BLE001 - any undecodable image, or a value that is not bytes
+            raise DataError(f"{path}: episode {index}: {key} of frame {number} is not a decodable image") from None
+        size = size or frame.shape
+        if frame.shape != size:
+            raise DataError(f"{path}: episode {index}: {key} of frame {number} is {frame.shape[1]}x{frame.shape[0]}, "
+                            f"frame 0 {size[1]}x{size[0]}; one camera has one frame size")
+        frames.add(frame)
     return frames.stack()
 
 
-def _labels(rows: dict, labels: str, index: int) -> np.ndarray | None:
+def _label_column(values: list, column: str, positive: bool, path: Path, index: int) -> np.ndarray:
+    """Per-frame labels from a column of bools or numbers (a one-element list each, too); `positive`: value > 0."""
+    labels = []
+    for number, value in enumerate(values):
+        item = value[0] if isinstance(value, (list, tuple)) and len(value) == 1 else value
+        if isinstance(item, (bool, np.bool_)):
+            labels.append(bool(item))
+        elif _finite(item) is not None:
+            labels.append(item > 0 if positive else item != 0)
+        else:
+            raise DataError(f"{path}: episode {index} frame {number} has {column} {_shown(value)}, "
+                            "not a number or bool")
+    return np.asarray(labels, dtype=bool)
+
+
+def _labels(rows: dict, labels: str, path: Path, index: int) -> np.ndarray | None:
     if labels == "none":
         return None
     if labels == "auto":
         if "next.success" in rows:
-            return np.asarray(rows["next.success"], dtype=bool).reshape(-1)
+            return _label_column(rows["next.success"], "next.success", False, path, index)
         if "next.reward" in rows:
-            return np.asarray(rows["next.reward"], dtype=np.float64).reshape(-1) > 0
+            return _label_column(rows["next.reward"], "next.reward", True, path, index)
         return None
     if labels not in rows:
-        raise ConfigError(f"no column {labels!r} to read labels from; columns: {', '.join(rows)}")
-    return np.asarray(rows[labels], dtype=np.float64).reshape(-1) > 0
+        raise ConfigError(f"no column {labels!r} in {path} to read labels from; columns: {', '.join(rows)}")
+    return _label_column(rows[labels], labels, True, path, index)
 
 
-@register_format("lerobot", detect=holds_lerobot, write=write_lerobot,
+@register_format("lerobot", detect=holds_lerobot, write=write_lerobot, reads_every_camera=True,
                  description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features")
 def find_lerobot(path: Path, camera: str | None = None, episodes: str | None = None,
                  labels: str = "auto") -> list[DemoEntry]:
     """Every episode (or those chosen) as a demo, at the dataset's own fps (meta/info.json)."""
     info = _info(path)
-    cameras = _cameras(info, camera)
-    listed = _episodes(path, info)
-    chosen = episode_indices(episodes)
-    if chosen is not None:
-        missing = sorted(chosen - {episode["episode_index"] for episode in listed})
-        if missing:
-            raise ConfigError(f"no episode {missing[0]} in {path}")
-        listed = [episode for episode in listed if episode["episode_index"] in chosen]
+    cameras = _cameras(info, camera, path)
+    fps = float(info["fps"])
+    listed = _episodes(path, info, cameras, episode_indices(episodes))
     tasks, cache = _tasks(path, info), {}
 
-    def load(episode: dict, image_size: int | None) -> Demo:
-        index = episode["episode_index"]
-        rows = _episode_rows(path, info, episode, cache)
-        views = {}
-        for key in cameras:
-            views[key] = (_video_frames(path, info, episode, key, rows["timestamp"], image_size)
-                          if info["features"][key]["dtype"] == "video" else _image_frames(rows[key], key, index, image_size))
-        task_index = rows.get("task_index", [None])[0]
+    def load(episode: _Episode, image_size: int | None) -> Demo:
+        rows = _episode_rows(episode, info, cameras, cache)
+        views = {key: _video_frames(episode, key, rows["timestamp"], fps, image_size) if key in episode.videos
+                 else _image_frames(rows[key], key, episode.data, episode.index, image_size) for key in cameras}
+        task_index = _whole(rows.get("task_index", [None])[0])
+        task = tasks.get(task_index, "") if task_index is not None else ""
         main = cameras[0]
-        return Demo(views.pop(main), _labels(rows, labels, index), fps=float(info["fps"]),
-                    task=str(tasks.get(task_index, "")), name=f"episode_{index:06d}", source=f"{path} episode {index}",
-                    camera=main, views=views, metadata={"format": f"lerobot {info['codebase_version']}",
-                                                        "episode_index": int(index)})
+        return Demo(views.pop(main), _labels(rows, labels, episode.data, episode.index), fps=fps,
+                    task=task, name=f"episode_{episode.index:06d}",
+                    source=f"{path} episode {episode.index}", camera=main, views=views,
+                    metadata={"format": f"lerobot {info['codebase_version']}", "episode_index": episode.index,
+                              "cameras": list(cameras)})
 
-    return [DemoEntry(f"episode_{episode['episode_index']:06d}", f"{path} episode {episode['episode_index']}",
-                      lambda size, episode=episode: load(episode, size),
-                      frames=int(episode["length"]) if episode.get("length") is not None else None)
+    return [DemoEntry(f"episode_{episode.index:06d}", f"{path} episode {episode.index}",
+                      lambda size, episode=episode: load(episode, size), frames=episode.length)
             for episode in listed]
