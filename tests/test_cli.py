@@ -8,6 +8,8 @@ from conftest import square_demo
 
 from tasksuccess.cli import build_parser, main
 from tasksuccess.demos import read_demos, write_demos
+from tasksuccess.demos.demo import Demo
+from tasksuccess.training import fit
 
 
 @pytest.fixture
@@ -51,7 +53,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     csv_path = tmp_path / "p.csv"
     code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out", str(csv_path))
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label", "uncertainty"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "label", "uncertainty"}
     assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
 
     code, out, _ = run_cli(capsys, "export", str(tmp_path / "model"), "--out", str(tmp_path / "model.onnx"))
@@ -121,7 +123,7 @@ def test_predict_into_a_closed_pipe_stops_quietly(tmp_path, data_folder):
     first = os.read(read_end, 64).decode()
     os.close(read_end)
     _, err = child.communicate(timeout=300)
-    assert first.startswith("frame,p_success,label")
+    assert first.startswith("frame,time_s,p_success,label")
     assert child.returncode == 141 and "Traceback" not in err and "BrokenPipe" not in err, err
 
 
@@ -229,7 +231,7 @@ def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, 
     code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"),
                            "--out", str(tmp_path / "p.csv"), "--decode", "frame")
     rows = list(csv.DictReader(open(tmp_path / "p.csv")))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "p_success", "label", "uncertainty"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "label", "uncertainty"}
     threshold = description["thresholds"]["frame"]
     assert all(int(row["label"]) == (float(row["p_success"]) >= threshold) for row in rows)
 
@@ -265,3 +267,48 @@ def test_a_backbone_model_from_the_command_line_names_its_weights(tmp_path, caps
     assert saved["model_config"]["random_init"] is True and saved["training"]["backbone"]["weights"]["source"] == "random"
     code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--no-progress")
     assert code == 0 and "nasnet (resnet10t, random init, not pretrained)" in out
+
+
+def test_a_model_reads_new_data_as_it_read_its_training_data(tmp_path, capsys):
+    """model.json remembers the format, camera and reader options; predict, evaluate and adapt reuse them."""
+    demos = []
+    for index in range(3):
+        demo = square_demo(index, frames=12)
+        wrist = np.ascontiguousarray(demo.frames[:, ::-1])  # another camera: the scene upside down
+        demos.append(Demo(demo.frames, demo.success, fps=10, name=demo.name, views={"wrist": wrist}))
+    write_demos(demos, tmp_path / "data", format="lerobot")
+    code, _, err = run_cli(capsys, "train", str(tmp_path / "data"), "--model", "fcn", "--out", str(tmp_path / "model"),
+                           "--camera", "observation.images.wrist", "--epochs", "1", "--image-size", "64", "--folds", "2",
+                           "--no-progress")
+    assert code == 0, err
+    data = json.loads((tmp_path / "model" / "model.json").read_text())["training"]["data"]
+    assert data["reading"] == {"format": "lerobot", "options": {"camera": "observation.images.wrist"}}
+    assert data["cameras"] == ["observation.images.wrist"]
+
+    def predicted(*extra):
+        csv_path = tmp_path / f"p{len(list(tmp_path.glob('p*.csv')))}.csv"
+        code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(tmp_path / "data"), "--episodes", "0",
+                               "--out", str(csv_path), *extra)
+        assert code == 0, err
+        return [row["p_success"] for row in csv.DictReader(io.StringIO(csv_path.read_text()))], err
+
+    remembered, quiet = predicted()
+    wrist, _ = predicted("--camera", "observation.images.wrist")
+    front, warned = predicted("--camera", "observation.images.main")
+    assert remembered == wrist and remembered != front
+    assert "read from camera 'observation.images.main'" in warned and "learned from" in warned and not quiet
+    code, out, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "data"), "--out",
+                             str(tmp_path / "adapted"))
+    assert code == 0 and "camera" not in err, err
+
+
+def test_predict_writes_each_frames_source_time(tmp_path, capsys, monkeypatch):
+    times = [0.0, 0.1, 0.25, 0.3, 0.5, 0.55]  # a variable frame rate, as a video's timestamps give it
+    clip = square_demo(0, frames=6)
+    clip = Demo(clip.frames, None, fps=10, name="clip", times=times)
+    fit("fcn", [square_demo(index, frames=12) for index in range(3)], epochs=1, folds=2, image_size=64,
+        progress=False).save(tmp_path / "model")
+    monkeypatch.setattr("tasksuccess.demos.read_demo", lambda *args, **kwargs: clip)
+    code, out, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(tmp_path / "clip.mp4"))
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert code == 0 and [float(row["time_s"]) for row in rows] == times, err

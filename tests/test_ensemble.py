@@ -82,7 +82,7 @@ def test_the_command_line_combines_saved_models_and_predicts_with_them(tmp_path,
     assert main(["predict", str(tmp_path / "both"), str(tmp_path / "data" / demos[0].name), "--out",
                  str(tmp_path / "p.csv")]) == 0
     rows = (tmp_path / "p.csv").read_text().splitlines()
-    assert rows[0].startswith("frame,p_success") and len(rows) == len(demos[0]) + 1
+    assert rows[0].startswith("frame,time_s,p_success") and len(rows) == len(demos[0]) + 1
     assert main(["export", str(tmp_path / "both"), "--out", str(tmp_path / "both.onnx")]) == 1
     assert "exported member by member" in capsys.readouterr().err
 

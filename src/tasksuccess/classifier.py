@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
+import warnings
 from collections import deque
 from pathlib import Path
 
@@ -14,7 +15,7 @@ from torch import nn
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
 from tasksuccess.models.backbone import FeatureNetwork, weights_record_text
@@ -179,6 +180,8 @@ class SuccessClassifier:
         """
         if batch_size < 1:
             raise ConfigError(f"batch_size must be at least 1, got {batch_size}")
+        if isinstance(frames, Demo):
+            warn_if_another_camera(self, frames)
         cameras = self.model_config.camera_names()
         if cameras is None:
             frames = as_frame_batch(frames.frames if isinstance(frames, Demo) else frames)
@@ -382,6 +385,15 @@ class SuccessClassifier:
         if precision is not None:
             classifier.precision = precision
         return classifier.use_backend(backend)
+
+
+def warn_if_another_camera(classifier, demo: Demo) -> None:
+    """A single-camera model scoring a demo read from another camera than it learned from gets a warning."""
+    trained = (classifier.training.get("data") or {}).get("cameras")
+    if trained and demo.camera not in trained and classifier.model_config.camera_names() is None:
+        warnings.warn(f"{demo.source or demo.name}: read from camera {demo.camera!r}, but {classifier.display_name} "
+                      f"learned from {', '.join(map(repr, trained))}; pass --camera (camera=...) to read that one",
+                      DataWarning, stacklevel=3)
 
 
 class SuccessStream:

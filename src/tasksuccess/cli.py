@@ -41,29 +41,36 @@ def _is_predictions_csv(path: Path) -> bool:
     """Only a CSV that `predict` wrote may be replaced with --overwrite."""
     try:
         with open(path, encoding="utf-8") as file:
-            return file.readline().startswith(PREDICTIONS_HEADER)
+            return file.readline().startswith((PREDICTIONS_HEADER, EARLIER_PREDICTIONS_HEADER))
     except (OSError, UnicodeDecodeError):
         return False
 
 
-PREDICTIONS_HEADER = "frame,p_success,label"
+PREDICTIONS_HEADER = "frame,time_s,p_success,label"  # time_s: the source's timestamp (variable-rate video)
+EARLIER_PREDICTIONS_HEADER = "frame,p_success,label"  # what versions before time_s wrote
 POSITIVE = _whole_number(1)
 SEED = _whole_number(0, MAX_SEED)
 
 
-def _read(args: argparse.Namespace, path: str, image_size: int | None = None):
+def _read(args: argparse.Namespace, path: str, image_size: int | None = None, like=None):
     """Demos at `path` in the format the user named (or the one detected), with its reader options.
 
     They decode one at a time when used (at `image_size` when given), so a data set
-    larger than memory can be shown, predicted and scored.
+    larger than memory can be shown, predicted and scored. With `like` (a model),
+    options the user did not give are those the model was trained with.
     """
     from tasksuccess.demos import read_demos
 
-    return read_demos(path, format=args.format, lazy=True, image_size=image_size, **_reader_options(args))
+    return read_demos(path, format=args.format, lazy=True, image_size=image_size, **_reader_options(args, path, like))
 
 
-def _reader_options(args: argparse.Namespace) -> dict:
-    return {name: getattr(args, name) for name in ("fps", "camera", "success_rule", "episodes", "labels")}
+def _reader_options(args: argparse.Namespace, path: str | None = None, like=None) -> dict:
+    from tasksuccess.demos.formats import options_like
+
+    given = {name: getattr(args, name) for name in ("fps", "camera", "success_rule", "episodes", "labels")}
+    if like is None:
+        return given
+    return options_like((like.training.get("data") or {}).get("reading"), path, args.format, **given)
 
 
 def _add_format_options(parser: argparse.ArgumentParser) -> None:
@@ -74,7 +81,8 @@ def _add_format_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=float, help="videos, mime: resample to this frame rate (default: the video's "
                                                   "own); rlds: the rate the steps were recorded at (default: 10)")
     parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right; lerobot: "
-                                         "camera feature key(s), comma-separated (default: the first); rlds: "
+                                         "camera feature key(s), comma-separated, or all (default: the first; all for a model that reads "
+                                         "every camera); rlds: "
                                          "the image key (default: the first steps/observation/ image)")
     parser.add_argument("--episodes", help="lerobot, rlds: comma-separated episode indices (default: all)")
     parser.add_argument("--labels", help="lerobot: auto (next.success, else next.reward > 0), none, or a column; "
@@ -170,12 +178,15 @@ def list_models(args: argparse.Namespace) -> None:
 
 
 def train(args: argparse.Namespace) -> None:
+    from tasksuccess.models.cameras import ALL_CAMERAS
     from tasksuccess.training import fit
 
     out = check_folder(args.out, "model", args.overwrite)
     options = {item.name: getattr(args, item.name) for item in sum(_option_fields(), [])
                if getattr(args, item.name, None) is not None}
     options["progress"] = not args.no_progress
+    if args.camera is None and _reads_every_camera(args) and _model_cameras(args.model, options) == ALL_CAMERAS:
+        args.camera = ALL_CAMERAS  # a model that reads every camera is given every camera the data has
     demos = _read(args, args.data)
     target = _read(args, args.target) if args.target else None
     target_validation = _read(args, args.target_val) if args.target_val else None
@@ -193,13 +204,30 @@ def train(args: argparse.Namespace) -> None:
     )
 
 
+def _reads_every_camera(args: argparse.Namespace) -> bool:
+    """Whether the training data's format can read all its cameras at once (camera="all")."""
+    from tasksuccess.demos.formats import demo_format, detect_format
+
+    return demo_format(detect_format(args.data) if args.format == "auto" else args.format).reads_every_camera
+
+
+def _model_cameras(model: str, options: dict) -> str | None:
+    from tasksuccess.models.registry import model_spec
+
+    given = options.get("cameras")
+    if given is not None:
+        return given
+    field = next((item for item in fields(model_spec(model).config) if item.name == "cameras"), None)
+    return field.default if field is not None else None
+
+
 def adapt(args: argparse.Namespace) -> None:
     from tasksuccess.classifier import load
     from tasksuccess.training.adapt import adapt_to_target
 
     out = check_folder(args.out, "model", args.overwrite)
     classifier = load(args.model_dir)
-    target = _read(args, args.target, classifier.preprocessing.image_size)
+    target = _read(args, args.target, classifier.preprocessing.image_size, like=classifier)
     adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold=args.threshold)
     adapted.save(out, overwrite=args.overwrite)
     print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
@@ -223,7 +251,7 @@ def evaluate(args: argparse.Namespace) -> None:
     from tasksuccess.evaluation import evaluate as run_evaluation
 
     classifier = _load(args)
-    demos = _read(args, args.data, classifier.preprocessing.image_size)
+    demos = _read(args, args.data, classifier.preprocessing.image_size, like=classifier)
     report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report,
                             progress=not args.no_progress, overwrite=args.overwrite)
     print(report.table())
@@ -263,13 +291,14 @@ def predict(args: argparse.Namespace) -> None:
     classifier = _load(args)
     decode = args.decode or classifier.decode
     demo = read_demo(args.path, format=args.format, image_size=classifier.preprocessing.image_size,
-                     **_reader_options(args))
+                     **_reader_options(args, args.path, like=classifier))
     probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decode=decode)
     spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decode)
     rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty"] if spread is not None else [])]
-    rows += [[index, f"{probability:.6f}", int(probability >= threshold)] + ([f"{spread[index]:.6f}"] if spread is not None else [])
-             for index, probability in enumerate(probabilities)]
+    rows += [[index, f"{time:.6f}", f"{probability:.6f}", int(probability >= threshold)]
+             + ([f"{spread[index]:.6f}"] if spread is not None else [])
+             for index, (time, probability) in enumerate(zip(demo.frame_times, probabilities))]
     if not args.out:
         csv.writer(sys.stdout).writerows(rows)
         return

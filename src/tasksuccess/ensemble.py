@@ -77,7 +77,8 @@ class ModelEnsemble:
     def training(self) -> dict:
         return {"seconds": sum(classifier.training.get("seconds", 0.0) for classifier in self.classifiers),
                 "image_passes": sum(classifier.training.get("image_passes", 0) for classifier in self.classifiers),
-                "members": [classifier.display_name for classifier in self.classifiers]}
+                "members": [classifier.display_name for classifier in self.classifiers],
+                "data": self.classifiers[0].training.get("data")}  # what the first member learned from
 
     @property
     def threshold(self) -> float:

@@ -56,6 +56,10 @@ class Preprocessing:
         if cameras is None:
             return self.resize(frames)
         views = []
+        if hasattr(frames, "camera_frames") and not set(cameras) <= set(frames.cameras):
+            raise DataError(f"{frames.source or frames.name or 'demo'}: this model reads cameras {', '.join(cameras)}; the "
+                            f"demo was read with {', '.join(frames.cameras)}: read the data with --camera "
+                            f"{','.join(cameras)} or --camera all (camera=... in Python)")
         for camera in cameras:
             if hasattr(frames, "camera_frames"):
                 views.append(frames.camera_frames(camera))

@@ -45,7 +45,7 @@ def full_disk_under(monkeypatch, folder: Path) -> None:
 @case("no space left on device while writing it")
 def adapt_out_on_a_full_disk(tmp, shared, monkeypatch):
     full_disk_under(monkeypatch, tmp)
-    return ["adapt", str(shared.model), str(shared.frames), "--out", str(tmp / "adapted")], tmp / "adapted"
+    return ["adapt", str(shared.model), str(shared.data), "--out", str(tmp / "adapted")], tmp / "adapted"
 
 
 @case("no space left on device while writing it")

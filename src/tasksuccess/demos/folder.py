@@ -246,7 +246,7 @@ def _write_demo_files(demo: Demo, folder: Path, image_format: str) -> None:
         "condition": demo.condition,
         "num_frames": len(demo),
         "success_index": demo.success_index,
-        **demo.metadata,
+        **{key: value for key, value in demo.metadata.items() if key != "reading"},  # how it was read: not its own
     }
     (folder / METADATA_FILE).write_text(json.dumps(metadata, indent=2, default=str) + "\n", encoding="utf-8")
 

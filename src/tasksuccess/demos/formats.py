@@ -24,6 +24,7 @@ from tasksuccess.demos.lazy import DemoEntry, LazyDemos
 from tasksuccess.errors import ConfigError, DataError
 
 AUTO = "auto"
+CARRIED_OPTIONS = ("fps", "camera", "labels", "success_rule")  # how frames and labels are read, not which demos
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,7 @@ class DemoFormat:
     detect: Callable[[Path], bool]  # whether a path holds this format
     description: str
     write: Callable[..., object] | None = None  # (demos, path, **options)
+    reads_every_camera: bool = False  # whether its reader takes camera="all" (a model that reads every view)
 
     @staticmethod
     def options(function: Callable) -> list[str]:
@@ -44,13 +46,14 @@ class DemoFormat:
 _FORMATS: dict[str, DemoFormat] = {}
 
 
-def register_format(name: str, *, detect: Callable[[Path], bool], description: str, write: Callable | None = None):
+def register_format(name: str, *, detect: Callable[[Path], bool], description: str, write: Callable | None = None,
+                    reads_every_camera: bool = False):
     """Decorator for a format file's reader: `read(path, option=default, ...) -> list[DemoEntry]`."""
 
     def register(read: Callable[..., list[DemoEntry]]):
         if name in _FORMATS:
             raise ValueError(f"format {name!r} is registered twice")
-        _FORMATS[name] = DemoFormat(name, read, detect, description, write)
+        _FORMATS[name] = DemoFormat(name, read, detect, description, write, reads_every_camera)
         return read
 
     return register
@@ -94,9 +97,30 @@ def _checked_options(entry: DemoFormat, function: Callable, options: dict) -> di
 
 def find_demos(path: str | Path, format: str = AUTO, **options) -> list[DemoEntry]:
     """The demos at `path`, found but not decoded (names, frame counts where the format gives them)."""
+    return _found(path, format, options)[1]
+
+
+def _found(path: str | Path, format: str, options: dict) -> tuple[dict, list[DemoEntry]]:
+    """How the demos at `path` are read (format and options given, for model.json), and their entries."""
     name = detect_format(path) if format == AUTO else format
     entry = demo_format(name)
-    return entry.read(Path(path), **_checked_options(entry, entry.read, options))
+    given = _checked_options(entry, entry.read, options)
+    return {"format": name, "options": given}, entry.read(Path(path), **given)
+
+
+def options_like(reading: dict | None, path: str | Path, format: str = AUTO, **options) -> dict:
+    """Reader options for `path`: those given, and for the rest the ones a model was trained with.
+
+    `reading` is what model.json records of the training data (`classifier.reading`).
+    Only options that say how frames and labels are read (not which demos) carry
+    over, and only to data of the same format, so that a model reads the camera,
+    rate and labels it learned from unless told otherwise.
+    """
+    given = {key: value for key, value in options.items() if value is not None}
+    if not reading or (detect_format(path) if format == AUTO else format) != reading.get("format"):
+        return given
+    carried = {key: value for key, value in (reading.get("options") or {}).items() if key in CARRIED_OPTIONS}
+    return {**carried, **given}
 
 
 def read_demos(path: str | Path, format: str = AUTO, *, lazy: bool = False, image_size: int | None = None,
@@ -107,17 +131,18 @@ def read_demos(path: str | Path, format: str = AUTO, *, lazy: bool = False, imag
     `lazy` returns the demos as a sequence that decodes each one when indexed.
     """
     _check_image_size(image_size)
-    demos = LazyDemos(find_demos(path, format, **options), image_size)
+    reading, entries = _found(path, format, options)
+    demos = LazyDemos(entries, image_size, reading)
     return demos if lazy else list(demos)
 
 
 def read_demo(path: str | Path, format: str = AUTO, *, image_size: int | None = None, **options) -> Demo:
     """The one demo at `path` (a demo folder, a folder of frames, a video file ...)."""
     _check_image_size(image_size)
-    entries = find_demos(path, format, **options)
+    reading, entries = _found(path, format, options)
     if len(entries) != 1:
         raise DataError(f"{path}: holds {len(entries)} demos; pass one of them")
-    return entries[0].load(image_size)
+    return LazyDemos(entries, image_size, reading)[0]
 
 
 def _check_image_size(image_size) -> None:

@@ -71,23 +71,27 @@ def resize_frames(frames: np.ndarray, preprocessing: Preprocessing | None) -> np
 class LazyDemos(Sequence):
     """The demos of some `DemoEntry`s, each decoded (at `image_size` when given) when it is indexed."""
 
-    def __init__(self, entries: list[DemoEntry], image_size: int | None = None) -> None:
+    def __init__(self, entries: list[DemoEntry], image_size: int | None = None, reading: dict | None = None) -> None:
         self.entries = list(entries)
         self.image_size = image_size
+        self.reading = reading  # the format and reader options they were found with; each demo carries it
 
     def __len__(self) -> int:
         return len(self.entries)
 
     def __getitem__(self, index):
         if isinstance(index, slice):
-            return LazyDemos(self.entries[index], self.image_size)
-        return self.entries[index].load(self.image_size)
+            return LazyDemos(self.entries[index], self.image_size, self.reading)
+        demo = self.entries[index].load(self.image_size)
+        if self.reading is not None:
+            demo.metadata["reading"] = self.reading
+        return demo
 
     def __repr__(self) -> str:
         return f"LazyDemos({len(self)} demos, image_size={self.image_size})"
 
     def at_size(self, image_size: int | None) -> LazyDemos:
-        return LazyDemos(self.entries, image_size)
+        return LazyDemos(self.entries, image_size, self.reading)
 
     @property
     def names(self) -> list[str]:

@@ -70,6 +70,8 @@ def summarise_demos(demos: list[Demo]) -> dict:
         "conditions": sorted({demo.condition for demo in demos if demo.condition}),
         "names": [demo.name for demo in demos],
         "frame_sizes": sorted({f"{demo.frames.shape[2]}x{demo.frames.shape[1]}" for demo in demos}),
+        "cameras": sorted({demo.camera for demo in demos}),  # the main camera each demo was read with
+        "reading": next((demo.metadata["reading"] for demo in demos if "reading" in demo.metadata), None),
     }
 
 
