@@ -131,3 +131,15 @@ def test_the_environment_can_observe_from_several_cameras():
         environment.close()
     with pytest.raises(ConfigError, match="unknown simulator camera"):
         make_env(TASK, size=SIZE, cameras="main,wrist")
+
+
+def test_the_default_camera_is_the_one_the_classifier_learned_from(classifier):
+    assert classifier.training["data"]["cameras"] == ["main"]
+    main, top = np.zeros((SIZE, SIZE, 3), dtype=np.uint8), np.full((SIZE, SIZE, 3), 255, dtype=np.uint8)
+
+    class Cameras(gymnasium.Env):
+        def reset(self, **kwargs):
+            return {"pixels": {"top": top, "main": main}}, {}
+
+    _, info = SuccessReward(Cameras(), classifier, observation_key="pixels").reset()
+    assert info["success_probability"] == pytest.approx(classifier.predict_proba(main[None])[0], abs=1e-5)

@@ -14,8 +14,9 @@ class SuccessReward(gymnasium.Wrapper):
 
     The frame is the observation itself (an image), `observation[observation_key]`
     (default "image" when the observation is a dict holding one), or `env.render()`.
-    When that is a dict of camera -> image, `camera` picks one; a classifier that
-    reads several cameras gets the whole dict. The environment's own reward and
+    When that is a dict of camera -> image, `camera` picks one (default: the one
+    the classifier was trained on, when the dict has it); a classifier that reads
+    several cameras gets the whole dict. The environment's own reward and
     success flag stay in `info["env_reward"]` and `info["env_success"]`.
     """
 
@@ -28,6 +29,7 @@ class SuccessReward(gymnasium.Wrapper):
         self.camera = camera
         self.terminate_on_success = terminate_on_success
         self.multi_camera = classifier.model_config.camera_names() is not None
+        self.trained_cameras = (classifier.training.get("data") or {}).get("cameras") or []
 
     def _frame(self, observation):
         if self.observation_key is not None:
@@ -43,8 +45,11 @@ class SuccessReward(gymnasium.Wrapper):
             frame = self.env.render()
         if isinstance(frame, dict) and not self.multi_camera:
             if self.camera is None:
-                raise DataError(f"the observation holds several cameras ({', '.join(map(str, frame))}); "
-                                "pick the one the classifier was trained on with camera=...")
+                known = [camera for camera in self.trained_cameras if camera in frame]
+                if len(known) != 1:
+                    raise DataError(f"the observation holds several cameras ({', '.join(map(str, frame))}); "
+                                    "pick the one the classifier was trained on with camera=...")
+                self.camera = known[0]  # the camera the classifier learned from
             if self.camera not in frame:
                 raise DataError(f"no camera {self.camera!r} in the observation (it has: {', '.join(map(str, frame))})")
             frame = frame[self.camera]
