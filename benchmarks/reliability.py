@@ -72,6 +72,7 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
     "augment-off": {"augment": "off"},
     "no-balance": {"class_balance": "none"},
     "target-timing": {"target_timing": True},  # issue 22: timing loss on the unlabelled target frames too
+    "target-consistency": {"target_consistency": 10.0},  # issue 22: two augmentations of a target frame agree
     "randconv": {"augment": "randconv"},  # issue 22: augmentation towards new looks, one by one
     "camera-augment": {"augment": "camera"},
 }
@@ -138,7 +139,7 @@ def run(args) -> None:
         if model_options:
             model_options = {**model_options, **BACKBONE_BASE, "feature_cache": str(Path(args.out) / "features")}
         adapts = model_spec(model).needs_target
-        reads_target = adapts or VARIANTS[variant].get("target_timing", False)
+        reads_target = adapts or any(VARIANTS[variant].get(key) for key in ("target_timing", "target_consistency"))
         shared = {}  # (task, seed) -> a plain model trained once for both looks
         for task, seed, look in chosen:
             path = result_path(root, variant, name, task, seed, look)

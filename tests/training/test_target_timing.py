@@ -51,5 +51,25 @@ def test_target_timing_changes_training_and_is_recorded(square_demos):
 
 
 def test_target_timing_without_target_demos_is_refused(square_demos):
-    with pytest.raises(ConfigError, match="target_timing trains on target frames: pass unlabelled target demos"):
-        fit("t-fcn", square_demos, target_timing=True, **FAST)
+    for option in ({"target_timing": True}, {"target_consistency": 1.0}):
+        with pytest.raises(ConfigError, match="target_consistency trains on target frames: pass unlabelled target demos"):
+            fit("t-fcn", square_demos, **option, **FAST)
+
+
+def test_target_consistency_asks_two_augmentations_of_a_target_frame_to_agree():
+    torch.manual_seed(0)
+    options = model_spec("t-fcn").make_config(image_size=64, target_consistency=10.0)
+    consistent = SupervisedObjective(build_network("t-fcn", 64), TrainConfig(), options, None, contextlib.nullcontext)
+    assert consistent.reads_target
+    source, target = batches(torch.linspace(0, 1, 4))
+    same = TargetBatch(target.images, target.progress, target.images.clone())
+    consistent.network.eval()  # no BatchNorm batch statistics: the two passes see the same network
+    assert consistent.target_loss(consistent.network(same.images), same, logs := {}) == 0 and logs
+    shifted = TargetBatch(target.images, target.progress, target.images.flip(-1))
+    assert consistent.target_loss(consistent.network(shifted.images), shifted, {}) > 0
+
+
+def test_target_consistency_trains_on_a_second_augmentation_and_is_recorded(square_demos):
+    target = [square_demo(index, seed=7).without_labels() for index in range(2)]
+    trained = fit("t-fcn", square_demos, target=target, target_consistency=10.0, augment="on", **FAST)
+    assert trained.training["history"][0]["target_consistency_loss"] > 0

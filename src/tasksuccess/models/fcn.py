@@ -43,10 +43,12 @@ class TimingFCNConfig(FCNConfig):
     timing_weight: float = option(1.0, "weight of the timing MSE against cross-entropy", minimum=0)
     target_timing: bool = option(False, "train the timing path on the unlabelled target demos' frames too (their "
                                         "timing t/(T-1) needs no success label; needs target demos)")
+    target_consistency: float = option(0.0, "weight of a loss that makes P(success) of two augmentations of each "
+                                            "unlabelled target frame agree (0: off; needs target demos)", minimum=0)
 
     @property
     def learns_from_target(self) -> bool:
-        return self.target_timing
+        return self.target_timing or self.target_consistency > 0
 
 
 def conv_block(in_channels: int, out_channels: int) -> nn.Sequential:

@@ -271,7 +271,9 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
     stages named in `skip` are done already (an embedder from a trained classifier).
     """
     stages = [stage for stage in runs[0].objective.stages if stage.name not in skip]
-    target = TargetSampler(data.target_frames, device, config.augmentation) if data.target_frames is not None else None
+    consistency = getattr(runs[0].objective.options, "target_consistency", 0) > 0
+    target = (TargetSampler(data.target_frames, device, config.augmentation, second_view=consistency)
+              if data.target_frames is not None else None)
     validating = epoch_budget is None
     labels = (np.concatenate([data.validation_frames.labels[run.split.validation_indices].numpy() for run in runs]) == 1
               if validating else None)
@@ -392,8 +394,8 @@ def fit(
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
     if model_config.learns_from_target and not target:
-        raise ConfigError(f"{model_name} with target_timing trains on target frames: pass unlabelled target demos "
-                          "(target=... / --target DIR) or turn target_timing off")
+        raise ConfigError(f"{model_name} with target_timing or target_consistency trains on target frames: pass "
+                          "unlabelled target demos (target=... / --target DIR) or turn them off")
     if config.threshold in NEEDS_TARGET and not target:
         raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
     preprocessing = Preprocessing(model_config.image_size)

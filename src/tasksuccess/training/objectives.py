@@ -5,7 +5,8 @@ labelled source frames that validation (early stopping) also uses: cross-entropy
 on the class logits, plus the timing MSE when the network predicts timing (T-FCN).
 Domain-adaptation objectives also take a batch of unlabelled target frames, and so
 does a timing network with `target_timing` on: a target frame's timing t/(T-1)
-needs no success label, so the timing path learns the new look too.
+needs no success label, so the timing path learns the new look too; and with
+`target_consistency`, P(success) of two augmentations of a target frame must agree.
 Objectives trained in stages (canonical ADDA, the sequence models) list them in
 `stages`; each stage says whether it reads frames or windows of frames.
 """
@@ -89,9 +90,13 @@ class SupervisedObjective:
         return bool(getattr(self.options, "target_timing", False))
 
     @property
+    def target_consistency(self) -> float:
+        return float(getattr(self.options, "target_consistency", 0.0))
+
+    @property
     def reads_target(self) -> bool:
         """Whether train_step takes a batch of unlabelled target frames."""
-        return self.target_timing
+        return self.target_timing or self.target_consistency > 0
 
     def trained_parameters(self):
         return self.network.parameters()
@@ -122,15 +127,24 @@ class SupervisedObjective:
 
     def target_loss(self, target_outputs: dict[str, torch.Tensor], target: TargetBatch,
                     logs: dict[str, float]) -> torch.Tensor | float:
-        """The timing MSE on target frames with `target_timing` (their timing is known, their success is not)."""
-        if not self.target_timing:
-            return 0.0
-        loss = F.mse_loss(target_outputs["timing"].float(), target.progress)
-        logs["target_timing_loss"] = loss.item()
-        return getattr(self.options, "timing_weight", 1.0) * loss
+        """What the unlabelled target frames teach: their timing (known, unlike their success) with `target_timing`,
+        and with `target_consistency` the same P(success) for two augmentations of each frame."""
+        loss = 0.0
+        if self.target_timing:
+            timing_loss = F.mse_loss(target_outputs["timing"].float(), target.progress)
+            logs["target_timing_loss"] = timing_loss.item()
+            loss = loss + getattr(self.options, "timing_weight", 1.0) * timing_loss
+        if self.target_consistency > 0:
+            with self.autocast():
+                again = self.network(target.second_view)
+            first, second = (torch.softmax(outputs["logits"].float(), dim=1)[:, 1] for outputs in (target_outputs, again))
+            consistency_loss = F.mse_loss(first, second)
+            logs["target_consistency_loss"] = consistency_loss.item()
+            loss = loss + self.target_consistency * consistency_loss
+        return loss
 
     def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
-        if self.target_timing:
+        if self.reads_target:
             outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
         else:
             with self.autocast():

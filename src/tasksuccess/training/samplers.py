@@ -34,6 +34,7 @@ class Batch:
 class TargetBatch:
     images: torch.Tensor  # float B x 3 x S x S, unlabelled target frames
     progress: torch.Tensor  # float32 B, t / (T - 1) within their demo: known without any success label
+    second_view: torch.Tensor | None = None  # the same frames augmented again, for a consistency loss
 
 
 @dataclass
@@ -84,14 +85,16 @@ class FrameSampler:
 class TargetSampler:
     """Random draws of unlabelled target frames, one per source frame of a batch."""
 
-    def __init__(self, frames: FrameSet, device: torch.device, augmentation: str | None = None) -> None:
-        self.frames, self.device, self.augmentation = frames, device, augmentation
+    def __init__(self, frames: FrameSet, device: torch.device, augmentation: str | None = None,
+                 second_view: bool = False) -> None:
+        self.frames, self.device, self.augmentation, self.second_view = frames, device, augmentation, second_view
 
     def draw(self, count: int, generator: torch.Generator) -> TargetBatch:
         chosen = torch.randint(len(self.frames), (count,), generator=generator)
         images = Preprocessing.scale(self.frames.images[chosen]).to(self.device)
-        images = augment(images, generator, self.augmentation) if self.augmentation else images
-        return TargetBatch(images, self.frames.progress[chosen].to(self.device))
+        augmented = augment(images, generator, self.augmentation) if self.augmentation else images
+        second = (augment(images, generator, self.augmentation) if self.augmentation else images) if self.second_view else None
+        return TargetBatch(augmented, self.frames.progress[chosen].to(self.device), second)
 
 
 class WindowSampler:
