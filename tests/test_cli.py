@@ -9,7 +9,6 @@ from conftest import square_demo
 from tasksuccess.cli import build_parser, main
 from tasksuccess.demos import read_demos, write_demos
 from tasksuccess.demos.demo import Demo
-from tasksuccess.training import fit
 
 
 @pytest.fixture
@@ -301,14 +300,3 @@ def test_a_model_reads_new_data_as_it_read_its_training_data(tmp_path, capsys):
                              str(tmp_path / "adapted"))
     assert code == 0 and "camera" not in err, err
 
-
-def test_predict_writes_each_frames_source_time(tmp_path, capsys, monkeypatch):
-    times = [0.0, 0.1, 0.25, 0.3, 0.5, 0.55]  # a variable frame rate, as a video's timestamps give it
-    clip = square_demo(0, frames=6)
-    clip = Demo(clip.frames, None, fps=10, name="clip", times=times)
-    fit("fcn", [square_demo(index, frames=12) for index in range(3)], epochs=1, folds=2, image_size=64,
-        progress=False).save(tmp_path / "model")
-    monkeypatch.setattr("tasksuccess.demos.read_demo", lambda *args, **kwargs: clip)
-    code, out, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(tmp_path / "clip.mp4"))
-    rows = list(csv.DictReader(io.StringIO(out)))
-    assert code == 0 and [float(row["time_s"]) for row in rows] == times, err

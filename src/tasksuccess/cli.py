@@ -146,7 +146,7 @@ def demos_show(args: argparse.Namespace) -> None:
                 "success %": f"{100 * demo.success.mean():.0f}" if labelled else "-",
                 "first success": demo.success_index if demo.success_index is not None else "-",
                 "size": f"{demo.frames.shape[2]}x{demo.frames.shape[1]}",
-                "fps": f"{demo.fps:g}",
+                "fps": _fps_text(demo),
                 "task": demo.task or "-",
                 "condition": demo.condition or "-",
             }
@@ -158,6 +158,15 @@ def demos_show(args: argparse.Namespace) -> None:
     print(format_table(rows, list(rows[0])))
     fraction = f", {100 * success / labelled_frames:.1f}% success" if labelled_frames else ""
     print(f"\n{len(demos)} demos, {frames} frames{fraction} ({found} format)")
+
+
+def _fps_text(demo) -> str:
+    """The demo's frame rate; for a clip whose source frames are unevenly spaced, the range it really runs at."""
+    text = f"{demo.fps:g}"
+    if demo.metadata.get("variable_frame_rate"):
+        shortest, longest = demo.metadata["frame_interval_s"]
+        text += f" (variable {1 / longest:.3g}-{1 / shortest:.3g})"
+    return text
 
 
 # ---- models ------------------------------------------------------------------------------------

@@ -56,10 +56,11 @@ class Preprocessing:
         if cameras is None:
             return self.resize(frames)
         views = []
-        if hasattr(frames, "camera_frames") and not set(cameras) <= set(frames.cameras):
-            raise DataError(f"{frames.source or frames.name or 'demo'}: this model reads cameras {', '.join(cameras)}; the "
-                            f"demo was read with {', '.join(frames.cameras)}: read the data with --camera "
-                            f"{','.join(cameras)} or --camera all (camera=... in Python)")
+        missing = [camera for camera in cameras if hasattr(frames, "camera_frames") and camera not in frames.cameras]
+        if missing:
+            raise DataError(f"{frames.source or frames.name or 'demo'}: no camera {missing[0]!r} (it has: "
+                            f"{', '.join(frames.cameras)}); this model reads {', '.join(cameras)}: where the data holds "
+                            f"more cameras, read them with --camera {','.join(cameras)} or --camera all (camera=...)")
         for camera in cameras:
             if hasattr(frames, "camera_frames"):
                 views.append(frames.camera_frames(camera))

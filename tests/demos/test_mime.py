@@ -73,3 +73,15 @@ def test_bad_mime_inputs_name_the_file_or_the_rule(mime_task):
     (mime_task / "4330Aug02" / "right_gripper.txt").write_text("0\n" * 200)
     with pytest.raises(DataError, match="the gripper never opens"):
         read_demos(mime_task / "4330Aug02", success_rule="gripper-release")
+
+
+def test_frame_and_time_rules_name_the_videos_own_frames_when_resampled(mime_task):
+    demo = mime_task / "4329Aug02"
+    # frame 6 of the 10 fps video is at 0.6 s: at 4 fps the first tick showing it is at 0.75 s (frame 3)
+    resampled, = read_demos(demo, fps=4, success_rule="frame:6")
+    assert len(resampled) == 8 and resampled.success_index == 3
+    timed, = read_demos(demo, fps=4, success_rule="time:0.6")
+    assert timed.success_index == 3 and timed.metadata["first_success_s"] == pytest.approx(0.75)
+    np.testing.assert_allclose(timed.times, np.arange(8) / 4)  # the ticks kept, for predict's time column
+    whole, = read_demos(demo, success_rule="time:0.49")  # within half a frame of frame 5: the frame shown then
+    assert whole.success_index == 5 and whole.metadata["variable_frame_rate"] is False

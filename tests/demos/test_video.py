@@ -132,3 +132,186 @@ def test_predict_and_show_read_a_video(tmp_path, capsys, square_demos):
     assert len(rows) == 12 and all(0 <= float(row["p_success"]) <= 1 for row in rows)
     assert main(["demos", "show", str(root)]) == 0
     assert "(video format)" in capsys.readouterr().out
+
+
+# ---- labels by frame and by time, when frames are resampled (issue 23) ---------------------------
+
+
+def write_clip_folder(root, clips, labels=None):
+    """A video folder of `clips` (name -> (frame count, fps, codec, suffix)) and, when given, labels.csv rows."""
+    root.mkdir()
+    for name, (count, fps, codec, suffix) in clips.items():
+        write_video(root / f"{name}{suffix}", smooth_frames(count, size=32), fps=fps, codec=codec)
+    if labels is not None:
+        write_csv(root / "labels.csv", labels)
+    return root
+
+
+NTSC_AND_WEBM = {"ntsc": (90, 29.97, "libx264", ".mp4"), "webm": (30, 15, "libvpx-vp9", ".webm")}
+
+
+def test_a_first_success_frame_names_a_source_frame_when_frames_are_resampled(tmp_path):
+    root = write_clip_folder(tmp_path / "videos", NTSC_AND_WEBM,
+                             [["demo", "first_success_frame"], ["ntsc", "50"], ["webm", "20"]])
+    assert [demo.success_index for demo in read_demos(root)] == [50, 20]
+    ntsc, webm = read_demos(root, fps=10)
+    # 29.97 fps frame 50 is at 1.668 s: the tick at 1.7 s shows it; the 15 fps frame 20 (1.333 s) is shown at 1.4 s
+    assert (len(ntsc), ntsc.success_index) == (30, 17) and (len(webm), webm.success_index) == (20, 14)
+    assert ntsc.success[17:].all() and webm.success[14:].all()
+
+
+def test_per_frame_labels_are_the_source_frames_and_follow_them_through_resampling(tmp_path):
+    root = write_clip_folder(tmp_path / "videos", {"ntsc": NTSC_AND_WEBM["ntsc"]})
+    success = [t in range(20, 40) or t >= 70 for t in range(90)]  # on, off, on again: not one boundary
+    write_csv(root / "ntsc.csv", [["frame", "success"], *[[t, int(value)] for t, value in enumerate(success)]])
+    assert read_demo(root).success.tolist() == success
+    resampled = read_demo(root, fps=10)
+    shown = np.searchsorted(np.arange(90) / 29.97, resampled.frame_times + 1e-4, side="right") - 1
+    assert len(resampled) == 30 and resampled.success.tolist() == [success[index] for index in shown]
+    assert resampled.success_index == 7  # the tick at 0.7 s shows source frame 20
+    write_csv(root / "ntsc.csv", [["frame", "success"], *[[t, 0] for t in range(30)]])  # one row per resampled frame
+    with pytest.raises(DataError, match=r"ntsc.csv: 30 label rows for the video's 90 frames"):
+        read_demo(root, fps=10)
+
+
+def test_a_time_lands_on_the_frame_whose_display_interval_holds_it(tmp_path):
+    # WebM keeps milliseconds: frame 20 of a 15 fps clip is stored at 1.333 s, not 1.3333 s
+    root = write_clip_folder(tmp_path / "videos", {"webm": NTSC_AND_WEBM["webm"]})
+    assert read_video(root / "webm.webm").times[20] == pytest.approx(1.333, abs=1e-9)
+    for seconds, frame in [("1.3333", 20), ("1.31", 20), ("1.36", 20), ("1.29", 19), ("0", 0), ("1.96", 29)]:
+        write_csv(root / "labels.csv", [["demo", "first_success_s"], ["webm", seconds]])
+        assert read_demo(root / "webm.webm").success_index == frame, seconds
+    write_csv(root / "labels.csv", [["demo", "first_success_s"], ["webm", "1.3333"]])
+    assert read_demo(root, fps=5).success_index == 7  # source frame 20 (1.333 s) is first shown at the 1.4 s tick
+
+
+def test_an_empty_cell_never_succeeds_and_each_row_may_use_either_column(tmp_path):
+    root = write_video_folder(tmp_path / "videos", lengths=(20, 24, 20))
+    write_csv(root / "labels.csv", [["demo", "first_success_s", "first_success_frame"], ["demo_0", "1.5", ""],
+                                    ["demo_1", "", "7"], ["demo_2", "", ""]])
+    first, second, third = read_demos(root)
+    assert (first.success_index, second.success_index) == (15, 7)
+    assert third.labelled and not third.success.any()
+
+
+def test_demos_carry_their_frame_times_before_and_after_resampling(tmp_path):
+    root = write_clip_folder(tmp_path / "videos", {"webm": NTSC_AND_WEBM["webm"]})
+    demo = read_demo(root)
+    np.testing.assert_allclose(demo.times, np.round(np.arange(30) / 15, 3), atol=1e-9)  # the file's own timestamps
+    np.testing.assert_allclose(read_demo(root, fps=10).times, np.arange(20) / 10, atol=1e-9)  # the ticks kept
+
+
+# ---- what a player does: display rotation and variable frame rates ---------------------------------
+
+
+def write_turned_video(path, image, degrees, mirror=False, frames=2):
+    """An H.264 mp4 of `image` whose display matrix says to turn it `degrees` counter-clockwise (then mirror it)."""
+    with av.open(str(path), mode="w") as container:
+        stream = container.add_stream("libx264", rate=10)
+        stream.width, stream.height, stream.pix_fmt = image.shape[1], image.shape[0], "yuv420p"
+        stream.set_display_rotation(degrees, hflip=mirror)
+        for _ in range(frames):
+            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return path
+
+
+def cornered_image(height=120, width=160):
+    """Dark, with a red block at the top left and a green one at the bottom right: every turn and mirror differs."""
+    image = np.full((height, width, 3), 20, np.uint8)
+    image[:30, :40] = (250, 20, 20)
+    image[-24:, -16:] = (20, 250, 20)
+    return image
+
+
+@pytest.mark.skipif(not hasattr(av.video.stream.VideoStream, "set_display_rotation"),
+                    reason="this PyAV cannot write a display matrix")
+@pytest.mark.parametrize("degrees, mirror", [(-90, False), (90, False), (180, False), (0, True), (90, True),
+                                             (270, True)])
+def test_a_video_with_a_display_rotation_comes_back_as_a_player_shows_it(tmp_path, degrees, mirror):
+    image = cornered_image()
+    path = write_turned_video(tmp_path / "turned.mp4", image, degrees, mirror)
+    frames = read_video(path).frames
+    upright = np.rot90(image, degrees // 90)
+    upright = upright[:, ::-1] if mirror else upright
+    assert frames.shape[1:] == upright.shape
+    assert np.abs(frames[0].astype(int) - upright).mean() < 3
+
+
+@pytest.mark.skipif(not hasattr(av.video.stream.VideoStream, "set_display_rotation"),
+                    reason="this PyAV cannot write a display matrix")
+def test_a_phone_portrait_clip_is_read_120_wide_and_160_high_and_other_angles_are_refused(tmp_path):
+    # a phone stores portrait video sideways (160 x 120) with "turn 90 degrees clockwise" in the display matrix
+    path = write_turned_video(tmp_path / "portrait.mp4", cornered_image(), -90)
+    demo = read_demo(path, image_size=None)
+    assert demo.frames.shape == (2, 160, 120, 3)  # 160 high, 120 wide, as ffmpeg and players show it
+    assert demo.frames[0, :40, -30:, 0].mean() > 200  # the stored top-left corner is now the top right
+    assert demo.frames[0, -16:, :24, 1].mean() > 200  # the stored bottom-right corner is now the bottom left
+    with pytest.raises(DataError, match=r"tilted.mp4: the video's display matrix turns it by 45 degrees"):
+        read_video(write_turned_video(tmp_path / "tilted.mp4", cornered_image(), 45))
+
+
+def write_variable_rate_video(path, times):
+    """An H.264 mp4 whose frames are at `times` seconds (a millisecond clock), as a phone's variable rate gives."""
+    from fractions import Fraction
+
+    with av.open(str(path), mode="w") as container:
+        stream = container.add_stream("libx264", rate=10)
+        stream.width = stream.height = 32
+        stream.pix_fmt = "yuv420p"
+        stream.codec_context.time_base = Fraction(1, 1000)
+        for image, seconds in zip(smooth_frames(len(times), size=32), times):
+            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+            frame.pts, frame.time_base = round(seconds * 1000), Fraction(1, 1000)
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return path
+
+
+def test_a_variable_frame_rate_is_measured_and_stated(tmp_path):
+    times = [0, 0.1, 0.2, 0.3, 0.35, 0.4, 0.45, 0.5, 0.7, 0.9, 1.0, 1.1]
+    demo = read_demo(write_variable_rate_video(tmp_path / "phone.mp4", times))
+    np.testing.assert_allclose(demo.times, times, atol=1e-9)
+    assert demo.metadata["variable_frame_rate"] is True and demo.metadata["frame_interval_s"] == [0.05, 0.2]
+    steady = read_demo(write_clip_folder(tmp_path / "steady", {"webm": NTSC_AND_WEBM["webm"]}))
+    assert steady.metadata["variable_frame_rate"] is False  # 66 and 67 ms: the millisecond clock's rounding
+
+
+def test_write_video_refuses_frames_a_codec_cannot_store_before_encoding(tmp_path):
+    with pytest.raises(DataError, match=r"odd.mp4: frames are 16x15; video frames need an even width and height"):
+        write_video(tmp_path / "odd.mp4", np.zeros((2, 15, 16, 3), np.uint8), fps=10)
+    with pytest.raises(DataError, match=r"flat.mp4: frames to write must be uint8 T x H x W x 3"):
+        write_video(tmp_path / "flat.mp4", np.zeros((2, 16, 16), np.uint8), fps=10)
+    with pytest.raises(ConfigError, match=r"fps must be a positive finite number, got nan"):
+        write_video(tmp_path / "nan.mp4", np.zeros((2, 16, 16, 3), np.uint8), fps=float("nan"))
+    assert not list(tmp_path.iterdir())  # nothing was started
+
+
+@pytest.mark.parametrize("fps", [float("nan"), float("inf"), 0, -1, True])
+def test_a_frame_rate_that_is_not_a_positive_finite_number_is_refused(tmp_path, fps):
+    root = write_video_folder(tmp_path / "videos", lengths=(6,))
+    with pytest.raises(ConfigError, match="fps must be a positive finite number"):
+        read_demos(root, fps=fps)
+    with pytest.raises(ConfigError, match="fps must be a positive finite number"):
+        read_video(root / "demo_0.mp4", fps=fps)
+
+
+def test_demos_show_states_a_variable_frame_rate_and_predict_writes_the_source_times(tmp_path, capsys):
+    from conftest import square_demo
+
+    from tasksuccess.cli import main
+    from tasksuccess.training import fit
+
+    times = [0, 0.1, 0.2, 0.3, 0.35, 0.4, 0.45, 0.5, 0.7, 0.9, 1.0, 1.1]
+    clip = write_variable_rate_video(tmp_path / "phone.mp4", times)
+    assert main(["demos", "show", str(clip)]) == 0
+    assert "10 (variable 5-20)" in capsys.readouterr().out
+    fit("fcn", [square_demo(index, frames=12) for index in range(3)], epochs=1, folds=2, image_size=64,
+        progress=False).save(tmp_path / "model")
+    assert main(["predict", str(tmp_path / "model"), str(clip)]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    np.testing.assert_allclose([float(row["time_s"]) for row in rows], times, atol=1e-6)

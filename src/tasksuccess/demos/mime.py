@@ -9,7 +9,8 @@ MIME demo ends in success and none carries a label, so the first success frame
 comes from a rule the user picks (`success_rule=`), recorded with each demo:
 
 - `last-fraction:F`: the last F of the frames;
-- `frame:N` / `time:S`: from frame N, or from S seconds into the video;
+- `frame:N` / `time:S`: from frame N of the video, or from S seconds into it (with
+  `fps=`, N and S still name the video's own frames and clock; see `demos/video.py`);
 - `gripper-release`: from the last opening of the active arm's gripper (the gripper
   whose reading varies most; opening = rising through the middle of its range);
 - `still`: from the start of the final motionless segment of the joint angles.
@@ -28,7 +29,7 @@ import numpy as np
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.lazy import DemoEntry
-from tasksuccess.demos.video_files import read_video, video_frame_count
+from tasksuccess.demos.video_files import Video, checked_fps, read_video, video_frame_count
 from tasksuccess.errors import ConfigError, DataError
 
 JOINTS_FILE = "joint_angles.txt"
@@ -126,21 +127,38 @@ def _number(text: str, rule: str) -> float:
     return number
 
 
-def success_labels(rule: str, folder: Path, times: np.ndarray) -> np.ndarray:
-    labels = np.zeros(len(times), dtype=bool)
+def success_labels(rule: str, folder: Path, video: Video) -> np.ndarray:
+    """Each kept frame's label under `rule`; frame numbers and times name the source video's frames.
+
+    A boundary past the video's last frame is an error: every MIME demo succeeds,
+    so reading it as 'never succeeds' would be a silent wrong label.
+    """
     kind, _, value = rule.partition(":")
+    count = len(video.source_times)
     if kind == "last-fraction":
         fraction = _number(value, rule)
         if not 0 < fraction <= 1:
             raise ConfigError(f"success rule {rule!r}: the fraction must be in (0, 1]")
-        labels[int(round(len(times) * (1 - fraction))):] = True
-    elif kind == "frame":
-        labels[int(_number(value, rule)):] = True
-    elif kind in ("time", "gripper-release", "still"):
-        labels[int(np.searchsorted(times, boundary_time(rule, folder) - 1e-6)):] = True
-    else:
-        raise ConfigError(f"unknown success rule {rule!r}; rules: {', '.join(RULES)}")
-    return labels
+        labels = np.zeros(len(video.frames), dtype=bool)
+        labels[int(round(len(video.frames) * (1 - fraction))):] = True
+        return labels
+    if kind == "frame":
+        number = _number(value, rule)
+        if not number.is_integer():
+            raise ConfigError(f"success rule {rule!r}: the frame must be a whole number")
+        if number >= count:
+            raise ConfigError(f"{folder}: success rule {rule!r} is past the video's last frame "
+                              f"(it has {count} frames, 0 to {count - 1})")
+        return video.success_from(int(number), f"{folder}: success rule {rule!r}")
+    if kind in ("time", "gripper-release", "still"):
+        seconds = boundary_time(rule, folder)
+        first = video.frame_at_time(seconds)
+        if first is None:
+            error = ConfigError if kind == "time" else DataError
+            raise error(f"{folder}: success rule {rule!r} puts the first success at {seconds:g} s, after the video's "
+                        f"last frame (at {video.source_times[-1]:.3f} s)")
+        return video.success_from(first, f"{folder}: success rule {rule!r}")
+    raise ConfigError(f"unknown success rule {rule!r}; rules: {', '.join(RULES)}")
 
 
 def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | None = None,
@@ -149,12 +167,13 @@ def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | 
         raise ConfigError(f"unknown MIME camera {camera!r}; cameras: {', '.join(CAMERAS)}")
     video = read_video(folder / CAMERAS[camera], fps=fps, image_size=image_size)
     read_joint_angles(folder / JOINTS_FILE)  # a broken stream is an error whatever the rule
-    success = success_labels(success_rule, folder, video.times) if success_rule else None
+    success = success_labels(success_rule, folder, video) if success_rule else None
     task = folder.parent.name
     return Demo(video.frames, success, fps=video.fps, task=task, name=f"{task}-{folder.name}", source=str(folder),
-                camera=camera, metadata={"format": "mime", "success_rule": success_rule,
-                                         "first_success_s": (float(video.times[np.argmax(success)])
-                                                             if success is not None and success.any() else None)})
+                camera=camera, times=video.times,
+                metadata={"format": "mime", "success_rule": success_rule, **video.timing_metadata(),
+                          "first_success_s": (float(video.times[np.argmax(success)])
+                                              if success is not None and success.any() else None)})
 
 
 @register_format("mime", detect=holds_mime,
@@ -164,6 +183,7 @@ def find_mime(path: Path, camera: str = "rd_kinect", success_rule: str | None = 
     """A MIME demo folder, or a task folder of them, read from `camera`; labelled by `success_rule` when given."""
     from tasksuccess.demos.folder import natural_key
 
+    fps = checked_fps(fps)
     folders = [path] if is_mime_demo(path) else sorted((child for child in path.iterdir() if is_mime_demo(child)),
                                                       key=lambda child: natural_key(child.name))
     if camera not in CAMERAS:

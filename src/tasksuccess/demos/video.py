@@ -1,17 +1,25 @@
 """The plain video layout: a folder of videos, one per demo, with optional labels.
 
-The layout is a folder of `<demo>.mp4` (or .avi, .mkv, .mov, .webm)
-files with, optionally, `labels.csv` (columns `demo` and `first_success_s` or
+The layout is a folder of `<demo>.mp4` (or .avi, .mkv, .mov, .webm) files with,
+optionally, `labels.csv` (one row per demo: `demo` and either `first_success_s` or
 `first_success_frame`; an empty cell: the demo never succeeds) or a per-frame
-`<demo>.csv` (columns `frame,success`) beside each video. Without labels the
-demos are unlabelled (target data, or frames to predict). A single video file
-is one demo. Frame times are the decoded frames' timestamps, so variable frame
-rates and `fps=` resampling both follow the clock, not the frame count.
+`<demo>.csv` (columns `frame,success`, one row per frame of the video) beside each
+video. Without labels the demos are unlabelled (target data, or frames to predict).
+A single video file is one demo.
+
+Frame times are the decoded frames' timestamps, so variable frame rates and
+`fps=` resampling both follow the clock, not the frame count. Labels given by
+frame number name the video's own (source) frames; after resampling, each frame
+kept takes the label of the source frame it shows. A time is matched to the frame
+whose display interval holds it, with half a frame period either side, because
+containers round timestamps. A label that is out of the video's range, or
+ambiguous, is an error rather than a guess.
 """
 
 from __future__ import annotations
 
 import csv
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +27,12 @@ import numpy as np
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.lazy import DemoEntry
-from tasksuccess.demos.video_files import Video, is_video_file, read_video, video_frame_count
+from tasksuccess.demos.video_files import Video, checked_fps, is_video_file, read_video, video_frame_count
 from tasksuccess.errors import DataError
 
 LABELS_FILE = "labels.csv"
+SECONDS, FRAME = "first_success_s", "first_success_frame"
+TRUE_WORDS, FALSE_WORDS = ("1", "true", "yes"), ("0", "false", "no")
 
 
 def _videos_in(folder: Path) -> list[Path]:
@@ -35,51 +45,122 @@ def holds_videos(path: Path) -> bool:
     return is_video_file(path) or (path.is_dir() and bool(_videos_in(path)))
 
 
-def _labels_table(folder: Path) -> dict[str, str] | None:
-    """demo -> the first success ('' never) from labels.csv, and which column it came from."""
+@dataclass(frozen=True)
+class FirstSuccess:
+    """One demo's row of labels.csv: where its success starts ('' in `value`: never)."""
+
+    line: int
+    column: str  # SECONDS or FRAME ('' when the row gives neither)
+    value: str
+
+
+def _csv_rows(path: Path) -> list[tuple[int, list[str]]]:
+    """(line number, stripped cells) of every non-blank row; a byte-order mark (Excel) is dropped."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as file:
+            rows = [(number, [cell.strip() for cell in row]) for number, row in enumerate(csv.reader(file), start=1)]
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise DataError(f"{path}: cannot be read ({error})") from None
+    return [(number, row) for number, row in rows if any(row)]
+
+
+def _header(path: Path, rows: list[tuple[int, list[str]]], needs: str) -> list[str]:
+    if not rows:
+        raise DataError(f"{path}: is empty; it needs a header row {needs}")
+    header = rows[0][1]
+    repeated = sorted({name for name in header if name and header.count(name) > 1})
+    if repeated:
+        raise DataError(f"{path}: the header names column {repeated[0]!r} twice")
+    return header
+
+
+def _cells(path: Path, header: list[str], number: int, row: list[str]) -> dict[str, str]:
+    """A row as column -> cell; a row with more filled cells than columns (a decimal comma?) is refused."""
+    if any(row[len(header):]):
+        raise DataError(f"{path}: line {number} has {len(row)} cells for {len(header)} columns "
+                        f"({','.join(row)!r}; a decimal comma? write 1.5, not 1,5)")
+    return dict(zip(header, row + [""] * (len(header) - len(row))))
+
+
+def _labels_table(folder: Path) -> dict[str, FirstSuccess] | None:
+    """demo -> its first success from labels.csv, or None without the file; bad or repeated rows are errors."""
     path = folder / LABELS_FILE
     if not path.is_file():
         return None
-    try:
-        with open(path, newline="", encoding="utf-8") as file:
-            rows = list(csv.DictReader(file))
-            columns = rows[0].keys() if rows else []
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise DataError(f"{path}: cannot be read ({error})") from None
-    column = next((name for name in ("first_success_s", "first_success_frame") if name in columns), None)
-    if "demo" not in columns or column is None:
-        raise DataError(f"{path}: needs a 'demo' column and 'first_success_s' or 'first_success_frame'")
-    return {"column": column, **{row["demo"]: (row[column] or "").strip() for row in rows}}
+    rows = _csv_rows(path)
+    header = _header(path, rows, f"demo,{SECONDS} (or demo,{FRAME})")
+    if "demo" not in header or not {SECONDS, FRAME} & set(header):
+        raise DataError(f"{path}: needs a 'demo' column and '{SECONDS}' or '{FRAME}' (its header: {','.join(header)})")
+    table: dict[str, FirstSuccess] = {}
+    for number, row in rows[1:]:
+        cells = _cells(path, header, number, row)
+        demo = cells["demo"]
+        if not demo:
+            raise DataError(f"{path}: line {number} names no demo")
+        if demo in table:
+            raise DataError(f"{path}: names demo {demo!r} twice (lines {table[demo].line} and {number}); keep one row")
+        given = [(column, cells[column]) for column in (SECONDS, FRAME) if cells.get(column)]
+        if len(given) > 1:
+            raise DataError(f"{path}: demo {demo!r} has both {SECONDS} {given[0][1]!r} and {FRAME} {given[1][1]!r} "
+                            f"(line {number}); fill in one of them")
+        column, value = given[0] if given else ("", "")
+        table[demo] = FirstSuccess(number, column, value)
+    return table
 
 
-def _first_success_labels(value: str, column: str, video: Video, where: Path) -> np.ndarray:
-    labels = np.zeros(len(video.frames), dtype=bool)
-    if value == "":
-        return labels
+def _first_success_labels(label: FirstSuccess, video: Video, where: Path, demo: str) -> np.ndarray:
+    """Every frame from the first success on, counted in the source video's frames or seconds."""
+    if not label.value:
+        return np.zeros(len(video.frames), dtype=bool)
+    unit = "a frame number" if label.column == FRAME else "a number of seconds"
     try:
-        number = float(value)
+        number = float(label.value)
     except ValueError:
-        raise DataError(f"{where}: {column} must be a number or empty, got {value!r}") from None
+        raise DataError(f"{where}: demo {demo!r}: {label.column} must be {unit} or empty, "
+                        f"got {label.value!r}") from None
     if not np.isfinite(number) or number < 0:
-        raise DataError(f"{where}: {column} must be 0 or more, got {value!r}")
-    index = int(np.searchsorted(video.times, number - 1e-6)) if column == "first_success_s" else int(number)
-    labels[index:] = True
-    return labels
+        raise DataError(f"{where}: demo {demo!r}: {label.column} must be 0 or more, got {label.value!r}")
+    count = len(video.source_times)
+    if label.column == FRAME:
+        if not number.is_integer():
+            raise DataError(f"{where}: demo {demo!r}: {FRAME} must be a whole frame number, got {label.value!r}")
+        first = int(number)
+        if first >= count:
+            raise DataError(f"{where}: demo {demo!r}: {FRAME} {label.value} is past the video's last frame "
+                            f"(it has {count} frames, 0 to {count - 1})")
+    else:
+        first = video.frame_at_time(number)
+        if first is None:
+            raise DataError(f"{where}: demo {demo!r}: {SECONDS} {label.value} is after the video's last frame "
+                            f"(at {video.source_times[-1]:.3f} s)")
+    return video.success_from(first, f"{where}: demo {demo!r}: {label.column} {label.value}")
 
 
-def _per_frame_labels(path: Path, count: int) -> np.ndarray:
-    try:
-        with open(path, newline="", encoding="utf-8") as file:
-            rows = list(csv.DictReader(file))
-        if not rows or {"frame", "success"} - set(rows[0]):
-            raise DataError(f"{path}: needs the columns frame,success")
-        table = {int(row["frame"]): row["success"].strip().lower() in ("1", "true", "yes") for row in rows}
-    except (OSError, UnicodeDecodeError, csv.Error, ValueError) as error:
-        raise DataError(f"{path}: cannot be read as frame,success rows ({error})") from None
-    missing = [frame for frame in range(count) if frame not in table]
-    if missing:
-        raise DataError(f"{path}: no label for frame {missing[0]} (the video has {count} frames)")
-    return np.array([table[frame] for frame in range(count)], dtype=bool)
+def _per_frame_labels(path: Path, video: Video) -> np.ndarray:
+    """The label of each source frame from `<demo>.csv`, taken for the frames kept; every frame once, no others."""
+    rows = _csv_rows(path)
+    header = _header(path, rows, "frame,success")
+    if {"frame", "success"} - set(header):
+        raise DataError(f"{path}: needs the columns frame,success (its header: {','.join(header)})")
+    count = len(video.source_times)
+    if len(rows) - 1 != count:
+        raise DataError(f"{path}: {len(rows) - 1} label rows for the video's {count} frames; give one row per frame")
+    labels, lines = np.zeros(count, dtype=bool), {}
+    for number, row in rows[1:]:
+        cells = _cells(path, header, number, row)
+        frame, success = cells["frame"], cells["success"].lower()
+        if not (frame.isascii() and frame.isdigit()):
+            raise DataError(f"{path}: line {number}: frame must be a whole number from 0, got {frame!r}")
+        if int(frame) >= count:
+            raise DataError(f"{path}: line {number}: frame {frame} is not in the video (it has {count} frames)")
+        if int(frame) in lines:
+            raise DataError(f"{path}: labels frame {frame} twice (lines {lines[int(frame)]} and {number})")
+        if success not in TRUE_WORDS + FALSE_WORDS:
+            raise DataError(f"{path}: line {number}: success must be one of {', '.join(TRUE_WORDS + FALSE_WORDS)}, "
+                            f"got {cells['success']!r}")
+        lines[int(frame)] = number
+        labels[int(frame)] = success in TRUE_WORDS
+    return labels[video.source_index]
 
 
 def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: int | None) -> Demo:
@@ -87,25 +168,26 @@ def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: in
     success = None
     per_frame = path.with_suffix(".csv")
     if labels is not None and path.stem in labels:
-        success = _first_success_labels(labels[path.stem], labels["column"], video, path.parent / LABELS_FILE)
+        success = _first_success_labels(labels[path.stem], video, path.parent / LABELS_FILE, path.stem)
     elif per_frame.is_file():
-        success = _per_frame_labels(per_frame, len(video.frames))
+        success = _per_frame_labels(per_frame, video)
     elif labels is not None:
         raise DataError(f"{path.parent / LABELS_FILE}: has no row for demo {path.stem!r}")
-    return Demo(video.frames, success, fps=video.fps, name=path.stem, source=str(path),
-                metadata={"video": path.name, "frame_times_s": video.times.round(6).tolist()})
+    return Demo(video.frames, success, fps=video.fps, name=path.stem, source=str(path), times=video.times,
+                metadata={"video": path.name, **video.timing_metadata()})
 
 
 @register_format("video", detect=holds_videos,
                  description="a video file, or a folder of <demo>.mp4 with labels.csv or <demo>.csv (or no labels)")
 def find_video_demos(path: Path, fps: float | None = None) -> list[DemoEntry]:
     """Every video at `path` (a folder of videos, or one video file) as a demo, resampled to `fps` when given."""
+    fps = checked_fps(fps)
     folder = path.parent if path.is_file() else path
     labels = _labels_table(folder)
     videos = [path] if path.is_file() else _videos_in(path)
     if labels is not None and not path.is_file():
         names = {video.stem for video in videos}
-        unknown = sorted(set(labels) - {"column"} - names)
+        unknown = [demo for demo in labels if demo not in names]
         if unknown:
             raise DataError(f"{folder / LABELS_FILE}: names demo {unknown[0]!r}, which has no video in {folder}")
     return [DemoEntry(video.stem, str(video), lambda size, video=video: _read_one(video, fps, labels, size),

@@ -1,0 +1,233 @@
+"""Bad input in the plain video layout and MIME: labels out of range or ambiguous, odd videos, frame rates.
+
+Labels given by frame or by time that fall outside the video, or that could mean
+two things (two rows for a demo, both columns filled in, a decimal comma), are
+refused with one line naming labels.csv, the demo and the value, instead of being
+read as "never succeeds" or as a guess.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import av
+import numpy as np
+from catalogue import Catalogue, show
+from catalogue import shared  # noqa: F401 (the fixture)
+
+from tasksuccess.demos.video_files import write_video
+
+catalogue = Catalogue()
+case = catalogue.case
+
+
+def frames(count: int, size: int = 32) -> np.ndarray:
+    """A square that moves one step per frame over a gradient: cheap to encode, every frame different."""
+    y, x = np.mgrid[0:size, 0:size]
+    images = np.zeros((count, size, size, 3), dtype=np.uint8)
+    images[..., 0], images[..., 1], images[..., 2] = (x * 7) % 256, (y * 7) % 256, 80
+    for index in range(count):
+        images[index, 10:18, index % (size - 8) : index % (size - 8) + 8] = 250
+    return images
+
+
+def clip_folder(tmp: Path, count: int = 90, fps: float = 30, labels: list | None = None) -> Path:
+    """A video folder holding clip.mp4 (`count` frames at `fps`: 3 s by default) and, when given, labels.csv."""
+    root = tmp / "videos"
+    root.mkdir()
+    write_video(root / "clip.mp4", frames(count), fps=fps)
+    if labels is not None:
+        write_rows(root / "labels.csv", labels)
+    return root
+
+
+def write_rows(path: Path, rows: list) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as file:
+        csv.writer(file).writerows(rows)
+
+
+def labelled(tmp: Path, *rows: list, header=("demo", "first_success_frame")):
+    root = clip_folder(tmp, labels=[list(header), *rows])
+    return show(root)[0], root / "labels.csv"
+
+
+def mime_demo(tmp: Path, count: int = 20) -> Path:
+    """A MIME demo folder: a 10 fps Kinect video of `count` frames and a joint-angle stream."""
+    folder = tmp / "4" / "4329Aug02"
+    folder.mkdir(parents=True)
+    write_video(folder / "rd_kinect_rgb.mp4", frames(count), fps=10)
+    (folder / "joint_angles.txt").write_text("".join(repr({"left_s0": index * 0.01}) + "\n" for index in range(200)))
+    return folder
+
+
+# ---- labels.csv ----------------------------------------------------------------------------------
+
+
+@case("demo 'clip': first_success_frame 100 is past the video's last frame (it has 90 frames")
+def first_success_frame_past_the_end(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "100"])
+
+
+@case("demo 'clip': first_success_s 7.5 is after the video's last frame")
+def first_success_s_past_the_end(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "7.5"], header=("demo", "first_success_s"))
+
+
+@case("demo 'clip': first_success_frame must be a whole frame number, got '50.9'")
+def first_success_frame_not_whole(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "50.9"])
+
+
+@case("demo 'clip': first_success_frame must be a frame number or empty, got 'soon'")
+def first_success_frame_text(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "soon"])
+
+
+@case("demo 'clip': first_success_s must be 0 or more, got 'nan'")
+def first_success_s_nan(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "nan"], header=("demo", "first_success_s"))
+
+
+@case("names demo 'clip' twice (lines 2 and 3)")
+def two_rows_for_one_demo(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "10"], ["clip", "40"])
+
+
+@case("demo 'clip' has both first_success_s '1.0' and first_success_frame '30'")
+def both_columns_filled(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "1.0", "30"], header=("demo", "first_success_s", "first_success_frame"))
+
+
+@case("demo 'clip': first_success_frame 89: success starts at frame 89 (2.967 s), after the last frame kept at 1 fps")
+def first_success_dropped_by_resampling(tmp, shared, monkeypatch):
+    argv, path = labelled(tmp, ["clip", "89"])
+    return [*argv, "--fps", "1"], path
+
+
+@case("line 2 has 3 cells for 2 columns")
+def decimal_comma(tmp, shared, monkeypatch):
+    root = clip_folder(tmp)
+    (root / "labels.csv").write_text("demo,first_success_s\nclip,1,5\n")
+    return show(root)[0], root / "labels.csv"
+
+
+@case("line 2 names no demo")
+def row_without_a_demo(tmp, shared, monkeypatch):
+    return labelled(tmp, ["", "10"])
+
+
+@case("is empty; it needs a header row")
+def empty_labels_file(tmp, shared, monkeypatch):
+    root = clip_folder(tmp)
+    (root / "labels.csv").write_text("")
+    return show(root)[0], root / "labels.csv"
+
+
+@case("needs a 'demo' column and 'first_success_s' or 'first_success_frame'")
+def labels_without_a_success_column(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "10"], header=("demo", "success"))
+
+
+# ---- <demo>.csv, one label per frame ------------------------------------------------------------
+
+
+def per_frame(tmp: Path, rows: list, *extra: str):
+    root = clip_folder(tmp)
+    write_rows(root / "clip.csv", [["frame", "success"], *rows])
+    return [*show(root)[0], *extra], root / "clip.csv"
+
+
+@case("30 label rows for the video's 90 frames")
+def per_frame_rows_of_the_resampled_video(tmp, shared, monkeypatch):
+    return per_frame(tmp, [[index, int(index > 20)] for index in range(30)], "--fps", "10")
+
+
+@case("line 4: frame 95 is not in the video (it has 90 frames)")
+def per_frame_frame_past_the_end(tmp, shared, monkeypatch):
+    return per_frame(tmp, [[index if index != 2 else 95, 0] for index in range(90)])
+
+
+@case("labels frame 1 twice (lines 3 and 4)")
+def per_frame_frame_twice(tmp, shared, monkeypatch):
+    return per_frame(tmp, [[0, 0], [1, 0], [1, 0], *[[index, 0] for index in range(3, 90)]])
+
+
+@case("line 2: success must be one of 1, true, yes, 0, false, no, got 'maybe'")
+def per_frame_success_not_a_boolean(tmp, shared, monkeypatch):
+    return per_frame(tmp, [[0, "maybe"], *[[index, 0] for index in range(1, 90)]])
+
+
+@case("line 3: frame must be a whole number from 0, got '1.5'")
+def per_frame_frame_not_whole(tmp, shared, monkeypatch):
+    return per_frame(tmp, [[0, 0], ["1.5", 0], *[[index, 0] for index in range(2, 90)]])
+
+
+# ---- the videos themselves and the frame rate -----------------------------------------------------
+
+
+@case("the video's display matrix turns it by 45 degrees; only quarter turns are supported")
+def tilted_display_matrix(tmp, shared, monkeypatch):
+    root = tmp / "videos"
+    root.mkdir()
+    with av.open(str(root / "tilted.mp4"), mode="w") as container:
+        stream = container.add_stream("libx264", rate=10)
+        stream.width = stream.height = 32
+        stream.pix_fmt = "yuv420p"
+        stream.set_display_rotation(45)
+        for image in frames(3):
+            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return show(root)[0], root / "tilted.mp4"
+
+
+@case("fps must be a positive finite number, got nan")
+def video_fps_nan(tmp, shared, monkeypatch):
+    return [*show(clip_folder(tmp))[0], "--fps", "nan"], "nan"
+
+
+@case("fps must be a positive finite number, got inf")
+def video_fps_inf(tmp, shared, monkeypatch):
+    return [*show(clip_folder(tmp))[0], "--fps", "inf"], "inf"
+
+
+@case("fps must be a positive finite number, got nan")
+def predict_a_video_at_fps_nan(tmp, shared, monkeypatch):
+    root = clip_folder(tmp, count=12)
+    return ["predict", str(shared.model), str(root / "clip.mp4"), "--fps", "nan"], "nan"
+
+
+@case("fps must be a positive finite number, got inf")
+def mime_fps_inf(tmp, shared, monkeypatch):
+    return [*show(mime_demo(tmp))[0], "--fps", "inf"], "inf"
+
+
+@case("fps must be a positive finite number, got nan")
+def mime_fps_nan(tmp, shared, monkeypatch):
+    return [*show(mime_demo(tmp))[0], "--fps", "nan", "--success-rule", "frame:5"], "nan"
+
+
+# ---- MIME success rules past the video's end ---------------------------------------------------
+
+
+@case("success rule 'frame:1000' is past the video's last frame (it has 20 frames")
+def mime_frame_rule_past_the_end(tmp, shared, monkeypatch):
+    folder = mime_demo(tmp)
+    return [*show(folder)[0], "--success-rule", "frame:1000"], folder
+
+
+@case("success rule 'time:5' puts the first success at 5 s, after the video's last frame")
+def mime_time_rule_past_the_end(tmp, shared, monkeypatch):
+    folder = mime_demo(tmp)
+    return [*show(folder)[0], "--success-rule", "time:5"], folder
+
+
+@case("success rule 'frame:2.5': the frame must be a whole number")
+def mime_frame_rule_not_whole(tmp, shared, monkeypatch):
+    folder = mime_demo(tmp)
+    return [*show(folder)[0], "--success-rule", "frame:2.5"], "frame:2.5"
+
+
+test_bad_input = catalogue.test()
