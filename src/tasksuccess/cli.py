@@ -67,7 +67,7 @@ def _read(args: argparse.Namespace, path: str, image_size: int | None = None, li
 def _reader_options(args: argparse.Namespace, path: str | None = None, like=None) -> dict:
     from tasksuccess.demos.formats import options_like
 
-    given = {name: getattr(args, name) for name in ("fps", "camera", "success_rule", "episodes", "labels")}
+    given = {name: getattr(args, name) for name in ("fps", "camera", "split", "success_rule", "episodes", "labels")}
     if like is None:
         return given
     return options_like((like.training.get("data") or {}).get("reading"), path, args.format, **given)
@@ -80,11 +80,14 @@ def _add_format_options(parser: argparse.ArgumentParser) -> None:
                         help="data format of the demos (default: auto, detected from what is on disk)")
     parser.add_argument("--fps", type=float, help="videos, mime: resample to this frame rate (default: the video's "
                                                   "own); rlds: the rate the steps were recorded at (default: 10)")
-    parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right; lerobot: "
-                                         "camera feature key(s), comma-separated, or all (default: the first; all for a model that reads "
-                                         "every camera); rlds: "
-                                         "the image key (default: the first steps/observation/ image)")
-    parser.add_argument("--episodes", help="lerobot, rlds: comma-separated episode indices (default: all)")
+    parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right; lerobot: camera "
+                                         "feature key(s), comma-separated, or all (default: the first; all for a model "
+                                         "that reads every camera); rlds: an image feature, e.g. image or wrist_image "
+                                         "(default: the first image in features.json)")
+    parser.add_argument("--split", help="rlds: the split to read, e.g. train, val, test, or all (default: train, or "
+                                        "the only split)")
+    parser.add_argument("--episodes", help="lerobot, rlds: comma-separated episode indices (default: all; rlds: "
+                                           "within the split read)")
     parser.add_argument("--labels", help="lerobot: auto (next.success, else next.reward > 0), none, or a column; "
                                          "rlds: reward (default), terminal or none")
     parser.add_argument("--success-rule", help="mime: where success starts: last-fraction:F, frame:N, time:S, "
@@ -146,6 +149,7 @@ def demos_show(args: argparse.Namespace) -> None:
                 "success %": f"{100 * demo.success.mean():.0f}" if labelled else "-",
                 "first success": demo.success_index if demo.success_index is not None else "-",
                 "size": f"{demo.frames.shape[2]}x{demo.frames.shape[1]}",
+                "camera": demo.camera,
                 "fps": _fps_text(demo),
                 "task": demo.task or "-",
                 "condition": demo.condition or "-",

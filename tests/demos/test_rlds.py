@@ -7,41 +7,12 @@ import pytest
 from PIL import Image
 from test_video import smooth_frames
 
+from tasksuccess.cli import main
 from tasksuccess.demos import detect_format, read_demos
-from tasksuccess.demos.rlds import masked_crc, parse_example
+from tasksuccess.demos.rlds import encode_example, encode_record, masked_crc, parse_example
 from tasksuccess.errors import ConfigError, DataError
 
-
-def varint(value: int) -> bytes:
-    out = b""
-    while True:
-        byte, value = value & 0x7F, value >> 7
-        out += bytes([byte | (0x80 if value else 0)])
-        if not value:
-            return out
-
-
-def field(number: int, payload: bytes) -> bytes:
-    return varint(number << 3 | 2) + varint(len(payload)) + payload
-
-
-def feature(values) -> bytes:
-    if isinstance(values[0], bytes):
-        return field(1, b"".join(field(1, value) for value in values))
-    if isinstance(values[0], float):
-        return field(2, field(1, struct.pack(f"<{len(values)}f", *values)))
-    return field(3, field(1, b"".join(varint(value) for value in values)))
-
-
-def example(features: dict) -> bytes:
-    """A tf.train.Example, encoded as TensorFlow would."""
-    entries = b"".join(field(1, field(1, key.encode()) + field(2, feature(values))) for key, values in features.items())
-    return field(1, entries)
-
-
-def record(payload: bytes) -> bytes:
-    header = struct.pack("<Q", len(payload))
-    return header + struct.pack("<I", masked_crc(header)) + payload + struct.pack("<I", masked_crc(payload))
+PKG = "tensorflow_datasets.core.features."
 
 
 def png(frame) -> bytes:
@@ -50,27 +21,103 @@ def png(frame) -> bytes:
     return buffer.getvalue()
 
 
-def episode(length: int, first_reward: int | None, terminal: bool) -> bytes:
+def image_feature() -> dict:
+    return {"pythonClassName": PKG + "image_feature.Image",
+            "image": {"shape": {"dimensions": ["16", "16", "3"]}, "dtype": "uint8", "encodingFormat": "png"}}
+
+
+def features_dict(features: dict) -> dict:
+    return {"pythonClassName": PKG + "features_dict.FeaturesDict", "featuresDict": {"features": features}}
+
+
+def features_json(cameras=("image",)) -> dict:
+    """features.json as TFDS writes it: the steps are a Dataset of a FeaturesDict, cameras in the order given."""
+    scalar = {"pythonClassName": PKG + "scalar.Scalar", "tensor": {"shape": {}, "dtype": "float32"}}
+    observation = {camera: image_feature() for camera in cameras}
+    observation["state"] = {"pythonClassName": PKG + "tensor_feature.Tensor",
+                            "tensor": {"shape": {"dimensions": ["1"]}, "dtype": "float32"}}
+    steps = features_dict({"observation": features_dict(observation), "reward": scalar, "is_first": scalar,
+                           "is_terminal": scalar, "language_instruction": {"pythonClassName": PKG + "text_feature.Text",
+                                                                           "text": {}}})
+    return features_dict({"steps": {"pythonClassName": PKG + "dataset_feature.Dataset",
+                                    "sequence": {"feature": steps, "length": "-1"}}})
+
+
+def episode(length: int, first_reward: int | None, terminal: bool, **extra) -> bytes:
     frames = smooth_frames(length)
-    return example({"steps/observation/image": [png(frame) for frame in frames],
-                    "steps/observation/state": [0.5] * length,
-                    "steps/reward": [float(first_reward is not None and t >= first_reward) for t in range(length)],
-                    "steps/is_first": [int(t == 0) for t in range(length)],
-                    "steps/is_terminal": [int(terminal and t == length - 1) for t in range(length)]})
+    reward = [float(first_reward is not None and t >= first_reward) for t in range(length)]
+    return encode_example({"steps/observation/image": [png(frame) for frame in frames],
+                           "steps/observation/state": [0.5] * length,
+                           "steps/reward": reward,
+                           "steps/is_first": [int(t == 0) for t in range(length)],
+                           "steps/is_terminal": [int(terminal and t == length - 1) for t in range(length)], **extra})
 
 
-def write_dataset(root):
+def write_folder(root, shards: dict[str, bytes], features=None, info=None):
+    """A TFDS version folder holding the given shard files (name -> the records' bytes)."""
     root.mkdir(parents=True)
-    (root / "dataset_info.json").write_text(json.dumps({"name": "toy", "version": "1.0.0"}))
-    (root / "features.json").write_text(json.dumps({"steps": {}}))
-    (root / "toy-train.tfrecord-00000-of-00002").write_bytes(record(episode(6, 4, True)) + record(episode(5, None, False)))
-    (root / "toy-train.tfrecord-00001-of-00002").write_bytes(record(episode(7, 2, True)))
+    (root / "dataset_info.json").write_text(json.dumps(info or {"name": "toy", "version": "1.0.0"}))
+    (root / "features.json").write_text(json.dumps(features or features_json()))
+    for name, data in shards.items():
+        (root / name).write_bytes(data)
     return root
 
 
+def write_dataset(root):
+    return write_folder(root, {"toy-train.tfrecord-00000-of-00002": encode_record(episode(6, 4, True))
+                               + encode_record(episode(5, None, False)),
+                               "toy-train.tfrecord-00001-of-00002": encode_record(episode(7, 2, True))})
+
+
 def test_the_protobuf_decoder_reads_what_was_encoded():
-    parsed = parse_example(example({"a": [b"x", b"yz"], "b": [1.5, -2.0], "c": [3, 0, 300]}))
-    assert parsed == {"a": [b"x", b"yz"], "b": [1.5, -2.0], "c": [3, 0, 300]}
+    parsed = parse_example(encode_example({"a": [b"x", b"yz"], "b": [1.5, -2.0], "c": [3, 0, 300, -1]}))
+    assert parsed == {"a": [b"x", b"yz"], "b": [1.5, -2.0], "c": [3, 0, 300, -1]}
+
+
+def test_the_protobuf_decoder_reads_what_protobuf_itself_serialises():
+    """tf.train.Example's schema built at run time, so the hand parser is checked against the real encoder."""
+    pytest.importorskip("google.protobuf")
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    file = descriptor_pb2.FileDescriptorProto(name="example_for_test.proto", package="tensorflow", syntax="proto3")
+    kinds = descriptor_pb2.FieldDescriptorProto
+    repeated, optional = kinds.LABEL_REPEATED, kinds.LABEL_OPTIONAL
+    for name, kind in (("BytesList", kinds.TYPE_BYTES), ("FloatList", kinds.TYPE_FLOAT),
+                       ("Int64List", kinds.TYPE_INT64)):
+        message = file.message_type.add(name=name)
+        message.field.add(name="value", number=1, label=repeated, type=kind)
+    feature = file.message_type.add(name="Feature")
+    feature.oneof_decl.add(name="kind")
+    for number, name in ((1, "BytesList"), (2, "FloatList"), (3, "Int64List")):
+        feature.field.add(name=name.lower(), number=number, label=optional, type=kinds.TYPE_MESSAGE,
+                          type_name=f".tensorflow.{name}", oneof_index=0)
+    features = file.message_type.add(name="Features")
+    entry = features.nested_type.add(name="FeatureEntry")
+    entry.options.map_entry = True
+    entry.field.add(name="key", number=1, label=optional, type=kinds.TYPE_STRING)
+    entry.field.add(name="value", number=2, label=optional, type=kinds.TYPE_MESSAGE, type_name=".tensorflow.Feature")
+    features.field.add(name="feature", number=1, label=repeated, type=kinds.TYPE_MESSAGE,
+                       type_name=".tensorflow.Features.FeatureEntry")
+    example = file.message_type.add(name="Example")
+    example.field.add(name="features", number=1, label=optional, type=kinds.TYPE_MESSAGE,
+                      type_name=".tensorflow.Features")
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(file)
+    Example = message_factory.GetMessageClass(pool.FindMessageTypeByName("tensorflow.Example"))
+
+    message = Example()
+    message.features.feature["image"].byteslist.value.extend([b"\x89PNG", b""])
+    message.features.feature["reward"].floatlist.value.extend([0.0, 1.0, -0.25])
+    message.features.feature["is_last"].int64list.value.extend([0, 1, -5, 2**40])
+    message.features.feature["empty"].int64list.SetInParent()
+    assert parse_example(message.SerializeToString()) == {"image": [b"\x89PNG", b""], "reward": [0.0, 1.0, -0.25],
+                                                          "is_last": [0, 1, -5, 2**40], "empty": []}
+
+
+def test_a_field_that_runs_past_its_message_is_refused_not_cut():
+    data = encode_example({"steps/reward": [1.0, 0.0]})
+    with pytest.raises(ValueError, match="runs past the end"):
+        parse_example(data[:-3])
 
 
 def test_episodes_read_in_shard_order_with_lossless_frames_and_each_label_rule(tmp_path):
@@ -100,3 +147,140 @@ def test_a_corrupt_or_truncated_tfrecord_is_named(tmp_path):
         read_demos(root)
     with pytest.raises(ConfigError, match="unknown RLDS label rule"):
         read_demos(root, labels="success")
+
+
+def test_the_default_camera_is_the_first_image_in_features_json_not_the_records_key_order(tmp_path):
+    wrist = smooth_frames(4)[:, ::-1].copy()
+    record = encode_example({"steps/observation/wrist_image": [png(frame) for frame in wrist],  # first in the record
+                             "steps/observation/image": [png(frame) for frame in smooth_frames(4)],
+                             "steps/reward": [0.0, 0.0, 1.0, 1.0]})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)},
+                        features=features_json(cameras=("image", "wrist_image")))
+    (demo,) = read_demos(root)
+    assert demo.camera == "image"
+    np.testing.assert_array_equal(demo.frames, smooth_frames(4))
+    for camera in ("wrist_image", "steps/observation/wrist_image"):
+        (demo,) = read_demos(root, camera=camera)
+        assert demo.camera == "wrist_image"
+        np.testing.assert_array_equal(demo.frames, wrist)
+    with pytest.raises(ConfigError, match="no camera 'top'; its cameras: image, wrist_image"):
+        read_demos(root, camera="top")
+    with pytest.raises(ConfigError, match="no camera 'state'"):  # a feature, but not an image
+        read_demos(root, camera="state")
+
+
+def two_split_folder(root, splits=("train", "val")):
+    return write_folder(root, {f"toy-{split}.tfrecord-00000-of-00001": encode_record(episode(3 + number, None, False))
+                               for number, split in enumerate(splits)})
+
+
+def test_the_split_defaults_to_train_and_all_reads_every_split(tmp_path):
+    root = write_folder(tmp_path / "toy" / "1.0.0", {
+        "toy-train.tfrecord-00000-of-00002": encode_record(episode(4, None, False)),
+        "toy-train.tfrecord-00001-of-00002": encode_record(episode(5, None, False)),
+        "toy-val.tfrecord-00000-of-00001": encode_record(episode(6, None, False)),
+        "toy-test.tfrecord-00000-of-00001": encode_record(episode(7, None, False))})
+    assert [len(demo) for demo in read_demos(root)] == [4, 5]
+    assert [len(demo) for demo in read_demos(root, split="train")] == [4, 5]
+    (val,) = read_demos(root, split="val")
+    assert len(val) == 6 and val.metadata["split"] == "val" and val.name == "episode_000000"
+    merged = read_demos(root, split="all")
+    assert sorted(len(demo) for demo in merged) == [4, 5, 6, 7] and len({demo.name for demo in merged}) == 4
+    assert [len(demo) for demo in read_demos(root, split="val", episodes="0")] == [6]
+    with pytest.raises(ConfigError, match=r"no split 'validation'; its splits: test, train, val \(or all\)"):
+        read_demos(root, split="validation")
+
+
+def test_demos_show_reads_the_split_asked_for_and_names_the_camera(tmp_path, capsys):
+    from tasksuccess.cli import main
+
+    root = write_folder(tmp_path / "toy" / "1.0.0", {
+        "toy-train.tfrecord-00000-of-00001": encode_record(episode(4, None, False)),
+        "toy-val.tfrecord-00000-of-00001": encode_record(episode(6, None, False))})
+    assert main(["demos", "show", str(root), "--split", "val"]) == 0
+    out = capsys.readouterr().out
+    assert "1 demos, 6 frames" in out and "image" in out.splitlines()[2]
+
+
+def test_without_a_train_split_the_only_split_is_read_and_several_must_be_chosen(tmp_path):
+    (only,) = read_demos(two_split_folder(tmp_path / "one", splits=("val",)))
+    assert len(only) == 3
+    with pytest.raises(ConfigError, match="holds splits test, val and none is 'train'; choose one with split=NAME"):
+        read_demos(two_split_folder(tmp_path / "two", splits=("val", "test")))
+
+
+def test_language_instruction_is_the_task(tmp_path):
+    record = episode(3, 1, True, **{"steps/language_instruction": [b"put the cup in the sink"] * 3})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
+    assert read_demos(root)[0].task == "put the cup in the sink"
+    no_text = write_folder(tmp_path / "plain" / "1.0.0",
+                           {"toy-train.tfrecord-00000-of-00001": encode_record(episode(3, 1, True))})
+    assert read_demos(no_text)[0].task == ""
+    bad = episode(3, 1, True, **{"steps/language_instruction": [b"\xff\xfe"] * 3})
+    bad_root = write_folder(tmp_path / "bad" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(bad)})
+    with pytest.raises(DataError, match="episode 0: steps/language_instruction of step 0 is not UTF-8 text"):
+        read_demos(bad_root)
+
+
+def test_a_single_shard_file_reads_its_own_episodes(tmp_path):
+    root = write_dataset(tmp_path / "toy" / "1.0.0")
+    shard = root / "toy-train.tfrecord-00000-of-00002"
+    assert detect_format(shard) == "rlds"
+    demos = read_demos(shard)
+    assert [len(demo) for demo in demos] == [6, 5] and demos[0].success_index == 4
+    assert [len(demo) for demo in read_demos(root / "toy-train.tfrecord-00001-of-00002")] == [7]
+    with pytest.raises(ConfigError, match="is a shard of split 'train', not 'val'"):
+        read_demos(shard, split="val")
+
+
+def test_demos_show_reads_a_shard_file_with_its_task(tmp_path, capsys):
+    record = episode(3, 1, True, **{"steps/language_instruction": [b"open the drawer"] * 3})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
+    assert main(["demos", "show", str(root / "toy-train.tfrecord-00000-of-00001")]) == 0
+    out = capsys.readouterr().out
+    assert "open the drawer" in out and "1 demos, 3 frames" in out and "(rlds format)" in out
+
+
+def test_the_dataset_name_folder_says_which_version_folder_to_pass(tmp_path):
+    write_dataset(tmp_path / "toy" / "1.0.0")
+    assert detect_format(tmp_path / "toy") == "rlds"
+    with pytest.raises(DataError, match=r"toy: holds RLDS versions 1.0.0; pass .*toy/1.0.0$"):
+        read_demos(tmp_path / "toy")
+
+
+def test_a_huge_record_length_is_a_named_error_not_a_memory_error(tmp_path):
+    root = write_dataset(tmp_path / "toy" / "1.0.0")
+    shard = root / "toy-train.tfrecord-00001-of-00002"
+    header = struct.pack("<Q", 2**62)
+    shard.write_bytes(shard.read_bytes() + header + struct.pack("<I", masked_crc(header)) + b"\0" * 16)
+    with pytest.raises(DataError, match=r"00001-of-00002: record 1 is cut short: its header says 4611686018427387904"):
+        read_demos(root)
+
+
+def test_steps_whose_images_have_two_sizes_are_named(tmp_path):
+    frames = [png(frame) for frame in smooth_frames(4)]
+    frames[2] = png(np.zeros((8, 10, 3), np.uint8))
+    record = encode_example({"steps/observation/image": frames, "steps/reward": [0.0] * 4})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
+    height, width = smooth_frames(1).shape[1:3]
+    with pytest.raises(DataError, match=f"episode 0: steps/observation/image of step 2 is 10x8 but step 0 is "
+                                        f"{width}x{height}; all steps of an episode must have one size"):
+        read_demos(root)
+
+
+def test_rewards_that_do_not_match_the_steps_are_refused(tmp_path):
+    record = encode_example({"steps/observation/image": [png(frame) for frame in smooth_frames(6)],
+                             "steps/reward": [0.0, 1.0, 1.0]})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
+    with pytest.raises(DataError, match="00001 episode 0: steps/reward has 3 values for 6 steps"):
+        read_demos(root)
+    assert len(read_demos(root, labels="none")[0]) == 6  # labels not asked for: the rewards are not used
+
+
+def test_a_shard_with_fewer_episodes_than_dataset_info_states_is_refused(tmp_path):
+    """A shard cut at a record boundary passes every CRC; dataset_info.json's shard lengths show it."""
+    info = {"name": "toy", "version": "1.0.0", "splits": [{"name": "train", "shardLengths": ["2"]}]}
+    root = write_folder(tmp_path / "toy" / "1.0.0",
+                        {"toy-train.tfrecord-00000-of-00001": encode_record(episode(3, None, False))}, info=info)
+    with pytest.raises(DataError, match="00001: holds 1 episodes but dataset_info.json says 2"):
+        read_demos(root)

@@ -315,3 +315,10 @@ def test_demos_show_states_a_variable_frame_rate_and_predict_writes_the_source_t
     assert main(["predict", str(tmp_path / "model"), str(clip)]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
     np.testing.assert_allclose([float(row["time_s"]) for row in rows], times, atol=1e-6)
+
+
+@pytest.mark.parametrize("start", [9e14, float("nan"), -1.0])
+def test_a_start_outside_the_video_is_one_error_not_an_overflow(tmp_path, start):
+    root = write_video_folder(tmp_path / "videos", lengths=(6,))
+    with pytest.raises(DataError, match="demo_0.mp4: cannot start reading at"):
+        read_video(root / "demo_0.mp4", start=start)

@@ -1,17 +1,28 @@
 """RLDS / Open X-Embodiment episodes from TFDS folders, read without TensorFlow.
 
-A TFDS folder holds `dataset_info.json`, `features.json` and shards named
-`<name>-<split>.tfrecord-NNNNN-of-MMMMM`. Each record is one episode: the
-TFRecord framing (uint64 length, masked CRC32C of the length, the payload, masked
-CRC32C of the payload; both checked) around a `tf.train.Example` protobuf, parsed
-here by hand, whose flattened keys hold the steps (`steps/observation/image`:
-encoded PNG/JPEG per step, `steps/reward`, `steps/is_terminal`, ...).
+A TFDS version folder (`<name>/<version>/`) holds `dataset_info.json`,
+`features.json` and shards named `<name>-<split>.tfrecord-NNNNN-of-MMMMM`. Each
+record is one episode: the TFRecord framing (uint64 length, masked CRC32C of the
+length, the payload, masked CRC32C of the payload; both checked) around a
+`tf.train.Example` protobuf, parsed here by hand, whose flattened keys hold the
+steps (`steps/observation/image`: encoded PNG/JPEG per step, `steps/reward`,
+`steps/is_terminal`, `steps/language_instruction`, ...).
 
-Options: `camera` (the image key; default the first `steps/observation/...` key
-holding encoded images), `episodes` (comma-separated indices in shard order) and
-`labels`: `reward` (success from the first step with reward > 0; the default),
-`terminal` (the last step of an episode that ended in a terminal state), or `none`;
-`fps`, the rate the steps were recorded at (RLDS does not record one; 10 unless given).
+The path may be the version folder or one shard file of it (people often copy a
+few shards of a large data set); the dataset's name folder, which holds version
+folders, is refused with the path to pass instead. A shard holding fewer episodes
+than `dataset_info.json`'s `shardLengths` says (a copy cut at a record boundary
+passes every CRC) is refused too.
+
+Options: `camera` (an image feature, `image` or `steps/observation/image`; default
+the first image feature in `features.json`, the order the dataset's author
+declared, since the protobuf's key order means nothing), `split` (default `train`,
+or the only split; `all` reads every split), `episodes` (comma-separated indices
+in shard order within what is read) and `labels`: `reward` (success from the
+first step with reward > 0; the default), `terminal` (the last step of an episode
+that ended in a terminal state), or `none`; `fps`, the rate the steps were
+recorded at (RLDS does not record one; 10 unless given). A step feature
+`language_instruction` becomes the demo's task.
 """
 
 from __future__ import annotations
@@ -19,20 +30,32 @@ from __future__ import annotations
 import functools
 import io
 import itertools
+import json
+import os
+import re
 import struct
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import episode_indices, register_format
+from tasksuccess.demos.images import to_rgb
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.errors import ConfigError, DataError
 
 INFO_FILE = "dataset_info.json"
+FEATURES_FILE = "features.json"
 IMAGE_MAGIC = (b"\x89PNG\r\n\x1a\n", b"\xff\xd8")  # PNG, JPEG
 DEFAULT_FPS = 10.0  # RLDS does not record a frame rate
+DEFAULT_SPLIT = "train"
+ALL_SPLITS = "all"
 LABEL_RULES = ("reward", "terminal", "none")
+TASK_KEYS = ("steps/language_instruction", "steps/observation/natural_language_instruction")
+SHARD_NUMBER = re.compile(r"-(\d+)-of-(\d+)$")
+
+# ---- TFRecord framing --------------------------------------------------------------------------
 
 
 def _crc32c_table() -> list[int]:
@@ -65,8 +88,18 @@ def masked_crc(data: bytes) -> int:
     return (((crc >> 15) | (crc << 17)) + 0xA282EAD8) & 0xFFFFFFFF
 
 
-def _record(file, path: Path, number: int) -> bytes | None:
-    """The next record's payload from an open TFRecord file (None at its end), with both CRCs checked."""
+def encode_record(payload: bytes) -> bytes:
+    """One TFRecord record around `payload` (the inverse of the reader, for tests and small tools)."""
+    header = struct.pack("<Q", len(payload))
+    return header + struct.pack("<I", masked_crc(header)) + payload + struct.pack("<I", masked_crc(payload))
+
+
+def _record(file, path: Path, number: int, size: int) -> bytes | None:
+    """The next record's payload from an open TFRecord file of `size` bytes (None at its end), both CRCs checked.
+
+    The length is checked against what is left of the file before anything is read,
+    so a corrupt length (2**62) is an error that names the record, not a MemoryError.
+    """
     header = file.read(12)
     if not header:
         return None
@@ -74,7 +107,13 @@ def _record(file, path: Path, number: int) -> bytes | None:
         raise DataError(f"{path}: record {number} is cut short (the file is truncated)")
     (length,) = struct.unpack("<Q", header[:8])
     if masked_crc(header[:8]) != struct.unpack("<I", header[8:])[0]:
+        if number == 0 and header.startswith(b"\x1f\x8b"):
+            raise DataError(f"{path}: is gzip-compressed; decompress it (gunzip) to read its records")
         raise DataError(f"{path}: record {number}: the length's CRC does not match (the file is corrupt)")
+    left = size - file.tell()
+    if length + 4 > left:
+        raise DataError(f"{path}: record {number} is cut short: its header says {length} bytes, the file has "
+                        f"{max(left - 4, 0)} left (the file is truncated or corrupt)")
     payload, crc = file.read(length), file.read(4)
     if len(payload) < length or len(crc) < 4:
         raise DataError(f"{path}: record {number} is cut short (the file is truncated)")
@@ -87,9 +126,10 @@ def tfrecords(path: Path):
     """(offset, payload) of each record of a TFRecord file, read one record at a time."""
     try:
         with open(path, "rb") as file:
+            size = os.fstat(file.fileno()).st_size
             for number in itertools.count():
                 offset = file.tell()
-                payload = _record(file, path, number)
+                payload = _record(file, path, number, size)
                 if payload is None:
                     return
                 yield offset, payload
@@ -100,8 +140,9 @@ def tfrecords(path: Path):
 def record_at(path: Path, offset: int, number: int) -> bytes:
     try:
         with open(path, "rb") as file:
+            size = os.fstat(file.fileno()).st_size
             file.seek(offset)
-            payload = _record(file, path, number)
+            payload = _record(file, path, number, size)
     except OSError as error:
         raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
     if payload is None:
@@ -109,11 +150,16 @@ def record_at(path: Path, offset: int, number: int) -> bytes:
     return payload
 
 
+# ---- tf.train.Example protobuf -----------------------------------------------------------------
+
+
 def _varint(data: bytes, offset: int) -> tuple[int, int]:
     value, shift = 0, 0
     while True:
         if offset >= len(data):
             raise ValueError("a varint runs past the end")
+        if shift > 63:
+            raise ValueError("a varint is longer than 10 bytes")
         byte = data[offset]
         value |= (byte & 0x7F) << shift
         offset += 1
@@ -130,142 +176,404 @@ def _fields(data: bytes):
         number, wire = tag >> 3, tag & 7
         if wire == 0:
             value, offset = _varint(data, offset)
-        elif wire == 1:
-            value, offset = data[offset : offset + 8], offset + 8
-        elif wire == 2:
-            length, offset = _varint(data, offset)
+        elif wire in (1, 2, 5):
+            if wire == 2:
+                length, offset = _varint(data, offset)
+            else:
+                length = 8 if wire == 1 else 4
             value, offset = data[offset : offset + length], offset + length
-        elif wire == 5:
-            value, offset = data[offset : offset + 4], offset + 4
+            if offset > len(data):
+                raise ValueError(f"field {number} runs past the end of its message")
         else:
             raise ValueError(f"unsupported wire type {wire}")
         yield number, wire, value
 
 
+def _signed(value: int) -> int:
+    value &= (1 << 64) - 1
+    return value - (1 << 64) if value >= 1 << 63 else value
+
+
 def _feature(data: bytes) -> list:
-    """A tf.train.Feature: its bytes_list (1), float_list (2) or int64_list (3) values."""
-    for kind, _, inner in _fields(data):
-        values = []
-        for _, wire, value in _fields(inner):
-            if kind == 1:
-                values.append(value)
-            elif kind == 2:
-                values += (list(struct.unpack(f"<{len(value) // 4}f", value)) if wire == 2
-                           else [struct.unpack("<f", value)[0]])
-            elif kind == 3:
-                if wire == 2:
-                    offset = 0
-                    while offset < len(value):
-                        number, offset = _varint(value, offset)
-                        values.append(number - (1 << 64) if number >= 1 << 63 else number)
-                else:
-                    values.append(value - (1 << 64) if value >= 1 << 63 else value)
-        return values
-    return []
+    """A tf.train.Feature: its bytes_list (1), float_list (2) or int64_list (3) values (a oneof: the last kind wins)."""
+    values, kind = [], None
+    for number, wire, inner in _fields(data):
+        if number not in (1, 2, 3):
+            continue  # an unknown field, skipped as protobuf does
+        if wire != 2:
+            raise ValueError(f"Feature field {number} has wire type {wire}")
+        if number != kind:
+            values, kind = [], number
+        for field, wire, value in _fields(inner):
+            if field != 1:
+                continue
+            if kind == 1 and wire == 2:
+                values.append(bytes(value))
+            elif kind == 2 and wire == 2 and len(value) % 4 == 0:
+                values += struct.unpack(f"<{len(value) // 4}f", value)
+            elif kind == 2 and wire == 5:
+                values.append(struct.unpack("<f", value)[0])
+            elif kind == 3 and wire == 2:
+                offset = 0
+                while offset < len(value):
+                    item, offset = _varint(value, offset)
+                    values.append(_signed(item))
+            elif kind == 3 and wire == 0:
+                values.append(_signed(value))
+            else:
+                raise ValueError(f"a {('bytes', 'float', 'int64')[kind - 1]} list holds a value of wire type {wire}"
+                                 f"{' and a length that is not a multiple of 4' if wire == 2 else ''}")
+    return values
 
 
 def parse_example(data: bytes) -> dict[str, list]:
     """A tf.train.Example as {key: values}."""
     features = {}
-    for number, _, message in _fields(data):  # Example.features = 1
+    for number, wire, message in _fields(data):  # Example.features = 1
         if number != 1:
             continue
-        for entry_number, _, entry in _fields(message):  # Features.feature (map entries) = 1
+        if wire != 2:
+            raise ValueError(f"Example.features has wire type {wire}")
+        for entry_number, entry_wire, entry in _fields(message):  # Features.feature (map entries) = 1
             if entry_number != 1:
                 continue
-            key, value = None, b""
-            for field, _, content in _fields(entry):
+            if entry_wire != 2:
+                raise ValueError(f"a Features entry has wire type {entry_wire}")
+            key, value = "", b""
+            for field, field_wire, content in _fields(entry):
+                if field in (1, 2) and field_wire != 2:
+                    raise ValueError(f"a Features entry's field {field} has wire type {field_wire}")
                 if field == 1:
                     key = content.decode("utf-8")
                 elif field == 2:
                     value = content
-            if key is not None:
-                features[key] = _feature(value)
+            features[key] = _feature(value)
     return features
 
 
-def shards(path: Path) -> list[Path]:
-    from tasksuccess.demos.folder import natural_key
-
-    return sorted((child for child in path.iterdir() if ".tfrecord" in child.name and child.is_file()),
-                  key=lambda child: natural_key(child.name))
-
-
-def holds_rlds(path: Path) -> bool:
-    return path.is_dir() and (path / INFO_FILE).is_file() and bool(shards(path))
-
-
-def _decode_images(values: list[bytes], key: str, where: str, image_size: int | None) -> np.ndarray:
-    from PIL import Image
-
-    frames = FrameCollector(image_size)
-    for step, value in enumerate(values):
-        try:
-            frames.add(np.asarray(Image.open(io.BytesIO(value)).convert("RGB")))
-        except Exception:  # noqa: BLE001 - any undecodable image
-            raise DataError(f"{where}: {key} of step {step} is not a decodable image") from None
-    return frames.stack()
+def _varint_bytes(value: int) -> bytes:
+    value &= (1 << 64) - 1
+    out = b""
+    while True:
+        byte, value = value & 0x7F, value >> 7
+        out += bytes([byte | (0x80 if value else 0)])
+        if not value:
+            return out
 
 
-def _labels(example: dict, steps: int, rule: str, where: str) -> np.ndarray | None:
-    if rule == "none":
-        return None
-    labels = np.zeros(steps, dtype=bool)
-    if rule == "reward":
-        if "steps/reward" not in example:
-            raise DataError(f"{where}: has no steps/reward; use labels='terminal' or 'none'")
-        positive = np.flatnonzero(np.asarray(example["steps/reward"], dtype=np.float64) > 0)
-        if len(positive):
-            labels[positive[0]:] = True
-    elif rule == "terminal":
-        if example.get("steps/is_terminal", [0])[-1]:
-            labels[-1] = True
-    else:
-        raise ConfigError(f"unknown RLDS label rule {rule!r}; rules: {', '.join(LABEL_RULES)}")
-    return labels
+def _message_field(number: int, payload: bytes) -> bytes:
+    return _varint_bytes(number << 3 | 2) + _varint_bytes(len(payload)) + payload
+
+
+def encode_example(features: dict[str, list]) -> bytes:
+    """A tf.train.Example holding `features` ({key: bytes, floats or ints}), as TensorFlow encodes it.
+
+    The inverse of `parse_example`, for tests and small tools: a key's values are a
+    bytes list, a float list or an int64 list after the type of its first value.
+    """
+    entries = b""
+    for key, values in features.items():
+        if values and isinstance(values[0], (bytes, bytearray)):
+            feature = _message_field(1, b"".join(_message_field(1, bytes(value)) for value in values))
+        elif values and isinstance(values[0], float):
+            feature = _message_field(2, _message_field(1, struct.pack(f"<{len(values)}f", *values)))
+        else:
+            feature = _message_field(3, _message_field(1, b"".join(_varint_bytes(int(value)) for value in values)))
+        entries += _message_field(1, _message_field(1, key.encode("utf-8")) + _message_field(2, feature))
+    return _message_field(1, entries)
 
 
 def _example(payload: bytes, where: str) -> dict:
     try:
         return parse_example(payload)
-    except (ValueError, UnicodeDecodeError, struct.error) as error:
+    except (ValueError, struct.error) as error:  # UnicodeDecodeError is a ValueError
         raise DataError(f"{where}: not a tf.train.Example ({error})") from None
 
 
+# ---- the TFDS folder: shards, splits, features.json, dataset_info.json -------------------------
+
+
+@dataclass(frozen=True)
+class Shard:
+    """One `<name>-<split>.tfrecord-NNNNN-of-MMMMM` file; index and count are None when the name has none."""
+
+    path: Path
+    split: str
+    index: int | None
+    count: int | None
+
+    @staticmethod
+    def of(path: Path) -> Shard:
+        stem, _, rest = path.name.partition(".tfrecord")
+        numbers = SHARD_NUMBER.search(rest)
+        return Shard(path, stem.rsplit("-", 1)[-1],
+                     int(numbers[1]) if numbers else None, int(numbers[2]) if numbers else None)
+
+
+def is_shard(path: Path) -> bool:
+    return ".tfrecord" in path.name and not path.name.startswith(".")
+
+
+def _children(path: Path) -> list[Path]:
+    from tasksuccess.demos.folder import natural_key
+
+    try:
+        return sorted(path.iterdir(), key=lambda child: natural_key(child.name))
+    except OSError as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+
+
+def shards(path: Path) -> list[Path]:
+    return [child for child in _children(path) if is_shard(child) and child.is_file()]
+
+
+def _is_version_folder(path: Path) -> bool:
+    """A TFDS version folder: dataset_info.json beside shards or features.json.
+
+    features.json alone also counts, so a folder whose shards are missing is named as
+    such; a Hugging Face `save_to_disk` folder has dataset_info.json but no features.json.
+    """
+    return path.is_dir() and (path / INFO_FILE).is_file() and ((path / FEATURES_FILE).is_file() or bool(shards(path)))
+
+
+def _versions(path: Path) -> list[str]:
+    return [child.name for child in _children(path) if _is_version_folder(child)]
+
+
+def holds_rlds(path: Path) -> bool:
+    """A version folder, a shard file, or a dataset's name folder (so that its reader says which folder to pass)."""
+    try:
+        if path.is_file():
+            return is_shard(path)
+        return _is_version_folder(path) or (path.is_dir() and bool(_versions(path)))
+    except (OSError, DataError):
+        return False
+
+
+def _json(path: Path) -> object | None:
+    """A JSON file's content; None when it is absent."""
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as error:
+        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
+    except (UnicodeDecodeError, ValueError, RecursionError) as error:
+        raise DataError(f"{path}: not valid JSON ({error})") from None
+
+
+def _image_features(node: object, prefix: str = "") -> list[str]:
+    """Flattened keys of the Image features in a features.json tree, in its order (TFDS keeps the order declared).
+
+    A FeaturesDict nests under `featuresDict.features`; a Dataset or Sequence (the
+    steps) under `sequence.feature`, with no key of its own, as TFDS flattens them.
+    """
+    if not isinstance(node, dict):
+        return []
+    if isinstance(node.get("image"), dict) or str(node.get("pythonClassName", "")).endswith(".Image"):
+        return [prefix] if prefix else []
+    if isinstance(node.get("sequence"), dict):
+        return _image_features(node["sequence"].get("feature"), prefix)
+    features = node.get("featuresDict", {}).get("features") if isinstance(node.get("featuresDict"), dict) else None
+    if not isinstance(features, dict):
+        return []
+    return [key for name, child in features.items()
+            for key in _image_features(child, f"{prefix}/{name}" if prefix else str(name))]
+
+
+def _step_images(folder: Path) -> list[str] | None:
+    """The step image keys features.json declares, in its order; None without features.json or when it names none."""
+    tree = _json(folder / FEATURES_FILE)
+    if tree is None:
+        return None
+    try:
+        keys = [key for key in _image_features(tree) if key.startswith("steps/")]
+    except RecursionError:
+        raise DataError(f"{folder / FEATURES_FILE}: nested too deeply to be a TFDS feature tree") from None
+    return keys or None
+
+
+def _shard_lengths(folder: Path) -> dict[str, list[int]]:
+    """Episodes per shard of each split, as dataset_info.json states them ({} where it states none)."""
+    info = _json(folder / INFO_FILE)
+    splits = info.get("splits") if isinstance(info, dict) else None
+    lengths = {}
+    for split in splits if isinstance(splits, list) else []:
+        if not isinstance(split, dict):
+            continue
+        name, counts = split.get("name"), split.get("shardLengths")
+        if isinstance(name, str) and isinstance(counts, list) and all(_is_count(count) for count in counts):
+            lengths[name] = [int(count) for count in counts]
+    return lengths
+
+
+def _is_count(value: object) -> bool:
+    """TFDS writes shard lengths as decimal strings ("12"); a hand-made file may hold ints."""
+    if isinstance(value, str):
+        return value.isascii() and value.isdecimal()
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def _chosen_shards(path: Path, split: str | None) -> tuple[Path, list[Shard]]:
+    """The version folder and the shards of the split asked for (see the module docstring for the defaults)."""
+    if path.is_file():
+        shard = Shard.of(path)
+        if split not in (None, ALL_SPLITS, shard.split):
+            raise ConfigError(f"{path}: is a shard of split {shard.split!r}, not {split!r}")
+        return path.parent, [shard]
+    if not _is_version_folder(path):
+        versions = _versions(path) if path.is_dir() else []
+        if versions:
+            raise DataError(f"{path}: holds RLDS versions {', '.join(versions)}; pass {path / versions[-1]}")
+        raise DataError(f"{path}: not an RLDS / TFDS folder (no {INFO_FILE} beside *.tfrecord-* shards)")
+    found = [Shard.of(child) for child in shards(path)]
+    if not found:
+        raise DataError(f"{path}: holds no *.tfrecord-* shards")
+    splits = list(dict.fromkeys(shard.split for shard in found))
+    if split is None:
+        if DEFAULT_SPLIT in splits or len(splits) == 1:
+            split = DEFAULT_SPLIT if DEFAULT_SPLIT in splits else splits[0]
+        else:
+            raise ConfigError(f"{path}: holds splits {', '.join(splits)} and none is {DEFAULT_SPLIT!r}; choose one "
+                              f"with split=NAME, or split={ALL_SPLITS} for every split")
+    if split != ALL_SPLITS and split not in splits:
+        raise ConfigError(f"{path}: no split {split!r}; its splits: {', '.join(splits)} (or {ALL_SPLITS})")
+    return path, [shard for shard in found if split == ALL_SPLITS or shard.split == split]
+
+
+# ---- one episode -------------------------------------------------------------------------------
+
+
+def _camera_key(camera: str) -> str:
+    return camera if camera.startswith("steps/") else f"steps/observation/{camera}"
+
+
+def _camera(example: dict, camera: str | None, declared: list[str] | None, where: str) -> str:
+    """The step image key to read: the one asked for, else the first image features.json declares."""
+    found = [key for key, values in example.items() if key.startswith("steps/") and values
+             and isinstance(values[0], bytes) and values[0].startswith(IMAGE_MAGIC)]
+    images = declared or found
+    if camera is not None:
+        key = _camera_key(camera)
+        if key not in images:
+            names = ", ".join(image.removeprefix("steps/observation/") for image in images) or "none"
+            raise ConfigError(f"{where}: no camera {camera!r}; its cameras: {names}")
+    elif images:
+        key = images[0]
+    else:
+        raise DataError(f"{where}: holds no step images (no steps/observation/... of PNG or JPEG bytes)")
+    if key not in example:
+        raise DataError(f"{where}: has no {key}, which {FEATURES_FILE} declares")
+    return key
+
+
+def _decode_images(values: list, key: str, where: str, image_size: int | None) -> np.ndarray:
+    from PIL import Image
+
+    frames = FrameCollector(image_size)
+    first = None
+    for step, value in enumerate(values):
+        try:
+            with Image.open(io.BytesIO(value)) as image:
+                image.load()
+                frame = to_rgb(image)
+        except Image.DecompressionBombError as error:
+            raise DataError(f"{where}: {key} of step {step} is too large to be a camera frame ({error})") from None
+        except Exception:  # noqa: BLE001 - any undecodable image
+            raise DataError(f"{where}: {key} of step {step} is not a decodable image") from None
+        if first is not None and frame.shape != first.shape:
+            raise DataError(f"{where}: {key} of step {step} is {frame.shape[1]}x{frame.shape[0]} but step 0 is "
+                            f"{first.shape[1]}x{first.shape[0]}; all steps of an episode must have one size")
+        first = frame if first is None else first
+        frames.add(frame)
+    return frames.stack()
+
+
+def _step_numbers(example: dict, name: str, steps: int, key: str, where: str) -> list | None:
+    """A per-step number's values, refused unless there is one number per step of the camera."""
+    values = example.get(name)
+    if values is not None and len(values) != steps:
+        raise DataError(f"{where}: {name} has {len(values)} values for {steps} steps of {key}")
+    if values and not isinstance(values[0], (int, float)):
+        raise DataError(f"{where}: {name} holds bytes, not numbers")
+    return values
+
+
+def _labels(example: dict, steps: int, rule: str, key: str, where: str) -> np.ndarray | None:
+    terminal = _step_numbers(example, "steps/is_terminal", steps, key, where)
+    if rule == "none":
+        return None
+    labels = np.zeros(steps, dtype=bool)
+    if rule == "reward":
+        reward = _step_numbers(example, "steps/reward", steps, key, where)
+        if reward is None:
+            raise DataError(f"{where}: has no steps/reward; use labels='terminal' or 'none'")
+        positive = np.flatnonzero(np.asarray(reward, dtype=np.float64) > 0)
+        if len(positive):
+            labels[positive[0]:] = True
+    elif terminal and terminal[-1]:  # the terminal rule
+        labels[-1] = True
+    return labels
+
+
+def _task(example: dict, where: str) -> str:
+    """The episode's language instruction (its first step's), as the demo's task; "" when it has none."""
+    for key in TASK_KEYS:
+        values = example.get(key)
+        if values:
+            if not isinstance(values[0], bytes):
+                raise DataError(f"{where}: {key} holds numbers, not text")
+            try:
+                return values[0].decode("utf-8").strip()
+            except UnicodeDecodeError:
+                raise DataError(f"{where}: {key} of step 0 is not UTF-8 text") from None
+    return ""
+
+
 @register_format("rlds", detect=holds_rlds,
-                 description="RLDS / Open X-Embodiment TFDS folder: dataset_info.json and *.tfrecord-* shards")
-def find_rlds(path: Path, camera: str | None = None, episodes: str | None = None, labels: str = "reward",
-              fps: float | None = None) -> list[DemoEntry]:
-    """Every episode (or those chosen) as a demo; `fps` is the rate the steps were recorded at (RLDS does not say)."""
+                 description="RLDS / Open X-Embodiment TFDS folder (dataset_info.json, features.json and "
+                             "*.tfrecord-* shards), or one shard file")
+def find_rlds(path: Path, camera: str | None = None, split: str | None = None, episodes: str | None = None,
+              labels: str = "reward", fps: float | None = None) -> list[DemoEntry]:
+    """Every episode of the split (or those chosen) as a demo; the options are in the module docstring."""
     if labels not in LABEL_RULES:
         raise ConfigError(f"unknown RLDS label rule {labels!r}; rules: {', '.join(LABEL_RULES)}")
     chosen = episode_indices(episodes)
+    folder, chosen_shards = _chosen_shards(path, split)
+    declared = _step_images(folder)
+    lengths = _shard_lengths(folder)
     entries, index = [], 0
 
-    def load(shard: Path, offset: int, number: int, index: int, key: str, image_size: int | None) -> Demo:
-        where = f"{shard} episode {index}"
-        example = _example(record_at(shard, offset, number), where)
+    def load(shard: Shard, offset: int, number: int, index: int, image_size: int | None) -> Demo:
+        where = f"{shard.path} episode {index}"
+        example = _example(record_at(shard.path, offset, number), where)
+        key = _camera(example, camera, declared, where)
         frames = _decode_images(example[key], key, where, image_size)
-        return Demo(frames, _labels(example, len(frames), labels, where), fps=fps or DEFAULT_FPS,
-                    name=f"episode_{index:06d}", source=where, camera=key.removeprefix("steps/observation/"),
-                    metadata={"format": "rlds", "labels": labels,
-                              "terminal": bool(example.get("steps/is_terminal", [0])[-1])})
+        return Demo(frames, _labels(example, len(frames), labels, key, where), fps=fps or DEFAULT_FPS,
+                    task=_task(example, where), name=f"episode_{index:06d}", source=where,
+                    camera=key.removeprefix("steps/observation/"),
+                    metadata={"format": "rlds", "labels": labels, "split": shard.split,
+                              "terminal": bool((example.get("steps/is_terminal") or [0])[-1])})
 
-    for shard in shards(path):
-        for number, (offset, payload) in enumerate(tfrecords(shard)):
+    for shard in chosen_shards:
+        records = 0
+        for number, (offset, payload) in enumerate(tfrecords(shard.path)):
+            records += 1
             if chosen is None or index in chosen:
-                where = f"{shard} episode {index}"
+                where = f"{shard.path} episode {index}"
                 example = _example(payload, where)
-                images = [key for key, values in example.items() if key.startswith("steps/observation/")
-                          and values and isinstance(values[0], bytes) and values[0].startswith(IMAGE_MAGIC)]
-                key = camera or (images[0] if images else None)
-                if key is None or key not in example:
-                    raise ConfigError(f"{where}: no image key {camera!r}; image keys: {', '.join(images) or 'none'}")
-                _labels(example, len(example[key]), labels, where)  # a missing reward is an error now, not later
+                key = _camera(example, camera, declared, where)
+                _labels(example, len(example[key]), labels, key, where)  # a bad reward is an error now, not later
+                _task(example, where)
                 entries.append(DemoEntry(f"episode_{index:06d}", where,
-                                         functools.partial(load, shard, offset, number, index, key),
+                                         functools.partial(load, shard, offset, number, index),
                                          frames=len(example[key])))
             index += 1
+        stated = lengths.get(shard.split, [])
+        if shard.index is not None and len(stated) == shard.count and shard.index < shard.count \
+                and stated[shard.index] != records:
+            raise DataError(f"{shard.path}: holds {records} episodes but {INFO_FILE} says {stated[shard.index]} "
+                            f"(the file is truncated or from another version)")
     if chosen is not None and index and max(chosen) >= index:
         raise ConfigError(f"no episode {max(chosen)} in {path} ({index} episodes)")
     if not entries:

@@ -14,6 +14,7 @@ be carried over to the frames kept (`source_index`, `frame_at_time`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -143,8 +144,16 @@ def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, e
                             "(e.g. libdav1d for AV1) or re-encode the video as H.264")
         time_base = float(stream.time_base) if stream.time_base else None
         origin = float(stream.start_time * stream.time_base) if stream.start_time is not None and time_base else 0.0
+        if not math.isfinite(start) or start < 0:
+            raise DataError(f"{path}: cannot start reading at {start!r} s; a start is a time in the video")
+        duration = container.duration / 1e6 if container.duration else None  # AV_TIME_BASE: microseconds
+        if duration is not None and start > duration + 1.0:
+            raise DataError(f"{path}: cannot start reading at {start:g} s; the video lasts {duration:g} s")
         if start > 0 and time_base:
-            container.seek(int((origin + start) / time_base), stream=stream, backward=True, any_frame=False)
+            try:
+                container.seek(int((origin + start) / time_base), stream=stream, backward=True, any_frame=False)
+            except (OverflowError, av.error.FFmpegError) as error:
+                raise DataError(f"{path}: cannot seek to {start:g} s ({_reason(error)})") from None
         frames, times, turn = FrameCollector(image_size), [], None
         try:
             for frame in container.decode(stream):
