@@ -11,7 +11,7 @@ from catalogue import Catalogue, show
 from catalogue import shared  # noqa: F401 (the fixture)
 from PIL import Image
 
-from tasksuccess.demos.rlds import encode_example, encode_record, masked_crc
+from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc
 
 SHARD = "toy-train.tfrecord-00000-of-00001"
 catalogue = Catalogue()

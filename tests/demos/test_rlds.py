@@ -9,7 +9,7 @@ from test_video import smooth_frames
 
 from tasksuccess.cli import main
 from tasksuccess.demos import detect_format, read_demos
-from tasksuccess.demos.rlds import encode_example, encode_record, masked_crc, parse_example
+from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc, parse_example
 from tasksuccess.errors import ConfigError, DataError
 
 PKG = "tensorflow_datasets.core.features."

@@ -23,7 +23,7 @@ from PIL import Image
 from test_reader_fuzz import mutated
 
 from tasksuccess.demos import read_demos
-from tasksuccess.demos.rlds import encode_record, parse_example
+from tasksuccess.demos.tfrecord import encode_record, parse_example
 from tasksuccess.errors import TaskSuccessError
 
 SHARD = "toy-train.tfrecord-00000-of-00001"
