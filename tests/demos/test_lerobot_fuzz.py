@@ -24,6 +24,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
+from test_reader_fuzz import mutated
 from test_video import smooth_frames
 
 from tasksuccess.demos import read_demos
@@ -80,24 +81,6 @@ def base(tmp_path_factory) -> Path:
     demos = read_demos(root, camera="all")  # the unmutated dataset reads
     assert [len(demo) for demo in demos] == list(LENGTHS) and demos[0].cameras == [TOP, WRIST]
     return root
-
-
-@st.composite
-def mutated(draw, original: bytes) -> bytes:
-    data = bytearray(original)
-    for _ in range(draw(st.integers(1, 8))):
-        position = draw(st.integers(0, max(0, len(data) - 1)))
-        action = draw(st.sampled_from(("replace", "insert", "delete")))
-        byte = draw(st.integers(0, 255))
-        if action == "replace" and data:
-            data[position] = byte
-        elif action == "insert":
-            data.insert(position, byte)
-        elif data:
-            del data[position]
-    if draw(st.booleans()):
-        data = data[: draw(st.integers(0, len(data)))]
-    return bytes(data)
 
 
 JSON_VALUES = st.recursive(

@@ -23,7 +23,7 @@ from PIL import Image
 from test_reader_fuzz import mutated
 
 from tasksuccess.demos import read_demos
-from tasksuccess.demos.tfrecord import encode_record, parse_example
+from tasksuccess.demos.tfrecord import encode_field, encode_record, encode_varint, parse_example
 from tasksuccess.errors import TaskSuccessError
 
 SHARD = "toy-train.tfrecord-00000-of-00001"
@@ -54,32 +54,19 @@ def _episode(number: int) -> dict:
             "steps/language_instruction": [TASK.encode()] * STEPS}
 
 
-def _varint(value: int) -> bytes:
-    out = b""
-    while True:
-        byte, value = value & 0x7F, value >> 7
-        out += bytes([byte | (0x80 if value else 0)])
-        if not value:
-            return out
-
-
-def _field(number: int, payload: bytes) -> bytes:
-    return _varint(number << 3 | 2) + _varint(len(payload)) + payload
-
-
 def _example(features: dict[str, bytes]) -> bytes:
     """An Example from each key's encoded tf.train.Feature, so that one feature alone can be damaged."""
-    entries = (_field(1, _field(1, key.encode()) + _field(2, feature)) for key, feature in features.items())
-    return _field(1, b"".join(entries))
+    entries = (encode_field(1, encode_field(1, key.encode()) + encode_field(2, feature)) for key, feature in features.items())
+    return encode_field(1, b"".join(entries))
 
 
 def _feature(values: list) -> bytes:
     """An encoded tf.train.Feature: a bytes, float or int64 list."""
     if isinstance(values[0], bytes):
-        return _field(1, b"".join(_field(1, value) for value in values))
+        return encode_field(1, b"".join(encode_field(1, value) for value in values))
     if isinstance(values[0], float):
-        return _field(2, _field(1, struct.pack(f"<{len(values)}f", *values)))
-    return _field(3, _field(1, b"".join(_varint(value) for value in values)))
+        return encode_field(2, encode_field(1, struct.pack(f"<{len(values)}f", *values)))
+    return encode_field(3, encode_field(1, b"".join(encode_varint(value) for value in values)))
 
 
 FEATURES = [{key: _feature(values) for key, values in _episode(number).items()} for number in range(2)]

@@ -211,7 +211,7 @@ def parse_example(data: bytes) -> dict[str, list]:
     return features
 
 
-def _varint_bytes(value: int) -> bytes:
+def encode_varint(value: int) -> bytes:
     value &= (1 << 64) - 1
     out = b""
     while True:
@@ -221,8 +221,8 @@ def _varint_bytes(value: int) -> bytes:
             return out
 
 
-def _message_field(number: int, payload: bytes) -> bytes:
-    return _varint_bytes(number << 3 | 2) + _varint_bytes(len(payload)) + payload
+def encode_field(number: int, payload: bytes) -> bytes:
+    return encode_varint(number << 3 | 2) + encode_varint(len(payload)) + payload
 
 
 def encode_example(features: dict[str, list]) -> bytes:
@@ -234,10 +234,10 @@ def encode_example(features: dict[str, list]) -> bytes:
     entries = b""
     for key, values in features.items():
         if values and isinstance(values[0], (bytes, bytearray)):
-            feature = _message_field(1, b"".join(_message_field(1, bytes(value)) for value in values))
+            feature = encode_field(1, b"".join(encode_field(1, bytes(value)) for value in values))
         elif values and isinstance(values[0], float):
-            feature = _message_field(2, _message_field(1, struct.pack(f"<{len(values)}f", *values)))
+            feature = encode_field(2, encode_field(1, struct.pack(f"<{len(values)}f", *values)))
         else:
-            feature = _message_field(3, _message_field(1, b"".join(_varint_bytes(int(value)) for value in values)))
-        entries += _message_field(1, _message_field(1, key.encode("utf-8")) + _message_field(2, feature))
-    return _message_field(1, entries)
+            feature = encode_field(3, encode_field(1, b"".join(encode_varint(int(value)) for value in values)))
+        entries += encode_field(1, encode_field(1, key.encode("utf-8")) + encode_field(2, feature))
+    return encode_field(1, entries)
