@@ -139,7 +139,7 @@ def read_video(path: str | Path, fps: float | None = None, start: float = 0.0, e
         stream = container.streams.video[0]
         context = stream.codec_context
         codec = getattr(getattr(context, "codec", None), "canonical_name", None) or context.name
-        if not _can_decode(av, context.name):
+        if not _has_codec(av, context.name, "r"):
             raise DataError(f"{path}: the installed FFmpeg has no decoder for {codec} video; install one with it "
                             "(e.g. libdav1d for AV1) or re-encode the video as H.264")
         time_base = float(stream.time_base) if stream.time_base else None
@@ -251,9 +251,10 @@ def video_frame_count(path: str | Path, fps: float | None = None) -> int | None:
         return None  # read_video says what is wrong with the file
 
 
-def _can_decode(av, codec: str) -> bool:
+def _has_codec(av, codec: str, mode: str) -> bool:
+    """Whether the installed FFmpeg can decode ("r") or encode ("w") `codec`."""
     try:
-        av.codec.Codec(codec, "r")
+        av.codec.Codec(codec, mode)
         return True
     except Exception:  # noqa: BLE001 - PyAV raises several kinds for an unknown codec
         return False
@@ -296,7 +297,7 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "
         raise DataError(f"{path}: frames are {width}x{height}; video frames need an even width and height "
                         "(crop or pad them by a pixel)")
     fps = checked_fps(fps)
-    if not _can_encode(av, codec):
+    if not _has_codec(av, codec, "w"):
         raise ConfigError(f"{path}: the installed FFmpeg has no encoder {codec!r}")
     with av.open(str(path), mode="w") as container:
         stream = container.add_stream(codec, rate=Fraction(fps).limit_denominator(1000))
@@ -311,10 +312,3 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "
             container.mux(packet)
     return path
 
-
-def _can_encode(av, codec: str) -> bool:
-    try:
-        av.codec.Codec(codec, "w")
-        return True
-    except Exception:  # noqa: BLE001 - PyAV raises several kinds for an unknown codec
-        return False
