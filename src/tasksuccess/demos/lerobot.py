@@ -15,8 +15,9 @@ else `next.reward > 0`; `none`; or a column name).
 
 A dataset is data someone else wrote, so nothing in it is trusted: every value
 the reader uses is checked and a bad one is refused with one line naming the
-file, the episode and the value, and every file it names (through the path
-templates, or a symbolic link) must lie inside the dataset's folder.
+file, the episode and the value, and every file its metadata names (through the
+path templates) must lie inside the dataset's folder; symbolic links are followed,
+as a Hugging Face hub snapshot's files link into the cache.
 """
 
 from __future__ import annotations
