@@ -55,7 +55,7 @@ def test_av1_decodes_where_ffmpeg_has_a_decoder_and_says_so_where_not(tmp_path, 
     write_video(tmp_path / "demo.mkv", frames, fps=10, codec="libsvtav1")
     assert av.open(str(tmp_path / "demo.mkv")).streams.video[0].codec_context.codec.canonical_name == "av1"
     assert read_video(tmp_path / "demo.mkv").frames.shape == frames.shape
-    monkeypatch.setattr(video_files, "_can_decode", lambda av, codec: False)
+    monkeypatch.setattr(video_files, "_has_codec", lambda av, codec, mode: mode != "r")  # no decoder, encoders kept
     with pytest.raises(DataError, match="no decoder for av1 video"):
         read_video(tmp_path / "demo.mkv")
 
