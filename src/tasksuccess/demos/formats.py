@@ -111,7 +111,7 @@ def _found(path: str | Path, format: str, options: dict) -> tuple[dict, list[Dem
 def options_like(reading: dict | None, path: str | Path, format: str = AUTO, **options) -> dict:
     """Reader options for `path`: those given, and for the rest the ones a model was trained with.
 
-    `reading` is what model.json records of the training data (`classifier.reading`).
+    `reading` is what model.json records of the training data (`classifier.training["data"]["reading"]`).
     Only options that say how frames and labels are read (not which demos) carry
     over, and only to data of the same format, so that a model reads the camera,
     rate and labels it learned from unless told otherwise.
