@@ -55,7 +55,9 @@ BACKBONE_MODELS = {
     "spatial-mlp-lite0": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0"}),
     "spatial-mlp-lite0-last-stage": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0", "finetune": "last-stage"}),
 }
-MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS)
+# issue 22: T-FCN on the ImageNet-trained early stages of EfficientNet-Lite0 (models/pretrained_trunk.py), fine-tuned
+TRUNK_MODELS = {"t-fcn-lite0-trunk": ("t-fcn", {"trunk": "efficientnet-lite0"})}
+MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS) + tuple(TRUNK_MODELS)
 SETTINGS = {  # name -> training options every cell starts from; results of each are kept apart
     "quick": dict(image_size=64, epochs=15, patience=5, folds=3, augment="on"),  # issue 8's, to fit 2 cores
     "demo": dict(image_size=96, epochs=40),  # what `make demo` runs (the library's defaults otherwise)
@@ -73,6 +75,7 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
     "no-balance": {"class_balance": "none"},
     "target-timing": {"target_timing": True},  # issue 22: timing loss on the unlabelled target frames too
     "target-consistency": {"target_consistency": 10.0},  # issue 22: two augmentations of a target frame agree
+    "target-pseudo-labels": {"target_pseudo_labels": 1.0},  # issue 22: the network's confident target classes
     "randconv": {"augment": "randconv"},  # issue 22: augmentation towards new looks, one by one
     "camera-augment": {"augment": "camera"},
 }
@@ -84,7 +87,7 @@ RULES = (0.5, "f1", "balanced", "target-prior", "blend", "target-mixture")
 
 def model_of(name: str) -> tuple[str, dict]:
     """The registered model and its options behind a result name."""
-    return BACKBONE_MODELS.get(name, (name, {}))
+    return {**BACKBONE_MODELS, **TRUNK_MODELS}.get(name, (name, {}))
 
 
 def record_of(classifier, target, test, seconds: float) -> dict:
@@ -136,10 +139,12 @@ def run(args) -> None:
     started = time.perf_counter()
     for variant, name in jobs:
         model, model_options = model_of(name)
-        if model_options:
+        backbone = name in BACKBONE_MODELS
+        if backbone:
             model_options = {**model_options, **BACKBONE_BASE, "feature_cache": str(Path(args.out) / "features")}
         adapts = model_spec(model).needs_target
-        reads_target = adapts or any(VARIANTS[variant].get(key) for key in ("target_timing", "target_consistency"))
+        reads_target = adapts or any(VARIANTS[variant].get(key) for key in
+                                     ("target_timing", "target_consistency", "target_pseudo_labels"))
         shared = {}  # (task, seed) -> a plain model trained once for both looks
         for task, seed, look in chosen:
             path = result_path(root, variant, name, task, seed, look)
@@ -158,7 +163,7 @@ def run(args) -> None:
                 classifier, seconds = shared[(task, seed)]
                 records = {"plain": record_of(classifier, target, test, seconds)}
                 # a frozen backbone keeps its own BatchNorm statistics: AdaBN changes nothing, so it is not rerun
-                frozen = model_options and model_options.get("finetune", "none") == "none"
+                frozen = backbone and model_options.get("finetune", "none") == "none"
                 records["adabn"] = (records["plain"] if frozen else
                                     record_of(adapt_to_target(classifier, target), target, test, seconds))
             write_atomic(path, records)

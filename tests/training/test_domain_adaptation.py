@@ -27,7 +27,8 @@ def target_demos(flip: bool = False):
 
 @pytest.mark.parametrize("model, model_options", [("dann", {}), ("adda", {}), ("adda-canonical", {}), ("t-fcn-adda", {}),
                                                    ("t-fcn", {"target_timing": True}),
-                                                   ("t-fcn", {"target_consistency": 10.0})])
+                                                   ("t-fcn", {"target_consistency": 10.0}),
+                                                   ("t-fcn", {"target_pseudo_labels": 1.0})])
 def test_target_labels_cannot_change_the_trained_weights_or_threshold(square_demos, model, model_options):
     options = {**FAST, "folds": 2, "precision": "fp32", **QUICK_ADAPTATION.get(model, {}), **model_options}
     first = fit(model, square_demos, target=target_demos(), **options)

@@ -7,7 +7,7 @@ from conftest import square_demo
 from tasksuccess.errors import ConfigError
 from tasksuccess.models import build_network, model_spec
 from tasksuccess.training import TrainConfig, fit
-from tasksuccess.training.objectives import SupervisedObjective
+from tasksuccess.training.objectives import SupervisedObjective, domain_ramp
 from tasksuccess.training.samplers import Batch, TargetBatch
 
 FAST = dict(epochs=1, image_size=64, folds=2, precision="fp32", progress=False)
@@ -51,8 +51,8 @@ def test_target_timing_changes_training_and_is_recorded(square_demos):
 
 
 def test_target_timing_without_target_demos_is_refused(square_demos):
-    for option in ({"target_timing": True}, {"target_consistency": 1.0}):
-        with pytest.raises(ConfigError, match="target_consistency trains on target frames: pass unlabelled target demos"):
+    for option in ({"target_timing": True}, {"target_consistency": 1.0}, {"target_pseudo_labels": 1.0}):
+        with pytest.raises(ConfigError, match="target_pseudo_labels trains on target frames: pass unlabelled target demos"):
             fit("t-fcn", square_demos, **option, **FAST)
 
 
@@ -73,3 +73,25 @@ def test_target_consistency_trains_on_a_second_augmentation_and_is_recorded(squa
     target = [square_demo(index, seed=7).without_labels() for index in range(2)]
     trained = fit("t-fcn", square_demos, target=target, target_consistency=10.0, augment="on", **FAST)
     assert trained.training["history"][0]["target_consistency_loss"] > 0
+
+
+def test_pseudo_labels_are_the_networks_confident_classes_on_the_ramp():
+    torch.manual_seed(0)
+    options = model_spec("t-fcn").make_config(image_size=64, target_pseudo_labels=2.0)
+    pseudo = SupervisedObjective(build_network("t-fcn", 64), TrainConfig(), options, None, contextlib.nullcontext)
+    assert pseudo.reads_target
+    _, target = batches(torch.linspace(0, 1, 4))
+    logits = torch.tensor([[4.0, -4.0], [0.2, 0.0], [-3.0, 3.0], [0.0, 0.1]])  # confident: the first and the third
+    loss = pseudo.target_loss({"logits": logits}, target, logs := {}, progress=1.0)
+    expected = torch.nn.functional.cross_entropy(logits[[0, 2]], torch.tensor([0, 1]))
+    assert loss == pytest.approx(2.0 * domain_ramp(1.0) * expected.item())
+    assert logs["target_confident"] == 0.5 and logs["target_pseudo_label_loss"] == pytest.approx(expected.item())
+    assert pseudo.target_loss({"logits": logits}, target, {}, progress=0.0) == 0  # labels from an untrained network weigh 0
+    unsure = pseudo.target_loss({"logits": torch.zeros(4, 2, requires_grad=True)}, target, logs := {}, progress=1.0)
+    assert unsure == 0 and logs["target_confident"] == 0
+
+
+def test_pseudo_labels_train_and_are_recorded(square_demos):
+    target = [square_demo(index, seed=7).without_labels() for index in range(2)]
+    trained = fit("t-fcn", square_demos, target=target, target_pseudo_labels=1.0, **FAST)
+    assert "target_confident" in trained.training["history"][0] and trained.model_config.target_pseudo_labels == 1.0

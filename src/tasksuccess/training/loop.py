@@ -30,6 +30,7 @@ from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig, pretrained_backbone
+from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.network import image_network
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
@@ -101,6 +102,7 @@ class FoldRun:
     best_logits: np.ndarray | None = None  # held-out class logits at the selected epoch
     training_sampler: FrameSampler | WindowSampler | None = None  # the current stage's
     validation_sampler: FrameSampler | WindowSampler | None = None
+    trunk_weights: dict | None = None  # where a pretrained trunk's starting weights came from
 
     @property
     def evaluated(self) -> nn.Module:
@@ -252,6 +254,7 @@ def make_run(spec, config: TrainConfig, model_config, split: Split, frames: Fram
         counts = torch.bincount(frames.labels[split.train_indices], minlength=2).float()
         class_weights = (counts.sum() / (2 * counts)).to(device)
     network = spec.build(model_config)
+    trunk_weights = load_pretrained_trunks(network)
     if embedder_state is not None:
         network.frame_network.load_state_dict(embedder_state)
     if backbone is not None:  # frozen, every run reads the same one; fine-tuned, each trains its own copy
@@ -259,7 +262,7 @@ def make_run(spec, config: TrainConfig, model_config, split: Split, frames: Fram
     network = network.to(device).to(memory_format=torch.channels_last)
     objective = OBJECTIVES[spec.objective](network, config, model_config, class_weights, partial(autocast, device, dtype))
     average = WeightAverage(network, config.ema_decay) if config.ema_decay > 0 else None
-    return FoldRun(split, network, objective, torch.Generator().manual_seed(seed), average)
+    return FoldRun(split, network, objective, torch.Generator().manual_seed(seed), average, trunk_weights=trunk_weights)
 
 
 def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device: torch.device, label: str,
@@ -394,8 +397,8 @@ def fit(
     if spec.needs_target and not target:
         raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
     if model_config.learns_from_target and not target:
-        raise ConfigError(f"{model_name} with target_timing or target_consistency trains on target frames: pass "
-                          "unlabelled target demos (target=... / --target DIR) or turn them off")
+        raise ConfigError(f"{model_name} with target_timing, target_consistency or target_pseudo_labels trains on target "
+                          "frames: pass unlabelled target demos (target=... / --target DIR) or turn them off")
     if config.threshold in NEEDS_TARGET and not target:
         raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
     preprocessing = Preprocessing(model_config.image_size)
@@ -470,6 +473,7 @@ def fit(
         "members": len(members),
         **({"embedder": embedder_record} if spec.reads == "window" else {}),
         **({"backbone": _backbone_summary(model_config, backbone_record, data)} if backbone is not None else {}),
+        **({"trunk_weights": runs[0].trunk_weights} if runs[0].trunk_weights else {}),
         "validation": data.summary,
         "out_of_fold": _held_out_summary(logits, labels, demo_of_frame, calibration),
         "calibration": classifier.calibration.to_dict(),

@@ -5,8 +5,10 @@ labelled source frames that validation (early stopping) also uses: cross-entropy
 on the class logits, plus the timing MSE when the network predicts timing (T-FCN).
 Domain-adaptation objectives also take a batch of unlabelled target frames, and so
 does a timing network with `target_timing` on: a target frame's timing t/(T-1)
-needs no success label, so the timing path learns the new look too; and with
-`target_consistency`, P(success) of two augmentations of a target frame must agree.
+needs no success label, so the timing path learns the new look too; with
+`target_consistency`, P(success) of two augmentations of a target frame must agree;
+with `target_pseudo_labels`, the frames the network itself classifies confidently
+are learned as labelled by it (no target label is read anywhere).
 Objectives trained in stages (canonical ADDA, the sequence models) list them in
 `stages`; each stage says whether it reads frames or windows of frames.
 """
@@ -26,6 +28,8 @@ from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_grad
 from tasksuccess.models.registry import ModelConfig
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, TargetBatch, WindowBatch
+
+PSEUDO_LABEL_CONFIDENCE = 0.95  # softmax probability of its class a target frame needs to be learned as that class
 
 
 @dataclass(frozen=True)
@@ -94,9 +98,13 @@ class SupervisedObjective:
         return float(getattr(self.options, "target_consistency", 0.0))
 
     @property
+    def target_pseudo_labels(self) -> float:
+        return float(getattr(self.options, "target_pseudo_labels", 0.0))
+
+    @property
     def reads_target(self) -> bool:
         """Whether train_step takes a batch of unlabelled target frames."""
-        return self.target_timing or self.target_consistency > 0
+        return self.target_timing or self.target_consistency > 0 or self.target_pseudo_labels > 0
 
     def trained_parameters(self):
         return self.network.parameters()
@@ -126,9 +134,11 @@ class SupervisedObjective:
         optimizer.step()
 
     def target_loss(self, target_outputs: dict[str, torch.Tensor], target: TargetBatch,
-                    logs: dict[str, float]) -> torch.Tensor | float:
+                    logs: dict[str, float], progress: float = 0.0) -> torch.Tensor | float:
         """What the unlabelled target frames teach: their timing (known, unlike their success) with `target_timing`,
-        and with `target_consistency` the same P(success) for two augmentations of each frame."""
+        with `target_consistency` the same P(success) for two augmentations of each frame, and with
+        `target_pseudo_labels` the network's own confident classes, weighed in on Ganin's ramp over training
+        progress so that the labels come from a network that has learned the task first."""
         loss = 0.0
         if self.target_timing:
             timing_loss = F.mse_loss(target_outputs["timing"].float(), target.progress)
@@ -141,6 +151,14 @@ class SupervisedObjective:
             consistency_loss = F.mse_loss(first, second)
             logs["target_consistency_loss"] = consistency_loss.item()
             loss = loss + self.target_consistency * consistency_loss
+        if self.target_pseudo_labels > 0:
+            logits = target_outputs["logits"].float()
+            confidence, pseudo_labels = torch.softmax(logits.detach(), dim=1).max(dim=1)
+            confident = confidence >= PSEUDO_LABEL_CONFIDENCE
+            pseudo_label_loss = (F.cross_entropy(logits[confident], pseudo_labels[confident], weight=self.class_weights)
+                                 if confident.any() else logits.sum() * 0.0)
+            logs.update(target_pseudo_label_loss=pseudo_label_loss.item(), target_confident=confident.float().mean().item())
+            loss = loss + self.target_pseudo_labels * domain_ramp(progress) * pseudo_label_loss
         return loss
 
     def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
@@ -150,7 +168,7 @@ class SupervisedObjective:
             with self.autocast():
                 outputs, target_outputs = self.forward(batch), None
         loss, logs = self.supervised_loss(outputs, batch)
-        self.step(self.optimizer, loss + self.target_loss(target_outputs, target, logs))
+        self.step(self.optimizer, loss + self.target_loss(target_outputs, target, logs, progress))
         return logs
 
 
@@ -191,7 +209,7 @@ class DannObjective(SupervisedObjective):
             domain_logits = self.network.domain_head(reverse_gradient(features, strength))
         loss, logs = self.supervised_loss(outputs, batch)
         domain_loss = F.cross_entropy(domain_logits.float(), labels)
-        self.step(self.optimizer, loss + domain_loss + self.target_loss(target_outputs, target, logs))
+        self.step(self.optimizer, loss + domain_loss + self.target_loss(target_outputs, target, logs, progress))
         logs.update(domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels), reversal=strength)
         return logs
 
@@ -228,7 +246,7 @@ class AddaObjective(SupervisedObjective):
         loss, logs = self.supervised_loss(outputs, batch)
         fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target.images), device, inverted=True))
         weight = self.options.domain_weight * domain_ramp(progress, self.options.domain_schedule)
-        self.step(self.optimizer, loss + weight * fooling_loss + self.target_loss(target_outputs, target, logs))
+        self.step(self.optimizer, loss + weight * fooling_loss + self.target_loss(target_outputs, target, logs, progress))
 
         domain_head.train()
         labels = domain_labels(count, len(target.images), device)
