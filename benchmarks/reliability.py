@@ -213,6 +213,7 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
     wrong = (probabilities >= threshold) != truth
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
             "ece": expected_calibration_error(truth, np.concatenate([decoded(member, "frame") for member in record["test_logits"]])),
+            "ece_returned": expected_calibration_error(truth, probabilities),  # what predict_proba gives: decoded
             "threshold": threshold,
             "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
 
@@ -293,7 +294,8 @@ def ensemble_score(records: list[dict], rule) -> dict:
     truth = np.concatenate(records[0]["test_labels"]).astype(bool)
     metrics = binary_metrics(truth, probabilities, threshold)
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
-            "ece": expected_calibration_error(truth, pooled("test_logits", "frame")), "threshold": threshold,
+            "ece": expected_calibration_error(truth, pooled("test_logits", "frame")),
+            "ece_returned": expected_calibration_error(truth, probabilities), "threshold": threshold,
             "uncertainty_auc": None}
 
 
@@ -344,7 +346,8 @@ def split_report(args, default_policy: dict) -> None:
                 if held:
                     held_row = summary_row("", [score(record[batch_norm], calibration, rule, decode)
                                                 for record in held.values()])
-                    row.update({f"held-out {key}": held_row[key] for key in ("mean ACC", "worst ACC", "mean F1", "ECE")})
+                    row.update({f"held-out {key}": held_row[key] for key in ("mean ACC", "worst ACC", "mean F1", "ECE",
+                                                                                   "ECE returned")})
                 policy_rows.append(row)
             policy_rows.sort(key=lambda row: -row["mean ACC"])
             print(format_table(policy_rows[:15], list(policy_rows[0]),
@@ -360,7 +363,7 @@ def split_report(args, default_policy: dict) -> None:
                     entry = score(record[batch_norm], calibration, rule, decode)
                     per_cell.append({"split": split, "variant": variant, "model": model, "cell": name,
                                      "ACC": entry["accuracy"], "F1": entry["f1"], "ROC-AUC": entry["roc_auc"],
-                                     "ECE": entry["ece"],
+                                     "ECE": entry["ece"], "ECE returned": entry["ece_returned"],
                                      "threshold": entry["threshold"], "seconds": record[batch_norm]["seconds"]})
     print(format_table(per_cell, list(per_cell[0]), title=f"Settings {args.settings}: every cell, default policy"))
     print()
@@ -391,6 +394,7 @@ def summary_row(name: str, scores: list[dict]) -> dict:
             "share >= 0.9": float((accuracy >= 0.9).mean()), "mean F1": np.mean([entry["f1"] for entry in scores]),
             "ROC-AUC": np.mean([entry["roc_auc"] for entry in scores if entry["roc_auc"] is not None]),
             "ECE": np.mean([entry["ece"] for entry in scores]),
+            "ECE returned": np.mean([entry["ece_returned"] for entry in scores]),
             "unc. AUC": float(np.mean(uncertainty)) if uncertainty else None}
 
 

@@ -181,3 +181,32 @@ def test_progress_bar(capsys):
     assert "Evaluating fixed" in capsys.readouterr().err
     evaluate(FixedClassifier(), make_demos(), progress=False)
     assert "Evaluating" not in capsys.readouterr().err
+
+
+class FilteringClassifier(FixedClassifier):
+    """Members and a temporal filter, as a SuccessClassifier has: evaluate scores both decodes."""
+
+    from tasksuccess.decision import TemporalFilter
+
+    temporal_filter = TemporalFilter(0.2, 0.01, 0.01, 0.4)
+    decode = "filter"
+
+    def member_probabilities(self, demo, batch_size):
+        return self.predict_proba(demo.frames, batch_size)[None]
+
+    def threshold_for(self, decode):
+        return 0.5
+
+
+def test_each_decode_reports_the_calibration_of_the_probabilities_it_returns():
+    from tasksuccess.evaluation.metrics import expected_calibration_error
+
+    classifier = FilteringClassifier()
+    report = evaluate(classifier, make_demos())
+    truth = np.concatenate([labels for labels, _ in PROBABILITIES.values()]).astype(bool)
+    returned = [np.float32(probabilities).astype(np.float64) for _, probabilities in PROBABILITIES.values()]
+    frames = np.concatenate(returned)
+    filtered = np.concatenate([classifier.temporal_filter.filter(probabilities) for probabilities in returned])
+    assert report.decoding["frame"]["ece"] == pytest.approx(expected_calibration_error(truth, frames))
+    assert report.decoding["filter"]["ece"] == pytest.approx(expected_calibration_error(truth, filtered))
+    assert report.decoding["filter"]["ece"] != report.decoding["frame"]["ece"]

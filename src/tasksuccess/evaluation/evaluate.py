@@ -389,6 +389,7 @@ def evaluate(
         cut = classifier.threshold_for(name) if hasattr(classifier, "threshold_for") else threshold
         decoding[name] = {"threshold": float(cut),
                           "pooled": binary_metrics(truth, np.concatenate(sequences), cut),
+                          "ece": expected_calibration_error(truth, np.concatenate(sequences)),  # of what this decode returns
                           "detection_delays": [_first_call(demo, p, cut)[1] for demo, p in zip(demos, sequences)]}
     frame_probabilities = np.concatenate(decoded["frame"])
     calibration = {"ece": expected_calibration_error(truth, frame_probabilities),
