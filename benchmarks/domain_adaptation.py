@@ -12,7 +12,7 @@ unseen split); 5 train, 5 target and 5 test demos of different episodes per seed
 Test labels are only used for the scores printed. This benchmark keeps the
 selection it was first run with (early stopping on held-out demos, one network,
 raw outputs): domain-adaptation models decide at the target-prior threshold
-(training/threshold.py), the others at 0.5; ROC-AUC and AP do not depend on the
+(decision/threshold_rules.py), the others at 0.5; ROC-AUC and AP do not depend on the
 threshold. `reliability.py` compares that selection with today's defaults.
 
     .venv/bin/python benchmarks/domain_adaptation.py [--tasks drawer-close window-close ...] [--out runs/bench-da]

@@ -41,7 +41,7 @@ from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decode, auto_threshold
-from tasksuccess.training.threshold import best_threshold, blend, mixture_valley_threshold, target_prior_threshold
+from tasksuccess.decision.threshold_rules import best_threshold, blend, mixture_valley_threshold, target_prior_threshold
 
 DEFAULTS_CHOSEN_ON = ("fcn", "t-fcn", "dann", "t-fcn-adda")  # the policy ranking (training/defaults.py) reads these
 SEQUENCE_MODELS = ("attention-rnn", "transformer")  # issue 10: scored with the plain models' default policy

@@ -13,6 +13,7 @@ import torch
 from torch import nn
 
 from tasksuccess.decision.calibration import Calibration, success_logits
+from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
@@ -27,7 +28,6 @@ from tasksuccess.preprocessing import Preprocessing, as_frame_batch, as_one_fram
 FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuilt from
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
-DECODES = ("frame", "filter")
 PRECISIONS = ("auto", "fp32", "bf16")
 BACKENDS = ("torch", "onnxruntime")
 BF16_AGREEMENT = 0.995  # share of frames whose decision bf16 must keep for precision="auto" to use it
@@ -43,9 +43,10 @@ class SuccessClassifier:
     """Trained networks (one, or the members of an ensemble) with everything needed to decide.
 
     P(success) of a frame is the members' mean of their calibrated probabilities;
-    their spread is the uncertainty. `decode="filter"` passes those probabilities
+    their spread is the uncertainty. `decode` names the decoder (decision/decoders.py)
+    that turns them into what the classifier returns; `decode="filter"` passes them
     through a causal two-state filter over the episode. `thresholds` holds the
-    decision threshold of each decode; `threshold` is the one in use.
+    decision threshold of each decoder; `threshold` is the one in use.
     `training` is a JSON-safe summary of how it was trained (options, data, time).
     """
 
@@ -68,10 +69,7 @@ class SuccessClassifier:
         self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
         if not self.networks:
             raise ConfigError("a classifier needs at least one network")
-        if decode not in DECODES:
-            raise ConfigError(f"decode must be one of {', '.join(DECODES)}, got {decode!r}")
-        if decode == "filter" and temporal_filter is None:
-            raise ConfigError("decode='filter' needs a temporal filter")
+        decoder(decode).check_usable(temporal_filter)
         self.model_name = model_name
         self.preprocessing = preprocessing or Preprocessing()
         self.model_config = model_config or model_spec(model_name).make_config(image_size=self.preprocessing.image_size)
@@ -81,7 +79,7 @@ class SuccessClassifier:
         self.calibration = calibration or Calibration()
         self.temporal_filter = temporal_filter
         self.decode = decode
-        self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in DECODES}
+        self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in decoder_names()}
         self.training = training or {}
         self.device = device
         self.precision = precision
@@ -255,14 +253,9 @@ class SuccessClassifier:
         return self.predict_proba(frames, batch_size, decode) >= self.thresholds[decode]
 
     def _decoded(self, probabilities: np.ndarray, decode: str | None) -> np.ndarray:
-        decode = decode or self.decode
-        if decode not in DECODES:
-            raise ConfigError(f"decode must be one of {', '.join(DECODES)}, got {decode!r}")
-        if decode == "filter":
-            if self.temporal_filter is None:
-                raise ConfigError("this classifier has no temporal filter; use decode='frame'")
-            return self.temporal_filter.filter(probabilities)
-        return probabilities
+        found = decoder(decode or self.decode)
+        found.check_usable(self.temporal_filter)
+        return found.episode(probabilities, self.temporal_filter)
 
     def stream(self) -> SuccessStream:
         """A live view, one frame at a time, giving the same numbers as predict_proba on the episode."""
@@ -336,7 +329,7 @@ class SuccessClassifier:
             raise ModelFileError(f"{config_path}: cannot be read ({error.strerror or error})") from None
         except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
             raise ModelFileError(f"{config_path}: not valid JSON ({error})") from None
-        check_description(description, config_path, FORMAT_VERSION, DECODES)
+        check_description(description, config_path, FORMAT_VERSION, decoder_names())
         model_name = description["model_name"]
         try:
             spec = model_spec(model_name)
@@ -415,8 +408,8 @@ class SuccessStream:
                         if classifier.reads == "window" else [])
 
     def clear(self) -> None:
-        """Forget the episode's decision state: the filter's belief and the last frame's numbers."""
-        self.belief = float("nan")
+        """Forget the episode's decision state: the decoder's (the filter's belief) and the last frame's numbers."""
+        self.decoder_state = None
         self.probability: float | None = None
         self.uncertainty: float | None = None
         self.frames_seen = 0
@@ -435,10 +428,8 @@ class SuccessStream:
     def update(self, frame) -> float:
         classifier = self.classifier
         members = self.member_probabilities(frame)
-        probability = float(members.mean())
-        if classifier.decode == "filter":
-            self.belief = classifier.temporal_filter.update(self.belief, probability)
-            probability = self.belief
+        self.decoder_state, probability = decoder(classifier.decode).step(self.decoder_state, float(members.mean()),
+                                                                          classifier.temporal_filter)
         self.probability, self.uncertainty = probability, float(members.std())
         self.frames_seen += 1
         return probability

@@ -10,6 +10,7 @@ import warnings
 from dataclasses import fields
 from pathlib import Path
 
+from tasksuccess.decision import decoder_names, threshold_rule_names
 from tasksuccess.errors import ConfigError, TaskSuccessError, TaskSuccessWarning
 from tasksuccess.evaluation.report import format_table, format_value
 from tasksuccess.options import MAX_SEED
@@ -464,7 +465,8 @@ def build_parser() -> argparse.ArgumentParser:
     adapt_parser.add_argument("target", help="folder of demos of the new scene (labels unused)")
     adapt_parser.add_argument("--out", required=True, help="folder for the adapted model; must not exist or be empty")
     adapt_parser.add_argument("--overwrite", action="store_true", help="replace a model saved in --out before")
-    adapt_parser.add_argument("--threshold", default="auto", help="rule for the new threshold (default: auto)")
+    adapt_parser.add_argument("--threshold", default="auto", help="rule for the new threshold: auto (the default), "
+                              f"{', '.join(threshold_rule_names())} or a number in (0, 1)")
     adapt_parser.add_argument("--keep-batch-norm", action="store_true",
                               help="keep the model's BatchNorm statistics (only the threshold changes)")
     _add_format_options(adapt_parser)
@@ -477,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     ensemble_parser.add_argument("--overwrite", action="store_true", help="replace a model saved in --out before")
     ensemble_parser.add_argument("--threshold", type=float, help="decision threshold (default: the logit-space mean "
                                                                  "of the models' own)")
-    ensemble_parser.add_argument("--decode", choices=("frame", "filter"), default="frame",
+    ensemble_parser.add_argument("--decode", choices=decoder_names(), default="frame",
                                  help="filter: the first model's temporal filter over the averaged P(success)")
     ensemble_parser.set_defaults(handler=ensemble)
 
@@ -498,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
     predict_parser.add_argument("--overwrite", action="store_true", help="replace a CSV that predict wrote before")
     predict_parser.add_argument("--batch-size", type=POSITIVE, default=64)
-    predict_parser.add_argument("--decode", choices=("frame", "filter"), help="default: the model's own")
+    predict_parser.add_argument("--decode", choices=decoder_names(), help="default: the model's own")
     _add_inference_options(predict_parser)
     _add_format_options(predict_parser)
     predict_parser.set_defaults(handler=predict)

@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.classifier import DECODES, SuccessClassifier, SuccessStream
+from tasksuccess.classifier import SuccessClassifier, SuccessStream
 from tasksuccess.decision.calibration import probability_logit, sigmoid
+from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.outputs import output_folder
@@ -36,22 +37,19 @@ class ModelEnsemble:
         self.classifiers = list(classifiers)
         if len(self.classifiers) < 2:
             raise ConfigError("an ensemble of models needs at least two classifiers")
-        if decode not in DECODES:
-            raise ConfigError(f"decode must be one of {', '.join(DECODES)}, got {decode!r}")
         cameras = {tuple(classifier.model_config.camera_names() or [MAIN_CAMERA]) for classifier in self.classifiers}
         if len(cameras) > 1:
             raise ConfigError("the classifiers of an ensemble must read the same cameras; they read "
                               + " / ".join(", ".join(names) for names in sorted(cameras)))
         self.temporal_filter = self.classifiers[0].temporal_filter
-        if decode == "filter" and self.temporal_filter is None:
-            raise ConfigError("decode='filter' needs the first classifier's temporal filter")
+        decoder(decode).check_usable(self.temporal_filter)
         self.decode = decode
         if threshold is None:  # the logit-space mean of the classifiers' own
             own = [classifier.threshold_for("frame") for classifier in self.classifiers]
             threshold = float(sigmoid(probability_logit(own).mean()))
         if not 0.0 < float(threshold) < 1.0:
             raise ConfigError(f"the ensemble's threshold must be in (0, 1), got {threshold!r}")
-        self.thresholds = {name: float(threshold) for name in DECODES}
+        self.thresholds = {name: float(threshold) for name in decoder_names()}
 
     @property
     def networks(self) -> list:
@@ -92,10 +90,9 @@ class ModelEnsemble:
         return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
 
     def predict_proba(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
-        probabilities = self.member_probabilities(frames, batch_size).mean(axis=0)
-        if (decode or self.decode) == "filter":
-            probabilities = self.temporal_filter.filter(probabilities)
-        return probabilities.astype(np.float32)
+        found = decoder(decode or self.decode)
+        found.check_usable(self.temporal_filter)
+        return found.episode(self.member_probabilities(frames, batch_size).mean(axis=0), self.temporal_filter).astype(np.float32)
 
     def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
         return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
@@ -146,7 +143,7 @@ class ModelEnsemble:
             ensemble = cls(classifiers, threshold=thresholds["frame"], decode=decode)
         except ConfigError as error:
             raise ModelFileError(f"{path}: {error}") from None
-        ensemble.thresholds = {name: float(thresholds[name]) for name in DECODES}
+        ensemble.thresholds = {name: float(thresholds[name]) for name in decoder_names()}
         return ensemble
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
@@ -321,9 +322,10 @@ def evaluate(
     decode = getattr(classifier, "decode", "frame")
     has_members = hasattr(classifier, "member_probabilities")
     temporal_filter = getattr(classifier, "temporal_filter", None)
-    decoded: dict[str, list[np.ndarray]] = {"frame": []}
-    if has_members and temporal_filter is not None:
-        decoded["filter"] = []
+    # A classifier with members is scored under every decoder it can use (what predict_proba returns otherwise)
+    decoded: dict[str, list[np.ndarray]] = ({name: [] for name in decoder_names()
+                                             if not decoder(name).needs_filter or temporal_filter is not None}
+                                            if has_members else {"frame": []})
     spreads: list[np.ndarray] = []
     predict_seconds = 0.0
     scored: list[_ScoredDemo] = []
@@ -352,9 +354,8 @@ def evaluate(
             )
         if not np.isfinite(probabilities).all():
             raise ValueError(f"{model_name}.predict_proba returned NaN or infinity for demo {name}")
-        decoded["frame"].append(probabilities)
-        if "filter" in decoded:
-            decoded["filter"].append(temporal_filter.filter(probabilities))
+        for decode_name, sequences in decoded.items():
+            sequences.append(decoder(decode_name).episode(probabilities, temporal_filter))
         scored.append(_ScoredDemo(name, demo.task, demo.condition, demo.success.copy(), float(demo.fps)))
     if unlabelled:
         raise DataError(

@@ -14,7 +14,9 @@ from functools import partial
 import numpy as np
 import torch
 
-from tasksuccess.classifier import DECODES, SuccessClassifier
+from tasksuccess.classifier import SuccessClassifier
+from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.threshold_rules import HeldOut, choose_threshold
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.ensemble import ModelEnsemble
@@ -23,7 +25,6 @@ from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.defaults import auto_decode, auto_threshold
-from tasksuccess.training.threshold import choose_threshold
 
 
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
@@ -43,7 +44,8 @@ def shift_calibration_to_target(classifier: SuccessClassifier, target: list[Demo
 
 
 def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | None = None) -> dict[str, dict]:
-    """Set the threshold of each decode by `rule` from the stored out-of-fold predictions (and target frames).
+    """Set the threshold of each decoder by `rule` from the stored out-of-fold predictions (and target frames),
+    each decoded demo by demo as the decoder decodes an episode.
 
     Returns the record of each choice, as model.json keeps it.
     """
@@ -56,31 +58,26 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     success_fraction = classifier.training["data"]["success_fraction"]
     if rule == "auto":
         rule = auto_threshold(bool(target), model_spec(classifier.model_name).needs_target)
-    order = _in_order(demo_of_frame)
     held_out_probabilities = classifier.calibration.probability(logits)
-    # One pass of the networks over the target frames serves both decodes.
+    held_out_demos = [demo_of_frame == index for index in dict.fromkeys(demo_of_frame.tolist())]
+    labels_in_order = np.concatenate([labels[frames] for frames in held_out_demos])
+    # One pass of the networks over the target frames serves every decoder.
     target_frame_probabilities = ([classifier.member_probabilities(demo).mean(axis=0) for demo in target]
                                   if target else None)
     records = {}
-    for decode in DECODES:
-        probabilities, labels_in_order = held_out_probabilities, labels
-        target_probabilities = target_frame_probabilities
-        if decode == "filter":
-            probabilities = np.concatenate([classifier.temporal_filter.filter(held_out_probabilities[demo_of_frame == index])
-                                            for index in order])
-            labels_in_order = np.concatenate([labels[demo_of_frame == index] for index in order])
-            if target:
-                target_probabilities = [classifier.temporal_filter.filter(p) for p in target_frame_probabilities]
-        classifier.thresholds[decode], records[decode] = choose_threshold(
-            rule, labels_in_order, probabilities, np.concatenate(target_probabilities) if target else None,
-            success_fraction)
+    for name in decoder_names():
+        decode = decoder(name)
+        if decode.needs_filter and classifier.temporal_filter is None:
+            continue
+        episode = partial(decode.episode, temporal_filter=classifier.temporal_filter)
+        held_out = HeldOut(labels_in_order, np.concatenate([episode(held_out_probabilities[frames])
+                                                            for frames in held_out_demos]), success_fraction)
+        target_probabilities = (np.concatenate([episode(probabilities) for probabilities in target_frame_probabilities])
+                                if target else None)
+        classifier.thresholds[name], records[name] = choose_threshold(rule, held_out, target_probabilities)
     classifier.training["threshold"] = records[classifier.decode]
     classifier.training["thresholds"] = records
     return records
-
-
-def _in_order(demo_of_frame: np.ndarray) -> list[int]:
-    return list(dict.fromkeys(demo_of_frame.tolist()))
 
 
 MIN_TARGET_FRAMES = 16  # below this, target statistics and thresholds rest on almost nothing

@@ -7,11 +7,10 @@ from dataclasses import asdict, dataclass, fields
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
 from tasksuccess.errors import ConfigError
 from tasksuccess.options import MAX_SEED, check_options, option
-from tasksuccess.training.threshold import RULES as THRESHOLD_RULES
-from tasksuccess.training.threshold import parse_threshold
+from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshold_rule_names
 
 AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv")
-DECODES = ("auto", "frame", "filter")
 VALIDATIONS = ("folds", "holdout")
 OPTIMIZERS = ("adam", "adamw")
 
@@ -41,9 +40,11 @@ class TrainConfig:
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
                                 ("weight", "sample", "none"))
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
-    threshold: str | float = option("auto", f"decision threshold: {', '.join(THRESHOLD_RULES)} or a number in (0, 1)")
-    decode: str = option("auto", "frame: each frame on its own; filter: causal two-state filter over the episode; "
-                                 "auto: as measured (filter when target demos are given, frame otherwise)", DECODES)
+    threshold: str | float = option("auto", f"decision threshold: {', '.join((AUTO, *threshold_rule_names()))} or a number "
+                                                      "in (0, 1)")
+    decode: str = option("auto", "; ".join(f"{name}: {decoder(name).description}" for name in decoder_names())
+                         + "; auto: as measured (filter when target demos are given, frame otherwise)",
+                         (AUTO, *decoder_names()))
     target_batch_norm: str = option("on", "BatchNorm statistics from the unlabelled target frames (AdaBN) when "
                                           "target demos are given (always on for domain-adaptation models)", ("on", "off"))
     target_calibration: str = option("on", "on: with target demos, shift the calibration so that the target frames' "

@@ -23,6 +23,7 @@ from torch import nn
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.decision.threshold_rules import rules_needing_target
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError, DataError
@@ -48,7 +49,6 @@ from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches,
 from tasksuccess.training.memory import check_training_memory, describe_memory, training_memory
 from tasksuccess.training.objectives import OBJECTIVES, Stage
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
-from tasksuccess.training.threshold import NEEDS_TARGET
 from tasksuccess.training.weight_average import WeightAverage
 
 VALIDATION_BATCH_SIZE = 64
@@ -399,7 +399,7 @@ def fit(
     if model_config.learns_from_target and not target:
         raise ConfigError(f"{model_name} with target_timing, target_consistency or target_pseudo_labels trains on target "
                           "frames: pass unlabelled target demos (target=... / --target DIR) or turn them off")
-    if config.threshold in NEEDS_TARGET and not target:
+    if config.threshold in rules_needing_target() and not target:
         raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
     preprocessing = Preprocessing(model_config.image_size)
     memory = training_memory({"training": train, "target": target, "target-validation": target_validation},

@@ -1,0 +1,92 @@
+"""Decoders: how an episode's calibrated per-frame P(success) becomes the P(success) a classifier returns.
+
+A decoder reads the frames of one episode in time order, either all at once
+(`episode`) or one at a time in a live stream (`step`, which carries a state from
+frame to frame, None before the first), and the two give the same numbers. Every
+classifier keeps a threshold per registered decoder, and the classifier, its
+stream, `adapt`, `evaluate` and the CLI read this registry; training/defaults.py
+says which one `decode="auto"` means.
+
+Adding one: a class in this file (or a module imported by decision/__init__.py)
+with `episode` and `step`, decorated with `@register_decoder("name")`;
+tests/decision/test_decoders.py checks episode == step for every registered one.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.errors import ConfigError
+
+
+class Decoder:
+    name: str = ""
+    needs_filter: bool = False  # reads the classifier's temporal filter
+    description: str = ""
+
+    def check_usable(self, temporal_filter: TemporalFilter | None) -> None:
+        if self.needs_filter and temporal_filter is None:
+            raise ConfigError(f"decode={self.name!r} needs a temporal filter, which this classifier does not have; "
+                              "use decode='frame'")
+
+    def episode(self, probabilities: np.ndarray, temporal_filter: TemporalFilter | None) -> np.ndarray:
+        raise NotImplementedError
+
+    def step(self, state, probability: float, temporal_filter: TemporalFilter | None) -> tuple[object, float]:
+        """(state after this frame, the frame's decoded P(success)); `state` is None before the first frame."""
+        raise NotImplementedError
+
+
+_DECODERS: dict[str, Decoder] = {}
+
+
+def register_decoder(name: str) -> Callable[[type[Decoder]], type[Decoder]]:
+    def register(kind: type[Decoder]) -> type[Decoder]:
+        if name in _DECODERS:
+            raise ValueError(f"decoder {name!r} is registered twice")
+        kind.name = name
+        _DECODERS[name] = kind()
+        return kind
+
+    return register
+
+
+def decoder_names() -> tuple[str, ...]:
+    return tuple(_DECODERS)
+
+
+def decoder(name: str) -> Decoder:
+    if name not in _DECODERS:
+        raise ConfigError(f"decode must be one of {', '.join(_DECODERS)}, got {name!r}")
+    return _DECODERS[name]
+
+
+@register_decoder("frame")
+class EachFrame(Decoder):
+    """Each frame on its own: the calibrated P(success) as it is."""
+
+    description = "each frame on its own"
+
+    def episode(self, probabilities, temporal_filter):
+        return np.asarray(probabilities, dtype=np.float64)
+
+    def step(self, state, probability, temporal_filter):
+        return state, float(probability)
+
+
+@register_decoder("filter")
+class Filtered(Decoder):
+    """P(succeeded | frames so far) from the causal two-state filter (decision/temporal_filter.py)."""
+
+    needs_filter = True
+    description = "causal two-state filter over the episode"
+
+    def episode(self, probabilities, temporal_filter):
+        return temporal_filter.filter(probabilities)
+
+    def step(self, state, probability, temporal_filter):
+        belief = temporal_filter.update(float("nan") if state is None else state, probability)
+        return belief, belief

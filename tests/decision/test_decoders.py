@@ -1,0 +1,40 @@
+"""Every registered decoder decodes a live stream as it decodes the whole episode."""
+
+import numpy as np
+import pytest
+
+from tasksuccess.decision import TemporalFilter, decoder, decoder_names, register_decoder
+from tasksuccess.decision.decoders import Decoder
+from tasksuccess.errors import ConfigError
+from tasksuccess.training import TrainConfig
+from tasksuccess.training.defaults import auto_decode
+
+FILTER = TemporalFilter(0.05, 0.01, 0.01, 0.3)
+
+
+@pytest.mark.parametrize("name", decoder_names())
+def test_every_decoder_gives_the_same_numbers_frame_by_frame_as_over_the_episode(name):
+    probabilities = np.random.default_rng(0).uniform(0, 1, 50)
+    found = decoder(name)
+    whole = found.episode(probabilities, FILTER)
+    state, live = None, []
+    for probability in probabilities:
+        state, decoded = found.step(state, probability, FILTER)
+        live.append(decoded)
+    np.testing.assert_allclose(live, whole, rtol=1e-12)
+    assert whole.shape == probabilities.shape and ((0 <= whole) & (whole <= 1)).all() and found.description
+    assert TrainConfig(decode=name).decode == name
+
+
+def test_a_decoder_that_needs_the_filter_says_so_and_auto_names_registered_ones():
+    with pytest.raises(ConfigError, match="decode='filter' needs a temporal filter"):
+        decoder("filter").check_usable(None)
+    decoder("frame").check_usable(None)
+    with pytest.raises(ConfigError, match="decode must be one of frame, filter"):
+        decoder("smooth")
+    assert {auto_decode(True), auto_decode(False)} <= set(decoder_names())
+
+
+def test_a_decoder_registers_once():
+    with pytest.raises(ValueError, match="registered twice"):
+        register_decoder("frame")(type("Again", (Decoder,), {}))
