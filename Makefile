@@ -34,7 +34,7 @@ $(STAMP): pyproject.toml | system-packages
 	touch $(STAMP)
 
 test: install test-packages
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=25
 
 demo: install
 	$(BIN)/python -m tasksuccess.experiments.demo --out runs/demo

@@ -60,6 +60,9 @@ def test_a_broken_ensemble_folder_is_refused_by_name(tmp_path, two_models):
     with pytest.raises(ModelFileError, match=r"ensemble.json: member '../elsewhere' is not a folder inside"):
         ts.load(tmp_path / "ensemble")
     description.write_text("{")
+    with pytest.raises(ModelFileError, match="ensemble.json: not valid JSON"):
+        ts.load(tmp_path / "ensemble")
+    description.write_text("{}")
     with pytest.raises(ModelFileError, match="ensemble.json: not an ensemble description"):
         ts.load(tmp_path / "ensemble")
 

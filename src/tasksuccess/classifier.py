@@ -18,6 +18,7 @@ from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
 from tasksuccess.hardware import autocast, resolve_precision
+from tasksuccess.json_files import read_json
 from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
 from tasksuccess.models.backbone import FeatureNetwork, weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
@@ -323,12 +324,7 @@ class SuccessClassifier:
                 raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
             if not path.is_file():
                 raise ModelFileError(f"{path}: is not a file")
-        try:
-            description = json.loads(config_path.read_text(encoding="utf-8"))
-        except OSError as error:
-            raise ModelFileError(f"{config_path}: cannot be read ({error.strerror or error})") from None
-        except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
-            raise ModelFileError(f"{config_path}: not valid JSON ({error})") from None
+        description = read_json(config_path, ModelFileError)
         check_description(description, config_path, FORMAT_VERSION, decoder_names())
         model_name = description["model_name"]
         try:

@@ -21,6 +21,7 @@ from tasksuccess.decision.calibration import probability_logit, sigmoid
 from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.json_files import read_json
 from tasksuccess.outputs import output_folder
 
 ENSEMBLE_FILE = "ensemble.json"
@@ -126,10 +127,10 @@ class ModelEnsemble:
     def load(cls, directory: str | Path, device: str = "cpu", backend: str = "torch",
              precision: str | None = None) -> ModelEnsemble:
         path = Path(directory) / ENSEMBLE_FILE
+        description = read_json(path, ModelFileError, want_object=True)
         try:
-            description = json.loads(path.read_text(encoding="utf-8"))
             members, thresholds, decode = description["members"], description["thresholds"], description["decode"]
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as error:
+        except KeyError as error:
             raise ModelFileError(f"{path}: not an ensemble description ({type(error).__name__}: {error})") from None
         if description.get("format") != ENSEMBLE_FORMAT:
             raise ModelFileError(f"{path}: ensemble format {description.get('format')!r}; this version reads "

@@ -243,7 +243,7 @@ def demo_json_fps_boolean(tmp, shared, monkeypatch):
 @case("cannot be read")
 def demo_json_unreadable(tmp, shared, monkeypatch):
     argv, path = with_demo_json(tmp, shared, '{"fps": 10}')
-    fail_on(monkeypatch, Path, "read_text", path)
+    fail_on(monkeypatch, Path, "read_bytes", path)
     return argv, path
 
 

@@ -121,7 +121,7 @@ def lerobot_total_episodes_more_than_listed(tmp, shared, monkeypatch):
     return with_info(tmp, shared, total_episodes=3)
 
 
-@case("not readable JSON")
+@case("not valid JSON")
 def lerobot_info_not_json(tmp, shared, monkeypatch):
     root = dataset(tmp, shared)
     (root / "meta" / "info.json").write_text("{codebase_version: v3.0")

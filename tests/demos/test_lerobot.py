@@ -264,7 +264,7 @@ def test_a_malformed_info_json_is_one_line_naming_it_and_the_key(tmp_path, chang
 def test_info_json_that_is_not_an_object_is_named(tmp_path):
     root = two_camera_dataset(tmp_path / "dataset")
     (root / "meta" / "info.json").write_text("[1, 2]")
-    with pytest.raises(DataError, match="info.json: holds list, not a JSON object"):
+    with pytest.raises(DataError, match="info.json: expected a JSON object, got list"):
         read_demos(root)
 
 

@@ -27,6 +27,7 @@ from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.errors import DataError, DataWarning
+from tasksuccess.json_files import read_json
 from tasksuccess.outputs import output_folder
 
 NON_SUCCESS_FOLDER = "Non-success"
@@ -135,15 +136,7 @@ def _read_metadata(folder: Path) -> dict:
         return {}
     if not path.is_file():
         raise DataError(f"{path}: is not a file (a demo's {METADATA_FILE} holds its fps, task and condition)")
-    try:
-        metadata = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
-        raise DataError(f"{path}: not valid JSON ({error})") from None
-    if not isinstance(metadata, dict):
-        raise DataError(f"{path}: expected a JSON object, got {type(metadata).__name__}")
-    return metadata
+    return read_json(path, want_object=True)
 
 
 def _fps(metadata: dict, folder: Path) -> float:

@@ -40,6 +40,7 @@ from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.lerobot_writer import write_lerobot
 from tasksuccess.demos.video_files import read_video
 from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.json_files import read_json
 
 INFO_FILE = Path("meta") / "info.json"
 VERSIONS = ("v2.1", "v3.0")
@@ -126,12 +127,7 @@ def _read_table(path: Path) -> dict[str, list]:
 def _info(root: Path) -> dict:
     """meta/info.json, with every value the reader uses checked."""
     path = _inside(root, root / INFO_FILE, "the LeRobot layout")
-    try:
-        info = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as error:  # ValueError: bad UTF-8, bad JSON, a huge int
-        raise DataError(f"{path}: not readable JSON ({_reason(error)})") from None
-    if not isinstance(info, dict):
-        raise DataError(f"{path}: holds {type(info).__name__}, not a JSON object")
+    info = read_json(path, want_object=True)
     if "codebase_version" not in info:
         raise DataError(f"{path}: has no 'codebase_version'; tasksuccess reads LeRobotDataset {', '.join(VERSIONS)}")
     if info["codebase_version"] not in VERSIONS:

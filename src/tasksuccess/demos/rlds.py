@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import functools
 import io
-import json
 import re
 import struct
 from dataclasses import dataclass
@@ -43,6 +42,7 @@ from tasksuccess.demos.images import to_rgb
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.tfrecord import parse_example, record_at, tfrecords
 from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.json_files import read_json
 
 INFO_FILE = "dataset_info.json"
 FEATURES_FILE = "features.json"
@@ -125,12 +125,7 @@ def _json(path: Path) -> object | None:
     """A JSON file's content; None when it is absent."""
     if not path.is_file():
         return None
-    try:
-        return json.loads(path.read_bytes().decode("utf-8"))
-    except OSError as error:
-        raise DataError(f"{path}: cannot be read ({error.strerror or error})") from None
-    except (UnicodeDecodeError, ValueError, RecursionError) as error:
-        raise DataError(f"{path}: not valid JSON ({error})") from None
+    return read_json(path)
 
 
 def _image_features(node: object, prefix: str = "") -> list[str]:

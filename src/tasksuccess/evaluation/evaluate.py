@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -16,6 +15,7 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.evaluation.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
 from tasksuccess.evaluation.report import format_table, format_value, write_json
+from tasksuccess.json_files import read_json
 from tasksuccess.outputs import check_folder, output_folder
 from tasksuccess.progress import progress_bar
 
@@ -200,10 +200,7 @@ class EvaluationReport:
         metrics_path = directory / METRICS_FILE
         if not metrics_path.is_file():
             raise DataError(f"{metrics_path}: no such file; is {directory} an evaluation report folder?")
-        try:
-            data = json.loads(metrics_path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as error:
-            raise DataError(f"{metrics_path}: not valid JSON ({error})") from None
+        data = read_json(metrics_path)
         count = len(data["demo_names"])
         labels: list[list[bool]] = [[] for _ in range(count)]
         probabilities: list[list[float]] = [[] for _ in range(count)]

@@ -53,7 +53,7 @@ class RayCluster:
             _ray().shutdown()
 
     def map(self, function, jobs):
-        from tasksuccess.experiments.runner import _as_finished
+        from tasksuccess.experiments.runner import as_finished
 
         ray = _ray()
         archives: dict[str, object] = {}  # one copy of each data folder in the object store
@@ -65,7 +65,7 @@ class RayCluster:
                     archives[job.data_folder] = ray.put(pack(Path(job.data_folder)))
                 data = archives[job.data_folder]
             futures[self.remote.remote(function, job, data).future()] = job
-        for job, result, error in _as_finished(futures):
+        for job, result, error in as_finished(futures):
             if error is None:
                 record, archive = result
                 _unpack_into(archive, Path(job.folder))

@@ -295,10 +295,10 @@ class _Processes:
 
     def map(self, function, jobs):
         futures: dict[Future, object] = {self.pool.submit(function, job): job for job in jobs}
-        yield from _as_finished(futures)
+        yield from as_finished(futures)
 
 
-def _as_finished(futures: dict[Future, object]):
+def as_finished(futures: dict[Future, object]):
     pending = set(futures)
     while pending:
         done, pending = wait(pending, return_when=FIRST_COMPLETED)

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
-from tasksuccess.errors import ConfigError
-from tasksuccess.options import MAX_SEED, check_options, option
 from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshold_rule_names
+from tasksuccess.errors import ConfigError
+from tasksuccess.options import MAX_SEED, check_options, option
 
 AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv")
 VALIDATIONS = ("folds", "holdout")

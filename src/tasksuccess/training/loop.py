@@ -31,8 +31,8 @@ from tasksuccess.evaluation.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig, pretrained_backbone
-from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.network import image_network
+from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
