@@ -27,8 +27,11 @@ class Decoder:
     needs_filter: bool = False  # reads the classifier's temporal filter
     description: str = ""
 
+    def usable(self, temporal_filter: TemporalFilter | None) -> bool:
+        return temporal_filter is not None or not self.needs_filter
+
     def check_usable(self, temporal_filter: TemporalFilter | None) -> None:
-        if self.needs_filter and temporal_filter is None:
+        if not self.usable(temporal_filter):
             raise ConfigError(f"decode={self.name!r} needs a temporal filter, which this classifier does not have; "
                               "use decode='frame'")
 

@@ -320,8 +320,7 @@ def evaluate(
     has_members = hasattr(classifier, "member_probabilities")
     temporal_filter = getattr(classifier, "temporal_filter", None)
     # A classifier with members is scored under every decoder it can use (what predict_proba returns otherwise)
-    decoded: dict[str, list[np.ndarray]] = ({name: [] for name in decoder_names()
-                                             if not decoder(name).needs_filter or temporal_filter is not None}
+    decoded: dict[str, list[np.ndarray]] = ({name: [] for name in decoder_names() if decoder(name).usable(temporal_filter)}
                                             if has_members else {"frame": []})
     spreads: list[np.ndarray] = []
     predict_seconds = 0.0

@@ -14,6 +14,8 @@ needs neither the package nor a download.
 
 from __future__ import annotations
 
+import functools
+
 import torch
 from torch import nn
 
@@ -50,17 +52,27 @@ class PretrainedTrunk(nn.Module):
 
     def load_pretrained(self) -> dict:
         """Copy the packaged ImageNet weights of these stages in; returns where they came from (for model.json)."""
-        import timm
+        stem, blocks, record = _imagenet_stages(self.name, len(self.blocks))
+        self.stem.load_state_dict(stem)
+        self.blocks.load_state_dict(blocks)
+        return dict(record)
 
-        from tasksuccess.models.backbone import file_sha256, read_state_dict
 
-        path = self.source.path()
-        full = timm.create_model(self.source.backbone, pretrained=False)
-        full.load_state_dict(map_by_position(read_state_dict(path), full.state_dict(), str(path)))
-        self.stem.load_state_dict(nn.Sequential(full.conv_stem, full.bn1).state_dict())
-        self.blocks.load_state_dict(full.blocks[:len(self.blocks)].state_dict())
-        return {"source": "package", "name": self.name, "package": self.source.package,
-                "version": self.source.version(), "sha256": file_sha256(path), "pretrained": True}
+@functools.lru_cache(maxsize=None)
+def _imagenet_stages(name: str, blocks: int) -> tuple[dict, dict, dict]:
+    """The packaged ImageNet weights of the stem and the first `blocks` blocks, and their record: the file is read,
+    mapped and hashed once per process, not once per fold network."""
+    import timm
+
+    from tasksuccess.models.backbone import file_sha256, read_state_dict
+
+    source = PACKAGED_WEIGHTS[name]
+    path = source.path()
+    full = timm.create_model(source.backbone, pretrained=False)
+    full.load_state_dict(map_by_position(read_state_dict(path), full.state_dict(), str(path)))
+    record = {"source": "package", "name": name, "package": source.package, "version": source.version(),
+              "sha256": file_sha256(path), "pretrained": True}
+    return nn.Sequential(full.conv_stem, full.bn1).state_dict(), full.blocks[:blocks].state_dict(), record
 
 
 def load_pretrained_trunks(network: nn.Module) -> dict | None:

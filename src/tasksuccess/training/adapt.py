@@ -67,7 +67,7 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     records = {}
     for name in decoder_names():
         decode = decoder(name)
-        if decode.needs_filter and classifier.temporal_filter is None:
+        if not decode.usable(classifier.temporal_filter):
             continue
         episode = partial(decode.episode, temporal_filter=classifier.temporal_filter)
         held_out = HeldOut(labels_in_order, np.concatenate([episode(held_out_probabilities[frames])
