@@ -81,16 +81,14 @@ def speed_rows(models: list[str], image_size: int, frame_count: int, members: in
                 variants.append((variants[1][0] if len(variants) > 2 else "fp32", "torch.compile"))
         for precision, backend in variants:
             classifier.precision = precision
-            classifier.use_backend("onnxruntime" if backend == "onnxruntime" else "torch")
+            classifier.use_backend("compiled" if backend == "torch.compile" else backend)
             if backend == "torch.compile":
-                classifier.compile()
                 classifier.predict_proba(frames[:1], batch_size=1)  # compiles for batch 1 (the stream's shape too)
             for batch in (1, 32, "stream"):
                 rate = images_per_second(classifier, frames, batch)
                 rows.append({"model": name, "input": size, "members": members, "precision": precision,
                              "backend": backend, "batch": batch, "ms / image": 1000 / rate, "images / s": rate})
         classifier.use_backend("torch")
-        classifier.compiled = {}
     return rows
 
 
@@ -148,7 +146,7 @@ def main() -> None:
     parser.add_argument("--members", type=int, default=1, help="networks per classifier (fit's default ensemble: 3)")
     parser.add_argument("--models", nargs="+", default=FRAME_MODELS + SEQUENCE_MODELS)
     parser.add_argument("--profile", action="store_true", help="also profile one bf16 stream update of each model")
-    parser.add_argument("--compile", action="store_true", help="also time frame models through classifier.compile()")
+    parser.add_argument("--compile", action="store_true", help="also time frame models through the compiled backend")
     parser.add_argument("--accuracy", action="store_true", help="bf16 against fp32 on trained models instead of speed")
     parser.add_argument("--tasks", nargs="+", default=["drawer-close", "window-open"])
     parser.add_argument("--epochs", type=int, default=20)

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from tasksuccess.classifier import CONFIG_FILE, WEIGHTS_FILE, SuccessClassifier, load
+from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.errors import DataError, ModelFileError
+from tasksuccess.model_folder import CONFIG_FILE, WEIGHTS_FILE
 from tasksuccess.models import build_network, model_names, model_spec
 from tasksuccess.outputs import MANIFEST
 from tasksuccess.preprocessing import Preprocessing
@@ -203,12 +204,3 @@ def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_de
     stream = loaded.stream()
     [stream.update(frame) for frame in frames]
     assert len(stream.history[0]) == 3
-
-def test_compiled_inference_gives_the_eager_numbers(square_demos):
-    spec = model_spec("fcn")
-    config = spec.make_config(image_size=64, width=4)
-    torch.manual_seed(0)
-    classifier = SuccessClassifier(spec.build(config), "fcn", Preprocessing(64), model_config=config, precision="fp32")
-    eager = classifier.predict_proba(square_demos[0].frames[:4], batch_size=4)
-    classifier.compile()
-    np.testing.assert_allclose(classifier.predict_proba(square_demos[0].frames[:4], batch_size=4), eager, atol=1e-5)

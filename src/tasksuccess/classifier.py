@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import json
 import warnings
 from collections import deque
 from pathlib import Path
@@ -17,27 +16,16 @@ from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
-from tasksuccess.hardware import autocast, resolve_precision
-from tasksuccess.json_files import read_json
-from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
-from tasksuccess.models.backbone import FeatureNetwork, weights_record_text
+from tasksuccess.hardware import resolve_precision
+from tasksuccess.inference import make_backend
+from tasksuccess.model_folder import FORMAT_VERSION, load_classifier, package_version, save_classifier
+from tasksuccess.models.backbone import weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
-from tasksuccess.outputs import output_folder
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch, as_one_frame
 
-FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuilt from
-WEIGHTS_FILE = "model.safetensors"
-CONFIG_FILE = "model.json"
 PRECISIONS = ("auto", "fp32", "bf16")
-BACKENDS = ("torch", "onnxruntime")
 BF16_AGREEMENT = 0.995  # share of frames whose decision bf16 must keep for precision="auto" to use it
-
-
-def package_version() -> str:
-    from tasksuccess import __version__
-
-    return __version__
 
 
 class SuccessClassifier:
@@ -49,6 +37,7 @@ class SuccessClassifier:
     through a causal two-state filter over the episode. `thresholds` holds the
     decision threshold of each decoder; `threshold` is the one in use.
     `training` is a JSON-safe summary of how it was trained (options, data, time).
+    `backend` runs the members (inference/: "torch" unless `use_backend` names another).
     """
 
     def __init__(
@@ -84,10 +73,20 @@ class SuccessClassifier:
         self.training = training or {}
         self.device = device
         self.precision = precision
-        self.runtime = None  # an ONNX Runtime session in place of the networks (use_backend)
-        self.compiled: dict[int, nn.Module] = {}  # id(network) -> its torch.compile'd forward (compile())
         for network in self.networks:
             network.to(self.device).to(memory_format=torch.channels_last).eval()
+        self.backend = make_backend("torch", self)
+
+    def __deepcopy__(self, memo) -> SuccessClassifier:
+        """A copy run by PyTorch eagerly: a backend that snapshots the networks would not see changes to the copy's
+        own (AdaBN); `use_backend` on the copy to run it otherwise."""
+        copied = object.__new__(type(self))
+        memo[id(self)] = copied
+        for key, value in self.__dict__.items():
+            if key != "backend":
+                copied.__dict__[key] = copy.deepcopy(value, memo)
+        copied.backend = make_backend("torch", copied)
+        return copied
 
     @property
     def precision(self) -> str:
@@ -110,30 +109,11 @@ class SuccessClassifier:
                 return None
         return resolve_precision(self.precision, torch.device(self.device))
 
-    def use_backend(self, backend: str) -> SuccessClassifier:
-        """Run inference with PyTorch ("torch") or with ONNX Runtime on the exported networks ("onnxruntime")."""
-        if backend not in BACKENDS:
-            raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-        from tasksuccess.export.onnx import OnnxRuntimeMembers, onnx_bytes
-
-        self.runtime = OnnxRuntimeMembers(onnx_bytes(self)) if backend == "onnxruntime" else None
+    def use_backend(self, backend: str, **options) -> SuccessClassifier:
+        """Run the members with the registered backend `backend` ("torch", "compiled", "onnxruntime"...),
+        prepared now from the networks as they are."""
+        self.backend = make_backend(backend, self, **options)
         return self
-
-    def compile(self) -> SuccessClassifier:
-        """Inference through torch.compile'd copies of the networks, in the precision in use now (bf16 copies hold
-        bf16 weights, so no cast per call). Frame models. The first call at each batch shape compiles (tens of
-        seconds); later changes to the networks or the precision are not seen until compile() is called again."""
-        if self.reads == "window":
-            raise ConfigError(f"compile() serves frame models; {self.model_name} reads windows")
-        dtype = self.inference_dtype or torch.float32
-        self.compiled = {id(network): torch.compile(copy.deepcopy(network).eval().to(dtype), dynamic=False)
-                         for network in self.networks}
-        self.compiled_dtype = dtype
-        return self
-
-    @property
-    def backend(self) -> str:
-        return "torch" if self.runtime is None else "onnxruntime"
 
     def export_onnx(self, path: str | Path, overwrite: bool = False) -> Path:
         """One ONNX file of the networks, with the preprocessing and decision settings in its metadata."""
@@ -191,47 +171,24 @@ class SuccessClassifier:
         if not count:
             return np.zeros((len(self.networks), 0))
         outputs = [[] for _ in self.networks]
-        with torch.inference_mode(), autocast(torch.device(self.device), self.inference_dtype):
-            for start in range(0, count, batch_size):
-                batch = Preprocessing.scale(resized(start)).to(self.device)
-                if self.runtime is not None:
-                    for member, logits in zip(outputs, self.runtime(batch)):
-                        member.append(logits)
-                    continue
-                shared = {}
-                for member, network in zip(outputs, self.networks):
-                    network.eval()
-                    member.append(self._read_frames(network, batch, shared))
-            per_member = [torch.cat(member) for member in outputs]
-            if self.reads == "window":
-                per_member = [torch.cat([self._window_logits(network, embeddings, ends)
-                                         for ends in torch.arange(len(embeddings)).split(batch_size)])
-                              for network, embeddings in zip(self.networks, per_member)]
-        return self._checked(np.stack([success_logits(logits.numpy()) for logits in per_member]))
-
-    def _read_frames(self, network: nn.Module, images: torch.Tensor, shared: dict | None = None) -> torch.Tensor:
-        """Per frame: the class logits of a frame model, the embedding of a window model.
-
-        Members that share a frozen backbone read its features of a batch from `shared`, computed once.
-        """
+        for start in range(0, count, batch_size):
+            for member, logits in zip(outputs, self.backend.frame_outputs(Preprocessing.scale(resized(start)))):
+                member.append(logits)
+        per_member = [torch.cat(member) for member in outputs]
         if self.reads == "window":
-            return network.embed(images).float().cpu()
-        if isinstance(network, FeatureNetwork) and network.frozen and shared is not None:
-            key = id(network.backbone)
-            if key not in shared:
-                shared[key] = network.features(images)
-            return network.classify(shared[key])["logits"].float().cpu()
-        if id(network) in self.compiled:
-            return self.compiled[id(network)](images.to(self.compiled_dtype))["logits"].float().cpu()
-        return network(images)["logits"].float().cpu()
+            per_member = [torch.cat([self.window_logits(index, embeddings, ends)
+                                     for ends in torch.arange(len(embeddings)).split(batch_size)])
+                          for index, embeddings in enumerate(per_member)]
+        return self.checked_logits(np.stack([success_logits(logits.numpy()) for logits in per_member]))
 
-    def _window_logits(self, network: nn.Module, embeddings: torch.Tensor, ends: torch.Tensor) -> torch.Tensor:
-        """The class logits of the frames `ends` of an episode (T x E embeddings), each read in the window ending at it."""
+    def window_logits(self, member: int, embeddings: torch.Tensor, ends: torch.Tensor) -> torch.Tensor:
+        """Member `member`'s class logits of the frames `ends` of an episode (T x E frame embeddings), each read in
+        the window that ends at it."""
         indices, padding = window_indices(ends, torch.arange(len(embeddings)), self.model_config.window)
-        windows = gather_windows(embeddings, indices, padding).to(self.device)
-        return network(windows, padding.to(self.device))["logits"].float().cpu()
+        return self.backend.window_logits(member, gather_windows(embeddings, indices, padding), padding)
 
-    def _checked(self, logits: np.ndarray) -> np.ndarray:
+    def checked_logits(self, logits: np.ndarray) -> np.ndarray:
+        """`logits`, once they are known to be finite (a broken model raises here, not in a decision later)."""
         if not np.isfinite(logits).all():
             raise ModelFileError(f"{self.model_name}: the network gave NaN or infinite outputs; the model is broken")
         return logits
@@ -281,99 +238,13 @@ class SuccessClassifier:
         }
 
     def save(self, directory: str | Path, overwrite: bool = False) -> Path:
-        """Weights of every member in one safetensors file, plus model.json, which a person can read.
-
-        Written completely or not at all; `overwrite` replaces a model saved there before,
-        never a folder that holds something else.
-        """
-        from safetensors.torch import save_file
-
-        directory = Path(directory)
-        state, aliases, seen = {}, {}, {}
-        for index, network in enumerate(self.networks):
-            for key, value in network.state_dict().items():
-                name, tensor = f"members.{index}.{key}", value.detach()
-                identity = (tensor.data_ptr(), tuple(tensor.shape), tensor.dtype, str(tensor.device))
-                if tensor.numel() and identity in seen:  # a backbone the members share is stored once
-                    aliases[name] = seen[identity]
-                    continue
-                seen[identity] = name
-                state[name] = tensor.cpu().contiguous()
-        broken = non_finite_weight(state)
-        if broken:
-            raise ModelFileError(f"{directory}: not saved: weight {broken} holds NaN or infinite values")
-        description = json.dumps(self.describe(), indent=2, default=_json_default) + "\n"
-        with output_folder(directory, "model", overwrite) as staging:
-            save_file(state, str(staging / WEIGHTS_FILE),
-                      metadata=weights_metadata(self.model_name, len(self.networks), self.preprocessing.to_dict(), aliases))
-            (staging / CONFIG_FILE).write_text(description, encoding="utf-8")
-        return directory
+        """Weights in one safetensors file plus model.json, which a person can read (model_folder.py)."""
+        return save_classifier(self, directory, overwrite)
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu", backend: str = "torch",
              precision: str | None = None) -> SuccessClassifier:
-        from safetensors import SafetensorError, safe_open
-        from safetensors.torch import load_file
-
-        directory = Path(directory)
-        config_path, weights_path = directory / CONFIG_FILE, directory / WEIGHTS_FILE
-        if not directory.is_dir():
-            raise ModelFileError(f"{directory}: no such model folder")
-        for path in (config_path, weights_path):
-            if not path.exists():
-                raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
-            if not path.is_file():
-                raise ModelFileError(f"{path}: is not a file")
-        description = read_json(config_path, ModelFileError)
-        check_description(description, config_path, FORMAT_VERSION, decoder_names())
-        model_name = description["model_name"]
-        try:
-            spec = model_spec(model_name)
-        except ConfigError as error:
-            raise ModelFileError(f"{config_path}: model_name: {error}") from None
-        parts = {}
-        for field, build in (("model_config", lambda data: spec.make_config(**data)),
-                             ("preprocessing", lambda data: Preprocessing(**data)),
-                             ("calibration", Calibration.from_dict),
-                             ("temporal_filter", lambda data: TemporalFilter.from_dict(data) if data else None)):
-            try:
-                parts[field] = build(description.get(field))
-            except (TypeError, ValueError, ConfigError) as error:
-                raise ModelFileError(f"{config_path}: {field}: {error}") from None
-        try:
-            state = load_file(str(weights_path))
-            with safe_open(str(weights_path), framework="pt") as file:
-                metadata = file.metadata()
-        except (SafetensorError, OSError, ValueError) as error:
-            raise ModelFileError(f"{weights_path}: not a readable safetensors file ({error})") from None
-        state = with_aliases(state, metadata, weights_path)
-        check_weights(state, metadata, weights_path, model_name, description["members"], description["preprocessing"])
-        aliases = set(json.loads((metadata or {}).get("aliases", "{}")))
-        networks = []
-        for index in range(description["members"]):
-            prefix = f"members.{index}."
-            network = spec.build(parts["model_config"])
-            try:
-                network.load_state_dict({key[len(prefix):]: value for key, value in state.items()
-                                         if key.startswith(prefix)}, strict=True)
-            except RuntimeError as error:
-                first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-                raise ModelFileError(f"{weights_path}: member {index} does not fit a {model_name} network "
-                                     f"({first_line})") from None
-            backbone_keys = [key for key in state if key.startswith(f"{prefix}backbone.")]
-            if isinstance(network, FeatureNetwork) and network.frozen and backbone_keys and aliases.issuperset(backbone_keys):
-                network.use_backbone(networks[0].backbone)  # saved as shared: shared again
-            networks.append(network)
-        try:
-            classifier = cls(networks, model_name, parts["preprocessing"], thresholds=description["thresholds"],
-                             calibration=parts["calibration"], temporal_filter=parts["temporal_filter"],
-                             decode=description["decode"], training=description.get("training", {}), device=device,
-                             model_config=parts["model_config"], precision=description.get("precision", "auto"))
-        except ConfigError as error:
-            raise ModelFileError(f"{config_path}: {error}") from None
-        if precision is not None:
-            classifier.precision = precision
-        return classifier.use_backend(backend)
+        return load_classifier(directory, device, backend, precision)
 
 
 def warn_if_another_camera(classifier, demo: Demo) -> None:
@@ -433,15 +304,12 @@ class SuccessStream:
     def _window_logits(self, frame: np.ndarray) -> np.ndarray:
         """Every member's success logit of the window that ends at this frame."""
         classifier = self.classifier
-        image = Preprocessing.scale(classifier.preprocessing.resize(frame)).to(classifier.device)
+        embeddings = classifier.backend.frame_outputs(Preprocessing.scale(classifier.preprocessing.resize(frame)))
         logits = []
-        with torch.inference_mode(), autocast(torch.device(classifier.device), classifier.inference_dtype):
-            for history, network in zip(self.history, classifier.networks):
-                network.eval()
-                history.append(classifier._read_frames(network, image)[0])
-                last = torch.tensor([len(history) - 1])
-                logits.append(classifier._window_logits(network, torch.stack(list(history)), last))
-        return classifier._checked(success_logits(torch.cat(logits).numpy()))
+        for index, (history, embedding) in enumerate(zip(self.history, embeddings)):
+            history.append(embedding[0])
+            logits.append(classifier.window_logits(index, torch.stack(list(history)), torch.tensor([len(history) - 1])))
+        return classifier.checked_logits(success_logits(torch.cat(logits).numpy()))
 
     @property
     def success(self) -> bool | None:
@@ -449,21 +317,9 @@ class SuccessStream:
         return None if self.probability is None else self.probability >= self.classifier.threshold
 
 
-def _json_default(value):
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating,)):
-        return float(value)
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
 def load(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None):
-    """Load a classifier saved by `SuccessClassifier.save` (or a `ModelEnsemble`); `backend="onnxruntime"` runs it
-    in ONNX Runtime, `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
+    """Load a classifier saved by `SuccessClassifier.save` (or a `ModelEnsemble`); `backend` names the inference
+    backend that runs it (inference/), `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
     from tasksuccess.ensemble import ENSEMBLE_FILE, ModelEnsemble
 
     if (Path(directory) / ENSEMBLE_FILE).is_file():

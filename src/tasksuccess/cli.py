@@ -274,8 +274,10 @@ def evaluate(args: argparse.Namespace) -> None:
 
 
 def _add_inference_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--backend", choices=("torch", "onnxruntime"), default="torch",
-                        help="run the networks in PyTorch (default) or in ONNX Runtime")
+    from tasksuccess.inference import backend_names
+
+    parser.add_argument("--backend", choices=backend_names(), default="torch",
+                        help="what runs the networks: PyTorch (default), torch.compile'd copies or ONNX Runtime")
     parser.add_argument("--precision", choices=("auto", "fp32", "bf16"),
                         help="inference precision (default: the model's own, saved at training)")
 

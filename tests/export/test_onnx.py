@@ -45,7 +45,7 @@ def test_the_onnx_runtime_backend_predicts_and_streams_as_pytorch(trained):
     classifier, folder, demos = trained
     torch_side = load(folder, precision="fp32")
     runtime = load(folder, backend="onnxruntime", precision="fp32")
-    assert runtime.backend == "onnxruntime"
+    assert runtime.backend.name == "onnxruntime" and runtime.backend.precision == "fp32"
     np.testing.assert_allclose(runtime.predict_proba(demos[2]), torch_side.predict_proba(demos[2]), atol=1e-4)
     stream = runtime.stream()
     live = [stream.update(frame) for frame in demos[2].frames]
@@ -62,11 +62,12 @@ def test_an_export_never_replaces_a_file_it_did_not_write(trained, tmp_path):
     classifier.export_onnx(tmp_path / "ours.onnx", overwrite=True)  # our own export may be replaced
 
 
-def test_sequence_models_are_not_exported():
+def test_sequence_models_are_not_exported(tmp_path):
     spec = model_spec("transformer")
     classifier = SuccessClassifier(spec.build(spec.make_config(image_size=64)), "transformer", Preprocessing(64))
     with pytest.raises(ConfigError, match="only frame models export"):
-        classifier.use_backend("onnxruntime")
+        classifier.export_onnx(tmp_path / "transformer.onnx")
+    assert not (tmp_path / "transformer.onnx").exists()
 
 
 def test_bf16_keeps_fp32s_decisions_and_auto_uses_it_only_where_training_measured_so(trained):

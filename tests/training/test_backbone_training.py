@@ -8,7 +8,8 @@ from conftest import square_demo
 from safetensors import safe_open
 from safetensors.torch import save_file
 
-from tasksuccess.classifier import WEIGHTS_FILE, load
+from tasksuccess.classifier import load
+from tasksuccess.model_folder import WEIGHTS_FILE
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import DataError
 from tasksuccess.training import fit

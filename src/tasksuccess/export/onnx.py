@@ -1,4 +1,4 @@
-"""A trained classifier as one ONNX file, and ONNX Runtime as an inference backend.
+"""A trained classifier as one ONNX file (inference/onnxruntime_backend.py runs it).
 
 The file takes `images`: float32 B x 3 x S x S (B x V x 3 x S x S for a model that
 reads V cameras), frames resized to S x S (bilinear, antialiased) and scaled to
@@ -17,21 +17,12 @@ import json
 import warnings
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
-from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.errors import ConfigError
 
 OPSET = 18
-
-
-def _onnx_runtime():
-    try:
-        import onnxruntime
-    except ImportError:
-        raise ConfigError("the ONNX Runtime backend needs onnxruntime: pip install 'tasksuccess[onnx]'") from None
-    return onnxruntime
 
 
 class _Exported(nn.Module):
@@ -105,21 +96,3 @@ def export_onnx(classifier, path: str | Path, overwrite: bool = False) -> Path:
     with output_file(path, overwrite, made_here=_written_here) as temporary:
         temporary.write_bytes(model)
     return path
-
-
-class OnnxRuntimeMembers:
-    """Runs every member of a classifier in one ONNX Runtime session: images -> M x B x 2 class logits."""
-
-    def __init__(self, model: bytes, threads: int | None = None) -> None:
-        onnxruntime = _onnx_runtime()
-        options = onnxruntime.SessionOptions()
-        if threads:
-            options.intra_op_num_threads = threads
-        try:
-            self.session = onnxruntime.InferenceSession(model, options, providers=["CPUExecutionProvider"])
-        except Exception as error:  # noqa: BLE001 - ONNX Runtime raises its own kinds
-            raise ModelFileError(f"ONNX Runtime cannot run the exported model ({error})") from None
-
-    def __call__(self, images: torch.Tensor) -> torch.Tensor:
-        feed = {"images": np.ascontiguousarray(images.numpy(), dtype=np.float32)}
-        return torch.from_numpy(self.session.run(["member_logits"], feed)[0])

@@ -118,4 +118,4 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
                                                  else classifier.training.get("batch_norm_statistics"))
     adapted.training["target_data"] = {"demos": len(target), "frames": int(sum(len(demo) for demo in target)),
                                        "names": [demo.name for demo in target]}
-    return adapted
+    return adapted.use_backend(classifier.backend.name)  # the copy ran in PyTorch; now as the original runs

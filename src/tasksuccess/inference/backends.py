@@ -1,0 +1,72 @@
+"""The inference backend registry: what runs a classifier's members on preprocessed frames.
+
+A classifier is what it decides with (members, calibration, thresholds, decoder);
+a backend is how its members are run. To add one: a file in this folder with a
+`Backend` subclass decorated by `@register_backend("name")`, imported in
+`inference/__init__.py`. `load(..., backend=name)`, `use_backend(name)`, the CLI's
+`--backend` and tests/inference/test_backends.py (every backend against PyTorch fp32)
+pick it up from the registry.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import torch
+
+from tasksuccess.errors import ConfigError
+
+_BACKENDS: dict[str, type[Backend]] = {}
+
+
+def register_backend(name: str):
+    def register(cls: type[Backend]) -> type[Backend]:
+        if name in _BACKENDS:
+            raise ConfigError(f"inference backend {name!r} is registered twice")
+        cls.name = name
+        _BACKENDS[name] = cls
+        return cls
+
+    return register
+
+
+def backend_names() -> tuple[str, ...]:
+    return tuple(_BACKENDS)
+
+
+def make_backend(name: str, classifier, **options) -> Backend:
+    """The backend `name`, prepared once for `classifier` (an export or a compilation happens here)."""
+    if name not in _BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(_BACKENDS)}, got {name!r}")
+    return _BACKENDS[name](classifier, **options)
+
+
+class Backend:
+    """Runs the members of one classifier: prepared once, then called per batch of preprocessed frames.
+
+    Frames come as float32 B x 3 x S x S in [0, 1] (B x V x 3 x S x S for V cameras),
+    as `Preprocessing.scale` gives them. A backend that snapshots the networks
+    (an export, a compilation) does not see later changes to them; `use_backend` again.
+    """
+
+    name: ClassVar[str]
+    serves_windows: ClassVar[bool] = False  # runs models that read windows of frame embeddings
+
+    def __init__(self, classifier) -> None:
+        if classifier.reads == "window" and not self.serves_windows:
+            raise ConfigError(f"the {self.name} backend runs frame models; {classifier.model_name} reads windows")
+        self.classifier = classifier
+
+    @property
+    def precision(self) -> str:
+        """What the members compute in: "fp32" or "bf16"."""
+        raise NotImplementedError
+
+    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
+        """Per member, float32 on the CPU: the class logits (B x 2) of a frame model, the frame embeddings
+        (B x E) of a window model."""
+        raise NotImplementedError
+
+    def window_logits(self, member: int, windows: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+        """Member `member`'s class logits (B x 2) of B windows of embeddings (B x W x E, `padding` B x W)."""
+        raise ConfigError(f"the {self.name} backend runs frame models only")

@@ -1,0 +1,30 @@
+"""torch.compile'd copies of the networks: fewer Python calls and casts per frame than eager PyTorch."""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+
+from tasksuccess.inference.backends import Backend, register_backend
+
+
+@register_backend("compiled")
+class CompiledBackend(Backend):
+    """Copies of the networks in the precision in use when it is prepared (bf16 copies hold bf16 weights, so no
+    cast per call), compiled at the first call of each batch shape (tens of seconds). Frame models."""
+
+    def __init__(self, classifier) -> None:
+        super().__init__(classifier)
+        self.dtype = classifier.inference_dtype or torch.float32
+        self.networks = [torch.compile(copy.deepcopy(network).eval().to(self.dtype), dynamic=False)
+                         for network in classifier.networks]
+
+    @property
+    def precision(self) -> str:
+        return "bf16" if self.dtype == torch.bfloat16 else "fp32"
+
+    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
+        images = images.to(self.classifier.device, self.dtype)
+        with torch.inference_mode():
+            return [network(images)["logits"].float().cpu() for network in self.networks]

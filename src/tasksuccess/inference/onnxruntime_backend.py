@@ -1,0 +1,43 @@
+"""ONNX Runtime on the classifier's own ONNX export (export/onnx.py), in fp32 on the CPU."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.inference.backends import Backend, register_backend
+
+
+def onnx_session(model: bytes, threads: int | None = None):
+    """An ONNX Runtime CPU session of an ONNX model; `threads` caps its intra-op threads."""
+    try:
+        import onnxruntime
+    except ImportError:
+        raise ConfigError("the ONNX Runtime backend needs onnxruntime: pip install 'tasksuccess[onnx]'") from None
+    options = onnxruntime.SessionOptions()
+    if threads:
+        options.intra_op_num_threads = threads
+    try:
+        return onnxruntime.InferenceSession(model, options, providers=["CPUExecutionProvider"])
+    except Exception as error:  # noqa: BLE001 - ONNX Runtime raises its own kinds
+        raise ModelFileError(f"ONNX Runtime cannot run the exported model ({error})") from None
+
+
+@register_backend("onnxruntime")
+class OnnxRuntimeBackend(Backend):
+    """Every member in one session of the exported graph (a snapshot of the networks when prepared)."""
+
+    def __init__(self, classifier, threads: int | None = None) -> None:
+        super().__init__(classifier)
+        from tasksuccess.export.onnx import onnx_bytes
+
+        self.session = onnx_session(onnx_bytes(classifier), threads)
+
+    @property
+    def precision(self) -> str:
+        return "fp32"
+
+    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
+        feed = {"images": np.ascontiguousarray(images.cpu().numpy(), dtype=np.float32)}
+        return list(torch.from_numpy(self.session.run(["member_logits"], feed)[0]))

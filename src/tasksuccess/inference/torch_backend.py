@@ -1,0 +1,51 @@
+"""PyTorch eager inference, in the classifier's inference precision (bf16 autocast where it is chosen)."""
+
+from __future__ import annotations
+
+import torch
+
+from tasksuccess.hardware import autocast
+from tasksuccess.inference.backends import Backend, register_backend
+from tasksuccess.models.backbone import FeatureNetwork
+
+
+@register_backend("torch")
+class TorchBackend(Backend):
+    """Reads the classifier's networks as they are at each call, so changes to them (AdaBN) count at once.
+
+    Members that share a frozen backbone compute its features of a batch once.
+    """
+
+    serves_windows = True
+
+    @property
+    def precision(self) -> str:
+        return "fp32" if self.classifier.inference_dtype is None else "bf16"
+
+    def _autocast(self):
+        return autocast(torch.device(self.classifier.device), self.classifier.inference_dtype)
+
+    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
+        classifier = self.classifier
+        images = images.to(classifier.device)
+        shared, outputs = {}, []
+        with torch.inference_mode(), self._autocast():
+            for network in classifier.networks:
+                network.eval()
+                if classifier.reads == "window":
+                    output = network.embed(images)
+                elif isinstance(network, FeatureNetwork) and network.frozen:
+                    key = id(network.backbone)
+                    if key not in shared:
+                        shared[key] = network.features(images)
+                    output = network.classify(shared[key])["logits"]
+                else:
+                    output = network(images)["logits"]
+                outputs.append(output.float().cpu())
+        return outputs
+
+    def window_logits(self, member: int, windows: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
+        network, device = self.classifier.networks[member], self.classifier.device
+        with torch.inference_mode(), self._autocast():
+            network.eval()
+            return network(windows.to(device), padding.to(device))["logits"].float().cpu()

@@ -1,0 +1,163 @@
+"""A classifier's folder: its weights (model.safetensors) and model.json, written and read back.
+
+`model_file.py` says what each file must hold; this module writes them (completely
+or not at all) and rebuilds a `SuccessClassifier` from them, with no download.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tasksuccess.decision.calibration import Calibration
+from tasksuccess.decision.decoders import decoder_names
+from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.json_files import read_json
+from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
+from tasksuccess.models.backbone import FeatureNetwork
+from tasksuccess.models.registry import model_spec
+from tasksuccess.outputs import output_folder
+from tasksuccess.preprocessing import Preprocessing
+
+FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuilt from
+WEIGHTS_FILE = "model.safetensors"
+CONFIG_FILE = "model.json"
+
+
+def package_version() -> str:
+    from tasksuccess import __version__
+
+    return __version__
+
+
+def save_classifier(classifier, directory: str | Path, overwrite: bool = False) -> Path:
+    """Weights of every member in one safetensors file (a backbone the members share stored once) and
+    `classifier.describe()` as model.json; `overwrite` replaces a model saved there before, never a folder that
+    holds something else."""
+    from safetensors.torch import save_file
+
+    directory = Path(directory)
+    state, aliases, seen = {}, {}, {}
+    for index, network in enumerate(classifier.networks):
+        for key, value in network.state_dict().items():
+            name, tensor = f"members.{index}.{key}", value.detach()
+            identity = (tensor.data_ptr(), tuple(tensor.shape), tensor.dtype, str(tensor.device))
+            if tensor.numel() and identity in seen:
+                aliases[name] = seen[identity]
+                continue
+            seen[identity] = name
+            state[name] = tensor.cpu().contiguous()
+    broken = non_finite_weight(state)
+    if broken:
+        raise ModelFileError(f"{directory}: not saved: weight {broken} holds NaN or infinite values")
+    description = json.dumps(classifier.describe(), indent=2, default=_json_default) + "\n"
+    with output_folder(directory, "model", overwrite) as staging:
+        metadata = weights_metadata(classifier.model_name, len(classifier.networks),
+                                    classifier.preprocessing.to_dict(), aliases)
+        save_file(state, str(staging / WEIGHTS_FILE), metadata=metadata)
+        (staging / CONFIG_FILE).write_text(description, encoding="utf-8")
+    return directory
+
+
+def read_description(directory: Path) -> dict:
+    """model.json of a model folder, checked field by field."""
+    config_path, weights_path = directory / CONFIG_FILE, directory / WEIGHTS_FILE
+    if not directory.is_dir():
+        raise ModelFileError(f"{directory}: no such model folder")
+    for path in (config_path, weights_path):
+        if not path.exists():
+            raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
+        if not path.is_file():
+            raise ModelFileError(f"{path}: is not a file")
+    description = read_json(config_path, ModelFileError)
+    check_description(description, config_path, FORMAT_VERSION, decoder_names())
+    return description
+
+
+def _parts(description: dict, config_path: Path) -> dict:
+    """The model config, preprocessing, calibration and filter that model.json describes."""
+    try:
+        spec = model_spec(description["model_name"])
+    except ConfigError as error:
+        raise ModelFileError(f"{config_path}: model_name: {error}") from None
+    parts = {"spec": spec}
+    for field, build in (("model_config", lambda data: spec.make_config(**data)),
+                         ("preprocessing", lambda data: Preprocessing(**data)),
+                         ("calibration", Calibration.from_dict),
+                         ("temporal_filter", lambda data: TemporalFilter.from_dict(data) if data else None)):
+        try:
+            parts[field] = build(description.get(field))
+        except (TypeError, ValueError, ConfigError) as error:
+            raise ModelFileError(f"{config_path}: {field}: {error}") from None
+    return parts
+
+
+def _networks(description: dict, spec, model_config, weights_path: Path) -> list:
+    """Every member rebuilt from the model config and given its saved weights."""
+    from safetensors import SafetensorError, safe_open
+    from safetensors.torch import load_file
+
+    model_name = description["model_name"]
+    try:
+        state = load_file(str(weights_path))
+        with safe_open(str(weights_path), framework="pt") as file:
+            metadata = file.metadata()
+    except (SafetensorError, OSError, ValueError) as error:
+        raise ModelFileError(f"{weights_path}: not a readable safetensors file ({error})") from None
+    state = with_aliases(state, metadata, weights_path)
+    check_weights(state, metadata, weights_path, model_name, description["members"], description["preprocessing"])
+    aliases = set(json.loads((metadata or {}).get("aliases", "{}")))
+    networks = []
+    for index in range(description["members"]):
+        prefix = f"members.{index}."
+        network = spec.build(model_config)
+        try:
+            network.load_state_dict({key[len(prefix):]: value for key, value in state.items()
+                                     if key.startswith(prefix)}, strict=True)
+        except RuntimeError as error:
+            first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ModelFileError(f"{weights_path}: member {index} does not fit a {model_name} network "
+                                 f"({first_line})") from None
+        backbone_keys = [key for key in state if key.startswith(f"{prefix}backbone.")]
+        if isinstance(network, FeatureNetwork) and network.frozen and backbone_keys and aliases.issuperset(backbone_keys):
+            network.use_backbone(networks[0].backbone)  # saved as shared: shared again
+        networks.append(network)
+    return networks
+
+
+def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None):
+    """The `SuccessClassifier` saved in `directory`, run by `backend`; `precision` overrides the saved one."""
+    from tasksuccess.classifier import SuccessClassifier
+
+    directory = Path(directory)
+    config_path = directory / CONFIG_FILE
+    description = read_description(directory)
+    parts = _parts(description, config_path)
+    networks = _networks(description, parts["spec"], parts["model_config"], directory / WEIGHTS_FILE)
+    try:
+        classifier = SuccessClassifier(networks, description["model_name"], parts["preprocessing"],
+                                       thresholds=description["thresholds"], calibration=parts["calibration"],
+                                       temporal_filter=parts["temporal_filter"], decode=description["decode"],
+                                       training=description.get("training", {}), device=device,
+                                       model_config=parts["model_config"],
+                                       precision=description.get("precision", "auto"))
+    except ConfigError as error:
+        raise ModelFileError(f"{config_path}: {error}") from None
+    if precision is not None:
+        classifier.precision = precision
+    return classifier.use_backend(backend)
+
+
+def _json_default(value):
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.floating,)):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

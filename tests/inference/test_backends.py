@@ -1,0 +1,68 @@
+"""Every registered inference backend gives PyTorch fp32's numbers, in a batch and in a stream."""
+
+import numpy as np
+import pytest
+import torch
+from conftest import square_demo
+
+from tasksuccess.classifier import SuccessClassifier
+from tasksuccess.errors import ConfigError
+from tasksuccess.inference import Backend, backend_names, register_backend
+from tasksuccess.models import model_spec
+from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.training import fit
+from tasksuccess.training.adapt import adapt_to_target
+
+TOLERANCE = {"torch": 1e-6, "compiled": 1e-5, "onnxruntime": 1e-4}
+
+
+def random_classifier(name: str = "fcn") -> SuccessClassifier:
+    spec = model_spec(name)
+    config = spec.make_config(image_size=64, **({"width": 4} if name == "fcn" else {}))
+    torch.manual_seed(0)
+    return SuccessClassifier([spec.build(config) for _ in range(2)], name, Preprocessing(64), model_config=config,
+                             precision="fp32")
+
+
+def test_every_backend_is_checked_here():
+    assert set(backend_names()) == set(TOLERANCE)
+
+
+@pytest.mark.parametrize("name", backend_names())
+def test_a_backend_gives_pytorch_fp32s_numbers_in_a_batch_and_in_a_stream(name):
+    frames = square_demo(0).frames[:6]
+    classifier = random_classifier()
+    expected = classifier.member_probabilities(frames, batch_size=1)
+    classifier.use_backend(name)
+    assert classifier.backend.name == name and classifier.backend.precision == "fp32"
+    np.testing.assert_allclose(classifier.member_probabilities(frames, batch_size=1), expected, atol=TOLERANCE[name])
+    stream = classifier.stream()
+    live = [stream.member_probabilities(frame) for frame in frames]
+    np.testing.assert_allclose(np.stack(live, axis=1), expected, atol=TOLERANCE[name])
+
+
+@pytest.mark.parametrize("name", [name for name in backend_names() if name != "torch"])
+def test_a_backend_that_runs_frame_models_refuses_a_window_model_by_name(name):
+    with pytest.raises(ConfigError, match=f"the {name} backend runs frame models; transformer reads windows"):
+        random_classifier("transformer").use_backend(name)
+
+
+def test_an_unknown_backend_and_a_second_registration_are_refused():
+    with pytest.raises(ConfigError, match="backend must be one of .*torch.*, got .tensorrt."):
+        random_classifier().use_backend("tensorrt")
+    with pytest.raises(ConfigError, match="registered twice"):
+        register_backend("torch")(type("Again", (Backend,), {}))
+
+
+def test_an_adapted_copy_runs_its_own_weights_in_the_original_backend():
+    """A backend that snapshots the networks must not keep running the original's BatchNorm statistics."""
+    demos = [square_demo(index) for index in range(4)]
+    classifier = fit("fcn", demos, image_size=64, width=4, epochs=1, folds=2, seed=0, progress=False, precision="fp32")
+    classifier.precision = "fp32"
+    target = [square_demo(index, seed=5) for index in range(2)]
+    eager = adapt_to_target(classifier, target)
+    adapted = adapt_to_target(classifier.use_backend("onnxruntime"), target)
+    assert adapted.backend.name == "onnxruntime" and adapted.backend.classifier is adapted
+    frames = target[0].frames
+    np.testing.assert_allclose(adapted.member_probabilities(frames), eager.member_probabilities(frames), atol=1e-4)
+    assert not np.allclose(adapted.member_probabilities(frames), classifier.member_probabilities(frames), atol=1e-3)
