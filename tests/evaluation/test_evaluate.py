@@ -199,7 +199,7 @@ class FilteringClassifier(FixedClassifier):
 
 
 def test_each_decode_reports_the_calibration_of_the_probabilities_it_returns():
-    from tasksuccess.evaluation.metrics import expected_calibration_error
+    from tasksuccess.metrics import expected_calibration_error
 
     classifier = FilteringClassifier()
     report = evaluate(classifier, make_demos())

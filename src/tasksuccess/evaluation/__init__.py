@@ -1,7 +1,7 @@
 """Evaluation: frame-level metrics, reports (tables, JSON) and plots of a trained classifier."""
 
 from tasksuccess.evaluation.evaluate import EvaluationReport, evaluate
-from tasksuccess.evaluation.metrics import (
+from tasksuccess.metrics import (
     average_precision,
     binary_metrics,
     precision_recall_curve,

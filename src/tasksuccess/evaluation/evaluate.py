@@ -13,7 +13,7 @@ import numpy as np
 from tasksuccess.decision.decoders import decoder, decoder_names
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.evaluation.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
+from tasksuccess.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
 from tasksuccess.evaluation.report import format_table, format_value, write_json
 from tasksuccess.json_files import read_json
 from tasksuccess.outputs import check_folder, output_folder

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from tasksuccess.evaluation.metrics import precision_recall_curve, roc_curve
+from tasksuccess.metrics import precision_recall_curve, roc_curve
 
 if TYPE_CHECKING:
     from tasksuccess.evaluation.evaluate import EvaluationReport

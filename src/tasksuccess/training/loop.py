@@ -27,7 +27,7 @@ from tasksuccess.decision.threshold_rules import rules_needing_target
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.evaluation.metrics import roc_auc
+from tasksuccess.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig, pretrained_backbone

@@ -1,7 +1,8 @@
 """Frame-level metrics of a success classifier, in numpy alone.
 
-Numpy alone so that scoring a model never needs scikit-learn; the tests check
-every number here against scikit-learn. The positive class is "success".
+Numpy alone so that scoring a model never needs scikit-learn; outside evaluation/
+because training scores its epochs with them too. The tests check every number
+here against scikit-learn. The positive class is "success".
 """
 
 from __future__ import annotations
