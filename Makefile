@@ -34,7 +34,7 @@ $(STAMP): pyproject.toml | system-packages
 	touch $(STAMP)
 
 test: install test-packages
-	$(BIN)/python -m pytest -q --durations=25
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile --durations=25
 
 demo: install
 	$(BIN)/python -m tasksuccess.experiments.demo --out runs/demo

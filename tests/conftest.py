@@ -33,6 +33,14 @@ def square_demos() -> list[Demo]:
     return [square_demo(index) for index in range(5)]
 
 
+@pytest.fixture(scope="module")
+def five_demos() -> tuple[list[Demo], list[Demo]]:
+    """Five synthetic train-condition demos to train on, and five other episodes of that condition to test on."""
+    from tasksuccess.demos.synthetic import synthesize
+
+    return synthesize(5, condition="train", seed=0, size=64), synthesize(5, condition="train", seed=100, size=64)
+
+
 @pytest.fixture
 def offline(monkeypatch, tmp_path):
     """No network and no hub cache: any download attempt fails at once."""

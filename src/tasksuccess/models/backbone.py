@@ -75,6 +75,9 @@ class BackboneConfig(ModelConfig):
         if self.image_size < MIN_IMAGE_SIZE:
             raise ConfigError(f"invalid model option image_size={self.image_size}; it must be at least {MIN_IMAGE_SIZE}")
 
+    def shared_backbone(self) -> tuple[Backbone, dict]:
+        return pretrained_backbone(self)
+
     @property
     def frozen(self) -> bool:
         return self.finetune == "none"

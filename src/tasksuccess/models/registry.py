@@ -24,6 +24,7 @@ class ModelConfig:
     """What every model has: its input size. `reads` says whether it reads single frames or windows."""
 
     reads: ClassVar[str] = "frame"
+    has_embedder: ClassVar[bool] = False  # reads the embeddings of a frame network it trains first (or is given)
 
     image_size: int = option(160, "frames are resized to this width and height", minimum=MIN_IMAGE_SIZE,
                              maximum=MAX_IMAGE_SIZE)
@@ -46,13 +47,17 @@ class ModelConfig:
         """Whether an option of this model trains on unlabelled target frames (so `fit` needs target demos)."""
         return False
 
+    def shared_backbone(self) -> tuple[nn.Module | None, dict | None]:
+        """A pretrained network every member starts from (built once), with the record of its weights; none here."""
+        return None, None
+
 
 @dataclass(frozen=True)
 class ModelSpec:
     name: str
     build: Callable[[ModelConfig], nn.Module]
     config: type[ModelConfig]
-    objective: str  # a key of tasksuccess.training.objectives.OBJECTIVES
+    objective: str  # the name of an objective registered in training/objectives.py
     needs_target: bool = False
     description: str = ""
     training_defaults: dict = field(default_factory=dict)  # TrainConfig fields this model trains with unless told
@@ -60,6 +65,15 @@ class ModelSpec:
     @property
     def reads(self) -> str:
         return self.config.reads
+
+    def check_target(self, config: ModelConfig, given: bool) -> None:
+        """Refuse to train without target demos a model (or model option) that learns from them."""
+        if self.needs_target and not given:
+            raise ConfigError(f"{self.name} adapts to a target domain: pass unlabelled target demos "
+                              "(target=... / --target DIR)")
+        if config.learns_from_target and not given:
+            raise ConfigError(f"{self.name} with target_timing, target_consistency or target_pseudo_labels trains on "
+                              "target frames: pass unlabelled target demos (target=... / --target DIR) or turn them off")
 
     def make_config(self, **options) -> ModelConfig:
         known = {item.name for item in fields(self.config)}
@@ -70,6 +84,21 @@ class ModelSpec:
 
 
 _REGISTRY: dict[str, ModelSpec] = {}
+_objective_exists: Callable[[str], bool] | None = None  # set by training/objectives.py, which models may not import
+
+
+def check_objectives_with(exists: Callable[[str], bool]) -> None:
+    """From now on every model must name a registered objective: those registered so far are checked now, later
+    ones when they register (a typo fails on import, not deep in training)."""
+    global _objective_exists
+    _objective_exists = exists
+    for spec in _REGISTRY.values():
+        _check_objective(spec)
+
+
+def _check_objective(spec: ModelSpec) -> None:
+    if _objective_exists is not None and not _objective_exists(spec.objective):
+        raise ConfigError(f"model {spec.name!r} names objective {spec.objective!r}, which is not registered")
 
 
 def register_model(name: str, *, config: type[ModelConfig], objective: str, needs_target: bool = False,
@@ -79,7 +108,9 @@ def register_model(name: str, *, config: type[ModelConfig], objective: str, need
     def register(build: Callable[[ModelConfig], nn.Module]):
         if name in _REGISTRY:
             raise ValueError(f"model {name!r} is registered twice")
-        _REGISTRY[name] = ModelSpec(name, build, config, objective, needs_target, description, dict(training_defaults or {}))
+        spec = ModelSpec(name, build, config, objective, needs_target, description, dict(training_defaults or {}))
+        _check_objective(spec)
+        _REGISTRY[name] = spec
         return build
 
     return register

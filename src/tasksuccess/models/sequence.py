@@ -30,6 +30,7 @@ class SequenceConfig(FCNConfig):
     """Options of every sequence model; `width` is the embedder's."""
 
     reads: ClassVar[str] = "window"
+    has_embedder: ClassVar[bool] = True
 
     window: int = option(10, "frames each prediction reads: the current one and those before it (the paper: 10)",
                          minimum=1, maximum=MAX_WINDOW)

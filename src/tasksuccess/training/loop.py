@@ -30,7 +30,7 @@ from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
-from tasksuccess.models.backbone import BackboneConfig, pretrained_backbone
+from tasksuccess.models.backbone import BackboneConfig
 from tasksuccess.models.network import image_network
 from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.registry import ModelConfig, model_spec
@@ -47,7 +47,7 @@ from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
 from tasksuccess.training.memory import check_training_memory, describe_memory, training_memory
-from tasksuccess.training.objectives import OBJECTIVES, Stage
+from tasksuccess.training.objectives import Stage, objective_class
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
 from tasksuccess.training.weight_average import WeightAverage
 
@@ -260,7 +260,7 @@ def make_run(spec, config: TrainConfig, model_config, split: Split, frames: Fram
     if backbone is not None:  # frozen, every run reads the same one; fine-tuned, each trains its own copy
         network.use_backbone(backbone if network.frozen else copy.deepcopy(backbone))
     network = network.to(device).to(memory_format=torch.channels_last)
-    objective = OBJECTIVES[spec.objective](network, config, model_config, class_weights, partial(autocast, device, dtype))
+    objective = objective_class(spec.objective)(network, config, model_config, class_weights, partial(autocast, device, dtype))
     average = WeightAverage(network, config.ema_decay) if config.ema_decay > 0 else None
     return FoldRun(split, network, objective, torch.Generator().manual_seed(seed), average, trunk_weights=trunk_weights)
 
@@ -377,28 +377,8 @@ def fit(
     `embedder` (a saved fcn / t-fcn folder or classifier) reuses a trained one instead.
     """
     spec = model_spec(model_name)
-    training_options = {key: value for key, value in options.items() if key in TrainConfig.field_names()}
-    model_options = {key: value for key, value in options.items() if key not in training_options}
-    unknown = sorted(set(model_options) - {item.name for item in fields(spec.config)})
-    if unknown:
-        raise ConfigError(f"unknown option(s) {', '.join(unknown)} for {model_name}; training options: "
-                          f"{', '.join(sorted(TrainConfig.field_names()))}; {model_name} options: "
-                          f"{', '.join(item.name for item in fields(spec.config))}")
-    config = TrainConfig.from_options(**{**spec.training_defaults, **(config.to_dict() if config else {}),
-                                         **training_options})
-    model_options = {**(model_config.to_dict() if model_config else {}), **model_options}
-    embedder_state, embedder_record = None, {"source": "trained in this fit, on each fold's training demos"}
-    if embedder is not None:
-        if spec.reads != "window":
-            raise ConfigError(f"{model_name} reads single frames and takes no embedder; sequence models do")
-        embedder_state, fixed, embedder_record = reuse_embedder(embedder, model_options)
-        model_options.update(fixed)
-    model_config = spec.make_config(**model_options)
-    if spec.needs_target and not target:
-        raise ConfigError(f"{model_name} adapts to a target domain: pass unlabelled target demos (target=... / --target DIR)")
-    if model_config.learns_from_target and not target:
-        raise ConfigError(f"{model_name} with target_timing, target_consistency or target_pseudo_labels trains on target "
-                          "frames: pass unlabelled target demos (target=... / --target DIR) or turn them off")
+    config, model_config, embedder_state, embedder_record = resolve_options(spec, config, model_config, embedder, options)
+    spec.check_target(model_config, bool(target))
     if config.threshold in rules_needing_target() and not target:
         raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
     preprocessing = Preprocessing(model_config.image_size)
@@ -407,83 +387,144 @@ def fit(
     check_training_memory(memory)
     if config.progress:
         print(describe_memory(memory), file=sys.stderr)
-    train = in_memory(train, preprocessing.image_size)
-    target = in_memory(target, preprocessing.image_size) if target else None
-    target_validation = in_memory(target_validation, preprocessing.image_size) if target_validation else None
-    check_labelled(train, "training")
-    model_config.resolve_cameras(train)
-    if target_validation:
-        check_labelled(target_validation, "target-validation")
-    if target:
-        target = [demo.without_labels() for demo in target]
-        warn_if_few_target_frames(target)
+    train, target, target_validation = checked_demos(train, target, target_validation, preprocessing, model_config)
 
     seed_everything(config.seed)
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
     data = prepare(train, target, target_validation, config, preprocessing, model_config.camera_names())  # step 1
-    backbone, backbone_record = (pretrained_backbone(model_config) if isinstance(model_config, BackboneConfig)
-                                 else (None, None))
+    trained = train_members(spec, config, model_config, data, device, dtype, embedder_state)  # step 2
+    classifier = assemble_classifier(spec, config, model_config, preprocessing, trained, data, train, target)  # step 3
+    classifier.training.update(memory=memory, **({"embedder": embedder_record} if embedder_record else {}))
+    return classifier
+
+
+def resolve_options(spec, config: TrainConfig | None, model_config: ModelConfig | None, embedder,
+                    options: dict) -> tuple[TrainConfig, ModelConfig, dict | None, dict | None]:
+    """The training and model configs from fit's keyword options (each name belongs to one of them), and a reused
+    embedder's weights and record (a model that reads windows trains its own embedder unless given one)."""
+    training_options = {key: value for key, value in options.items() if key in TrainConfig.field_names()}
+    model_options = {key: value for key, value in options.items() if key not in training_options}
+    unknown = sorted(set(model_options) - {item.name for item in fields(spec.config)})
+    if unknown:
+        raise ConfigError(f"unknown option(s) {', '.join(unknown)} for {spec.name}; training options: "
+                          f"{', '.join(sorted(TrainConfig.field_names()))}; {spec.name} options: "
+                          f"{', '.join(item.name for item in fields(spec.config))}")
+    config = TrainConfig.from_options(**{**spec.training_defaults, **(config.to_dict() if config else {}),
+                                         **training_options})
+    model_options = {**(model_config.to_dict() if model_config else {}), **model_options}
+    embedder_state, embedder_record = None, None
+    if spec.config.has_embedder:
+        embedder_record = {"source": "trained in this fit, on each fold's training demos"}
+    if embedder is not None:
+        if not spec.config.has_embedder:
+            raise ConfigError(f"{spec.name} reads single frames and takes no embedder; sequence models do")
+        embedder_state, fixed, embedder_record = reuse_embedder(embedder, model_options)
+        model_options.update(fixed)
+    return config, spec.make_config(**model_options), embedder_state, embedder_record
+
+
+def checked_demos(train: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
+                  preprocessing: Preprocessing, model_config: ModelConfig):
+    """The demos in memory at the training size, labels checked where they are needed and dropped where they are
+    not to be read (target demos)."""
+    train = in_memory(train, preprocessing.image_size)
+    check_labelled(train, "training")
+    model_config.resolve_cameras(train)
+    if target_validation:
+        target_validation = in_memory(target_validation, preprocessing.image_size)
+        check_labelled(target_validation, "target-validation")
+    if target:
+        target = [demo.without_labels() for demo in in_memory(target, preprocessing.image_size)]
+        warn_if_few_target_frames(target)
+    return train, target or None, target_validation or None
+
+
+@dataclass
+class Trained:
+    """Step 2's output: the fold runs (their held-out predictions choose everything after) and the members to ship."""
+
+    runs: list[FoldRun]
+    members: list[nn.Module]
+    history: list[dict]
+    best_epochs: dict[str, int]
+    image_passes: int
+    seconds: float
+    device: str
+    precision: str  # what training computed in: "fp32" or "bf16"
+    backbone: dict | None  # model.json's training.backbone, for a model on a shared pretrained backbone
+
+
+def train_members(spec, config: TrainConfig, model_config: ModelConfig, data: Prepared, device, dtype,
+                  embedder_state: dict | None) -> Trained:
+    """The fold networks side by side, and the members retrained on every demo when the ensemble is not the folds."""
+    backbone, backbone_record = model_config.shared_backbone()
     if backbone is not None and model_config.frozen and config.feature_cache:
         data.feature_cache = FeatureCache(config.feature_cache, backbone)
-
-    started = time.perf_counter()  # step 2: the fold networks (and the retrained ones) epoch by epoch
+    started = time.perf_counter()
     skip = ("embedder",) if embedder_state is not None else ()
-    runs = [make_run(spec, config, model_config, split, data.frames, device, dtype, config.seed + index, embedder_state,
-                     backbone) for index, split in enumerate(data.splits)]
-    history, best_epochs, image_passes = train_runs(runs, data, config, device, model_name, skip=skip)
+
+    def runs_of(splits: list[Split], first_seed: int) -> list[FoldRun]:
+        return [make_run(spec, config, model_config, split, data.frames, device, dtype, first_seed + index,
+                         embedder_state, backbone) for index, split in enumerate(splits)]
+
+    runs = runs_of(data.splits, config.seed)
+    history, best_epochs, image_passes = train_runs(runs, data, config, device, spec.name, skip=skip)
     members = [run.evaluated for run in runs]
     if config.ensemble != "folds":
         everything = Split(np.arange(len(data.frames)), np.zeros(0, dtype=np.int64), (), ())
-        retrained = [make_run(spec, config, model_config, everything, data.frames, device, dtype, config.seed + 1000 + index,
-                              embedder_state, backbone) for index in range(config.ensemble)]
-        _, _, passes = train_runs(retrained, data, config, device, f"{model_name} on all demos", epoch_budget=best_epochs,
+        retrained = runs_of([everything] * config.ensemble, config.seed + 1000)
+        _, _, passes = train_runs(retrained, data, config, device, f"{spec.name} on all demos", epoch_budget=best_epochs,
                                   skip=skip)
         image_passes += passes
         members = [run.evaluated for run in retrained]
-    seconds = time.perf_counter() - started
+    summary = _backbone_summary(model_config, backbone_record, data) if backbone is not None else None
+    return Trained(runs, members, history, best_epochs, image_passes, time.perf_counter() - started, str(device),
+                   "bf16" if dtype == torch.bfloat16 else "fp32", summary)
 
-    # step 3: the shipped classifier, its calibration, BatchNorm statistics and thresholds
+
+def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, preprocessing: Preprocessing,
+                        trained: Trained, data: Prepared, train: list[Demo], target: list[Demo] | None) -> SuccessClassifier:
+    """The shipped classifier: members, calibration, BatchNorm statistics, filter and thresholds, and its record."""
+    runs, members = trained.runs, trained.members
     logits, labels, demo_of_frame = held_out_predictions(runs, data)
     calibration = fit_calibration(logits, labels, config.calibration)
-    classifier = SuccessClassifier(members, model_name, preprocessing, model_config=model_config, calibration=calibration,
+    classifier = SuccessClassifier(members, spec.name, preprocessing, model_config=model_config,
+                                   calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
                                    decode=auto_decode(bool(target)) if config.decode == "auto" else config.decode,
-                                   device=str(device))
+                                   device=trained.device)
     target_statistics = (target is not None and (spec.needs_target or config.target_batch_norm != "off")
                          and bool(adaptable_batch_norm(image_network(members[0]))))
     if target_statistics:
         set_target_batch_norm(classifier, target, config.precision)
-    success_fraction = float(np.concatenate([demo.success for demo in train]).mean())
     if target and config.target_calibration == "on":
-        shift_calibration_to_target(classifier, target, success_fraction)
-
+        shift_calibration_to_target(classifier, target, float(np.concatenate([demo.success for demo in train]).mean()))
     class_counts = torch.bincount(data.frames.labels, minlength=2)
+    frozen_backbone = trained.backbone is not None and model_config.frozen
     classifier.training = {
         "config": config.to_dict(),
-        "device": str(device),
-        "precision": "bf16" if dtype == torch.bfloat16 else "fp32",
-        "seconds": seconds,
-        "image_passes": image_passes,
-        "time_per_image": seconds / max(image_passes, 1),
-        "epochs_run": len(history),
-        "best_epoch": best_epochs.get(runs[0].objective.stages[-1].name),
-        "best_epochs": best_epochs,
+        "device": trained.device,
+        "precision": trained.precision,
+        "seconds": trained.seconds,
+        "image_passes": trained.image_passes,
+        "time_per_image": trained.seconds / max(trained.image_passes, 1),
+        "epochs_run": len(trained.history),
+        "best_epoch": trained.best_epochs.get(runs[0].objective.stages[-1].name),
+        "best_epochs": trained.best_epochs,
         "selection": "pooled out-of-fold log-loss after calibration" if len(runs) > 1 else "held-out supervised loss",
         "members": len(members),
-        **({"embedder": embedder_record} if spec.reads == "window" else {}),
-        **({"backbone": _backbone_summary(model_config, backbone_record, data)} if backbone is not None else {}),
+        **({"backbone": trained.backbone} if trained.backbone is not None else {}),
         **({"trunk_weights": runs[0].trunk_weights} if runs[0].trunk_weights else {}),
         "validation": data.summary,
         "out_of_fold": _held_out_summary(logits, labels, demo_of_frame, calibration),
         "calibration": classifier.calibration.to_dict(),
         "batch_norm_statistics": ("target frames (AdaBN)" if target_statistics else "the frozen backbone's own"
-                                  if backbone is not None and model_config.frozen else "running averages in training"),
+                                  if frozen_backbone else "running averages in training"),
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
-        "memory": memory,
         "target_data": summarise_demos(target) if target else None,
-        "history": history,
+        "history": trained.history,
     }
     choose_thresholds(classifier, config.threshold, target)
     classifier.training["bf16_check"] = bf16_check(classifier, train)

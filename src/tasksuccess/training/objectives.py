@@ -1,4 +1,4 @@
-"""Training objectives: what one optimisation step does, keyed by the registry's `objective`.
+"""Training objectives: what one optimisation step does, each registered by the name models give it.
 
 Every objective owns its optimiser(s) and exposes `supervised_loss`, the loss on
 labelled source frames that validation (early stopping) also uses: cross-entropy
@@ -11,6 +11,10 @@ with `target_pseudo_labels`, the frames the network itself classifies confidentl
 are learned as labelled by it (no target label is read anywhere).
 Objectives trained in stages (canonical ADDA, the sequence models) list them in
 `stages`; each stage says whether it reads frames or windows of frames.
+
+To add one: a class here (or in its own file imported by training/__init__.py)
+decorated with `@register_objective(name)`; a model whose `objective` names no
+registered one fails when it registers, or when this module is imported.
 """
 
 from __future__ import annotations
@@ -25,11 +29,35 @@ import torch.nn.functional as F
 from torch import nn
 
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
-from tasksuccess.models.registry import ModelConfig
+from tasksuccess.errors import ConfigError
+from tasksuccess.models.registry import ModelConfig, check_objectives_with
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, TargetBatch, WindowBatch
 
 PSEUDO_LABEL_CONFIDENCE = 0.95  # softmax probability of its class a target frame needs to be learned as that class
+
+
+_OBJECTIVES: dict[str, type] = {}
+
+
+def register_objective(name: str):
+    """Decorator for an objective class; a model names its objective when it registers (models/registry.py)."""
+
+    def register(cls: type) -> type:
+        if name in _OBJECTIVES:
+            raise ConfigError(f"objective {name!r} is registered twice")
+        _OBJECTIVES[name] = cls
+        return cls
+
+    return register
+
+
+def objective_class(name: str) -> type:
+    return _OBJECTIVES[name]
+
+
+def objective_names() -> list[str]:
+    return list(_OBJECTIVES)
 
 
 @dataclass(frozen=True)
@@ -71,6 +99,7 @@ def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
     return (logits.argmax(dim=1) == labels).float().mean().item()
 
 
+@register_objective("supervised")
 class SupervisedObjective:
     """Class-weighted cross-entropy, plus timing MSE (the model's `timing_weight`) for networks that predict timing,
     on the target frames too with the model's `target_timing`."""
@@ -187,6 +216,7 @@ def both_domains_features(source_outputs: dict, target_outputs: dict) -> torch.T
     return torch.cat([source_outputs["features"], target_outputs["features"]])
 
 
+@register_objective("dann")
 class DannObjective(SupervisedObjective):
     """Ganin & Lempitsky: the domain head learns through a gradient reversal layer.
 
@@ -214,6 +244,7 @@ class DannObjective(SupervisedObjective):
         return logs
 
 
+@register_objective("adda")
 class AddaObjective(SupervisedObjective):
     """The paper's adversarial scheme, without a reversal layer; two updates per step.
 
@@ -258,6 +289,7 @@ class AddaObjective(SupervisedObjective):
         return logs
 
 
+@register_objective("adda-canonical")
 class CanonicalAddaObjective(SupervisedObjective):
     """Tzeng et al. 2017: train a source FCN, freeze it, then adapt a separate target encoder.
 
@@ -321,6 +353,7 @@ class CanonicalAddaObjective(SupervisedObjective):
                 "domain_accuracy": domain_accuracy(domain_logits, labels)}
 
 
+@register_objective("sequence")
 class SequenceObjective(SupervisedObjective):
     """Two stages: the embedder learns on frames, then the sequence head on windows of its frozen embeddings.
 
@@ -358,6 +391,7 @@ class SequenceObjective(SupervisedObjective):
         return loss, {"class_loss": loss.item()}
 
 
+@register_objective("backbone")
 class BackboneObjective(SupervisedObjective):
     """A pretrained backbone and a head (models/backbone.py).
 
@@ -381,11 +415,4 @@ class BackboneObjective(SupervisedObjective):
         return network.classify(batch.features) if isinstance(batch, FeatureBatch) else network(batch.images)
 
 
-OBJECTIVES: dict[str, type[SupervisedObjective]] = {
-    "supervised": SupervisedObjective,
-    "dann": DannObjective,
-    "adda": AddaObjective,
-    "adda-canonical": CanonicalAddaObjective,
-    "sequence": SequenceObjective,
-    "backbone": BackboneObjective,
-}
+check_objectives_with(lambda name: name in _OBJECTIVES)  # every model, registered before or after, names one of these
