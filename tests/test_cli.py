@@ -300,3 +300,30 @@ def test_a_model_reads_new_data_as_it_read_its_training_data(tmp_path, capsys):
                              str(tmp_path / "adapted"))
     assert code == 0 and "camera" not in err, err
 
+
+
+def test_every_reader_option_of_every_format_is_a_flag_that_reaches_its_reader(tmp_path, monkeypatch):
+    """The flags come from the format registry: each option a reader takes is offered, with that format's help."""
+    from tasksuccess.cli import _reader_options, build_parser
+    from tasksuccess.demos import format_names
+    from tasksuccess.demos.formats import demo_format, reader_options
+
+    offered = {option.name: option for option in reader_options()}
+    for entry in map(demo_format, format_names()):
+        for name in entry.options(entry.read):
+            assert f"{entry.name}" in offered[name].help and entry.option_help[name] in offered[name].help
+            args = build_parser().parse_args(["demos", "show", "x", "--" + name.replace("_", "-"), "7"])
+            assert _reader_options(args)[name] == offered[name].type("7")
+    assert demo_format("video").options(demo_format("video").read) == ["fps"]
+
+
+def test_a_format_whose_reader_option_has_no_help_is_refused_when_it_registers():
+    from tasksuccess.demos import format_names
+    from tasksuccess.demos.formats import register_format
+
+    def find_things(path, colour: str = "red"):
+        return []
+
+    with pytest.raises(ValueError, match="reader option.s. colour have no option_help"):
+        register_format("things", detect=lambda path: False, description="things")(find_things)
+    assert "things" not in format_names()

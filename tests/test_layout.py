@@ -29,3 +29,15 @@ def test_no_module_imports_another_modules_private_name():
              for module, names in imports(path) if module.startswith("tasksuccess")
              for name in names if name.startswith("_") and not name.startswith("__")]
     assert not found
+
+
+def test_no_function_over_80_lines_and_no_class_over_250():
+    """Long bodies hide what a function does; the limits are issue 24's."""
+    found = []
+    for path in SOURCE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            limit = (80 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                     else 250 if isinstance(node, ast.ClassDef) else None)
+            if limit and node.end_lineno - node.lineno + 1 > limit:
+                found.append((str(path.relative_to(SOURCE)), node.name, node.end_lineno - node.lineno + 1))
+    assert not found

@@ -66,33 +66,31 @@ def _read(args: argparse.Namespace, path: str, image_size: int | None = None, li
 
 
 def _reader_options(args: argparse.Namespace, path: str | None = None, like=None) -> dict:
-    from tasksuccess.demos.formats import options_like
+    from tasksuccess.demos.formats import options_like, reader_options
 
-    given = {name: getattr(args, name) for name in ("fps", "camera", "split", "success_rule", "episodes", "labels")}
+    given = {option.name: getattr(args, option.name) for option in reader_options()}
     if like is None:
         return given
     return options_like((like.training.get("data") or {}).get("reading"), path, args.format, **given)
 
 
 def _add_format_options(parser: argparse.ArgumentParser) -> None:
+    """--format, and a flag per reader option of the registered formats (demos/formats.py), with each one's help."""
     from tasksuccess.demos import format_names
+    from tasksuccess.demos.formats import reader_options
 
     parser.add_argument("--format", default="auto", choices=["auto", *format_names()],
                         help="data format of the demos (default: auto, detected from what is on disk)")
-    parser.add_argument("--fps", type=float, help="videos, mime: resample to this frame rate (default: the video's "
-                                                  "own); rlds: the rate the steps were recorded at (default: 10)")
-    parser.add_argument("--camera", help="mime: rd_kinect (default), hd_kinect, sk_left or sk_right; lerobot: camera "
-                                         "feature key(s), comma-separated, or all (default: the first; all for a model "
-                                         "that reads every camera); rlds: an image feature, e.g. image or wrist_image "
-                                         "(default: the first image in features.json)")
-    parser.add_argument("--split", help="rlds: the split to read, e.g. train, val, test, or all (default: train, or "
-                                        "the only split)")
-    parser.add_argument("--episodes", help="lerobot, rlds: comma-separated episode indices (default: all; rlds: "
-                                           "within the split read)")
-    parser.add_argument("--labels", help="lerobot: auto (next.success, else next.reward > 0), none, or a column; "
-                                         "rlds: reward (default), terminal or none")
-    parser.add_argument("--success-rule", help="mime: where success starts: last-fraction:F, frame:N, time:S, "
-                                               "gripper-release or still (default: unlabelled)")
+    for option in reader_options():
+        parser.add_argument("--" + option.name.replace("_", "-"), type=option.type, help=option.help)
+
+
+def _add_writer_option(parser: argparse.ArgumentParser) -> None:
+    from tasksuccess.demos.formats import demo_format, writer_names
+
+    parser.add_argument("--format", default="kitchen", choices=writer_names(),
+                        help="; ".join(f"{name}: {demo_format(name).description}" for name in writer_names())
+                        + " (default: kitchen)")
 
 
 # ---- demos -------------------------------------------------------------------------------------
@@ -399,14 +397,7 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
                 group.add_argument(flag, default=None, choices=choices, help=help_text(item))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from tasksuccess import __version__
-
-    parser = _Parser(prog="tasksuccess", description="Task-success classifiers for robot manipulation.")
-    parser.add_argument("--version", action="version", version=f"tasksuccess {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show a full traceback on errors")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
-
+def _add_demos_commands(commands) -> None:
     demos = commands.add_parser("demos", help="make or inspect demonstrations").add_subparsers(
         dest="demos_command", required=True, metavar="ACTION", parser_class=_Parser)
     synth = demos.add_parser("synth", help="write synthetic demos (no simulator) in the Kitchen folder format")
@@ -415,8 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--condition", default="train", help="train, unseen or random:SEED (default: train)")
     synth.add_argument("--seed", type=SEED, default=0)
     synth.add_argument("--size", type=_whole_number(16, 2048), default=96, help="frame width and height in pixels (default: 96)")
-    synth.add_argument("--format", default="kitchen", choices=("kitchen", "lerobot"),
-                       help="kitchen (folders of PNGs, default) or lerobot (a LeRobotDataset v3.0)")
+    _add_writer_option(synth)
     synth.set_defaults(handler=demos_synth)
 
     sim = demos.add_parser("sim", help="record Meta-World expert demos with simulator labels")
@@ -432,8 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--cameras", default="main", help="cameras to record, e.g. main,top (main, left, right, top; "
                      "more than one needs --format lerobot)")
     sim.add_argument("--list", action="store_true", help="list the tasks and conditions")
-    sim.add_argument("--format", default="kitchen", choices=("kitchen", "lerobot"),
-                     help="kitchen (folders of PNGs, default) or lerobot (a LeRobotDataset v3.0)")
+    _add_writer_option(sim)
     sim.set_defaults(handler=demos_sim)
 
     show = demos.add_parser("show", help="summarise the demos at a path (any format)")
@@ -441,9 +430,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_format_options(show)
     show.set_defaults(handler=demos_show)
 
+
+def _add_models_command(commands) -> None:
     models = commands.add_parser("models", help="list the models, what each reads and its options")
     models.set_defaults(handler=list_models)
 
+
+def _add_train_command(commands) -> None:
     train_parser = commands.add_parser("train", help="train a success classifier on a folder of demos")
     train_parser.add_argument("data", help="folder of labelled demos")
     train_parser.add_argument("--model", default="t-fcn", help="model name (see `tasksuccess models`; default: t-fcn)")
@@ -461,6 +454,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_train_options(train_parser)
     train_parser.set_defaults(handler=train)
 
+
+def _add_adapt_command(commands) -> None:
     adapt_parser = commands.add_parser(
         "adapt", help="fit a saved model to a new scene from unlabelled demos (BatchNorm statistics, threshold)")
     adapt_parser.add_argument("model_dir")
@@ -474,6 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_format_options(adapt_parser)
     adapt_parser.set_defaults(handler=adapt)
 
+
+def _add_ensemble_command(commands) -> None:
     ensemble_parser = commands.add_parser("ensemble", help="combine saved models (of any models) into one ensemble, "
                                                            "averaged after calibration")
     ensemble_parser.add_argument("model_dirs", nargs="+", metavar="MODEL_DIR", help="two or more saved models")
@@ -485,6 +482,8 @@ def build_parser() -> argparse.ArgumentParser:
                                  help="filter: the first model's temporal filter over the averaged P(success)")
     ensemble_parser.set_defaults(handler=ensemble)
 
+
+def _add_evaluate_command(commands) -> None:
     evaluate_parser = commands.add_parser("evaluate", help="metrics, plots and timings on labelled demos")
     evaluate_parser.add_argument("model_dir")
     evaluate_parser.add_argument("data", help="folder of labelled test demos")
@@ -496,6 +495,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_format_options(evaluate_parser)
     evaluate_parser.set_defaults(handler=evaluate)
 
+
+def _add_predict_command(commands) -> None:
     predict_parser = commands.add_parser("predict", help="P(success) per frame of a demo or a folder of frames, as CSV")
     predict_parser.add_argument("model_dir")
     predict_parser.add_argument("path", help="a demo folder, a folder of frames or a video file")
@@ -507,6 +508,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_format_options(predict_parser)
     predict_parser.set_defaults(handler=predict)
 
+
+def _add_experiment_commands(commands) -> None:
     experiment = commands.add_parser("experiment", help="the paper's grid: models x tasks x demo counts x seeds, "
                                                         "resumable, with an HTML report").add_subparsers(
         dest="experiment_command", required=True, metavar="SUBCOMMAND", parser_class=_Parser)
@@ -529,12 +532,32 @@ def build_parser() -> argparse.ArgumentParser:
     preset_parser.add_argument("name", choices=("quick", "paper"))
     preset_parser.set_defaults(handler=experiment_preset)
 
+
+def _add_export_command(commands) -> None:
     export_parser = commands.add_parser("export", help="write a trained model as an ONNX file")
     export_parser.add_argument("model_dir")
     export_parser.add_argument("--format", choices=("onnx",), default="onnx")
     export_parser.add_argument("--out", required=True, help="the .onnx file to write")
     export_parser.add_argument("--overwrite", action="store_true", help="replace an ONNX file export wrote before")
     export_parser.set_defaults(handler=export)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from tasksuccess import __version__
+
+    parser = _Parser(prog="tasksuccess", description="Task-success classifiers for robot manipulation.")
+    parser.add_argument("--version", action="version", version=f"tasksuccess {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show a full traceback on errors")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    _add_demos_commands(commands)
+    _add_models_command(commands)
+    _add_train_command(commands)
+    _add_adapt_command(commands)
+    _add_ensemble_command(commands)
+    _add_evaluate_command(commands)
+    _add_predict_command(commands)
+    _add_experiment_commands(commands)
+    _add_export_command(commands)
     return parser
 
 

@@ -15,7 +15,8 @@ model reads.
 from __future__ import annotations
 
 import inspect
-from dataclasses import dataclass
+import typing
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -35,6 +36,7 @@ class DemoFormat:
     description: str
     write: Callable[..., object] | None = None  # (demos, path, **options)
     reads_every_camera: bool = False  # whether its reader takes camera="all" (a model that reads every view)
+    option_help: dict[str, str] = field(default_factory=dict)  # reader option -> what it does in this format
 
     @staticmethod
     def options(function: Callable) -> list[str]:
@@ -47,16 +49,50 @@ _FORMATS: dict[str, DemoFormat] = {}
 
 
 def register_format(name: str, *, detect: Callable[[Path], bool], description: str, write: Callable | None = None,
-                    reads_every_camera: bool = False):
-    """Decorator for a format file's reader: `read(path, option=default, ...) -> list[DemoEntry]`."""
+                    reads_every_camera: bool = False, option_help: dict[str, str] | None = None):
+    """Decorator for a format file's reader: `read(path, option=default, ...) -> list[DemoEntry]`.
+
+    `option_help` says what each reader option does in this format; the CLI's flags are made from it.
+    """
 
     def register(read: Callable[..., list[DemoEntry]]):
         if name in _FORMATS:
             raise ValueError(f"format {name!r} is registered twice")
-        _FORMATS[name] = DemoFormat(name, read, detect, description, write, reads_every_camera)
+        entry = DemoFormat(name, read, detect, description, write, reads_every_camera, dict(option_help or {}))
+        undocumented = sorted(set(entry.options(read)) - set(entry.option_help))
+        if undocumented:
+            raise ValueError(f"format {name!r}: reader option(s) {', '.join(undocumented)} have no option_help")
+        _FORMATS[name] = entry
         return read
 
     return register
+
+
+@dataclass(frozen=True)
+class ReaderOption:
+    """One reader option as the CLI offers it: the type of its value and what it does in each format that takes it."""
+
+    name: str
+    type: type
+    help: str
+
+
+def reader_options() -> list[ReaderOption]:
+    """Every option of every registered reader; formats that say the same about an option share one sentence."""
+    found: dict[str, dict[str, list[str]]] = {}
+    types: dict[str, type] = {}
+    for entry in _FORMATS.values():
+        hints = typing.get_type_hints(entry.read)
+        for option in entry.options(entry.read):
+            found.setdefault(option, {}).setdefault(entry.option_help[option], []).append(entry.name)
+            hint = hints.get(option, str)
+            types[option] = next((kind for kind in (float, int) if hint is kind or kind in typing.get_args(hint)), str)
+    return [ReaderOption(option, types[option], "; ".join(f"{', '.join(names)}: {text}" for text, names in texts.items()))
+            for option, texts in found.items()]
+
+
+def writer_names() -> list[str]:
+    return [name for name, entry in _FORMATS.items() if entry.write is not None]
 
 
 def format_names() -> list[str]:
@@ -154,8 +190,7 @@ def write_demos(demos: list[Demo], path: str | Path, format: str = "kitchen", **
     """Write demos in a format that has a writer (the Kitchen folder layout by default)."""
     entry = demo_format(format)
     if entry.write is None:
-        writers = [name for name, item in _FORMATS.items() if item.write is not None]
-        raise ConfigError(f"the {format} format has no writer; formats that write: {', '.join(writers)}")
+        raise ConfigError(f"the {format} format has no writer; formats that write: {', '.join(writer_names())}")
     return entry.write(demos, path, **_checked_options(entry, entry.write, options))
 
 

@@ -431,7 +431,11 @@ def _labels(rows: dict, labels: str, path: Path, index: int) -> np.ndarray | Non
 
 
 @register_format("lerobot", detect=holds_lerobot, write=write_lerobot, reads_every_camera=True,
-                 description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features")
+                 description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features",
+                 option_help={"camera": "camera feature key(s), comma-separated, or all (default: the first; all for a "
+                                        "model that reads every camera)",
+                              "episodes": "comma-separated episode indices (default: all)",
+                              "labels": "auto (next.success, else next.reward > 0), none, or a column"})
 def find_lerobot(path: Path, camera: str | None = None, episodes: str | None = None,
                  labels: str = "auto") -> list[DemoEntry]:
     """Every episode (or those chosen) as a demo, at the dataset's own fps (meta/info.json)."""

@@ -177,7 +177,11 @@ def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | 
 
 
 @register_format("mime", detect=holds_mime,
-                 description="MIME: <task>/<demo>/ with Kinect and hand-camera mp4s, joint_angles.txt, grippers")
+                 description="MIME: <task>/<demo>/ with Kinect and hand-camera mp4s, joint_angles.txt, grippers",
+                 option_help={"camera": "rd_kinect (default), hd_kinect, sk_left or sk_right",
+                              "success_rule": "where success starts: last-fraction:F, frame:N, time:S, gripper-release "
+                                              "or still (default: unlabelled)",
+                              "fps": "resample to this frame rate (default: the video's own)"})
 def find_mime(path: Path, camera: str = "rd_kinect", success_rule: str | None = None,
               fps: float | None = None) -> list[DemoEntry]:
     """A MIME demo folder, or a task folder of them, read from `camera`; labelled by `success_rule` when given."""

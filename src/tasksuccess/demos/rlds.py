@@ -298,7 +298,14 @@ def _task(example: dict, where: str) -> str:
 
 @register_format("rlds", detect=holds_rlds,
                  description="RLDS / Open X-Embodiment TFDS folder (dataset_info.json, features.json and "
-                             "*.tfrecord-* shards), or one shard file")
+                             "*.tfrecord-* shards), or one shard file",
+                 option_help={"camera": "an image feature, e.g. image or wrist_image (default: the first image in "
+                                        "features.json)",
+                              "split": "the split to read, e.g. train, val, test, or all (default: train, or the only "
+                                       "split)",
+                              "episodes": "comma-separated episode indices within the split read (default: all)",
+                              "labels": "reward (default), terminal or none",
+                              "fps": "the rate the steps were recorded at (default: 10)"})
 def find_rlds(path: Path, camera: str | None = None, split: str | None = None, episodes: str | None = None,
               labels: str = "reward", fps: float | None = None) -> list[DemoEntry]:
     """Every episode of the split (or those chosen) as a demo; the options are in the module docstring."""

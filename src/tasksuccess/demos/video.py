@@ -178,7 +178,8 @@ def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: in
 
 
 @register_format("video", detect=holds_videos,
-                 description="a video file, or a folder of <demo>.mp4 with labels.csv or <demo>.csv (or no labels)")
+                 description="a video file, or a folder of <demo>.mp4 with labels.csv or <demo>.csv (or no labels)",
+                 option_help={"fps": "resample to this frame rate (default: the video's own)"})
 def find_video_demos(path: Path, fps: float | None = None) -> list[DemoEntry]:
     """Every video at `path` (a folder of videos, or one video file) as a demo, resampled to `fps` when given."""
     fps = checked_fps(fps)

@@ -311,23 +311,62 @@ def evaluate(
         demos = list(demos)
     if not len(demos):
         raise DataError("evaluate() needs at least one labelled demo, got none")
-
     model_name = str(getattr(classifier, "display_name", None) or getattr(classifier, "model_name", type(classifier).__name__))
     threshold = float(getattr(classifier, "threshold", 0.5))
-    training = getattr(classifier, "training", None) or {}
-
     decode = getattr(classifier, "decode", "frame")
+
+    scores = _scores(classifier, demos, batch_size, model_name, progress)
+    all_probabilities = scores.decoded[decode if decode in scores.decoded else "frame"]
+    demos, names = scores.demos, [demo.name for demo in scores.demos]
+    all_labels = [demo.success.copy() for demo in demos]
+    truth = np.concatenate(all_labels)
+    frame_probabilities = np.concatenate(scores.decoded["frame"])
+    uncertainty = _uncertainty(classifier, scores.spreads, np.concatenate(all_probabilities) >= threshold, truth)
+    report = EvaluationReport(
+        model_name=model_name,
+        threshold=threshold,
+        pooled=binary_metrics(truth, np.concatenate(all_probabilities), threshold),
+        per_demo=[_demo_row(demo, probabilities, threshold) for demo, probabilities in zip(demos, all_probabilities)],
+        timing=_timing(scores.seconds, int(sum(len(demo) for demo in demos)), batch_size,
+                       getattr(classifier, "training", None) or {}),
+        probabilities=all_probabilities,
+        labels=all_labels,
+        demo_names=names,
+        decode=decode,
+        decoding=_decoding(classifier, scores.decoded, demos, truth, threshold),
+        calibration={"ece": expected_calibration_error(truth, frame_probabilities),
+                     "brier": brier_score(truth, frame_probabilities),
+                     "bins": reliability_bins(truth, frame_probabilities)},
+        uncertainty=uncertainty,
+        uncertainties=scores.spreads if uncertainty else None,
+    )
+    if report_dir is not None:
+        report.save(report_dir, overwrite)
+    return report
+
+
+@dataclass
+class _Scores:
+    """What one pass of the classifier over the demos gave: P(success) under each decoder, the members' spread."""
+
+    demos: list[_ScoredDemo]
+    decoded: dict[str, list[np.ndarray]]  # decoder name -> per demo
+    spreads: list[np.ndarray]
+    seconds: float  # in the classifier's calls
+
+
+def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str, progress: bool) -> _Scores:
+    """One pass, one demo in memory at a time: a lazily read data set is decoded once, demo by demo.
+
+    A classifier with members is scored under every decoder it can use (otherwise, what predict_proba returns).
+    """
     has_members = hasattr(classifier, "member_probabilities")
     temporal_filter = getattr(classifier, "temporal_filter", None)
-    # A classifier with members is scored under every decoder it can use (what predict_proba returns otherwise)
-    decoded: dict[str, list[np.ndarray]] = ({name: [] for name in decoder_names() if decoder(name).usable(temporal_filter)}
-                                            if has_members else {"frame": []})
-    spreads: list[np.ndarray] = []
-    predict_seconds = 0.0
-    scored: list[_ScoredDemo] = []
+    decoded = ({name: [] for name in decoder_names() if decoder(name).usable(temporal_filter)} if has_members
+               else {"frame": []})
+    scores = _Scores([], decoded, [], 0.0)
     unlabelled: list[str] = []
     seen: dict[str, int] = {}
-    # One pass, one demo in memory at a time: a lazily read data set is decoded once, demo by demo.
     for index, demo in enumerate(progress_bar(demos, desc=f"Evaluating {model_name}", unit="demo", enabled=progress)):
         name = _distinct_name(demo, index, seen)
         if not demo.labelled:
@@ -338,70 +377,65 @@ def evaluate(
         if has_members:
             members = np.asarray(classifier.member_probabilities(demo, batch_size=batch_size), dtype=np.float64)
             probabilities = members.mean(axis=0)
-            spreads.append(members.std(axis=0))
+            scores.spreads.append(members.std(axis=0))
         else:
             probabilities = classifier.predict_proba(demo.frames, batch_size=batch_size)
-        predict_seconds += time.perf_counter() - start
+        scores.seconds += time.perf_counter() - start
         probabilities = np.asarray(probabilities, dtype=np.float64).reshape(-1)
         if probabilities.shape != (len(demo),):
-            raise ValueError(
-                f"{model_name}.predict_proba returned {probabilities.size} probabilities "
-                f"for the {len(demo)} frames of demo {name}"
-            )
+            raise ValueError(f"{model_name}.predict_proba returned {probabilities.size} probabilities "
+                             f"for the {len(demo)} frames of demo {name}")
         if not np.isfinite(probabilities).all():
             raise ValueError(f"{model_name}.predict_proba returned NaN or infinity for demo {name}")
         for decode_name, sequences in decoded.items():
             sequences.append(decoder(decode_name).episode(probabilities, temporal_filter))
-        scored.append(_ScoredDemo(name, demo.task, demo.condition, demo.success.copy(), float(demo.fps)))
+        scores.demos.append(_ScoredDemo(name, demo.task, demo.condition, demo.success.copy(), float(demo.fps)))
     if unlabelled:
-        raise DataError(
-            f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
-            + ", ".join(unlabelled[:10])
-            + (" ..." if len(unlabelled) > 10 else "")
-        )
-    all_probabilities = decoded[decode if decode in decoded else "frame"]
-    demos, names = scored, [demo.name for demo in scored]
+        raise DataError(f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
+                        + ", ".join(unlabelled[:10]) + (" ..." if len(unlabelled) > 10 else ""))
+    return scores
 
-    all_labels = [demo.success.copy() for demo in demos]
-    pooled = binary_metrics(np.concatenate(all_labels), np.concatenate(all_probabilities), threshold)
-    per_demo = []
-    for name, demo, probabilities in zip(names, demos, all_probabilities):
-        predicted_index, delay = _first_call(demo, probabilities, threshold)
-        per_demo.append(
-            {
-                "name": name,
-                "task": demo.task,
-                "condition": demo.condition,
-                "frames": len(demo),
-                "success_index": demo.success_index,
-                "predicted_success_index": predicted_index,
-                "detection_delay": delay,
-                "detection_delay_seconds": None if delay is None else delay / float(demo.fps),
-                **binary_metrics(demo.success, probabilities, threshold),
-            }
-        )
-    truth = np.concatenate(all_labels)
+
+def _demo_row(demo: _ScoredDemo, probabilities: np.ndarray, threshold: float) -> dict:
+    predicted_index, delay = _first_call(demo, probabilities, threshold)
+    return {
+        "name": demo.name,
+        "task": demo.task,
+        "condition": demo.condition,
+        "frames": len(demo),
+        "success_index": demo.success_index,
+        "predicted_success_index": predicted_index,
+        "detection_delay": delay,
+        "detection_delay_seconds": None if delay is None else delay / float(demo.fps),
+        **binary_metrics(demo.success, probabilities, threshold),
+    }
+
+
+def _decoding(classifier, decoded: dict[str, list[np.ndarray]], demos: list[_ScoredDemo], truth: np.ndarray,
+              threshold: float) -> dict:
+    """Each decoder's scores at its own threshold, and the ECE of the probabilities it returns."""
     decoding = {}
     for name, sequences in decoded.items():
         cut = classifier.threshold_for(name) if hasattr(classifier, "threshold_for") else threshold
         decoding[name] = {"threshold": float(cut),
                           "pooled": binary_metrics(truth, np.concatenate(sequences), cut),
-                          "ece": expected_calibration_error(truth, np.concatenate(sequences)),  # of what this decode returns
+                          "ece": expected_calibration_error(truth, np.concatenate(sequences)),
                           "detection_delays": [_first_call(demo, p, cut)[1] for demo, p in zip(demos, sequences)]}
-    frame_probabilities = np.concatenate(decoded["frame"])
-    calibration = {"ece": expected_calibration_error(truth, frame_probabilities),
-                   "brier": brier_score(truth, frame_probabilities),
-                   "bins": reliability_bins(truth, frame_probabilities)}
-    uncertainty = {}
-    if spreads and len(getattr(classifier, "networks", [])) > 1:
-        spread = np.concatenate(spreads)
-        wrong = (np.concatenate(all_probabilities) >= threshold) != truth
-        uncertainty = {"members": len(classifier.networks), "mean_spread": float(spread.mean()),
-                       "error_roc_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() else None}
+    return decoding
 
-    total_frames = int(sum(len(demo) for demo in demos))
+
+def _uncertainty(classifier, spreads: list[np.ndarray], decisions: np.ndarray, truth: np.ndarray) -> dict:
+    """How far the members disagree, and how well that spread flags the frames decided wrongly."""
+    if not spreads or len(getattr(classifier, "networks", [])) <= 1:
+        return {}
+    spread, wrong = np.concatenate(spreads), decisions != truth
+    return {"members": len(classifier.networks), "mean_spread": float(spread.mean()),
+            "error_roc_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() else None}
+
+
+def _timing(predict_seconds: float, total_frames: int, batch_size: int, training: dict) -> dict:
     train_per_image, train_image_passes, train_seconds = _training_seconds_per_image(training)
-    timing = {
+    return {
         "test_seconds_per_image": predict_seconds / total_frames,
         "test_seconds": predict_seconds,
         "test_frames": total_frames,
@@ -410,21 +444,3 @@ def evaluate(
         "train_seconds": train_seconds,
         "train_image_passes": train_image_passes,
     }
-    report = EvaluationReport(
-        model_name=model_name,
-        threshold=threshold,
-        pooled=pooled,
-        per_demo=per_demo,
-        timing=timing,
-        probabilities=all_probabilities,
-        labels=all_labels,
-        demo_names=names,
-        decode=decode,
-        decoding=decoding,
-        calibration=calibration,
-        uncertainty=uncertainty,
-        uncertainties=spreads if uncertainty else None,
-    )
-    if report_dir is not None:
-        report.save(report_dir, overwrite)
-    return report
