@@ -78,7 +78,7 @@ def main() -> None:
         target = [demo.without_labels() for demo in target]
         for model in args.models:
             started = time.perf_counter()
-            adapts = model_spec(model).needs_target
+            adapts = model_spec(model).adapts_to_target
             classifier = fit(model, train, progress=False, validation="holdout", calibration="none",
                              threshold="target-prior" if adapts else 0.5, **options, **({"target": target} if adapts else {}))
             pooled = evaluate(classifier, test, progress=False).pooled

@@ -34,7 +34,7 @@ from reliability_data import SPLITS, cells, load_cell, split_of
 
 from tasksuccess.decision import TemporalFilter, fit_calibration
 from tasksuccess.decision.mixture import TwoGroups
-from tasksuccess.evaluation.metrics import binary_metrics, expected_calibration_error, roc_auc
+from tasksuccess.metrics import binary_metrics, expected_calibration_error, roc_auc
 from tasksuccess.evaluation.report import format_table
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
@@ -142,7 +142,7 @@ def run(args) -> None:
         backbone = name in BACKBONE_MODELS
         if backbone:
             model_options = {**model_options, **BACKBONE_BASE, "feature_cache": str(Path(args.out) / "features")}
-        adapts = model_spec(model).needs_target
+        adapts = model_spec(model).adapts_to_target
         reads_target = adapts or any(VARIANTS[variant].get(key) for key in
                                      ("target_timing", "target_consistency", "target_pseudo_labels"))
         shared = {}  # (task, seed) -> a plain model trained once for both looks
@@ -270,7 +270,7 @@ def load_results(root: Path, split: str = "chosen-on") -> dict:
 
 
 def policy_of(model: str, default_policy: dict) -> tuple:
-    return default_policy[model_spec(model_of(model)[0]).needs_target]
+    return default_policy[model_spec(model_of(model)[0]).adapts_to_target]
 
 
 def ensemble_score(records: list[dict], rule) -> dict:
@@ -374,7 +374,7 @@ def policy_ranking(results: dict) -> list[dict]:
     rows = []
     for adapts in (False, True):
         models = [model for model in DEFAULTS_CHOSEN_ON
-                  if model_spec(model_of(model)[0]).needs_target == adapts and results.get("new", {}).get(model)]
+                  if model_spec(model_of(model)[0]).adapts_to_target == adapts and results.get("new", {}).get(model)]
         for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
             per_model = [[score(record["adabn"], calibration, rule, decode) for record in results["new"][model].values()]
                          for model in models]
@@ -400,7 +400,7 @@ def summary_row(name: str, scores: list[dict]) -> dict:
 
 def old_policy(model: str) -> tuple:
     """The decision before this benchmark: raw outputs, 0.5, or target-prior for adaptation models."""
-    return ("none", "target-prior" if model_spec(model_of(model)[0]).needs_target else 0.5, "frame")
+    return ("none", "target-prior" if model_spec(model_of(model)[0]).adapts_to_target else 0.5, "frame")
 
 
 def report(args, default_policy: dict) -> None:
@@ -413,9 +413,9 @@ def report(args, default_policy: dict) -> None:
                 continue
             if variant == "old":
                 calibration, rule, decode = old_policy(model)
-                batch_norm = "adabn" if model_spec(model_of(model)[0]).needs_target else "plain"
+                batch_norm = "adabn" if model_spec(model_of(model)[0]).adapts_to_target else "plain"
             else:
-                calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).needs_target]
+                calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
             scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
             rows.append(summary_row(f"{model}: {label}", scores))
     print(format_table(rows, list(rows[0]), title="Unseen-look test demos, per cell pooled over frames; "
@@ -428,7 +428,7 @@ def report(args, default_policy: dict) -> None:
             continue
         for calibration, rule, decode, batch_norm in product(CALIBRATIONS, RULES,
                                                               ("frame", "filter"), ("plain", "adabn")):
-            if batch_norm == "plain" and model_spec(model_of(model)[0]).needs_target:
+            if batch_norm == "plain" and model_spec(model_of(model)[0]).adapts_to_target:
                 continue
             scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
             row = summary_row(f"{model}: {calibration}, {rule}, {decode}, {'AdaBN' if batch_norm == 'adabn' else 'no AdaBN'}",
@@ -450,7 +450,7 @@ def report(args, default_policy: dict) -> None:
         for model, cells_of in results.get(variant, {}).items():
             baseline = results.get("new", {}).get(model, {})
             shared = [name for name in cells_of if name in baseline]
-            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).needs_target]
+            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
             for label, source in ((variant, cells_of), ("new (same cells)", baseline)):
                 scores = [score(source[name][batch_norm], calibration, rule, decode) for name in shared]
                 variant_rows.append(summary_row(f"{model}: {label}", scores))
@@ -461,7 +461,7 @@ def report(args, default_policy: dict) -> None:
     per_cell = []
     for model in MODELS:
         for name, record in results.get("new", {}).get(model, {}).items():
-            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).needs_target]
+            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
             entry = score(record[batch_norm], calibration, rule, decode)
             per_cell.append({"model": model, "cell": name, "ACC": entry["accuracy"], "F1": entry["f1"],
                              "ROC-AUC": entry["roc_auc"], "ECE": entry["ece"], "threshold": entry["threshold"],
@@ -494,7 +494,7 @@ def training_time(results: dict) -> str:
         for model, cells_of in models.items():
             trainings = {}
             for name, record in cells_of.items():
-                key = name if model_spec(model_of(model)[0]).needs_target else re.match(r".*-seed\d+", name).group(0)
+                key = name if model_spec(model_of(model)[0]).adapts_to_target else re.match(r".*-seed\d+", name).group(0)
                 trainings[key] = record["adabn"]["seconds"]
             seconds += sum(trainings.values())
         parts.append(f"{variant} {seconds / 60:.0f} min")

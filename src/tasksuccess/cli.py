@@ -184,7 +184,7 @@ def list_models(args: argparse.Namespace) -> None:
         options = ", ".join(f"{item.name}={item.default}" for item in fields(spec.config))
         if spec.training_defaults:
             options += "; trains with " + ", ".join(f"{key}={value}" for key, value in spec.training_defaults.items())
-        rows.append({"model": name, "reads": spec.reads, "target data": "yes" if spec.needs_target else "no",
+        rows.append({"model": name, "reads": spec.reads, "target data": "yes" if spec.adapts_to_target else "no",
                      "options (defaults)": options, "what": spec.description})
     print(format_table(rows, ["model", "reads", "target data", "options (defaults)", "what"]))
 

@@ -7,9 +7,9 @@ from tasksuccess.errors import DataError
 
 def test_progress_runs_from_zero_at_first_frame_to_one_at_last():
     demo = Demo(np.zeros((5, 8, 8, 3), np.uint8), np.array([0, 0, 0, 1, 1], bool))
-    np.testing.assert_allclose(demo.progress, [0.0, 0.25, 0.5, 0.75, 1.0])
+    np.testing.assert_allclose(demo.timing, [0.0, 0.25, 0.5, 0.75, 1.0])
     single = Demo(np.zeros((1, 8, 8, 3), np.uint8), np.array([True]))
-    np.testing.assert_allclose(single.progress, [0.0])
+    np.testing.assert_allclose(single.timing, [0.0])
 
 
 def test_success_index_is_first_success_frame_or_none():

@@ -58,7 +58,7 @@ def test_an_adapted_copy_runs_its_own_weights_in_the_original_backend():
     """A backend that snapshots the networks must not keep running the original's BatchNorm statistics."""
     demos = [square_demo(index) for index in range(4)]
     classifier = fit("fcn", demos, image_size=64, width=4, epochs=1, folds=2, seed=0, progress=False, precision="fp32")
-    classifier.precision = "fp32"
+    assert classifier.backend.precision == "fp32", "fit(precision=...) is also the classifier's inference precision"
     target = [square_demo(index, seed=5) for index in range(2)]
     eager = adapt_to_target(classifier, target)
     adapted = adapt_to_target(classifier.use_backend("onnxruntime"), target)

@@ -62,7 +62,7 @@ def test_training_stops_early_when_validation_loss_stalls(monkeypatch, square_de
 def test_timing_loss_is_mse_on_task_completion_proportion():
     objective = SupervisedObjective(torch.nn.Linear(1, 1), fit_module.TrainConfig(), TimingFCNConfig(), None, torch.no_grad)
     outputs = {"logits": torch.tensor([[0.0, 0.0], [0.0, 0.0]]), "timing": torch.tensor([0.5, 0.5])}
-    batch = Batch(images=torch.zeros(2), labels=torch.tensor([0, 1]), progress=torch.tensor([0.0, 1.0]))
+    batch = Batch(images=torch.zeros(2), labels=torch.tensor([0, 1]), timing=torch.tensor([0.0, 1.0]))
     loss, logs = objective.supervised_loss(outputs, batch)
     assert logs["timing_loss"] == pytest.approx(0.25)
     assert loss.item() == pytest.approx(np.log(2) + 0.25)

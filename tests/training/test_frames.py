@@ -9,7 +9,7 @@ from tasksuccess.training.frames import FrameSet, epoch_batches, split_validatio
 def test_frame_set_keeps_timing_target_per_demo():
     demos = [square_demo(0, frames=5), square_demo(1, frames=3)]
     frames = FrameSet.from_demos(demos, Preprocessing(64))
-    np.testing.assert_allclose(frames.progress.numpy(), [0, 0.25, 0.5, 0.75, 1.0, 0, 0.5, 1.0])
+    np.testing.assert_allclose(frames.timing.numpy(), [0, 0.25, 0.5, 0.75, 1.0, 0, 0.5, 1.0])
     assert frames.demo_index.tolist() == [0] * 5 + [1] * 3
     assert frames.frame_index.tolist() == [0, 1, 2, 3, 4, 0, 1, 2]
 

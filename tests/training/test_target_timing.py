@@ -62,10 +62,10 @@ def test_target_consistency_asks_two_augmentations_of_a_target_frame_to_agree():
     consistent = SupervisedObjective(build_network("t-fcn", 64), TrainConfig(), options, None, contextlib.nullcontext)
     assert consistent.reads_target
     source, target = batches(torch.linspace(0, 1, 4))
-    same = TargetBatch(target.images, target.progress, target.images.clone())
+    same = TargetBatch(target.images, target.timing, target.images.clone())
     consistent.network.eval()  # no BatchNorm batch statistics: the two passes see the same network
     assert consistent.target_loss(consistent.network(same.images), same, logs := {}) == 0 and logs
-    shifted = TargetBatch(target.images, target.progress, target.images.flip(-1))
+    shifted = TargetBatch(target.images, target.timing, target.images.flip(-1))
     assert consistent.target_loss(consistent.network(shifted.images), shifted, {}) > 0
 
 
@@ -82,12 +82,12 @@ def test_pseudo_labels_are_the_networks_confident_classes_on_the_ramp():
     assert pseudo.reads_target
     _, target = batches(torch.linspace(0, 1, 4))
     logits = torch.tensor([[4.0, -4.0], [0.2, 0.0], [-3.0, 3.0], [0.0, 0.1]])  # confident: the first and the third
-    loss = pseudo.target_loss({"logits": logits}, target, logs := {}, progress=1.0)
+    loss = pseudo.target_loss({"logits": logits}, target, logs := {}, training_fraction=1.0)
     expected = torch.nn.functional.cross_entropy(logits[[0, 2]], torch.tensor([0, 1]))
     assert loss == pytest.approx(2.0 * domain_ramp(1.0) * expected.item())
     assert logs["target_confident"] == 0.5 and logs["target_pseudo_label_loss"] == pytest.approx(expected.item())
-    assert pseudo.target_loss({"logits": logits}, target, {}, progress=0.0) == 0  # labels from an untrained network weigh 0
-    unsure = pseudo.target_loss({"logits": torch.zeros(4, 2, requires_grad=True)}, target, logs := {}, progress=1.0)
+    assert pseudo.target_loss({"logits": logits}, target, {}, training_fraction=0.0) == 0  # labels from an untrained network weigh 0
+    unsure = pseudo.target_loss({"logits": torch.zeros(4, 2, requires_grad=True)}, target, logs := {}, training_fraction=1.0)
     assert unsure == 0 and logs["target_confident"] == 0
 
 

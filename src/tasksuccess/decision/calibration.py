@@ -6,7 +6,7 @@ probability. A two-class softmax is a sigmoid of one number, the success logit
 s = logit[1] - logit[0]; calibration maps it to sigmoid(scale * s + bias), fitted
 on out-of-fold logits (frames no network saw in training) by maximum likelihood.
 "temperature" fits the scale alone (bias 0), "platt" both. As Platt (1999)
-advises, the targets are smoothed to (N+ + 1) / (N+ + 2) and 1 / (N- + 2), so
+advises, the labels are smoothed to (N+ + 1) / (N+ + 2) and 1 / (N- + 2), so
 that perfectly separated folds give a finite scale rather than certainty.
 
 A new scene moves the logits as a whole. With unlabelled frames of it, `shift`
@@ -92,7 +92,7 @@ class Calibration:
 
 
 def fit_calibration(success_logit, labels, method: str = "platt", iterations: int = 100) -> Calibration:
-    """Maximum-likelihood scale (and bias, for "platt") by Newton's method on smoothed targets."""
+    """Maximum-likelihood scale (and bias, for "platt") by Newton's method on smoothed labels."""
     if method not in METHODS:
         raise ConfigError(f"unknown calibration {method!r}; use one of {', '.join(METHODS)}")
     if method == "none":
@@ -102,19 +102,19 @@ def fit_calibration(success_logit, labels, method: str = "platt", iterations: in
     positives, negatives = int(labels.sum()), int((~labels).sum())
     if positives == 0 or negatives == 0:
         raise ConfigError("calibration needs out-of-fold frames of both classes")
-    targets = np.where(labels, (positives + 1.0) / (positives + 2.0), 1.0 / (negatives + 2.0))
+    smoothed = np.where(labels, (positives + 1.0) / (positives + 2.0), 1.0 / (negatives + 2.0))
     design = np.stack([s, np.ones_like(s)], axis=1) if method == "platt" else s[:, None]
     weights = np.zeros(design.shape[1])
     weights[0] = 1.0
 
     def loss(w):
         z = design @ w
-        return float(np.mean(np.logaddexp(0.0, z) - targets * z))
+        return float(np.mean(np.logaddexp(0.0, z) - smoothed * z))
 
     current = loss(weights)
     for _ in range(iterations):
         p = sigmoid(design @ weights)
-        gradient = design.T @ (p - targets) / len(s)
+        gradient = design.T @ (p - smoothed) / len(s)
         hessian = (design.T * (p * (1.0 - p))) @ design / len(s) + 1e-9 * np.eye(design.shape[1])
         step = np.linalg.solve(hessian, gradient)
         size = 1.0  # backtracking keeps every Newton step a descent step

@@ -114,8 +114,9 @@ class Demo:
         return int(np.argmax(self.success))
 
     @property
-    def progress(self) -> np.ndarray:
-        """Task-completion proportion t / (T - 1): 0 at the first frame, 1 at the last."""
+    def timing(self) -> np.ndarray:
+        """Where each frame lies in the demo, t / (T - 1): 0 at the first frame, 1 at the last (what T-FCN's
+        timing output learns; it needs no success label)."""
         n = len(self)
         if n == 1:
             return np.zeros(1, dtype=np.float32)

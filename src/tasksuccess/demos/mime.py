@@ -37,7 +37,7 @@ CAMERAS = {"rd_kinect": "rd_kinect_rgb.mp4", "hd_kinect": "hd_kinect_rgb.mp4", "
            "sk_right": "RD_sk_right_rgb.mp4"}
 STREAM_HZ = 100.0
 STILL_SHARE = 0.05  # slower than this share of the demo's peak joint speed counts as motionless
-RULES = ("last-fraction:F", "frame:N", "time:S", "gripper-release", "still")
+SUCCESS_RULES = ("last-fraction:F", "frame:N", "time:S", "gripper-release", "still")
 
 
 def is_mime_demo(folder: Path) -> bool:
@@ -121,7 +121,7 @@ def _number(text: str, rule: str) -> float:
     try:
         number = float(text)
     except ValueError:
-        raise ConfigError(f"success rule {rule!r} needs a number after ':'; rules: {', '.join(RULES)}") from None
+        raise ConfigError(f"success rule {rule!r} needs a number after ':'; rules: {', '.join(SUCCESS_RULES)}") from None
     if not np.isfinite(number) or number < 0:
         raise ConfigError(f"success rule {rule!r}: the number must be 0 or more")
     return number
@@ -158,7 +158,7 @@ def success_labels(rule: str, folder: Path, video: Video) -> np.ndarray:
             raise error(f"{folder}: success rule {rule!r} puts the first success at {seconds:g} s, after the video's "
                         f"last frame (at {video.source_times[-1]:.3f} s)")
         return video.success_from(first, f"{folder}: success rule {rule!r}")
-    raise ConfigError(f"unknown success rule {rule!r}; rules: {', '.join(RULES)}")
+    raise ConfigError(f"unknown success rule {rule!r}; rules: {', '.join(SUCCESS_RULES)}")
 
 
 def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | None = None,

@@ -233,7 +233,7 @@ def plan_from_dict(raw: dict, where: str = "plan", text: str = "", syntax: str =
         if not isinstance(options, dict):
             raise ConfigError(f"{where}: [models.{model}] must be a table of options")
     if not data.generated:
-        needing = [model for model in models if model_spec(model).needs_target]
+        needing = [model for model in models if model_spec(model).adapts_to_target]
         if needing and not _has_target_folders(data):
             raise ConfigError(f"{where}: {', '.join(needing)} train on unlabelled target demos; give each task "
                               f"a target folder ({data.source}/<task>/target)")

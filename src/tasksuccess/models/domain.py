@@ -119,25 +119,25 @@ class TargetEncoderAdversarial(DomainAdversarial):
         self.source_encoder.load_state_dict(self.encoder.state_dict())
 
 
-@register_model("dann", config=DannConfig, objective="dann", needs_target=True,
+@register_model("dann", config=DannConfig, objective="dann", adapts_to_target=True,
                 description="FCN + domain head behind gradient reversal (Ganin's lambda schedule)")
 def build_dann(config: DannConfig) -> DomainAdversarial:
     return DomainAdversarial(FCN(config.width, make_trunk(config)), config.image_size)
 
 
-@register_model("adda", config=AddaConfig, objective="adda", needs_target=True,
+@register_model("adda", config=AddaConfig, objective="adda", adapts_to_target=True,
                 description="FCN + domain head, the paper's alternating adversarial updates")
 def build_adda(config: AddaConfig) -> DomainAdversarial:
     return DomainAdversarial(FCN(config.width, make_trunk(config)), config.image_size)
 
 
-@register_model("adda-canonical", config=CanonicalAddaConfig, objective="adda-canonical", needs_target=True,
+@register_model("adda-canonical", config=CanonicalAddaConfig, objective="adda-canonical", adapts_to_target=True,
                 description="Tzeng et al.: source FCN first, then a separate target encoder against a discriminator")
 def build_canonical_adda(config: CanonicalAddaConfig) -> TargetEncoderAdversarial:
     return TargetEncoderAdversarial(FCN(config.width, make_trunk(config)), config.image_size)
 
 
-@register_model("t-fcn-adda", config=TimingAddaConfig, objective="adda", needs_target=True,
+@register_model("t-fcn-adda", config=TimingAddaConfig, objective="adda", adapts_to_target=True,
                 description="T-FCN + domain head on the trunk, the paper's alternating adversarial updates")
 def build_timing_adda(config: TimingAddaConfig) -> DomainAdversarial:
     return DomainAdversarial(TimingFCN(config.width, make_trunk(config)), config.image_size)

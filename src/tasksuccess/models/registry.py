@@ -58,7 +58,7 @@ class ModelSpec:
     build: Callable[[ModelConfig], nn.Module]
     config: type[ModelConfig]
     objective: str  # the name of an objective registered in training/objectives.py
-    needs_target: bool = False
+    adapts_to_target: bool = False
     description: str = ""
     training_defaults: dict = field(default_factory=dict)  # TrainConfig fields this model trains with unless told
 
@@ -68,7 +68,7 @@ class ModelSpec:
 
     def check_target(self, config: ModelConfig, given: bool) -> None:
         """Refuse to train without target demos a model (or model option) that learns from them."""
-        if self.needs_target and not given:
+        if self.adapts_to_target and not given:
             raise ConfigError(f"{self.name} adapts to a target domain: pass unlabelled target demos "
                               "(target=... / --target DIR)")
         if config.learns_from_target and not given:
@@ -101,14 +101,14 @@ def _check_objective(spec: ModelSpec) -> None:
         raise ConfigError(f"model {spec.name!r} names objective {spec.objective!r}, which is not registered")
 
 
-def register_model(name: str, *, config: type[ModelConfig], objective: str, needs_target: bool = False,
+def register_model(name: str, *, config: type[ModelConfig], objective: str, adapts_to_target: bool = False,
                    description: str = "", training_defaults: dict | None = None):
     """Decorator for a model file's build function: `config -> network`."""
 
     def register(build: Callable[[ModelConfig], nn.Module]):
         if name in _REGISTRY:
             raise ValueError(f"model {name!r} is registered twice")
-        spec = ModelSpec(name, build, config, objective, needs_target, description, dict(training_defaults or {}))
+        spec = ModelSpec(name, build, config, objective, adapts_to_target, description, dict(training_defaults or {}))
         _check_objective(spec)
         _REGISTRY[name] = spec
         return build

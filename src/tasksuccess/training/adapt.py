@@ -57,7 +57,7 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     demo_of_frame = np.asarray(held_out["demos"])
     success_fraction = classifier.training["data"]["success_fraction"]
     if rule == "auto":
-        rule = auto_threshold(bool(target), model_spec(classifier.model_name).needs_target)
+        rule = auto_threshold(bool(target), model_spec(classifier.model_name).adapts_to_target)
     held_out_probabilities = classifier.calibration.probability(logits)
     held_out_demos = [demo_of_frame == index for index in dict.fromkeys(demo_of_frame.tolist())]
     labels_in_order = np.concatenate([labels[frames] for frames in held_out_demos])

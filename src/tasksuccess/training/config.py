@@ -52,7 +52,9 @@ class TrainConfig:
     ema_decay: float = option(0.0, "decay of an exponential moving average of the weights (0: off)", minimum=0, below=1)
     feature_cache: str = option("", "frozen-backbone models: a folder that keeps backbone features per frame across "
                                     "runs (keyed by frame content, backbone and weights); empty: in memory only")
-    precision: str = option("auto", "auto, fp32 or bf16", ("auto", "fp32", "bf16"))
+    precision: str = option("auto", "what training computes in, and the trained classifier's inference precision: "
+                                    "auto (bf16 where the hardware is fast at it and, for inference, where it keeps "
+                                    "fp32's decisions), fp32 or bf16", ("auto", "fp32", "bf16"))
     device: str = option("auto", "auto, cpu, cuda or cuda:N")
     seed: int = option(0, "seed of every random choice", minimum=0, maximum=MAX_SEED)
     progress: bool = option(True, "show progress bars")

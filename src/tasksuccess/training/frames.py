@@ -24,7 +24,7 @@ class FrameSet:
 
     images: torch.Tensor  # uint8 N x 3 x S x S, or N x V x 3 x S x S for a model that reads V named cameras
     labels: torch.Tensor | None  # int64 N
-    progress: torch.Tensor  # float32 N, t / (T - 1) within its demo
+    timing: torch.Tensor  # float32 N, t / (T - 1) within its demo
     demo_index: torch.Tensor  # int64 N
     frame_index: torch.Tensor  # int64 N
 
@@ -39,7 +39,7 @@ class FrameSet:
         return cls(
             images=images,
             labels=labels,
-            progress=torch.from_numpy(np.concatenate([demo.progress for demo in demos])),
+            timing=torch.from_numpy(np.concatenate([demo.timing for demo in demos])),
             demo_index=torch.cat([torch.full((len(demo),), index, dtype=torch.int64) for index, demo in enumerate(demos)]),
             frame_index=torch.cat([torch.arange(len(demo), dtype=torch.int64) for demo in demos]),
         )

@@ -151,11 +151,11 @@ def validate(run: FoldRun) -> dict:
     return {"logits": torch.cat(logits).numpy().astype(np.float64), "loss": total_loss / len(indices)}
 
 
-def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainConfig, progress_at) -> tuple[dict[str, float], int]:
+def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainConfig, training_fraction_at) -> tuple[dict[str, float], int]:
     """One pass over a run's training frames (or windows); returns the mean of each logged loss and the inputs passed.
 
     Each source batch is paired with as many target frames drawn at random, for
-    the objectives that adapt; `progress_at(fraction of this epoch)` is the
+    the objectives that adapt; `training_fraction_at(fraction of this epoch)` is the
     training progress that schedules (DANN's lambda) follow.
     """
     objective, generator, sampler = run.objective, run.generator, run.training_sampler
@@ -167,7 +167,7 @@ def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainCon
     for number, indices in enumerate(batches):
         batch = sampler.training_batch(indices, generator)
         target_batch = target.draw(len(indices), generator) if target is not None and objective.reads_target else None
-        logs = objective.train_step(batch, target_batch, progress=progress_at(number / len(batches)))
+        logs = objective.train_step(batch, target_batch, training_fraction=training_fraction_at(number / len(batches)))
         if run.average is not None:
             run.average.update()
         passes += len(indices) + (0 if target_batch is None else len(target_batch.images))
@@ -298,7 +298,7 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
             logs: dict[str, list[float]] = {}
             for run in runs:
                 run_logs, passes = train_one_epoch(run, target, config,
-                                                   progress_at=lambda fraction: min(1.0, (epoch - 1 + fraction) / schedule_epochs))
+                                                   training_fraction_at=lambda fraction: min(1.0, (epoch - 1 + fraction) / schedule_epochs))
                 image_passes += passes
                 for key, value in run_logs.items():
                     logs.setdefault(key, []).append(value)
@@ -493,8 +493,8 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
                                    calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
                                    decode=auto_decode(bool(target)) if config.decode == "auto" else config.decode,
-                                   device=trained.device)
-    target_statistics = (target is not None and (spec.needs_target or config.target_batch_norm != "off")
+                                   device=trained.device, precision=config.precision)
+    target_statistics = (target is not None and (spec.adapts_to_target or config.target_batch_norm != "off")
                          and bool(adaptable_batch_norm(image_network(members[0]))))
     if target_statistics:
         set_target_batch_norm(classifier, target, config.precision)

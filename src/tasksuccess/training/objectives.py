@@ -84,15 +84,15 @@ def domain_labels(source_count: int, target_count: int, device, inverted: bool =
     ])
 
 
-def domain_ramp(progress: float, schedule: str = "ramp") -> float:
-    """How much of the domain term applies at training progress p in [0, 1].
+def domain_ramp(training_fraction: float, schedule: str = "ramp") -> float:
+    """How much of the domain term applies at the training fraction p in [0, 1] (epochs done / epochs).
 
     "ramp" is Ganin & Lempitsky's 2 / (1 + exp(-10 p)) - 1: 0 at the start, near 1
     at the end; "constant" is always 1.
     """
     if schedule == "constant":
         return 1.0
-    return 2.0 / (1.0 + math.exp(-10.0 * progress)) - 1.0
+    return 2.0 / (1.0 + math.exp(-10.0 * training_fraction)) - 1.0
 
 
 def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
@@ -149,7 +149,7 @@ class SupervisedObjective:
         loss = F.cross_entropy(outputs["logits"].float(), batch.labels, weight=self.class_weights)
         logs = {"class_loss": loss.item()}
         if "timing" in outputs:
-            timing_loss = F.mse_loss(outputs["timing"].float(), batch.progress)
+            timing_loss = F.mse_loss(outputs["timing"].float(), batch.timing)
             logs["timing_loss"] = timing_loss.item()
             loss = loss + getattr(self.options, "timing_weight", 1.0) * timing_loss
         return loss, logs
@@ -163,14 +163,14 @@ class SupervisedObjective:
         optimizer.step()
 
     def target_loss(self, target_outputs: dict[str, torch.Tensor], target: TargetBatch,
-                    logs: dict[str, float], progress: float = 0.0) -> torch.Tensor | float:
+                    logs: dict[str, float], training_fraction: float = 0.0) -> torch.Tensor | float:
         """What the unlabelled target frames teach: their timing (known, unlike their success) with `target_timing`,
         with `target_consistency` the same P(success) for two augmentations of each frame, and with
         `target_pseudo_labels` the network's own confident classes, weighed in on Ganin's ramp over training
         progress so that the labels come from a network that has learned the task first."""
         loss = 0.0
         if self.target_timing:
-            timing_loss = F.mse_loss(target_outputs["timing"].float(), target.progress)
+            timing_loss = F.mse_loss(target_outputs["timing"].float(), target.timing)
             logs["target_timing_loss"] = timing_loss.item()
             loss = loss + getattr(self.options, "timing_weight", 1.0) * timing_loss
         if self.target_consistency > 0:
@@ -187,17 +187,17 @@ class SupervisedObjective:
             pseudo_label_loss = (F.cross_entropy(logits[confident], pseudo_labels[confident], weight=self.class_weights)
                                  if confident.any() else logits.sum() * 0.0)
             logs.update(target_pseudo_label_loss=pseudo_label_loss.item(), target_confident=confident.float().mean().item())
-            loss = loss + self.target_pseudo_labels * domain_ramp(progress) * pseudo_label_loss
+            loss = loss + self.target_pseudo_labels * domain_ramp(training_fraction) * pseudo_label_loss
         return loss
 
-    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, training_fraction: float = 0.0) -> dict[str, float]:
         if self.reads_target:
             outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
         else:
             with self.autocast():
                 outputs, target_outputs = self.forward(batch), None
         loss, logs = self.supervised_loss(outputs, batch)
-        self.step(self.optimizer, loss + self.target_loss(target_outputs, target, logs, progress))
+        self.step(self.optimizer, loss + self.target_loss(target_outputs, target, logs, training_fraction))
         return logs
 
 
@@ -221,25 +221,25 @@ class DannObjective(SupervisedObjective):
     """Ganin & Lempitsky: the domain head learns through a gradient reversal layer.
 
     The reversal strength is `domain_lambda` times Ganin's lambda_p = 2 / (1 + exp(-10 p)) - 1
-    over training progress p, or `domain_lambda` alone with domain_schedule="constant".
+    over the training fraction p, or `domain_lambda` alone with domain_schedule="constant".
     """
 
     reads_target = True
 
-    def reversal_strength(self, progress: float) -> float:
-        return self.options.domain_lambda * domain_ramp(progress, self.options.domain_schedule)
+    def reversal_strength(self, training_fraction: float) -> float:
+        return self.options.domain_lambda * domain_ramp(training_fraction, self.options.domain_schedule)
 
-    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, training_fraction: float = 0.0) -> dict[str, float]:
         count = len(batch.images)
         labels = domain_labels(count, len(target.images), batch.images.device)
-        strength = self.reversal_strength(progress)
+        strength = self.reversal_strength(training_fraction)
         outputs, target_outputs = source_and_target_outputs(self.network, batch.images, target.images, self.autocast)
         features = both_domains_features(outputs, target_outputs)
         with self.autocast():
             domain_logits = self.network.domain_head(reverse_gradient(features, strength))
         loss, logs = self.supervised_loss(outputs, batch)
         domain_loss = F.cross_entropy(domain_logits.float(), labels)
-        self.step(self.optimizer, loss + domain_loss + self.target_loss(target_outputs, target, logs, progress))
+        self.step(self.optimizer, loss + domain_loss + self.target_loss(target_outputs, target, logs, training_fraction))
         logs.update(domain_loss=domain_loss.item(), domain_accuracy=domain_accuracy(domain_logits, labels), reversal=strength)
         return logs
 
@@ -266,7 +266,7 @@ class AddaObjective(SupervisedObjective):
     def trained_parameters(self):
         return self.network.classifier_parameters()
 
-    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, training_fraction: float = 0.0) -> dict[str, float]:
         count, device = len(batch.images), batch.images.device
         domain_head = self.network.domain_head
         domain_head.eval()
@@ -276,8 +276,8 @@ class AddaObjective(SupervisedObjective):
             fooled_logits = domain_head(features)
         loss, logs = self.supervised_loss(outputs, batch)
         fooling_loss = F.cross_entropy(fooled_logits.float(), domain_labels(count, len(target.images), device, inverted=True))
-        weight = self.options.domain_weight * domain_ramp(progress, self.options.domain_schedule)
-        self.step(self.optimizer, loss + weight * fooling_loss + self.target_loss(target_outputs, target, logs, progress))
+        weight = self.options.domain_weight * domain_ramp(training_fraction, self.options.domain_schedule)
+        self.step(self.optimizer, loss + weight * fooling_loss + self.target_loss(target_outputs, target, logs, training_fraction))
 
         domain_head.train()
         labels = domain_labels(count, len(target.images), device)
@@ -323,9 +323,9 @@ class CanonicalAddaObjective(SupervisedObjective):
         self.optimizer = make_optimizer(self.network.encoder.parameters(), self.config)
         self.domain_optimizer = make_optimizer(self.network.domain_head.parameters(), self.config)
 
-    def train_step(self, batch: Batch, target: TargetBatch | None = None, progress: float = 0.0) -> dict[str, float]:
+    def train_step(self, batch: Batch, target: TargetBatch | None = None, training_fraction: float = 0.0) -> dict[str, float]:
         if not self.adapting:
-            return super().train_step(batch, target, progress)
+            return super().train_step(batch, target, training_fraction)
         target_images = target.images
         count, device = len(batch.images), batch.images.device
         network, domain_head = self.network, self.network.domain_head

@@ -27,13 +27,13 @@ EMBEDDING_CHUNK = 64
 class Batch:
     images: torch.Tensor  # float B x 3 x S x S on the training device
     labels: torch.Tensor  # int64 B
-    progress: torch.Tensor  # float32 B, the timing target t / (T - 1)
+    timing: torch.Tensor  # float32 B, t / (T - 1): what the timing output learns
 
 
 @dataclass
 class TargetBatch:
     images: torch.Tensor  # float B x 3 x S x S, unlabelled target frames
-    progress: torch.Tensor  # float32 B, t / (T - 1) within their demo: known without any success label
+    timing: torch.Tensor  # float32 B, t / (T - 1) within their demo: known without any success label
     second_view: torch.Tensor | None = None  # the same frames augmented again, for a consistency loss
 
 
@@ -42,14 +42,14 @@ class WindowBatch:
     embeddings: torch.Tensor  # float B x W x E, zeros at padded steps
     padding: torch.Tensor  # bool B x W, True before the demo's first frame
     labels: torch.Tensor  # int64 B x W, IGNORED where padded or not a training frame
-    progress: torch.Tensor  # float32 B x W
+    timing: torch.Tensor  # float32 B x W
 
 
 @dataclass
 class FeatureBatch:
     features: torch.Tensor  # float B x ..., a frozen backbone's features of each frame
     labels: torch.Tensor  # int64 B
-    progress: torch.Tensor  # float32 B
+    timing: torch.Tensor  # float32 B
 
 
 class FeatureSampler:
@@ -60,7 +60,7 @@ class FeatureSampler:
 
     def batch(self, indices: torch.Tensor) -> FeatureBatch:
         return FeatureBatch(features=self.features[indices].to(self.device), labels=self.frames.labels[indices].to(self.device),
-                            progress=self.frames.progress[indices].to(self.device))
+                            timing=self.frames.timing[indices].to(self.device))
 
     def training_batch(self, indices: torch.Tensor, generator: torch.Generator) -> FeatureBatch:
         return self.batch(indices)
@@ -73,7 +73,7 @@ class FrameSampler:
     def batch(self, indices: torch.Tensor) -> Batch:
         return Batch(images=Preprocessing.scale(self.frames.images[indices]).to(self.device),
                      labels=self.frames.labels[indices].to(self.device),
-                     progress=self.frames.progress[indices].to(self.device))
+                     timing=self.frames.timing[indices].to(self.device))
 
     def training_batch(self, indices: torch.Tensor, generator: torch.Generator) -> Batch:
         batch = self.batch(indices)
@@ -94,7 +94,7 @@ class TargetSampler:
         images = Preprocessing.scale(self.frames.images[chosen]).to(self.device)
         augmented = augment(images, generator, self.augmentation) if self.augmentation else images
         second = (augment(images, generator, self.augmentation) if self.augmentation else images) if self.second_view else None
-        return TargetBatch(augmented, self.frames.progress[chosen].to(self.device), second)
+        return TargetBatch(augmented, self.frames.timing[chosen].to(self.device), second)
 
 
 class WindowSampler:
@@ -130,7 +130,7 @@ class WindowSampler:
             labels = labels.masked_fill(~self.readable[indices], IGNORED)
         return WindowBatch(embeddings=gather_windows(self.embeddings, indices, padding).to(self.device),
                            padding=padding.to(self.device), labels=labels.to(self.device),
-                           progress=self.frames.progress[indices].to(self.device))
+                           timing=self.frames.timing[indices].to(self.device))
 
 
 def frame_embeddings(network: nn.Module, frames: FrameSet, device: torch.device) -> torch.Tensor:
