@@ -504,7 +504,7 @@ def training_time(results: dict) -> str:
 # The defaults that fit() uses, as (calibration, threshold rule, decode, BatchNorm statistics) for
 # plain models (False) and domain-adaptation models (True); a target scene is given in every cell.
 DEFAULT_POLICY = {adapts: (TrainConfig().calibration + ("+prior" if TrainConfig().target_calibration == "on" else ""),
-                           auto_threshold(True, adapts), auto_decode(True), "adabn")
+                           auto_threshold(True), auto_decode(True), "adabn")
                   for adapts in (False, True)}
 
 

@@ -204,3 +204,21 @@ def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_de
     stream = loaded.stream()
     [stream.update(frame) for frame in frames]
     assert len(stream.history[0]) == 3
+
+
+def test_a_model_saved_before_the_trunk_option_loads_with_the_paper_trunk(tmp_path, square_demos):
+    """model.json of format 3 from before `trunk` existed: a t-fcn then had the paper's trunk, today's default aside."""
+    spec = model_spec("t-fcn")
+    assert spec.make_config().trunk == "efficientnet-lite0" and model_spec("t-fcn-adda").make_config().trunk == "paper"
+    config = spec.make_config(image_size=64, width=4, trunk="paper")
+    torch.manual_seed(0)
+    classifier = SuccessClassifier(spec.build(config), "t-fcn", Preprocessing(64), model_config=config, precision="fp32")
+    classifier.save(tmp_path / "model")
+    path = tmp_path / "model" / CONFIG_FILE
+    description = json.loads(path.read_text())
+    del description["model_config"]["trunk"]
+    path.write_text(json.dumps(description))
+    loaded = load(tmp_path / "model")
+    assert loaded.model_config.trunk == "paper"
+    frames = square_demos[0].frames
+    np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))

@@ -84,7 +84,7 @@ def _parts(description: dict, config_path: Path) -> dict:
     except ConfigError as error:
         raise ModelFileError(f"{config_path}: model_name: {error}") from None
     parts = {"spec": spec}
-    for field, build in (("model_config", lambda data: spec.make_config(**data)),
+    for field, build in (("model_config", lambda data: spec.make_config(**{**spec.config.absent_in_older_files, **data})),
                          ("preprocessing", lambda data: Preprocessing(**data)),
                          ("calibration", Calibration.from_dict),
                          ("temporal_filter", lambda data: TemporalFilter.from_dict(data) if data else None)):

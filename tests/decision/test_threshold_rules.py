@@ -33,9 +33,9 @@ def test_every_rule_gives_a_threshold_in_range_and_says_how_it_chose_it(rule):
 
 def test_auto_names_registered_rules_or_numbers():
     for has_target in (False, True):
-        for adapts in (False, True):
-            rule = auto_threshold(has_target, adapts)
-            assert rule in threshold_rule_names() or 0.0 < float(rule) < 1.0
+        rule = auto_threshold(has_target)
+        assert rule in threshold_rule_names() or 0.0 < float(rule) < 1.0
+        assert has_target or rule not in rules_needing_target()
 
 
 def test_a_rule_registers_once_and_is_then_a_training_option():

@@ -35,11 +35,13 @@ def test_the_embedder_trains_first_then_stays_frozen(monkeypatch, square_demos, 
     assert classifier.training["embedder"]["source"].startswith("trained in this fit")
 
 
-def test_a_saved_fcn_is_reused_as_the_embedder_unchanged(tmp_path, square_demos):
-    fcn = fit("fcn", square_demos, epochs=2, image_size=64, width=8, progress=False, folds=2)
+@pytest.mark.parametrize("embedder", ["fcn", "t-fcn"])  # t-fcn: on its pretrained trunk, which the sequence keeps
+def test_a_saved_fcn_is_reused_as_the_embedder_unchanged(tmp_path, square_demos, embedder):
+    fcn = fit(embedder, square_demos, epochs=2, image_size=64, width=8, progress=False, folds=2)
     fcn.save(tmp_path / "fcn")
     classifier = fit("transformer", square_demos, embedder=tmp_path / "fcn", epochs=2, progress=False, folds=2)
     assert classifier.model_config.image_size == 64 and classifier.model_config.width == 8
+    assert classifier.model_config.trunk == fcn.model_config.trunk
     assert set(classifier.training["best_epochs"]) == {"sequence"}
     assert classifier.training["embedder"]["source"] == str(tmp_path / "fcn")
     assert all(same_weights(network.frame_network, fcn.network) for network in classifier.networks)

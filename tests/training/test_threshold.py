@@ -30,7 +30,8 @@ def test_auto_with_target_demos_filters_and_matches_the_training_share_and_witho
     target = [square_demo(index, seed=3).without_labels() for index in range(2)]
     options = dict(epochs=1, image_size=64, folds=2, width=8, progress=False)
     adapted = fit("t-fcn", square_demos, target=target, **options)
-    assert adapted.decode == "filter" and adapted.calibration.shift != 0.0 and adapted.threshold == 0.5
+    assert adapted.decode == "filter" and adapted.calibration.shift != 0.0
+    assert adapted.training["threshold"]["rule"] == "blend"
     target_probabilities = np.concatenate([adapted.member_probabilities(demo).mean(axis=0) for demo in target])
     assert target_probabilities.mean() == pytest.approx(adapted.training["data"]["success_fraction"], abs=0.02)
     plain = fit("t-fcn", square_demos, **options)

@@ -25,6 +25,8 @@ class ModelConfig:
 
     reads: ClassVar[str] = "frame"
     has_embedder: ClassVar[bool] = False  # reads the embeddings of a frame network it trains first (or is given)
+    # What a model.json written before an option existed meant by leaving it out, where that is not today's default.
+    absent_in_older_files: ClassVar[dict] = {}
 
     image_size: int = option(160, "frames are resized to this width and height", minimum=MIN_IMAGE_SIZE,
                              maximum=MAX_IMAGE_SIZE)

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from tasksuccess.errors import ConfigError
-from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN
+from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN, make_trunk
 from tasksuccess.options import option
 
 EMBEDDERS = {"fcn": FCN, "t-fcn": TimingFCN}
@@ -42,7 +42,7 @@ class SequenceConfig(FCNConfig):
 def build_embedder(config: SequenceConfig) -> nn.Module:
     if config.cameras:
         raise ConfigError("sequence models read one camera; cameras=... is for the frame models (fcn, t-fcn, ...)")
-    return EMBEDDERS[config.embedder_model](config.width)
+    return EMBEDDERS[config.embedder_model](config.width, make_trunk(config))
 
 
 class SequenceNetwork(nn.Module):

@@ -22,7 +22,6 @@ from tasksuccess.demos.lazy import in_memory
 from tasksuccess.ensemble import ModelEnsemble
 from tasksuccess.errors import ConfigError, DataWarning
 from tasksuccess.hardware import autocast, resolve_precision
-from tasksuccess.models.registry import model_spec
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.defaults import auto_decode, auto_threshold
 
@@ -57,7 +56,7 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     demo_of_frame = np.asarray(held_out["demos"])
     success_fraction = classifier.training["data"]["success_fraction"]
     if rule == "auto":
-        rule = auto_threshold(bool(target), model_spec(classifier.model_name).adapts_to_target)
+        rule = auto_threshold(bool(target))
     held_out_probabilities = classifier.calibration.probability(logits)
     held_out_demos = [demo_of_frame == index for index in dict.fromkeys(demo_of_frame.tolist())]
     labels_in_order = np.concatenate([labels[frames] for frames in held_out_demos])

@@ -9,12 +9,15 @@ benchmarks/README.md for the tables these come from.
 
 from __future__ import annotations
 
-# With target frames, a plain network normalised on them (AdaBN) decides best at its own
-# 0.5: the out-of-fold predictions of the training look are nearly separated, so a threshold
-# chosen on them is arbitrary for a new look. Without target frames the F1 threshold of the
-# out-of-fold predictions beats 0.5. Adaptation models are best halfway between that F1
-# threshold and the target prior.
-THRESHOLD_WITH_TARGET = {False: 0.5, True: "blend"}  # by "is a domain-adaptation model"
+# With target frames every model's threshold is halfway (in logit space) between the F1
+# threshold of the out-of-fold predictions and the target prior ("blend"): the out-of-fold
+# predictions of the training look are nearly separated, so a threshold chosen on them alone
+# is arbitrary for a new look, and the target prior alone trusts a success share the target
+# demos may not have. At make demo's settings it took t-fcn (Lite0 trunk) from 0.970 to 0.980
+# mean accuracy where the defaults are chosen (best of every policy there) and from 0.969 to
+# 0.975 on the held-out tasks, worst cell 0.925 -> 0.943; adaptation models already used it.
+# Without target frames the F1 threshold of the out-of-fold predictions beats 0.5.
+THRESHOLD_WITH_TARGET = "blend"
 THRESHOLD_WITHOUT_TARGET = "f1"
 # With target frames every model reads through the temporal filter, its calibration shifted so
 # that the target frames' mean P(success) is the training success share (target_calibration
@@ -25,8 +28,8 @@ DECODE_WITH_TARGET = "filter"
 DECODE_WITHOUT_TARGET = "frame"
 
 
-def auto_threshold(has_target: bool, adapts: bool):
-    return THRESHOLD_WITH_TARGET[adapts] if has_target else THRESHOLD_WITHOUT_TARGET
+def auto_threshold(has_target: bool) -> str:
+    return THRESHOLD_WITH_TARGET if has_target else THRESHOLD_WITHOUT_TARGET
 
 
 def auto_decode(has_target: bool) -> str:

@@ -14,7 +14,7 @@ from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.errors import ConfigError
 from tasksuccess.models.sequence import EMBEDDERS
 
-FIXED_OPTIONS = ("embedder_model", "width", "image_size")  # what the embedder's weights decide
+FIXED_OPTIONS = ("embedder_model", "width", "image_size", "trunk")  # what the embedder's weights decide
 
 
 def reuse_embedder(embedder: str | Path | SuccessClassifier, explicit: dict) -> tuple[dict, dict, dict]:
@@ -31,7 +31,7 @@ def reuse_embedder(embedder: str | Path | SuccessClassifier, explicit: dict) -> 
         raise ConfigError(f"the embedder must be a trained {' or '.join(EMBEDDERS)} classifier; {source} is "
                           f"{embedder.model_name}")
     fixed = {"embedder_model": embedder.model_name, "width": embedder.model_config.width,
-             "image_size": embedder.model_config.image_size}
+             "image_size": embedder.model_config.image_size, "trunk": embedder.model_config.trunk}
     for key in FIXED_OPTIONS:
         if key in explicit and explicit[key] != fixed[key]:
             raise ConfigError(f"{key}={explicit[key]!r} differs from the embedder's {fixed[key]!r} ({source}); "
