@@ -55,8 +55,9 @@ BACKBONE_MODELS = {
     "spatial-mlp-lite0": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0"}),
     "spatial-mlp-lite0-last-stage": ("spatial-mlp", {"backbone_weights": "efficientnet-lite0", "finetune": "last-stage"}),
 }
-# issue 22: T-FCN on the ImageNet-trained early stages of EfficientNet-Lite0 (models/pretrained_trunk.py), fine-tuned
-TRUNK_MODELS = {"t-fcn-lite0-trunk": ("t-fcn", {"trunk": "efficientnet-lite0"})}
+# issue 22: t-fcn runs on the ImageNet-trained early stages of EfficientNet-Lite0 since 2026-12-18; the paper's trunk,
+# the default before (records named t-fcn until then are stored under this name)
+TRUNK_MODELS = {"t-fcn-paper-trunk": ("t-fcn", {"trunk": "paper"})}
 MODELS = DEFAULTS_CHOSEN_ON + SEQUENCE_MODELS + tuple(BACKBONE_MODELS) + tuple(TRUNK_MODELS)
 SETTINGS = {  # name -> training options every cell starts from; results of each are kept apart
     "quick": dict(image_size=64, epochs=15, patience=5, folds=3, augment="on"),  # issue 8's, to fit 2 cores

@@ -1,9 +1,11 @@
-"""Each candidate against the default `t-fcn` on the cells the candidate ran, at make demo's settings.
+"""Each candidate against the old defaults on the cells the candidate ran, at make demo's settings.
 
-Scores come from the stored records under <out>/results-demo with the default decision policy
-(reliability.py). The default's records of the first four tasks of each split (run on
-2026-12-16) were lost with runs/, so their per-cell scores are read from the "every cell"
-table of reliability-demo-report.txt, which has no "ECE returned" column.
+The old defaults (until 2026-12-18): `t-fcn` on the paper's trunk, threshold 0.5 with target
+demos; their records are stored as `t-fcn-paper-trunk` and scored here at that policy. A
+candidate is scored with today's default decision policy (reliability.py's DEFAULT_POLICY), so
+`new t-fcn` reads as "old defaults -> today's". The old default's records of the first four
+tasks of each split (run on 2026-12-16) were lost with runs/, so their per-cell scores are read
+from the "every cell" table of reliability-demo-report.txt, which has no "ECE returned" column.
 
     PYTHONPATH=benchmarks .venv/bin/python benchmarks/reliability_candidates.py --out benchmarks/reliability-results
 """
@@ -18,8 +20,8 @@ import numpy as np
 import reliability
 from reliability_data import SPLITS, split_of
 
-CANDIDATES = (("target-timing", "t-fcn"), ("new", "t-fcn-lite0-trunk"), ("target-timing", "t-fcn-lite0-trunk"),
-              ("target-pseudo-labels", "t-fcn"))
+CANDIDATES = (("new", "t-fcn"), ("target-timing", "t-fcn"))
+BASELINE = "t-fcn-paper-trunk"
 KEYS = ("accuracy", "f1", "roc_auc", "ece", "ece_returned")
 
 
@@ -29,13 +31,14 @@ def default_scores(root: Path, old_report: Path) -> dict[str, dict]:
         parts = line.split()
         if len(parts) >= 8 and parts[0] in SPLITS and parts[1:3] == ["new", "t-fcn"]:
             scores[parts[3]] = dict(zip(KEYS, [*map(float, parts[4:8]), None]))
-    for path in sorted((root / "new" / "t-fcn").glob("*.json")):
-        scores[path.stem] = stored_score(path)
+    calibration, _, decode, batch_norm = reliability.policy_of("t-fcn", reliability.DEFAULT_POLICY)
+    for path in sorted((root / "new" / BASELINE).glob("*.json")):
+        scores[path.stem] = stored_score(path, (calibration, 0.5, decode, batch_norm))
     return scores
 
 
-def stored_score(path: Path) -> dict:
-    calibration, rule, decode, batch_norm = reliability.policy_of("t-fcn", reliability.DEFAULT_POLICY)
+def stored_score(path: Path, policy: tuple) -> dict:
+    calibration, rule, decode, batch_norm = policy
     entry = reliability.score(json.loads(path.read_text())[batch_norm], calibration, rule, decode)
     return {key: entry[key] for key in KEYS}
 
@@ -51,8 +54,9 @@ def main() -> None:
         paths = sorted((root / variant / model).glob("*.json"))
         if not paths:
             continue
-        print(f"{model}, {variant} (default t-fcn -> candidate)")
-        pairs = [(path.stem, default[path.stem], stored_score(path)) for path in paths]
+        print(f"{model}, {variant} (old defaults -> candidate at today's decision policy)")
+        policy = reliability.policy_of(model, reliability.DEFAULT_POLICY)
+        pairs = [(path.stem, default[path.stem], stored_score(path, policy)) for path in paths]
         for cell, before, after in pairs:
             returned = "" if after["ece_returned"] is None else f" (returned {after['ece_returned']:.3f})"
             print(f"  {cell:42s} {split_of(reliability.task_of(cell)):9s} ACC {before['accuracy']:.3f} -> "
