@@ -41,7 +41,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn", "--out", str(tmp_path / "narrow"),
                            "--epochs", "1", "--image-size", "64", "--width", "8", "--timing-weight", "0.5", "--no-progress")
     saved = json.loads((tmp_path / "narrow" / "model.json").read_text())["model_config"]
-    assert code == 0 and saved == {"image_size": 64, "width": 8, "cameras": "", "trunk": "paper", "timing_weight": 0.5,
+    assert code == 0 and saved == {"image_size": 64, "width": 8, "cameras": "", "trunk": "efficientnet-lite0", "timing_weight": 0.5,
                                    "target_timing": False, "target_consistency": 0.0, "target_pseudo_labels": 0.0}, err
 
     code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report", str(tmp_path / "eval"),
@@ -245,7 +245,7 @@ def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys,
     assert code == 0, err
     adapted = json.loads((tmp_path / "adapted" / "model.json").read_text())
     assert adapted["training"]["batch_norm_statistics"] == "target frames (AdaBN)"
-    assert adapted["training"]["threshold"]["rule"] == "fixed"  # auto with a new scene: 0.5 after AdaBN
+    assert adapted["training"]["threshold"]["rule"] == "blend"  # auto with a new scene
     assert before == {path.name: path.read_bytes() for path in (tmp_path / "model").iterdir()}
     code, _, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
                            "--out", str(tmp_path / "adapted"))

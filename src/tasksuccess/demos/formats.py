@@ -15,6 +15,7 @@ model reads.
 from __future__ import annotations
 
 import inspect
+import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -192,6 +193,17 @@ def write_demos(demos: list[Demo], path: str | Path, format: str = "kitchen", **
     if entry.write is None:
         raise ConfigError(f"the {format} format has no writer; formats that write: {', '.join(writer_names())}")
     return entry.write(demos, path, **_checked_options(entry, entry.write, options))
+
+
+def non_negative_number(text) -> tuple[float | None, str]:
+    """`text` as a finite number of 0 or more, or (None, what is wrong with it) for the reader's own error."""
+    try:
+        number = float(text)
+    except (TypeError, ValueError):
+        return None, "not a number"
+    if not math.isfinite(number) or number < 0:
+        return None, "not 0 or more"
+    return number, ""
 
 
 def episode_indices(episodes: str | None) -> set[int] | None:

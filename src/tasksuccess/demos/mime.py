@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.formats import register_format
+from tasksuccess.demos.formats import non_negative_number, register_format
 from tasksuccess.demos.lazy import DemoEntry
 from tasksuccess.demos.video_files import Video, checked_fps, read_video, video_frame_count
 from tasksuccess.errors import ConfigError, DataError
@@ -118,11 +118,10 @@ def boundary_time(rule: str, folder: Path) -> float:
 
 
 def _number(text: str, rule: str) -> float:
-    try:
-        number = float(text)
-    except ValueError:
-        raise ConfigError(f"success rule {rule!r} needs a number after ':'; rules: {', '.join(SUCCESS_RULES)}") from None
-    if not np.isfinite(number) or number < 0:
+    number, problem = non_negative_number(text)
+    if problem == "not a number":
+        raise ConfigError(f"success rule {rule!r} needs a number after ':'; rules: {', '.join(SUCCESS_RULES)}")
+    if number is None:
         raise ConfigError(f"success rule {rule!r}: the number must be 0 or more")
     return number
 

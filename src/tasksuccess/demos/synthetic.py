@@ -99,7 +99,7 @@ class DistractorStyle:
 
 
 @dataclass(frozen=True)
-class Look:
+class SyntheticLook:
     """Everything a condition changes. The block stays a square and the goal a marked square."""
 
     table_colour: Colour
@@ -118,7 +118,7 @@ class Look:
     distractors: tuple[DistractorStyle, ...]
 
 
-TRAIN_LOOK = Look(
+TRAIN_LOOK = SyntheticLook(
     table_colour=(196.0, 172.0, 136.0),
     texture_colour=(196.0, 172.0, 136.0),
     texture="plain",
@@ -135,7 +135,7 @@ TRAIN_LOOK = Look(
     distractors=(),
 )
 
-UNSEEN_LOOK = Look(  # the Kitchen data's unseen split: new table, light and distractors, the same task objects
+UNSEEN_LOOK = SyntheticLook(  # the Kitchen data's unseen split: new table, light and distractors, the same task objects
     table_colour=(46.0, 60.0, 92.0),
     texture_colour=(84.0, 102.0, 142.0),
     texture="checker",
@@ -166,14 +166,14 @@ def _vivid_colour(rng: np.random.Generator) -> Colour:
     return (red * 255.0, green * 255.0, blue * 255.0)
 
 
-def _mean_table_colour(look: Look) -> np.ndarray:
+def _mean_table_colour(look: SyntheticLook) -> np.ndarray:
     """Average lit table colour: the lighting gradient averages out to 1 over the image."""
     texture_share = 0.0 if look.texture == "plain" else 0.5
     mixed = np.multiply(look.table_colour, 1 - texture_share) + np.multiply(look.texture_colour, texture_share)
     return mixed * look.brightness * np.asarray(look.colour_cast)
 
 
-def random_look(look_seed: int) -> Look:
+def random_look(look_seed: int) -> SyntheticLook:
     """A look far enough from `train` to be a real domain shift, with the block and goal still easy to tell apart."""
     rng = np.random.default_rng([_LOOK_STREAM, look_seed])
     train_table = _mean_table_colour(TRAIN_LOOK)
@@ -185,7 +185,7 @@ def random_look(look_seed: int) -> Look:
         object_colour = _vivid_colour(rng)
         goal_colour = _vivid_colour(rng)
         gripper_colour = tuple(rng.uniform(20, 235, 3))
-        look = Look(
+        look = SyntheticLook(
             table_colour=tuple(table),
             texture_colour=tuple(texture_colour) if texture != "plain" else tuple(table),
             texture=texture,
@@ -220,10 +220,10 @@ def random_look(look_seed: int) -> Look:
                 break
         shape = str(rng.choice(["disc", "ring", "cross", "triangle"]))
         distractors.append(DistractorStyle(shape, colour, float(rng.uniform(0.04, 0.08)), bool(rng.random() < 0.5)))
-    return Look(**{**look.__dict__, "distractors": tuple(distractors)})
+    return SyntheticLook(**{**look.__dict__, "distractors": tuple(distractors)})
 
 
-def look_for(condition: str | int) -> Look:
+def synthetic_look_for(condition: str | int) -> SyntheticLook:
     parsed = parse_condition(condition)
     if parsed.kind == "train":
         return TRAIN_LOOK
@@ -349,7 +349,7 @@ def place_distractors(
     return placed
 
 
-def _texture(look: Look, size: int) -> np.ndarray:
+def _texture(look: SyntheticLook, size: int) -> np.ndarray:
     """Share of the second table colour per pixel, 0-1."""
     across = (np.arange(size, dtype=np.float32) + 0.5) / size
     u, v = np.meshgrid(across, across)
@@ -369,7 +369,7 @@ def _texture(look: Look, size: int) -> np.ndarray:
     raise ConfigError(f"unknown table texture {look.texture!r}")
 
 
-def _lighting(look: Look, size: int) -> np.ndarray:
+def _lighting(look: SyntheticLook, size: int) -> np.ndarray:
     """Per-pixel, per-channel gain: brightness, colour cast and a light from one side."""
     across = (np.arange(size, dtype=np.float32) + 0.5) / size - 0.5
     u, v = np.meshgrid(across, across)
@@ -382,12 +382,12 @@ def _lighting(look: Look, size: int) -> np.ndarray:
 class _Stage:
     """What every demo of one synthesize() call shares: the look, the textured table and its lighting."""
 
-    look: Look
+    look: SyntheticLook
     table: np.ndarray  # (size, size, 3), before lighting
     lighting: np.ndarray  # (size, size, 3)
 
 
-def _stage(look: Look, size: int) -> _Stage:
+def _stage(look: SyntheticLook, size: int) -> _Stage:
     share = _texture(look, size)[..., None]
     first, second = np.asarray(look.table_colour, np.float32), np.asarray(look.texture_colour, np.float32)
     table = first * (1 - share) + second * share
@@ -536,7 +536,7 @@ def synthesize(
     if not isinstance(task, str) or not task:
         raise ConfigError(f"task must be a non-empty name, got {task!r}")
     parsed = parse_condition(condition)
-    stage = _stage(look_for(condition), size)
+    stage = _stage(synthetic_look_for(condition), size)
     # Distractor placement depends on the look as well as the demo; 0 marks "unseen", n + 1 "random:n".
     look_key = 0 if parsed.look_seed is None else parsed.look_seed + 1
 

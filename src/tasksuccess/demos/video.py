@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.formats import register_format
+from tasksuccess.demos.formats import non_negative_number, register_format
 from tasksuccess.demos.lazy import DemoEntry
 from tasksuccess.demos.video_files import Video, checked_fps, is_video_file, read_video, video_frame_count
 from tasksuccess.errors import DataError
@@ -113,12 +113,10 @@ def _first_success_labels(label: FirstSuccess, video: Video, where: Path, demo: 
     if not label.value:
         return np.zeros(len(video.frames), dtype=bool)
     unit = "a frame number" if label.column == FRAME else "a number of seconds"
-    try:
-        number = float(label.value)
-    except ValueError:
-        raise DataError(f"{where}: demo {demo!r}: {label.column} must be {unit} or empty, "
-                        f"got {label.value!r}") from None
-    if not np.isfinite(number) or number < 0:
+    number, problem = non_negative_number(label.value)
+    if problem == "not a number":
+        raise DataError(f"{where}: demo {demo!r}: {label.column} must be {unit} or empty, got {label.value!r}")
+    if number is None:
         raise DataError(f"{where}: demo {demo!r}: {label.column} must be 0 or more, got {label.value!r}")
     count = len(video.source_times)
     if label.column == FRAME:
