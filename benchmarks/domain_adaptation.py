@@ -80,7 +80,7 @@ def main() -> None:
             started = time.perf_counter()
             adapts = model_spec(model).adapts_to_target
             classifier = fit(model, train, progress=False, validation="holdout", calibration="none",
-                             threshold="target-prior" if adapts else 0.5, **options, **({"target": target} if adapts else {}))
+                             threshold_rule="target-prior" if adapts else 0.5, **options, **({"target": target} if adapts else {}))
             pooled = evaluate(classifier, test, progress=False).pooled
             seconds = time.perf_counter() - started
             results.setdefault(name, {})[model] = {**pooled, "threshold": classifier.threshold, "seconds": seconds}

@@ -206,8 +206,9 @@ def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_de
     assert len(stream.history[0]) == 3
 
 
-def test_a_model_saved_before_the_trunk_option_loads_with_the_paper_trunk(tmp_path, square_demos):
-    """model.json of format 3 from before `trunk` existed: a t-fcn then had the paper's trunk, today's default aside."""
+def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words(tmp_path, square_demos):
+    """model.json of format 3 from before `trunk` existed: a t-fcn then had the paper's trunk, today's default aside,
+    and its training config said `threshold` for what is now `threshold_rule`."""
     spec = model_spec("t-fcn")
     assert spec.make_config().trunk == "efficientnet-lite0" and model_spec("t-fcn-adda").make_config().trunk == "paper"
     config = spec.make_config(image_size=64, width=4, trunk="paper")
@@ -217,8 +218,9 @@ def test_a_model_saved_before_the_trunk_option_loads_with_the_paper_trunk(tmp_pa
     path = tmp_path / "model" / CONFIG_FILE
     description = json.loads(path.read_text())
     del description["model_config"]["trunk"]
+    description["format_version"], description["training"]["config"] = 3, {"threshold": "auto", "decode": "auto"}
     path.write_text(json.dumps(description))
     loaded = load(tmp_path / "model")
-    assert loaded.model_config.trunk == "paper"
+    assert loaded.model_config.trunk == "paper" and loaded.training["config"] == {"threshold_rule": "auto", "decode": "auto"}
     frames = square_demos[0].frames
     np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))

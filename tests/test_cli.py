@@ -220,7 +220,7 @@ def test_domain_adaptation_without_target_folder_is_a_one_line_error(tmp_path, c
 
 def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, capsys, data_folder):
     code, out, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
-                             "--epochs", "1", "--image-size", "64", "--folds", "2", "--threshold", "balanced",
+                             "--epochs", "1", "--image-size", "64", "--folds", "2", "--threshold-rule", "balanced",
                              "--decode", "filter", "--calibration", "temperature", "--augment", "--no-progress")
     assert code == 0, err
     description = json.loads((tmp_path / "model" / "model.json").read_text())

@@ -240,7 +240,7 @@ def adapt(args: argparse.Namespace) -> None:
     out = check_folder(args.out, "model", args.overwrite)
     classifier = load(args.model_dir)
     target = _read(args, args.target, classifier.preprocessing.image_size, like=classifier)
-    adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold=args.threshold)
+    adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold_rule=args.threshold_rule)
     adapted.save(out, overwrite=args.overwrite)
     print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
           f"{adapted.threshold:.3f} ({adapted.training['threshold']['rule']}), BatchNorm statistics from "
@@ -391,7 +391,7 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
                 group.add_argument(flag, action="store_const", const=True, default=None, help=help_text(item))
             elif item.name == "seed":
                 group.add_argument(flag, type=SEED, default=None, help=help_text(item))
-            elif isinstance(item.default, (int, float)) and not isinstance(item.default, bool) and item.name != "threshold":
+            elif isinstance(item.default, (int, float)) and not isinstance(item.default, bool) and item.name != "threshold_rule":
                 group.add_argument(flag, type=type(item.default), default=None, help=help_text(item))
             else:
                 group.add_argument(flag, default=None, choices=choices, help=help_text(item))
@@ -462,7 +462,7 @@ def _add_adapt_command(commands) -> None:
     adapt_parser.add_argument("target", help="folder of demos of the new scene (labels unused)")
     adapt_parser.add_argument("--out", required=True, help="folder for the adapted model; must not exist or be empty")
     adapt_parser.add_argument("--overwrite", action="store_true", help="replace a model saved in --out before")
-    adapt_parser.add_argument("--threshold", default="auto", help="rule for the new threshold: auto (the default), "
+    adapt_parser.add_argument("--threshold-rule", default="auto", help="rule for the new threshold: auto (the default), "
                               f"{', '.join(threshold_rule_names())} or a number in (0, 1)")
     adapt_parser.add_argument("--keep-batch-norm", action="store_true",
                               help="keep the model's BatchNorm statistics (only the threshold changes)")

@@ -22,7 +22,8 @@ from tasksuccess.models.registry import model_spec
 from tasksuccess.outputs import output_folder
 from tasksuccess.preprocessing import Preprocessing
 
-FORMAT_VERSION = 3  # 3: model_config (the model's own options) saved and rebuilt from
+FORMAT_VERSION = 4  # 4: training.config.threshold_rule (format 3 said threshold); 3: model_config saved and rebuilt from
+OLDEST_READ = 3  # formats from this one on load; `upgraded` puts an older one in today's words
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
 
@@ -72,9 +73,21 @@ def read_description(directory: Path) -> dict:
             raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
         if not path.is_file():
             raise ModelFileError(f"{path}: is not a file")
-    description = read_json(config_path, ModelFileError)
+    description = upgraded(read_json(config_path, ModelFileError))
     check_description(description, config_path, FORMAT_VERSION, decoder_names())
     return description
+
+
+def upgraded(description):
+    """model.json of an older format in today's words (options missing from an older file are read by each model
+    config's `absent_in_older_files`)."""
+    version = description.get("format_version") if isinstance(description, dict) else None
+    if type(version) is not int or not OLDEST_READ <= version < FORMAT_VERSION:
+        return description  # today's, or one check_description refuses by name
+    config = (description.get("training") or {}).get("config")
+    if isinstance(config, dict) and "threshold" in config:  # format 3
+        config["threshold_rule"] = config.pop("threshold")
+    return {**description, "format_version": FORMAT_VERSION}
 
 
 def _parts(description: dict, config_path: Path) -> dict:

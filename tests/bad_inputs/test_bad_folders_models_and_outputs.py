@@ -284,8 +284,8 @@ for option, value, expect in [
     ("--epochs", "0", "epochs=0"), ("--batch-size", "0", "batch_size=0"), ("--learning-rate", "-1", "learning_rate=-1"),
     ("--learning-rate", "inf", "learning_rate=inf"), ("--learning-rate", "nan", "learning_rate=nan"),
     ("--image-size", "5000", "image_size=5000"), ("--image-size", "32", "image_size=32"), ("--folds", "1", "folds=1"),
-    ("--validation-fraction", "1.5", "validation_fraction=1.5"), ("--threshold", "abc", "threshold='abc'"),
-    ("--threshold", "2", "threshold"), ("--patience", "0", "patience=0"), ("--ema-decay", "1", "ema_decay=1"),
+    ("--validation-fraction", "1.5", "validation_fraction=1.5"), ("--threshold-rule", "abc", "threshold_rule='abc'"),
+    ("--threshold-rule", "2", "threshold_rule"), ("--patience", "0", "patience=0"), ("--ema-decay", "1", "ema_decay=1"),
     ("--ensemble", "0", "ensemble='0'"), ("--device", "tpu", "device='tpu'"),
 ]:
     def setup(tmp, shared, monkeypatch, option=option, value=value):

@@ -22,10 +22,10 @@ def test_every_rule_gives_a_threshold_in_range_and_says_how_it_chose_it(rule):
     target = np.r_[np.full(60, 0.05), np.full(40, 0.95)]
     value, record = choose_threshold(rule, SEPARATED, target)
     assert 0.0 < value < 1.0 and record["rule"] == rule and record["value"] == value
-    assert parse_threshold(rule) == rule and TrainConfig(threshold=rule).threshold == rule
+    assert parse_threshold(rule) == rule and TrainConfig(threshold_rule=rule).threshold_rule == rule
     if rule in rules_needing_target():
         assert record["target_frames"] == 100
-        with pytest.raises(ConfigError, match=f"threshold={rule} needs target demos"):
+        with pytest.raises(ConfigError, match=f"threshold_rule={rule} needs target demos"):
             choose_threshold(rule, SEPARATED, None)
     else:
         assert record["validation_frames"] == 5 and choose_threshold(rule, SEPARATED, None) == (value, record)
@@ -48,7 +48,7 @@ def test_numbers_and_rules_are_accepted_and_anything_else_is_refused():
     assert choose_threshold(0.8, None) == (0.8, {"rule": "fixed", "value": 0.8})
     for bad in ("1.0", 0, "high", True):
         with pytest.raises(ConfigError, match="threshold"):
-            TrainConfig(threshold=bad)
+            TrainConfig(threshold_rule=bad)
 
 
 def test_separated_classes_get_the_threshold_half_way_between_them_in_logit_space():

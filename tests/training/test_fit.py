@@ -119,7 +119,7 @@ def test_unknown_option_and_model_are_refused(square_demos):
 def test_a_plain_model_takes_batch_norm_statistics_and_threshold_from_target_demos(square_demos):
     target = [square_demo(index, seed=8) for index in range(2)]
     plain = fit("fcn", square_demos, **FAST)
-    adapted = fit("fcn", square_demos, target=target, threshold="target-prior", **FAST)
+    adapted = fit("fcn", square_demos, target=target, threshold_rule="target-prior", **FAST)
     assert adapted.training["batch_norm_statistics"] == "target frames (AdaBN)"
     assert adapted.training["threshold"]["rule"] == "target-prior"
     running = [key for key in plain.network.state_dict() if key.endswith("running_mean")]

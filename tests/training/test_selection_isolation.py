@@ -24,7 +24,7 @@ def same_classifier(first, second) -> None:
 
 @pytest.mark.parametrize("threshold", ["auto", "target-prior", "balanced"])
 def test_flipping_the_labels_of_the_new_scene_changes_nothing(square_demos, threshold):
-    options = dict(epochs=2, image_size=64, progress=False, folds=2, threshold=threshold)
+    options = dict(epochs=2, image_size=64, progress=False, folds=2, threshold_rule=threshold)
     same_classifier(fit("fcn", square_demos, target=scene(False), **options),
                     fit("fcn", square_demos, target=scene(True), **options))
 
@@ -33,6 +33,6 @@ def test_adapting_a_saved_model_reads_no_labels_of_the_new_scene(square_demos):
     classifier = fit("fcn", square_demos, epochs=2, image_size=64, progress=False, folds=2)
     frames = square_demos[0].frames
     before = classifier.predict_proba(frames)
-    same_classifier(adapt_to_target(classifier, scene(False), threshold="target-prior"),
-                    adapt_to_target(classifier, scene(True), threshold="target-prior"))
+    same_classifier(adapt_to_target(classifier, scene(False), threshold_rule="target-prior"),
+                    adapt_to_target(classifier, scene(True), threshold_rule="target-prior"))
     np.testing.assert_array_equal(classifier.predict_proba(frames), before)  # the original is left as it was

@@ -10,7 +10,7 @@ from tasksuccess.training import fit
 
 def test_target_prior_without_target_demos_is_refused_before_training(square_demos):
     with pytest.raises(ConfigError, match="target-prior needs target demos"):
-        fit("fcn", square_demos, threshold="target-prior", epochs=1000, image_size=64, progress=False)
+        fit("fcn", square_demos, threshold_rule="target-prior", epochs=1000, image_size=64, progress=False)
 
 
 def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):

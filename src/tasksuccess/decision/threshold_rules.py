@@ -79,7 +79,7 @@ def parse_threshold(rule: str | float) -> str | float:
     except (TypeError, ValueError):
         value = None
     if isinstance(rule, bool) or value is None or not 0.0 < value < 1.0:
-        raise ConfigError(f"invalid training option threshold={rule!r}; use {', '.join((AUTO, *_RULES))} or a "
+        raise ConfigError(f"invalid training option threshold_rule={rule!r}; use {', '.join((AUTO, *_RULES))} or a "
                           "number in (0, 1)")
     return value
 
@@ -91,7 +91,7 @@ def choose_threshold(rule: str | float, held_out: HeldOut | None, target: np.nda
         return value, {"rule": "fixed", "value": value}
     found = _RULES[rule]
     if found.needs_target and target is None:
-        raise ConfigError(f"threshold={rule} needs target demos; pass target=... (--target DIR) or another rule")
+        raise ConfigError(f"threshold_rule={rule} needs target demos; pass target=... (--target DIR) or another rule")
     value, record = found.choose(held_out, target)
     record = {"rule": rule, **record, "value": value}
     if target is not None and found.needs_target:

@@ -90,7 +90,7 @@ def warn_if_few_target_frames(target: list[Demo]) -> None:
 
 
 def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_norm: bool = True,
-                    calibration: bool = True, threshold="auto") -> SuccessClassifier:
+                    calibration: bool = True, threshold_rule="auto") -> SuccessClassifier:
     """A copy of `classifier` for the scene of the unlabelled `target` demos; the original is left as it was.
 
     `batch_norm`: BatchNorm statistics from the target frames (AdaBN); `calibration`:
@@ -100,7 +100,7 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
         raise ConfigError("adapting to a new scene needs unlabelled target demos")
     if isinstance(classifier, ModelEnsemble):  # each model adapts on its own; the threshold follows theirs
         return ModelEnsemble([adapt_to_target(member, target, batch_norm=batch_norm, calibration=calibration,
-                                              threshold=threshold) for member in classifier.classifiers],
+                                              threshold_rule=threshold_rule) for member in classifier.classifiers],
                              decode=classifier.decode)
     target = [demo.without_labels() for demo in in_memory(target, classifier.preprocessing.image_size)]
     warn_if_few_target_frames(target)
@@ -112,7 +112,7 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
     if (classifier.training.get("config") or {}).get("decode") == "auto" and adapted.temporal_filter is not None:
         adapted.decode = auto_decode(True)  # what fit would have chosen with these target demos
     adapted.training["calibration"] = adapted.calibration.to_dict()
-    choose_thresholds(adapted, threshold, target)
+    choose_thresholds(adapted, threshold_rule, target)
     adapted.training["batch_norm_statistics"] = ("target frames (AdaBN)" if batch_norm
                                                  else classifier.training.get("batch_norm_statistics"))
     adapted.training["target_data"] = {"demos": len(target), "frames": int(sum(len(demo) for demo in target)),

@@ -40,7 +40,7 @@ class TrainConfig:
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
                                 ("weight", "sample", "none"))
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
-    threshold: str | float = option("auto", f"decision threshold: {', '.join((AUTO, *threshold_rule_names()))} or a number "
+    threshold_rule: str | float = option("auto", f"decision threshold: {', '.join((AUTO, *threshold_rule_names()))} or a number "
                                                       "in (0, 1)")
     decode: str = option("auto", "; ".join(f"{name}: {decoder(name).description}" for name in decoder_names())
                          + "; auto: as measured (filter when target demos are given, frame otherwise)",
@@ -63,7 +63,7 @@ class TrainConfig:
         if isinstance(self.augment, bool):
             self.augment = "on" if self.augment else "off"
         self.ensemble = _parse_ensemble(self.ensemble)
-        self.threshold = parse_threshold(self.threshold)
+        self.threshold_rule = parse_threshold(self.threshold_rule)
         check_options(self, "training option")
         if self.folds == 1:
             raise ConfigError("invalid training option folds=1; it must be 0 or at least 2")

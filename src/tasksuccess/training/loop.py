@@ -379,8 +379,9 @@ def fit(
     spec = model_spec(model_name)
     config, model_config, embedder_state, embedder_record = resolve_options(spec, config, model_config, embedder, options)
     spec.check_target(model_config, bool(target))
-    if config.threshold in rules_needing_target() and not target:
-        raise ConfigError(f"threshold={config.threshold} needs target demos; pass target=... (--target DIR) or a number")
+    if config.threshold_rule in rules_needing_target() and not target:
+        raise ConfigError(f"threshold_rule={config.threshold_rule} needs target demos; pass target=... (--target DIR) "
+                          "or a number")
     preprocessing = Preprocessing(model_config.image_size)
     memory = training_memory({"training": train, "target": target, "target-validation": target_validation},
                              preprocessing.image_size, len(model_config.camera_names() or [None]))
@@ -526,7 +527,7 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
         "target_data": summarise_demos(target) if target else None,
         "history": trained.history,
     }
-    choose_thresholds(classifier, config.threshold, target)
+    choose_thresholds(classifier, config.threshold_rule, target)
     classifier.training["bf16_check"] = bf16_check(classifier, train)
     return classifier
 
