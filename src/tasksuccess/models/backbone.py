@@ -11,7 +11,7 @@ name ImageNet weights that a package on the index ships (models/packaged_weights
 
 `FeatureNetwork` is a backbone and a head. With `finetune="none"` (the
 default) the backbone is frozen: training computes its features once per frame
-and trains the head on them (`Stage.reads == "features"`), members of an
+and trains the head on them (`Stage.samples == "features"`), members of an
 ensemble share one backbone, and inference runs it once for all of them.
 """
 

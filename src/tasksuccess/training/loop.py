@@ -111,12 +111,13 @@ class FoldRun:
 
 
 def use_stage_samplers(run: FoldRun, stage: Stage, data: Prepared, config: TrainConfig, device: torch.device) -> None:
-    """Give the run the samplers of what this stage reads: frames, or windows of its frozen embedder's embeddings."""
-    if stage.reads == "frame":
+    """Give the run the samplers of this stage's samples: frames, a frozen backbone's features, or windows of its
+    frozen embedder's embeddings."""
+    if stage.samples == "frame":
         run.training_sampler = FrameSampler(data.frames, device, config.augmentation)
         run.validation_sampler = FrameSampler(data.validation_frames, device)
         return
-    if stage.reads == "features":
+    if stage.samples == "features":
         samplers = []
         for frames in (data.frames, data.validation_frames):
             key = (id(frames), id(run.network.backbone))  # frozen members share one backbone: computed once

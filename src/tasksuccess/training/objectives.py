@@ -67,7 +67,7 @@ class Stage:
     name: str
     selects_on_validation: bool = True  # False: keep the last epoch (no early stopping)
     epochs_option: str = "epochs"  # the TrainConfig or model option that sets its epoch budget
-    reads: str = "frame"  # what its batches hold: "frame" (images), "features" (a frozen backbone's) or "window"
+    samples: str = "frame"  # what its batches hold: "frame" (images), "features" (a frozen backbone's) or "window"
 
 
 def make_optimizer(parameters, config: TrainConfig) -> torch.optim.Optimizer:
@@ -365,7 +365,7 @@ class SequenceObjective(SupervisedObjective):
     With an embedder from a trained classifier only stage "sequence" runs.
     """
 
-    stages = (Stage("embedder"), Stage("sequence", reads="window"))
+    stages = (Stage("embedder"), Stage("sequence", samples="window"))
 
     def trained_parameters(self):
         return self.network.frame_network.parameters()
@@ -403,7 +403,7 @@ class BackboneObjective(SupervisedObjective):
 
     def __init__(self, network, config, options, class_weights, autocast) -> None:
         super().__init__(network, config, options, class_weights, autocast)
-        self.stages = (Stage("head", reads="features"),) if network.frozen else (Stage("train"),)
+        self.stages = (Stage("head", samples="features"),) if network.frozen else (Stage("train"),)
         if network.frozen:
             self.autocast = contextlib.nullcontext
 

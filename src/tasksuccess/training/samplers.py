@@ -1,6 +1,6 @@
 """Batches for the epoch loop: single frames, a frozen backbone's cached features, or windows of cached embeddings.
 
-A stage of training says what it reads (`Stage.reads`); the sampler of that kind
+A stage of training says what its samples are (`Stage.samples`); the sampler of that kind
 makes its training batches (augmented frames, or windows with their label
 sequences), its validation batches (only the current frame's label counts) and
 draws of unlabelled target frames.
