@@ -276,7 +276,9 @@ def _add_inference_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--backend", choices=backend_names(), default="torch",
                         help="what runs the networks: PyTorch (default), torch.compile'd copies or ONNX Runtime")
-    parser.add_argument("--precision", choices=("auto", "fp32", "bf16"),
+    from tasksuccess.classifier import PRECISIONS
+
+    parser.add_argument("--precision", choices=PRECISIONS,
                         help="inference precision (default: the model's own, saved at training)")
 
 

@@ -10,7 +10,7 @@ needs no success label, so the timing path learns the new look too; with
 with `target_pseudo_labels`, the frames the network itself classifies confidently
 are learned as labelled by it (no target label is read anywhere).
 Objectives trained in stages (canonical ADDA, the sequence models) list them in
-`stages`; each stage says whether it reads frames or windows of frames.
+`stages`; each stage says what its samples are (frames, a frozen backbone's features or windows).
 
 To add one: a class here (or in its own file imported by training/__init__.py)
 decorated with `@register_objective(name)`; a model whose `objective` names no
