@@ -7,7 +7,7 @@ look (benchmarks/reliability_data.py records them once).
 
 For each cell and model, the trained networks' raw success logits on the target
 and test demos are stored with the out-of-fold predictions, so that every
-decision policy (calibration, threshold rule, frame or filter decode, AdaBN or
+decision policy (calibration, threshold rule, frame or filter decoder, AdaBN or
 not) is scored afterwards from one training run. A plain model's training reads
 no target frames, so it is trained once per task and seed and shared by the two
 looks; AdaBN and target-based thresholds are applied per look afterwards.
@@ -40,7 +40,7 @@ from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 from tasksuccess.training.config import TrainConfig
-from tasksuccess.training.defaults import auto_decode, auto_threshold
+from tasksuccess.training.defaults import auto_decoder, auto_threshold
 from tasksuccess.decision.threshold_rules import best_threshold, blend, mixture_valley_threshold, target_prior_threshold
 
 DEFAULTS_CHOSEN_ON = ("fcn", "t-fcn", "dann", "t-fcn-adda")  # the policy ranking (training/defaults.py) reads these
@@ -175,7 +175,7 @@ def run(args) -> None:
 # ---- scoring ----------------------------------------------------------------------------------------
 
 
-def score(record: dict, calibration: str, rule, decode: str) -> dict:
+def score(record: dict, calibration: str, rule, decoder: str) -> dict:
     """Test metrics of one stored run under one decision policy."""
     labels = np.asarray(record["oof_labels"], dtype=bool)
     logits = np.asarray(record["oof_logits"])
@@ -187,14 +187,14 @@ def score(record: dict, calibration: str, rule, decode: str) -> dict:
     temporal_filter = TemporalFilter.from_dict(record["filter"])
     target_mapping = target_calibration(to_target, calibrator, record)
 
-    def decoded(member_logits, decode=decode):
+    def decoded(member_logits, decoder=decoder):
         probabilities = target_mapping(calibrator.probability(np.asarray(member_logits)).mean(axis=0))
-        return temporal_filter.filter(probabilities) if decode == "filter" else probabilities
+        return temporal_filter.filter(probabilities) if decoder == "filter" else probabilities
 
     test = [decoded(member) for member in record["test_logits"]]
     order = list(dict.fromkeys(demos.tolist()))
     held = [calibrator.probability(logits[demos == index]) for index in order]
-    held = np.concatenate([temporal_filter.filter(p) if decode == "filter" else p for p in held])
+    held = np.concatenate([temporal_filter.filter(p) if decoder == "filter" else p for p in held])
     held_labels = np.concatenate([labels[demos == index] for index in order])
     target = np.concatenate([decoded(member) for member in record["target_logits"]])
     if rule in ("f1", "balanced"):
@@ -286,9 +286,9 @@ def ensemble_score(records: list[dict], rule) -> dict:
 
     temporal_filter = TemporalFilter.from_dict(records[0]["filter"])
 
-    def pooled(key, decode="filter"):
+    def pooled(key, decoder="filter"):
         means = [np.concatenate(members).mean(axis=0) for members in zip(*(calibrated(record, key) for record in records))]
-        return np.concatenate([temporal_filter.filter(mean) if decode == "filter" else mean for mean in means])
+        return np.concatenate([temporal_filter.filter(mean) if decoder == "filter" else mean for mean in means])
 
     probabilities, target = pooled("test_logits"), pooled("target_logits")
     threshold = (mixture_valley_threshold(target)[0] or 0.5) if rule == "target-mixture" else float(rule)
@@ -314,8 +314,8 @@ def split_report(args, default_policy: dict) -> None:
                 cells_of = by_split[split].get(variant, {}).get(model, {})
                 if not cells_of:
                     continue
-                calibration, rule, decode, batch_norm = policy_of(model, default_policy)
-                scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
+                calibration, rule, decoder, batch_norm = policy_of(model, default_policy)
+                scores = [score(record[batch_norm], calibration, rule, decoder) for record in cells_of.values()]
                 rows.append({**summary_row(f"{model}: {variant}, {split}", scores),
                              "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores]))})
     for name, members in ENSEMBLES.items():
@@ -341,11 +341,11 @@ def split_report(args, default_policy: dict) -> None:
                 continue
             batch_norm = policy_of(model, default_policy)[3]
             policy_rows = []
-            for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
-                row = summary_row(f"{calibration}, {rule}, {decode}",
-                                  [score(record[batch_norm], calibration, rule, decode) for record in chosen.values()])
+            for calibration, rule, decoder in product(CALIBRATIONS, RULES, ("frame", "filter")):
+                row = summary_row(f"{calibration}, {rule}, {decoder}",
+                                  [score(record[batch_norm], calibration, rule, decoder) for record in chosen.values()])
                 if held:
-                    held_row = summary_row("", [score(record[batch_norm], calibration, rule, decode)
+                    held_row = summary_row("", [score(record[batch_norm], calibration, rule, decoder)
                                                 for record in held.values()])
                     row.update({f"held-out {key}": held_row[key] for key in ("mean ACC", "worst ACC", "mean F1", "ECE",
                                                                                    "ECE returned")})
@@ -359,9 +359,9 @@ def split_report(args, default_policy: dict) -> None:
     for split in SPLITS:
         for variant, models in by_split[split].items():
             for model, cells_of in models.items():
-                calibration, rule, decode, batch_norm = policy_of(model, default_policy)
+                calibration, rule, decoder, batch_norm = policy_of(model, default_policy)
                 for name, record in cells_of.items():
-                    entry = score(record[batch_norm], calibration, rule, decode)
+                    entry = score(record[batch_norm], calibration, rule, decoder)
                     per_cell.append({"split": split, "variant": variant, "model": model, "cell": name,
                                      "ACC": entry["accuracy"], "F1": entry["f1"], "ROC-AUC": entry["roc_auc"],
                                      "ECE": entry["ece"], "ECE returned": entry["ece_returned"],
@@ -376,12 +376,12 @@ def policy_ranking(results: dict) -> list[dict]:
     for adapts in (False, True):
         models = [model for model in DEFAULTS_CHOSEN_ON
                   if model_spec(model_of(model)[0]).adapts_to_target == adapts and results.get("new", {}).get(model)]
-        for calibration, rule, decode in product(CALIBRATIONS, RULES, ("frame", "filter")):
-            per_model = [[score(record["adabn"], calibration, rule, decode) for record in results["new"][model].values()]
+        for calibration, rule, decoder in product(CALIBRATIONS, RULES, ("frame", "filter")):
+            per_model = [[score(record["adabn"], calibration, rule, decoder) for record in results["new"][model].values()]
                          for model in models]
             if not per_model:
                 continue
-            row = summary_row(f"{'adaptation' if adapts else 'plain'}: {calibration}, {rule}, {decode}",
+            row = summary_row(f"{'adaptation' if adapts else 'plain'}: {calibration}, {rule}, {decoder}",
                               [entry for scores in per_model for entry in scores])
             row["worst model mean"] = min(np.mean([entry["accuracy"] for entry in scores]) for scores in per_model)
             rows.append(row)
@@ -413,11 +413,11 @@ def report(args, default_policy: dict) -> None:
             if not cells_of:
                 continue
             if variant == "old":
-                calibration, rule, decode = old_policy(model)
+                calibration, rule, decoder = old_policy(model)
                 batch_norm = "adabn" if model_spec(model_of(model)[0]).adapts_to_target else "plain"
             else:
-                calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
-            scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
+                calibration, rule, decoder, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
+            scores = [score(record[batch_norm], calibration, rule, decoder) for record in cells_of.values()]
             rows.append(summary_row(f"{model}: {label}", scores))
     print(format_table(rows, list(rows[0]), title="Unseen-look test demos, per cell pooled over frames; "
                                                  "old selection against new defaults"))
@@ -427,12 +427,12 @@ def report(args, default_policy: dict) -> None:
         cells_of = results.get("new", {}).get(model, {})
         if not cells_of:
             continue
-        for calibration, rule, decode, batch_norm in product(CALIBRATIONS, RULES,
+        for calibration, rule, decoder, batch_norm in product(CALIBRATIONS, RULES,
                                                               ("frame", "filter"), ("plain", "adabn")):
             if batch_norm == "plain" and model_spec(model_of(model)[0]).adapts_to_target:
                 continue
-            scores = [score(record[batch_norm], calibration, rule, decode) for record in cells_of.values()]
-            row = summary_row(f"{model}: {calibration}, {rule}, {decode}, {'AdaBN' if batch_norm == 'adabn' else 'no AdaBN'}",
+            scores = [score(record[batch_norm], calibration, rule, decoder) for record in cells_of.values()]
+            row = summary_row(f"{model}: {calibration}, {rule}, {decoder}, {'AdaBN' if batch_norm == 'adabn' else 'no AdaBN'}",
                               scores)
             policy_rows.append(row)
     if policy_rows:
@@ -451,9 +451,9 @@ def report(args, default_policy: dict) -> None:
         for model, cells_of in results.get(variant, {}).items():
             baseline = results.get("new", {}).get(model, {})
             shared = [name for name in cells_of if name in baseline]
-            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
+            calibration, rule, decoder, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
             for label, source in ((variant, cells_of), ("new (same cells)", baseline)):
-                scores = [score(source[name][batch_norm], calibration, rule, decode) for name in shared]
+                scores = [score(source[name][batch_norm], calibration, rule, decoder) for name in shared]
                 variant_rows.append(summary_row(f"{model}: {label}", scores))
     if variant_rows:
         print(format_table(variant_rows, list(variant_rows[0]), title="Training variants against the new defaults, "
@@ -462,8 +462,8 @@ def report(args, default_policy: dict) -> None:
     per_cell = []
     for model in MODELS:
         for name, record in results.get("new", {}).get(model, {}).items():
-            calibration, rule, decode, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
-            entry = score(record[batch_norm], calibration, rule, decode)
+            calibration, rule, decoder, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
+            entry = score(record[batch_norm], calibration, rule, decoder)
             per_cell.append({"model": model, "cell": name, "ACC": entry["accuracy"], "F1": entry["f1"],
                              "ROC-AUC": entry["roc_auc"], "ECE": entry["ece"], "threshold": entry["threshold"],
                              "seconds": record[batch_norm]["seconds"]})
@@ -471,9 +471,9 @@ def report(args, default_policy: dict) -> None:
     for name in BACKBONE_MODELS:
         cells_of = results.get("new", {}).get(name, {})
         if cells_of:
-            calibration, rule, decode, batch_norm = default_policy[False]
+            calibration, rule, decoder, batch_norm = default_policy[False]
             row = summary_row(next(iter(cells_of.values()))["plain"]["model"],
-                              [score(record["plain"], calibration, rule, decode) for record in cells_of.values()])
+                              [score(record["plain"], calibration, rule, decoder) for record in cells_of.values()])
             row["test ms/img"] = 1000 * np.mean([record["plain"]["test_seconds_per_image"] for record in cells_of.values()])
             backbone_rows.append(row)
     if backbone_rows:
@@ -502,10 +502,10 @@ def training_time(results: dict) -> str:
     return "Training time of the stored runs (wall clock, 2 cores shared by up to two runs): " + ", ".join(parts)
 
 
-# The defaults that fit() uses, as (calibration, threshold rule, decode, BatchNorm statistics) for
+# The defaults that fit() uses, as (calibration, threshold rule, decoder, BatchNorm statistics) for
 # plain models (False) and domain-adaptation models (True); a target scene is given in every cell.
 DEFAULT_POLICY = {adapts: (TrainConfig().calibration + ("+prior" if TrainConfig().target_calibration == "on" else ""),
-                           auto_threshold(True), auto_decode(True), "adabn")
+                           auto_threshold(True), auto_decoder(True), "adabn")
                   for adapts in (False, True)}
 
 

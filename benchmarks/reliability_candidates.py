@@ -31,15 +31,15 @@ def default_scores(root: Path, old_report: Path) -> dict[str, dict]:
         parts = line.split()
         if len(parts) >= 8 and parts[0] in SPLITS and parts[1:3] == ["new", "t-fcn"]:
             scores[parts[3]] = dict(zip(KEYS, [*map(float, parts[4:8]), None]))
-    calibration, _, decode, batch_norm = reliability.policy_of("t-fcn", reliability.DEFAULT_POLICY)
+    calibration, _, decoder, batch_norm = reliability.policy_of("t-fcn", reliability.DEFAULT_POLICY)
     for path in sorted((root / "new" / BASELINE).glob("*.json")):
-        scores[path.stem] = stored_score(path, (calibration, 0.5, decode, batch_norm))
+        scores[path.stem] = stored_score(path, (calibration, 0.5, decoder, batch_norm))
     return scores
 
 
 def stored_score(path: Path, policy: tuple) -> dict:
-    calibration, rule, decode, batch_norm = policy
-    entry = reliability.score(json.loads(path.read_text())[batch_norm], calibration, rule, decode)
+    calibration, rule, decoder, batch_norm = policy
+    entry = reliability.score(json.loads(path.read_text())[batch_norm], calibration, rule, decoder)
     return {key: entry[key] for key in KEYS}
 
 

@@ -5,7 +5,9 @@ import pytest
 import torch
 
 from tasksuccess.classifier import SuccessClassifier, load
-from tasksuccess.errors import DataError, ModelFileError
+from tasksuccess.decision import TemporalFilter
+from tasksuccess.errors import ConfigError, DataError, ModelFileError
+from tasksuccess.evaluation import evaluate
 from tasksuccess.model_folder import CONFIG_FILE, WEIGHTS_FILE
 from tasksuccess.models import build_network, model_names, model_spec
 from tasksuccess.outputs import MANIFEST
@@ -99,14 +101,14 @@ def ensemble():
         networks.append(build_network("fcn"))
     return SuccessClassifier(networks, "fcn", Preprocessing(64), thresholds={"frame": 0.45, "filter": 0.6},
                              calibration=Calibration("platt", 0.8, -0.3),
-                             temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25), decode="filter")
+                             temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25), decoder="filter")
 
 
 def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_demos):
     frames = square_demos[1].frames
     ensemble.save(tmp_path / "model")
     loaded = load(tmp_path / "model")
-    assert len(loaded.networks) == 3 and loaded.decode == "filter" and loaded.thresholds == ensemble.thresholds
+    assert len(loaded.networks) == 3 and loaded.decoder == "filter" and loaded.thresholds == ensemble.thresholds
     assert loaded.calibration == ensemble.calibration and loaded.temporal_filter == ensemble.temporal_filter
     np.testing.assert_array_equal(loaded.predict_proba(frames), ensemble.predict_proba(frames))
     np.testing.assert_array_equal(loaded.predict_uncertainty(frames), ensemble.predict_uncertainty(frames))
@@ -117,16 +119,16 @@ def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_de
 def test_ensemble_probability_is_the_members_mean_of_calibrated_probabilities(ensemble, square_demos):
     frames = square_demos[0].frames
     members = ensemble.member_probabilities(frames)
-    np.testing.assert_allclose(ensemble.predict_proba(frames, decode="frame"), members.mean(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(ensemble.predict_proba(frames, decoder="frame"), members.mean(axis=0), rtol=1e-6)
     np.testing.assert_allclose(ensemble.predict_uncertainty(frames), members.std(axis=0), rtol=1e-5)
     filtered = ensemble.temporal_filter.filter(members.mean(axis=0))
     np.testing.assert_allclose(ensemble.predict_proba(frames), filtered, rtol=1e-6)
     np.testing.assert_array_equal(ensemble.predict(frames), ensemble.predict_proba(frames) >= 0.6)
 
 
-@pytest.mark.parametrize("decode", ["frame", "filter"])
-def test_streaming_gives_the_numbers_of_the_whole_episode(ensemble, square_demos, decode):
-    ensemble.decode = decode
+@pytest.mark.parametrize("decoder", ["frame", "filter"])
+def test_streaming_gives_the_numbers_of_the_whole_episode(ensemble, square_demos, decoder):
+    ensemble.decoder = decoder
     stream = ensemble.stream()
     for demo in square_demos[:2]:  # reset() starts a new episode
         stream.reset()
@@ -206,6 +208,23 @@ def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_de
     assert len(stream.history[0]) == 3
 
 
+def test_a_model_saved_before_a_decoder_existed_loads_and_says_it_has_no_threshold_for_it(tmp_path, square_demos):
+    classifier = SuccessClassifier(build_network("t-fcn"), "t-fcn", Preprocessing(64), threshold=0.4,
+                                   temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25))
+    classifier.save(tmp_path / "model")
+    path = tmp_path / "model" / CONFIG_FILE
+    description = json.loads(path.read_text())
+    assert classifier.decoder == "frame" and set(description["thresholds"]) == {"frame", "filter"}
+    del description["thresholds"]["filter"]
+    path.write_text(json.dumps(description))
+    loaded = load(tmp_path / "model")
+    assert loaded.threshold == classifier.threshold
+    with pytest.raises(ConfigError, match="no threshold for decoder 'filter'"):
+        loaded.predict(square_demos[0].frames, decoder="filter")
+    report = evaluate(loaded, square_demos[:1], progress=False)
+    assert set(report.decoders) == {"frame"}
+
+
 def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words(tmp_path, square_demos):
     """model.json of format 3 from before `trunk` existed: a t-fcn then had the paper's trunk, today's default aside,
     and its training config said `threshold` for what is now `threshold_rule`."""
@@ -219,8 +238,10 @@ def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words
     description = json.loads(path.read_text())
     del description["model_config"]["trunk"]
     description["format_version"], description["training"]["config"] = 3, {"threshold": "auto", "decode": "auto"}
+    description["decode"] = description.pop("decoder")
     path.write_text(json.dumps(description))
     loaded = load(tmp_path / "model")
-    assert loaded.model_config.trunk == "paper" and loaded.training["config"] == {"threshold_rule": "auto", "decode": "auto"}
+    assert loaded.model_config.trunk == "paper" and loaded.training["config"] == {"threshold_rule": "auto", "decoder": "auto"}
+    assert loaded.decoder == classifier.decoder
     frames = square_demos[0].frames
     np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))

@@ -221,14 +221,14 @@ def test_domain_adaptation_without_target_folder_is_a_one_line_error(tmp_path, c
 def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, capsys, data_folder):
     code, out, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
                              "--epochs", "1", "--image-size", "64", "--folds", "2", "--threshold-rule", "balanced",
-                             "--decode", "filter", "--calibration", "temperature", "--augment", "--no-progress")
+                             "--decoder", "filter", "--calibration", "temperature", "--augment", "--no-progress")
     assert code == 0, err
     description = json.loads((tmp_path / "model" / "model.json").read_text())
-    assert description["members"] == 2 and description["decode"] == "filter"
+    assert description["members"] == 2 and description["decoder"] == "filter"
     assert description["calibration"]["method"] == "temperature" and description["training"]["config"]["augment"] == "on"
     assert description["training"]["threshold"]["rule"] == "balanced"
     code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"),
-                           "--out", str(tmp_path / "p.csv"), "--decode", "frame")
+                           "--out", str(tmp_path / "p.csv"), "--decoder", "frame")
     rows = list(csv.DictReader(open(tmp_path / "p.csv")))
     assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "label", "uncertainty"}
     threshold = description["thresholds"]["frame"]

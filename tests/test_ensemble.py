@@ -33,10 +33,10 @@ def test_a_mixed_model_ensemble_averages_after_calibration(two_models):
 
 def test_a_mixed_model_ensemble_saves_loads_and_streams(tmp_path, two_models):
     timing, head, demos = two_models
-    ensemble = ModelEnsemble([timing, head], threshold=0.4, decode="filter")
+    ensemble = ModelEnsemble([timing, head], threshold=0.4, decoder="filter")
     ensemble.save(tmp_path / "ensemble")
     loaded = ts.load(tmp_path / "ensemble")
-    assert isinstance(loaded, ModelEnsemble) and loaded.threshold == 0.4 and loaded.decode == "filter"
+    assert isinstance(loaded, ModelEnsemble) and loaded.threshold == 0.4 and loaded.decoder == "filter"
     frames = demos[1].frames
     expected = ensemble.predict_proba(frames)
     np.testing.assert_allclose(loaded.predict_proba(frames), expected, atol=1e-6)
@@ -98,5 +98,16 @@ def test_an_ensemble_adapts_member_by_member(two_models):
     adapted = ts.adapt_to_target(ModelEnsemble([timing, head]), target)
     assert isinstance(adapted, ModelEnsemble) and len(adapted.classifiers) == 2
     assert adapted.classifiers[0].training["batch_norm_statistics"] == "target frames (AdaBN)"
-    assert timing.decode == "frame" and adapted.classifiers[0].decode == "filter"  # decode="auto", now with target demos
+    assert timing.decoder == "frame" and adapted.classifiers[0].decoder == "filter"  # decoder="auto", now with target demos
     assert adapted.classifiers[0] is not timing  # the originals are left as they were
+
+
+def test_an_ensemble_saved_in_format_1_loads_in_todays_words(tmp_path, two_models):
+    timing, head, demos = two_models
+    ModelEnsemble([timing, head], threshold=0.4).save(tmp_path / "ensemble")
+    description = tmp_path / "ensemble" / ENSEMBLE_FILE
+    data = json.loads(description.read_text())
+    data["format"], data["decode"] = 1, data.pop("decoder")
+    description.write_text(json.dumps(data))
+    loaded = ts.load(tmp_path / "ensemble")
+    assert loaded.decoder == "frame" and loaded.threshold == 0.4

@@ -12,7 +12,7 @@ import torch
 from torch import nn
 
 from tasksuccess.decision.calibration import Calibration, success_logits
-from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
@@ -32,8 +32,8 @@ class SuccessClassifier:
     """Trained networks (one, or the members of an ensemble) with everything needed to decide.
 
     P(success) of a frame is the members' mean of their calibrated probabilities;
-    their spread is the uncertainty. `decode` names the decoder (decision/decoders.py)
-    that turns them into what the classifier returns; `decode="filter"` passes them
+    their spread is the uncertainty. `decoder` names the decoder (decision/decoders.py)
+    that turns them into what the classifier returns; `decoder="filter"` passes them
     through a causal two-state filter over the episode. `thresholds` holds the
     decision threshold of each decoder; `threshold` is the one in use.
     `training` is a JSON-safe summary of how it was trained (options, data, time).
@@ -50,7 +50,7 @@ class SuccessClassifier:
         thresholds: dict[str, float] | None = None,
         calibration: Calibration | None = None,
         temporal_filter: TemporalFilter | None = None,
-        decode: str = "frame",
+        decoder: str = "frame",
         training: dict | None = None,
         device: str = "cpu",
         model_config: ModelConfig | None = None,
@@ -59,7 +59,7 @@ class SuccessClassifier:
         self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
         if not self.networks:
             raise ConfigError("a classifier needs at least one network")
-        decoder(decode).check_usable(temporal_filter)
+        registered_decoder(decoder).check_usable(temporal_filter)
         self.model_name = model_name
         self.preprocessing = preprocessing or Preprocessing()
         self.model_config = model_config or model_spec(model_name).make_config(image_size=self.preprocessing.image_size)
@@ -68,7 +68,7 @@ class SuccessClassifier:
                               f"preprocessing's {self.preprocessing.image_size}")
         self.calibration = calibration or Calibration()
         self.temporal_filter = temporal_filter
-        self.decode = decode
+        self.decoder = decoder
         self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in decoder_names()}
         self.training = training or {}
         self.device = device
@@ -128,14 +128,14 @@ class SuccessClassifier:
 
     @property
     def threshold(self) -> float:
-        return self.thresholds[self.decode]
+        return self.thresholds[self.decoder]
 
     @threshold.setter
     def threshold(self, value: float) -> None:
-        self.thresholds[self.decode] = float(value)
+        self.thresholds[self.decoder] = float(value)
 
-    def threshold_for(self, decode: str) -> float:
-        return self.thresholds[decode]
+    def threshold_for(self, decoder: str) -> float:
+        return threshold_of(self.thresholds, decoder)
 
     @property
     def display_name(self) -> str:
@@ -197,21 +197,21 @@ class SuccessClassifier:
         """Calibrated P(success) of every member, float64 members x T."""
         return self.calibration.probability(self.member_logits(frames, batch_size))
 
-    def predict_proba(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
+    def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         """P(success) per frame, as float32 (T,); frames are one episode in time order when filtering."""
-        return self._decoded(self.member_probabilities(frames, batch_size).mean(axis=0), decode).astype(np.float32)
+        return self._decoded(self.member_probabilities(frames, batch_size).mean(axis=0), decoder).astype(np.float32)
 
     def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
         """The members' spread (standard deviation) of P(success) per frame; zeros for one network."""
         return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
 
-    def predict(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
-        """Success decision per frame: P(success) >= the threshold of the decode used."""
-        decode = decode or self.decode
-        return self.predict_proba(frames, batch_size, decode) >= self.thresholds[decode]
+    def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        """Success decision per frame: P(success) >= the threshold of the decoder used."""
+        decoder = decoder or self.decoder
+        return self.predict_proba(frames, batch_size, decoder) >= self.threshold_for(decoder)
 
-    def _decoded(self, probabilities: np.ndarray, decode: str | None) -> np.ndarray:
-        found = decoder(decode or self.decode)
+    def _decoded(self, probabilities: np.ndarray, decoder: str | None) -> np.ndarray:
+        found = registered_decoder(decoder or self.decoder)
         found.check_usable(self.temporal_filter)
         return found.episode(probabilities, self.temporal_filter)
 
@@ -227,7 +227,7 @@ class SuccessClassifier:
             "members": len(self.networks),
             "model_config": self.model_config.to_dict(),
             "preprocessing": self.preprocessing.to_dict(),
-            "decode": self.decode,
+            "decoder": self.decoder,
             "threshold": float(self.threshold),
             "thresholds": {name: float(value) for name, value in self.thresholds.items()},
             "calibration": self.calibration.to_dict(),
@@ -261,7 +261,7 @@ class SuccessStream:
 
     It keeps what the model needs of the episode so far (the embeddings of the last
     `window` frames for a sequence model, the filter's belief with the filter
-    decode), so its numbers equal `predict_proba` over the whole episode.
+    decoder), so its numbers equal `predict_proba` over the whole episode.
     """
 
     def __init__(self, classifier: SuccessClassifier) -> None:
@@ -282,7 +282,7 @@ class SuccessStream:
         self.frames_seen = 0
 
     def member_probabilities(self, frame) -> np.ndarray:
-        """Every member's calibrated P(success) of this frame, before any decode (the episode's next frame)."""
+        """Every member's calibrated P(success) of this frame, before a decoder reads it (the episode's next frame)."""
         classifier = self.classifier
         if classifier.reads == "window":
             return classifier.calibration.probability(self._window_logits(as_one_frame(frame)))
@@ -295,7 +295,7 @@ class SuccessStream:
     def update(self, frame) -> float:
         classifier = self.classifier
         members = self.member_probabilities(frame)
-        self.decoder_state, probability = decoder(classifier.decode).step(self.decoder_state, float(members.mean()),
+        self.decoder_state, probability = registered_decoder(classifier.decoder).step(self.decoder_state, float(members.mean()),
                                                                           classifier.temporal_filter)
         self.probability, self.uncertainty = probability, float(members.std())
         self.frames_seen += 1

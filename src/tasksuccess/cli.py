@@ -212,7 +212,7 @@ def train(args: argparse.Namespace) -> None:
         f"network{'s' if summary['members'] > 1 else ''}): epoch {summary['best_epoch']} chosen, held-out ROC-AUC "
         f"{format_value(held_out['roc_auc'])}, log-loss {held_out['log_loss_raw']:.3f} raw / "
         f"{held_out['log_loss_calibrated']:.3f} calibrated; threshold {classifier.threshold:.3f} "
-        f"({summary['threshold']['rule']}, {classifier.decode} decode), {summary['seconds']:.0f} s; saved to {out}"
+        f"({summary['threshold']['rule']}, {classifier.decoder} decoder), {summary['seconds']:.0f} s; saved to {out}"
     )
 
 
@@ -253,10 +253,10 @@ def ensemble(args: argparse.Namespace) -> None:
 
     out = check_folder(args.out, "model", args.overwrite)
     combined = ModelEnsemble([SuccessClassifier.load(path) for path in args.model_dirs], threshold=args.threshold,
-                             decode=args.decode)
+                             decoder=args.decoder)
     combined.save(out, overwrite=args.overwrite)
     print(f"saved {combined.display_name} ({len(combined.networks)} networks, threshold {combined.threshold:.3f}, "
-          f"{combined.decode} decode) to {out}")
+          f"{combined.decoder} decoder) to {out}")
 
 
 def evaluate(args: argparse.Namespace) -> None:
@@ -305,12 +305,12 @@ def predict(args: argparse.Namespace) -> None:
     if args.out:
         check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
     classifier = _load(args)
-    decode = args.decode or classifier.decode
+    decoder = args.decoder or classifier.decoder
     demo = read_demo(args.path, format=args.format, image_size=classifier.preprocessing.image_size,
                      **_reader_options(args, args.path, like=classifier))
-    probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decode=decode)
+    probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decoder=decoder)
     spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
-    threshold = classifier.threshold_for(decode)
+    threshold = classifier.threshold_for(decoder)
     rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty"] if spread is not None else [])]
     rows += [[index, f"{time:.6f}", f"{probability:.6f}", int(probability >= threshold)]
              + ([f"{spread[index]:.6f}"] if spread is not None else [])
@@ -480,7 +480,7 @@ def _add_ensemble_command(commands) -> None:
     ensemble_parser.add_argument("--overwrite", action="store_true", help="replace a model saved in --out before")
     ensemble_parser.add_argument("--threshold", type=float, help="decision threshold (default: the logit-space mean "
                                                                  "of the models' own)")
-    ensemble_parser.add_argument("--decode", choices=decoder_names(), default="frame",
+    ensemble_parser.add_argument("--decoder", choices=decoder_names(), default="frame",
                                  help="filter: the first model's temporal filter over the averaged P(success)")
     ensemble_parser.set_defaults(handler=ensemble)
 
@@ -505,7 +505,7 @@ def _add_predict_command(commands) -> None:
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
     predict_parser.add_argument("--overwrite", action="store_true", help="replace a CSV that predict wrote before")
     predict_parser.add_argument("--batch-size", type=POSITIVE, default=64)
-    predict_parser.add_argument("--decode", choices=decoder_names(), help="default: the model's own")
+    predict_parser.add_argument("--decoder", choices=decoder_names(), help="default: the model's own")
     _add_inference_options(predict_parser)
     _add_format_options(predict_parser)
     predict_parser.set_defaults(handler=predict)

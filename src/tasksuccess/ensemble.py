@@ -18,23 +18,23 @@ import numpy as np
 
 from tasksuccess.classifier import SuccessClassifier, SuccessStream
 from tasksuccess.decision.calibration import probability_logit, sigmoid
-from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.json_files import read_json
 from tasksuccess.outputs import output_folder
 
 ENSEMBLE_FILE = "ensemble.json"
-ENSEMBLE_FORMAT = 1
+ENSEMBLE_FORMAT = 2  # 2: "decoder"; format 1 said "decode", and still loads
 
 
 class ModelEnsemble:
     """Several trained classifiers averaged after calibration; `threshold` defaults to the logit-space mean of
-    theirs (of the frame decode), and `decode="filter"` uses the first classifier's temporal filter."""
+    theirs (of the frame decoder), and `decoder="filter"` uses the first classifier's temporal filter."""
 
     model_name = "ensemble"
 
-    def __init__(self, classifiers: list[SuccessClassifier], threshold: float | None = None, decode: str = "frame") -> None:
+    def __init__(self, classifiers: list[SuccessClassifier], threshold: float | None = None, decoder: str = "frame") -> None:
         self.classifiers = list(classifiers)
         if len(self.classifiers) < 2:
             raise ConfigError("an ensemble of models needs at least two classifiers")
@@ -43,8 +43,8 @@ class ModelEnsemble:
             raise ConfigError("the classifiers of an ensemble must read the same cameras; they read "
                               + " / ".join(", ".join(names) for names in sorted(cameras)))
         self.temporal_filter = self.classifiers[0].temporal_filter
-        decoder(decode).check_usable(self.temporal_filter)
-        self.decode = decode
+        registered_decoder(decoder).check_usable(self.temporal_filter)
+        self.decoder = decoder
         if threshold is None:  # the logit-space mean of the classifiers' own
             own = [classifier.threshold_for("frame") for classifier in self.classifiers]
             threshold = float(sigmoid(probability_logit(own).mean()))
@@ -81,26 +81,26 @@ class ModelEnsemble:
 
     @property
     def threshold(self) -> float:
-        return self.thresholds[self.decode]
+        return self.thresholds[self.decoder]
 
-    def threshold_for(self, decode: str) -> float:
-        return self.thresholds[decode]
+    def threshold_for(self, decoder: str) -> float:
+        return threshold_of(self.thresholds, decoder)
 
     def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
         """Calibrated P(success) of every network of every classifier, networks x T."""
         return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
 
-    def predict_proba(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
-        found = decoder(decode or self.decode)
+    def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        found = registered_decoder(decoder or self.decoder)
         found.check_usable(self.temporal_filter)
         return found.episode(self.member_probabilities(frames, batch_size).mean(axis=0), self.temporal_filter).astype(np.float32)
 
     def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
         return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
 
-    def predict(self, frames, batch_size: int = 64, decode: str | None = None) -> np.ndarray:
-        decode = decode or self.decode
-        return self.predict_proba(frames, batch_size, decode) >= self.thresholds[decode]
+    def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        decoder = decoder or self.decoder
+        return self.predict_proba(frames, batch_size, decoder) >= self.threshold_for(decoder)
 
     def export_onnx(self, path, overwrite: bool = False):
         raise ConfigError("an ensemble of models is exported member by member: export each saved model under "
@@ -119,7 +119,7 @@ class ModelEnsemble:
                 classifier.save(staging / names[-1])
             description = {"format": ENSEMBLE_FORMAT, "kind": "ensemble", "members": names,
                            "member_models": [classifier.display_name for classifier in self.classifiers],
-                           "decode": self.decode, "thresholds": self.thresholds}
+                           "decoder": self.decoder, "thresholds": self.thresholds}
             (staging / ENSEMBLE_FILE).write_text(json.dumps(description, indent=2) + "\n", encoding="utf-8")
         return directory
 
@@ -128,29 +128,32 @@ class ModelEnsemble:
              precision: str | None = None) -> ModelEnsemble:
         path = Path(directory) / ENSEMBLE_FILE
         description = read_json(path, ModelFileError, want_object=True)
+        if "format" not in description:
+            raise ModelFileError(f"{path}: not an ensemble description (it has no format)")
+        if description["format"] not in (1, ENSEMBLE_FORMAT):
+            raise ModelFileError(f"{path}: ensemble format {description.get('format')!r}; this version reads "
+                                 f"1 to {ENSEMBLE_FORMAT}")
         try:
-            members, thresholds, decode = description["members"], description["thresholds"], description["decode"]
+            members, thresholds = description["members"], description["thresholds"]
+            decoder = description["decoder" if description["format"] == ENSEMBLE_FORMAT else "decode"]
         except KeyError as error:
             raise ModelFileError(f"{path}: not an ensemble description ({type(error).__name__}: {error})") from None
-        if description.get("format") != ENSEMBLE_FORMAT:
-            raise ModelFileError(f"{path}: ensemble format {description.get('format')!r}; this version reads "
-                                 f"{ENSEMBLE_FORMAT}")
         for name in members:
             if not isinstance(name, str) or Path(name).is_absolute() or ".." in Path(name).parts:
                 raise ModelFileError(f"{path}: member {name!r} is not a folder inside the ensemble")
         classifiers = [SuccessClassifier.load(Path(directory) / name, device=device, backend=backend, precision=precision)
                        for name in members]
         try:
-            ensemble = cls(classifiers, threshold=thresholds["frame"], decode=decode)
+            ensemble = cls(classifiers, threshold=thresholds["frame"], decoder=decoder)
         except ConfigError as error:
             raise ModelFileError(f"{path}: {error}") from None
-        ensemble.thresholds = {name: float(thresholds[name]) for name in decoder_names()}
+        ensemble.thresholds = {name: float(value) for name, value in thresholds.items() if name in decoder_names()}
         return ensemble
 
 
 class EnsembleStream(SuccessStream):
     """Each classifier's own stream (a sequence model keeps its window), their networks pooled frame by frame and
-    decoded as `SuccessStream` decodes (the ensemble's decode, filter and threshold)."""
+    decoded as `SuccessStream` decodes (the ensemble's decoder, filter and threshold)."""
 
     def __init__(self, ensemble: ModelEnsemble) -> None:
         self.streams = [classifier.stream() for classifier in ensemble.classifiers]

@@ -29,8 +29,10 @@ def _whole(value) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def check_description(description, path: Path, format_version: int, decodes: tuple[str, ...]) -> None:
-    """Raise ModelFileError naming the first field of model.json that is missing or out of range."""
+def check_description(description, path: Path, format_version: int, decoders: tuple[str, ...]) -> None:
+    """Raise ModelFileError naming the first field of model.json that is missing or out of range.
+
+    Only the decoder in use must have a threshold: a model saved before a decoder was registered still loads."""
 
     def fail(field: str, expected: str) -> None:
         value = description.get(field, "<missing>") if isinstance(description, dict) else description
@@ -52,19 +54,21 @@ def check_description(description, path: Path, format_version: int, decodes: tup
     for field in ("model_config", "preprocessing", "calibration", "thresholds"):
         if not isinstance(description.get(field), dict):
             fail(field, "a JSON object")
-    if description.get("decode") not in decodes:
-        fail("decode", f"one of {', '.join(decodes)}")
+    if description.get("decoder") not in decoders:
+        fail("decoder", f"one of {', '.join(decoders)}")
     thresholds = description["thresholds"]
-    for decode in decodes:
-        value = thresholds.get(decode, "<missing>")
+    for decoder in {description["decoder"], *thresholds}:
+        value = thresholds.get(decoder, "<missing>")
+        if decoder not in decoders:
+            raise ModelFileError(f"{path}: thresholds.{decoder}: no such decoder; this version has {', '.join(decoders)}")
         if not _number(value) or not 0.0 <= value <= 1.0:
-            raise ModelFileError(f"{path}: thresholds.{decode} must be a number from 0 to 1, got {value!r}")
+            raise ModelFileError(f"{path}: thresholds.{decoder} must be a number from 0 to 1, got {value!r}")
     if "threshold" in description:
-        decode, value = description["decode"], description["threshold"]
+        decoder, value = description["decoder"], description["threshold"]
         if not _number(value) or not 0.0 <= value <= 1.0:
             fail("threshold", "a number from 0 to 1")
-        if value != thresholds[decode]:
-            fail("threshold", f"thresholds.{decode} ({thresholds[decode]}), the threshold in use; edit both")
+        if value != thresholds[decoder]:
+            fail("threshold", f"thresholds.{decoder} ({thresholds[decoder]}), the threshold in use; edit both")
     if description.get("temporal_filter") is not None and not isinstance(description["temporal_filter"], dict):
         fail("temporal_filter", "null or a JSON object")
     if not isinstance(description.get("training", {}), dict):

@@ -22,7 +22,9 @@ from tasksuccess.models.registry import model_spec
 from tasksuccess.outputs import output_folder
 from tasksuccess.preprocessing import Preprocessing
 
-FORMAT_VERSION = 4  # 4: training.config.threshold_rule (format 3 said threshold); 3: model_config saved and rebuilt from
+# 5: decoder, training.config.decoder (4 said decode); 4: training.config.threshold_rule (3 said threshold);
+# 3: model_config saved, and the network rebuilt from it
+FORMAT_VERSION = 5
 OLDEST_READ = 3  # formats from this one on load; `upgraded` puts an older one in today's words
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
@@ -84,10 +86,15 @@ def upgraded(description):
     version = description.get("format_version") if isinstance(description, dict) else None
     if type(version) is not int or not OLDEST_READ <= version < FORMAT_VERSION:
         return description  # today's, or one check_description refuses by name
+    description = {**description, "format_version": FORMAT_VERSION}
     config = (description.get("training") or {}).get("config")
-    if isinstance(config, dict) and "threshold" in config:  # format 3
+    if version == 3 and isinstance(config, dict) and "threshold" in config:
         config["threshold_rule"] = config.pop("threshold")
-    return {**description, "format_version": FORMAT_VERSION}
+    if "decode" in description:  # formats 3 and 4
+        description["decoder"] = description.pop("decode")
+    if isinstance(config, dict) and "decode" in config:
+        config["decoder"] = config.pop("decode")
+    return description
 
 
 def _parts(description: dict, config_path: Path) -> dict:
@@ -153,7 +160,7 @@ def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "
     try:
         classifier = SuccessClassifier(networks, description["model_name"], parts["preprocessing"],
                                        thresholds=description["thresholds"], calibration=parts["calibration"],
-                                       temporal_filter=parts["temporal_filter"], decode=description["decode"],
+                                       temporal_filter=parts["temporal_filter"], decoder=description["decoder"],
                                        training=description.get("training", {}), device=device,
                                        model_config=parts["model_config"],
                                        precision=description.get("precision", "auto"))

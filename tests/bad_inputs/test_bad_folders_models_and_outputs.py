@@ -462,7 +462,7 @@ for name, edit, expect in [
     ("model_name_unknown", edited("model_name", "nope"), "unknown model 'nope'"),
     ("model_name_number", edited("model_name", 3), "model_name must be a model name"),
     ("members_zero", edited("members", 0), "members must be a whole number from 1"),
-    ("decode_unknown", edited("decode", "bogus"), "decode must be one of frame, filter"),
+    ("decoder_unknown", edited("decoder", "bogus"), "decoder must be one of frame, filter"),
     ("calibration_negative_scale", edited("calibration", "scale", -1.0), "calibration: calibration scale must be positive"),
     ("calibration_text_scale", edited("calibration", "scale", "abc"), "calibration:"),
     ("calibration_missing", edited("calibration", ...), "calibration must be a JSON object"),

@@ -189,16 +189,16 @@ class FilteringClassifier(FixedClassifier):
     from tasksuccess.decision import TemporalFilter
 
     temporal_filter = TemporalFilter(0.2, 0.01, 0.01, 0.4)
-    decode = "filter"
+    decoder = "filter"
 
     def member_probabilities(self, demo, batch_size):
         return self.predict_proba(demo.frames, batch_size)[None]
 
-    def threshold_for(self, decode):
+    def threshold_for(self, decoder):
         return 0.5
 
 
-def test_each_decode_reports_the_calibration_of_the_probabilities_it_returns():
+def test_each_decoder_reports_the_calibration_of_the_probabilities_it_returns():
     from tasksuccess.metrics import expected_calibration_error
 
     classifier = FilteringClassifier()
@@ -207,6 +207,6 @@ def test_each_decode_reports_the_calibration_of_the_probabilities_it_returns():
     returned = [np.float32(probabilities).astype(np.float64) for _, probabilities in PROBABILITIES.values()]
     frames = np.concatenate(returned)
     filtered = np.concatenate([classifier.temporal_filter.filter(probabilities) for probabilities in returned])
-    assert report.decoding["frame"]["ece"] == pytest.approx(expected_calibration_error(truth, frames))
-    assert report.decoding["filter"]["ece"] == pytest.approx(expected_calibration_error(truth, filtered))
-    assert report.decoding["filter"]["ece"] != report.decoding["frame"]["ece"]
+    assert report.decoders["frame"]["ece"] == pytest.approx(expected_calibration_error(truth, frames))
+    assert report.decoders["filter"]["ece"] == pytest.approx(expected_calibration_error(truth, filtered))
+    assert report.decoders["filter"]["ece"] != report.decoders["frame"]["ece"]

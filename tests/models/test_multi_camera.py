@@ -59,10 +59,10 @@ def test_a_multi_camera_model_exports_to_onnx_and_runs_as_a_reward(trained, tmp_
     pytest.importorskip("onnxruntime")
     classifier, demos = trained
     classifier.precision = "fp32"
-    expected = classifier.predict_proba(demos[1], decode="frame")
+    expected = classifier.predict_proba(demos[1], decoder="frame")
     classifier.use_backend("onnxruntime")
     try:
-        np.testing.assert_allclose(classifier.predict_proba(demos[1], decode="frame"), expected, atol=1e-4)
+        np.testing.assert_allclose(classifier.predict_proba(demos[1], decoder="frame"), expected, atol=1e-4)
     finally:
         classifier.use_backend("torch")
     demo = demos[1]

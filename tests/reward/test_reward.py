@@ -65,7 +65,7 @@ def test_random_actions_earn_nothing_and_run_on(env, classifier):
 
 
 def test_reset_clears_the_episode_history(env, classifier):
-    classifier.decode = "filter"  # the filter's belief carries history from frame to frame
+    classifier.decoder = "filter"  # the filter's belief carries history from frame to frame
     function = RewardFunction(classifier, reward="log-probability")
     observation, _ = env.reset(seed=2)
     first = function(observation["image"])
@@ -77,7 +77,7 @@ def test_reset_clears_the_episode_history(env, classifier):
     observation, _ = env.reset(seed=2)
     assert function(observation["image"]) == pytest.approx(first)
     assert first == pytest.approx(math.log(function.probability))
-    classifier.decode = "frame"
+    classifier.decoder = "frame"
 
 
 def test_frames_come_from_the_key_or_camera_asked_for(classifier):

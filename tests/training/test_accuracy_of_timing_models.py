@@ -30,7 +30,7 @@ def test_t_fcn_adda_beats_fcn_in_an_unseen_scene():
     test = synthesize(5, condition="unseen", seed=100, size=64)
     options = dict(image_size=64, epochs=10, augment=False, seed=0, progress=False, validation="holdout", calibration="none")
     plain = evaluate(fit("fcn", train, threshold_rule=0.5, **options), test, progress=False).pooled
-    adapted = evaluate(fit("t-fcn-adda", train, target=target, threshold_rule="target-prior", decode="frame", **options), test,
+    adapted = evaluate(fit("t-fcn-adda", train, target=target, threshold_rule="target-prior", decoder="frame", **options), test,
                        progress=False).pooled
     assert adapted["accuracy"] > plain["accuracy"] + 0.1
     assert adapted["f1"] > plain["f1"] + 0.2

@@ -17,8 +17,8 @@ def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):
     from tasksuccess.classifier import load
 
     classifier = fit("adda", square_demos, target=[square_demo(9, seed=3)], epochs=1, image_size=64, progress=False)
-    assert classifier.training["threshold"]["rule"] == "blend" and classifier.decode == "filter"  # auto, as measured
-    plain = fit("fcn", square_demos, epochs=1, image_size=64, progress=False, decode="filter")
+    assert classifier.training["threshold"]["rule"] == "blend" and classifier.decoder == "filter"  # auto, as measured
+    plain = fit("fcn", square_demos, epochs=1, image_size=64, progress=False, decoder="filter")
     assert plain.training["threshold"]["rule"] == "f1" and set(plain.training["thresholds"]) == {"frame", "filter"}
     for model in (classifier, plain):
         model.save(tmp_path / model.model_name)
@@ -30,11 +30,11 @@ def test_auto_with_target_demos_filters_and_matches_the_training_share_and_witho
     target = [square_demo(index, seed=3).without_labels() for index in range(2)]
     options = dict(epochs=1, image_size=64, folds=2, width=8, progress=False)
     adapted = fit("t-fcn", square_demos, target=target, **options)
-    assert adapted.decode == "filter" and adapted.calibration.shift != 0.0
+    assert adapted.decoder == "filter" and adapted.calibration.shift != 0.0
     assert adapted.training["threshold"]["rule"] == "blend"
     target_probabilities = np.concatenate([adapted.member_probabilities(demo).mean(axis=0) for demo in target])
     assert target_probabilities.mean() == pytest.approx(adapted.training["data"]["success_fraction"], abs=0.02)
     plain = fit("t-fcn", square_demos, **options)
-    assert plain.decode == "frame" and plain.calibration.shift == 0.0
-    kept = fit("t-fcn", square_demos, target=target, decode="frame", target_calibration="off", **options)
-    assert kept.decode == "frame" and kept.calibration.shift == 0.0
+    assert plain.decoder == "frame" and plain.calibration.shift == 0.0
+    kept = fit("t-fcn", square_demos, target=target, decoder="frame", target_calibration="off", **options)
+    assert kept.decoder == "frame" and kept.calibration.shift == 0.0

@@ -6,10 +6,10 @@ a new one is one registered class or function there.
 """
 
 from tasksuccess.decision.calibration import Calibration, fit_calibration
-from tasksuccess.decision.decoders import decoder, decoder_names, register_decoder
+from tasksuccess.decision.decoders import decoder_names, register_decoder, registered_decoder
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.decision.threshold_rules import (HeldOut, choose_threshold, parse_threshold, register_threshold_rule,
                                                   threshold_rule_names)
 
-__all__ = ["Calibration", "HeldOut", "TemporalFilter", "choose_threshold", "decoder", "decoder_names", "fit_calibration",
-           "parse_threshold", "register_decoder", "register_threshold_rule", "threshold_rule_names"]
+__all__ = ["Calibration", "HeldOut", "TemporalFilter", "choose_threshold", "decoder_names", "fit_calibration",
+           "parse_threshold", "register_decoder", "register_threshold_rule", "registered_decoder", "threshold_rule_names"]

@@ -5,7 +5,7 @@ A decoder reads the frames of one episode in time order, either all at once
 frame to frame, None before the first), and the two give the same numbers. Every
 classifier keeps a threshold per registered decoder, and the classifier, its
 stream, `adapt`, `evaluate` and the CLI read this registry; training/defaults.py
-says which one `decode="auto"` means.
+says which one `decoder="auto"` means.
 
 Adding one: a class in this file (or a module imported by decision/__init__.py)
 with `episode` and `step`, decorated with `@register_decoder("name")`;
@@ -32,8 +32,8 @@ class Decoder:
 
     def check_usable(self, temporal_filter: TemporalFilter | None) -> None:
         if not self.usable(temporal_filter):
-            raise ConfigError(f"decode={self.name!r} needs a temporal filter, which this classifier does not have; "
-                              "use decode='frame'")
+            raise ConfigError(f"decoder={self.name!r} needs a temporal filter, which this classifier does not have; "
+                              "use decoder='frame'")
 
     def episode(self, probabilities: np.ndarray, temporal_filter: TemporalFilter | None) -> np.ndarray:
         raise NotImplementedError
@@ -61,10 +61,19 @@ def decoder_names() -> tuple[str, ...]:
     return tuple(_DECODERS)
 
 
-def decoder(name: str) -> Decoder:
+def registered_decoder(name: str) -> Decoder:
     if name not in _DECODERS:
-        raise ConfigError(f"decode must be one of {', '.join(_DECODERS)}, got {name!r}")
+        raise ConfigError(f"decoder must be one of {', '.join(_DECODERS)}, got {name!r}")
     return _DECODERS[name]
+
+
+def threshold_of(thresholds: dict[str, float], name: str) -> float:
+    """The threshold a classifier keeps for decoder `name`; one saved before that decoder was registered has none."""
+    registered_decoder(name)
+    if name not in thresholds:
+        raise ConfigError(f"this classifier has no threshold for decoder {name!r} (it was saved before that decoder "
+                          f"existed); set classifier.thresholds[{name!r}], or adapt it to choose one")
+    return thresholds[name]
 
 
 @register_decoder("frame")

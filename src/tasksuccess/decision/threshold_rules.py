@@ -1,7 +1,7 @@
 """Threshold rules: how a trained classifier chooses the decision threshold it ships with, registered by name.
 
 A network trained on five demos is not calibrated, so 0.5 is a choice to be
-measured, not a given (training/defaults.py says which rule `threshold="auto"`
+measured, not a given (training/defaults.py says which rule `threshold_rule="auto"`
 means, and why). A rule reads the out-of-fold predictions of the training demos
 (`HeldOut`: labels, decoded P(success), the training success share) and, if it
 `needs_target`, the decoded P(success) of the unlabelled target frames; it

@@ -4,7 +4,10 @@ Each format is a reader in its own file under `demos/`, registered by name with
 `@register_format(name, detect=...)`, as models register themselves: a new
 format is one new file, imported in `demos/__init__.py`. `format="auto"` asks
 each format, in registration order, whether the path is one of its own; the
-Kitchen folder layout answers last, for any folder.
+Kitchen folder layout answers last, for any folder. A reader's options are its
+keyword parameters with defaults; each needs a line in `option_help=` when it
+registers (an undocumented one fails there), and the CLI's reader flags come from
+them. tests/demos/test_formats.py loops over every registered format.
 
 A reader scans its layout and returns one `DemoEntry` per demo, decoded only when
 loaded: `read_demos(..., lazy=True)` hands them back as `LazyDemos` (one demo in
@@ -138,11 +141,16 @@ def find_demos(path: str | Path, format: str = AUTO, **options) -> list[DemoEntr
 
 
 def _found(path: str | Path, format: str, options: dict) -> tuple[dict, list[DemoEntry]]:
-    """How the demos at `path` are read (format and options given, for model.json), and their entries."""
+    """How the demos at `path` are read (format and options given, for model.json), and their entries (at least one)."""
     name = detect_format(path) if format == AUTO else format
     entry = demo_format(name)
     given = _checked_options(entry, entry.read, options)
-    return {"format": name, "options": given}, entry.read(Path(path), **given)
+    if not Path(path).exists():
+        raise DataError(f"{path}: no such folder or file")
+    entries = entry.read(Path(path), **given)
+    if not entries:
+        raise DataError(f"{path}: no demos found in the {name} format ({entry.description})")
+    return {"format": name, "options": given}, entries
 
 
 def options_like(reading: dict | None, path: str | Path, format: str = AUTO, **options) -> dict:

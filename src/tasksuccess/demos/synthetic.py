@@ -257,9 +257,9 @@ def object_inside_goal(
     return offset <= goal_half_size - object_half_size
 
 
-def _smoothstep(progress: np.ndarray) -> np.ndarray:
-    progress = np.clip(progress, 0.0, 1.0)
-    return progress * progress * (3.0 - 2.0 * progress)
+def _smoothstep(fraction: np.ndarray) -> np.ndarray:
+    fraction = np.clip(fraction, 0.0, 1.0)
+    return fraction * fraction * (3.0 - 2.0 * fraction)
 
 
 def _inverse_smoothstep(value: float) -> float:

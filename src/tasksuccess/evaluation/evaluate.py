@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
@@ -61,8 +61,8 @@ class EvaluationReport:
     probabilities: list[np.ndarray] = field(repr=False)
     labels: list[np.ndarray] = field(repr=False)
     demo_names: list[str]
-    decode: str = "frame"
-    decoding: dict = field(default_factory=dict)  # decode -> threshold, pooled metrics, detection delays
+    decoder: str = "frame"
+    decoders: dict = field(default_factory=dict)  # decoder name -> threshold, pooled metrics, detection delays
     calibration: dict = field(default_factory=dict)  # ECE, Brier score and reliability bins
     uncertainty: dict = field(default_factory=dict)  # members' spread, and how well it flags errors
     uncertainties: list[np.ndarray] | None = field(default=None, repr=False)
@@ -76,8 +76,8 @@ class EvaluationReport:
             "per_demo": self.per_demo,
             "timing": self.timing,
             "demo_names": list(self.demo_names),
-            "decode": self.decode,
-            "decoding": self.decoding,
+            "decoder": self.decoder,
+            "decoders": self.decoders,
             "calibration": self.calibration,
             "uncertainty": self.uncertainty,
         }
@@ -91,7 +91,7 @@ class EvaluationReport:
         metrics = format_table(
             metric_rows,
             ["Demo", "Frames"] + [label for _, label in METRIC_COLUMNS],
-            title=f"Model {self.model_name}: success when P(success) >= {self.threshold:g} ({self.decode} decode)",
+            title=f"Model {self.model_name}: success when P(success) >= {self.threshold:g} ({self.decoder} decoder)",
         )
         detection = format_table(
             [
@@ -136,18 +136,18 @@ class EvaluationReport:
             "under the precision-recall curve; the paper's \"AUC\" column is AP (PR-AUC)."
         )
         sections = [metrics, note, detection, confusion_table]
-        if len(self.decoding) > 1:
-            sections.append(self._decoding_table())
+        if len(self.decoders) > 1:
+            sections.append(self._decoders_table())
         reliability = self._reliability_lines()
         if reliability:
             sections.append("\n".join(reliability))
         return "\n\n".join(sections + ["\n".join(timings)])
 
-    def _decoding_table(self) -> str:
+    def _decoders_table(self) -> str:
         rows = []
-        for decode, entry in self.decoding.items():
+        for decoder, entry in self.decoders.items():
             pooled, delays = entry["pooled"], [delay for delay in entry["detection_delays"] if delay is not None]
-            rows.append([decode + (" (in use)" if decode == self.decode else ""), f"{entry['threshold']:.3g}", pooled["accuracy"],
+            rows.append([decoder + (" (in use)" if decoder == self.decoder else ""), f"{entry['threshold']:.3g}", pooled["accuracy"],
                          pooled["f1"], pooled["roc_auc"], float(np.mean(np.abs(delays))) if delays else None,
                          entry["detection_delays"].count(None)])
         return format_table(rows, ["Decode", "Threshold", "ACC", "F1", "ROC-AUC", "Mean |delay| (frames)", "Missed"],
@@ -220,8 +220,8 @@ class EvaluationReport:
             probabilities=[np.asarray(values, dtype=np.float64) for values in probabilities],
             labels=[np.asarray(values, dtype=bool) for values in labels],
             demo_names=list(data["demo_names"]),
-            decode=data.get("decode", "frame"),
-            decoding=data.get("decoding", {}),
+            decoder=data.get("decoder", data.get("decode", "frame")),  # older metrics.json said decode, decoding
+            decoders=data.get("decoders", data.get("decoding", {})),
             calibration=data.get("calibration", {}),
             uncertainty=data.get("uncertainty", {}),
         )
@@ -313,14 +313,14 @@ def evaluate(
         raise DataError("evaluate() needs at least one labelled demo, got none")
     model_name = str(getattr(classifier, "display_name", None) or getattr(classifier, "model_name", type(classifier).__name__))
     threshold = float(getattr(classifier, "threshold", 0.5))
-    decode = getattr(classifier, "decode", "frame")
+    decoder = getattr(classifier, "decoder", "frame")
 
     scores = _scores(classifier, demos, batch_size, model_name, progress)
-    all_probabilities = scores.decoded[decode if decode in scores.decoded else "frame"]
+    all_probabilities = scores.by_decoder[decoder if decoder in scores.by_decoder else "frame"]
     demos, names = scores.demos, [demo.name for demo in scores.demos]
     all_labels = [demo.success.copy() for demo in demos]
     truth = np.concatenate(all_labels)
-    frame_probabilities = np.concatenate(scores.decoded["frame"])
+    frame_probabilities = np.concatenate(scores.by_decoder["frame"])
     uncertainty = _uncertainty(classifier, scores.spreads, np.concatenate(all_probabilities) >= threshold, truth)
     report = EvaluationReport(
         model_name=model_name,
@@ -332,8 +332,8 @@ def evaluate(
         probabilities=all_probabilities,
         labels=all_labels,
         demo_names=names,
-        decode=decode,
-        decoding=_decoding(classifier, scores.decoded, demos, truth, threshold),
+        decoder=decoder,
+        decoders=_by_decoder(classifier, scores.by_decoder, demos, truth, threshold),
         calibration={"ece": expected_calibration_error(truth, frame_probabilities),
                      "brier": brier_score(truth, frame_probabilities),
                      "bins": reliability_bins(truth, frame_probabilities)},
@@ -350,7 +350,7 @@ class _Scores:
     """What one pass of the classifier over the demos gave: P(success) under each decoder, the members' spread."""
 
     demos: list[_ScoredDemo]
-    decoded: dict[str, list[np.ndarray]]  # decoder name -> per demo
+    by_decoder: dict[str, list[np.ndarray]]  # decoder name -> per demo
     spreads: list[np.ndarray]
     seconds: float  # in the classifier's calls
 
@@ -358,12 +358,14 @@ class _Scores:
 def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str, progress: bool) -> _Scores:
     """One pass, one demo in memory at a time: a lazily read data set is decoded once, demo by demo.
 
-    A classifier with members is scored under every decoder it can use (otherwise, what predict_proba returns).
+    A classifier with members is scored under every decoder it can use and has a threshold for (otherwise, what
+    predict_proba returns).
     """
     has_members = hasattr(classifier, "member_probabilities")
     temporal_filter = getattr(classifier, "temporal_filter", None)
-    decoded = ({name: [] for name in decoder_names() if decoder(name).usable(temporal_filter)} if has_members
-               else {"frame": []})
+    thresholds = getattr(classifier, "thresholds", None)
+    decoded = ({name: [] for name in decoder_names() if registered_decoder(name).usable(temporal_filter)
+                and (thresholds is None or name in thresholds)} if has_members else {"frame": []})
     scores = _Scores([], decoded, [], 0.0)
     unlabelled: list[str] = []
     seen: dict[str, int] = {}
@@ -387,8 +389,8 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
                              f"for the {len(demo)} frames of demo {name}")
         if not np.isfinite(probabilities).all():
             raise ValueError(f"{model_name}.predict_proba returned NaN or infinity for demo {name}")
-        for decode_name, sequences in decoded.items():
-            sequences.append(decoder(decode_name).episode(probabilities, temporal_filter))
+        for decoder_name, sequences in decoded.items():
+            sequences.append(registered_decoder(decoder_name).episode(probabilities, temporal_filter))
         scores.demos.append(_ScoredDemo(name, demo.task, demo.condition, demo.success.copy(), float(demo.fps)))
     if unlabelled:
         raise DataError(f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
@@ -411,17 +413,17 @@ def _demo_row(demo: _ScoredDemo, probabilities: np.ndarray, threshold: float) ->
     }
 
 
-def _decoding(classifier, decoded: dict[str, list[np.ndarray]], demos: list[_ScoredDemo], truth: np.ndarray,
-              threshold: float) -> dict:
+def _by_decoder(classifier, decoded: dict[str, list[np.ndarray]], demos: list[_ScoredDemo], truth: np.ndarray,
+                threshold: float) -> dict:
     """Each decoder's scores at its own threshold, and the ECE of the probabilities it returns."""
-    decoding = {}
+    result = {}
     for name, sequences in decoded.items():
         cut = classifier.threshold_for(name) if hasattr(classifier, "threshold_for") else threshold
-        decoding[name] = {"threshold": float(cut),
-                          "pooled": binary_metrics(truth, np.concatenate(sequences), cut),
-                          "ece": expected_calibration_error(truth, np.concatenate(sequences)),
-                          "detection_delays": [_first_call(demo, p, cut)[1] for demo, p in zip(demos, sequences)]}
-    return decoding
+        result[name] = {"threshold": float(cut),
+                        "pooled": binary_metrics(truth, np.concatenate(sequences), cut),
+                        "ece": expected_calibration_error(truth, np.concatenate(sequences)),
+                        "detection_delays": [_first_call(demo, p, cut)[1] for demo, p in zip(demos, sequences)]}
+    return result
 
 
 def _uncertainty(classifier, spreads: list[np.ndarray], decisions: np.ndarray, truth: np.ndarray) -> dict:

@@ -95,7 +95,7 @@ def _run_cell(job: CellJob) -> dict:
             "test_frames": report.pooled["n_frames"],
             "calibration": {key: report.calibration[key] for key in ("ece", "brier")},
             "threshold": {"value": float(classifier.threshold), "rule": classifier.training["threshold"]["rule"],
-                          "decode": classifier.decode},
+                          "decoder": classifier.decoder},
             "timing": {**{key: report.timing[key] for key in ("train_seconds", "train_seconds_per_image",
                                                               "test_seconds_per_image", "train_image_passes")},
                        "cell_seconds": time.perf_counter() - started},
@@ -121,7 +121,12 @@ def read_record(folder: Path) -> dict | None:
         record = json.loads((folder / RECORD_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    return record if isinstance(record, dict) and "fingerprint" in record else None
+    if not isinstance(record, dict) or "fingerprint" not in record:
+        return None
+    threshold = record.get("threshold")
+    if isinstance(threshold, dict) and "decode" in threshold:  # a record written before decode was named decoder
+        threshold["decoder"] = threshold.pop("decode")
+    return record
 
 
 def _now() -> str:

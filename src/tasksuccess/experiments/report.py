@@ -27,7 +27,7 @@ MARKDOWN_FILE = "tables.md"
 CSV_FILE = "cells.csv"
 JSON_FILE = "cells.json"
 CSV_COLUMNS = ("name", "model", "task", "demos", "seed", "accuracy", "precision", "recall", "f1", "average_precision",
-               "roc_auc", "tpr", "tnr", "ece", "brier", "threshold", "threshold_rule", "decode", "test_frames",
+               "roc_auc", "tpr", "tnr", "ece", "brier", "threshold", "threshold_rule", "decoder", "test_frames",
                "train_seconds", "train_seconds_per_image", "test_seconds_per_image", "cell_seconds", "finished_at",
                "model_folder")
 
@@ -178,7 +178,7 @@ def _write_csv(records: list[dict], path: Path) -> None:
         for record in records:
             row = {**record["cell"], **record["metrics"], **record["calibration"], **record["timing"],
                    "name": record["name"], "threshold": record["threshold"]["value"],
-                   "threshold_rule": record["threshold"]["rule"], "decode": record["threshold"]["decode"],
+                   "threshold_rule": record["threshold"]["rule"], "decoder": record["threshold"]["decoder"],
                    "test_frames": record["test_frames"], "finished_at": record["finished_at"],
                    "model_folder": f"cells/{record['name']}/{record['model_folder']}"}
             writer.writerow(["" if row.get(column) is None else row[column] for column in CSV_COLUMNS])

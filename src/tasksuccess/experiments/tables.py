@@ -181,7 +181,7 @@ def settings_table(plan: Plan, records: list[dict]) -> Table:
         cell, options = record["cell"], record["settings"]["options"]
         table.rows.append([record["name"], cell["model"], cell["task"], cell["demos"], cell["seed"],
                            options.get("image_size", "model's own"), f"{options.get('epochs')} ({record.get('best_epoch')})",
-                           record["threshold"]["value"], record["threshold"]["rule"], record["threshold"]["decode"],
+                           record["threshold"]["value"], record["threshold"]["rule"], record["threshold"]["decoder"],
                            record["test_frames"], record["timing"]["cell_seconds"], record["finished_at"][:19],
                            f"cells/{record['name']}/{record['model_folder']}"])
     return table

@@ -16,7 +16,7 @@ class RewardFunction:
     `reward`: `binary` (success_reward when the frame is called success, else 0),
     `probability` (success_reward x P(success)) or `log-probability`
     (success_reward x log P(success)). The call is decided at `threshold`
-    (default: the classifier's own for its decode). The classifier's stream keeps
+    (default: the classifier's own for its decoder). The classifier's stream keeps
     the episode's history (sequence models) and the temporal filter's belief.
     """
 

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from tasksuccess.classifier import SuccessClassifier
-from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.threshold_rules import HeldOut, choose_threshold
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
@@ -23,7 +23,7 @@ from tasksuccess.ensemble import ModelEnsemble
 from tasksuccess.errors import ConfigError, DataWarning
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
-from tasksuccess.training.defaults import auto_decode, auto_threshold
+from tasksuccess.training.defaults import auto_decoder, auto_threshold
 
 
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
@@ -65,16 +65,16 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
                                   if target else None)
     records = {}
     for name in decoder_names():
-        decode = decoder(name)
-        if not decode.usable(classifier.temporal_filter):
+        decoder = registered_decoder(name)
+        if not decoder.usable(classifier.temporal_filter):
             continue
-        episode = partial(decode.episode, temporal_filter=classifier.temporal_filter)
+        episode = partial(decoder.episode, temporal_filter=classifier.temporal_filter)
         held_out = HeldOut(labels_in_order, np.concatenate([episode(held_out_probabilities[frames])
                                                             for frames in held_out_demos]), success_fraction)
         target_probabilities = (np.concatenate([episode(probabilities) for probabilities in target_frame_probabilities])
                                 if target else None)
         classifier.thresholds[name], records[name] = choose_threshold(rule, held_out, target_probabilities)
-    classifier.training["threshold"] = records[classifier.decode]
+    classifier.training["threshold"] = records[classifier.decoder]
     classifier.training["thresholds"] = records
     return records
 
@@ -101,7 +101,7 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
     if isinstance(classifier, ModelEnsemble):  # each model adapts on its own; the threshold follows theirs
         return ModelEnsemble([adapt_to_target(member, target, batch_norm=batch_norm, calibration=calibration,
                                               threshold_rule=threshold_rule) for member in classifier.classifiers],
-                             decode=classifier.decode)
+                             decoder=classifier.decoder)
     target = [demo.without_labels() for demo in in_memory(target, classifier.preprocessing.image_size)]
     warn_if_few_target_frames(target)
     adapted = copy.deepcopy(classifier)
@@ -109,8 +109,8 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
         set_target_batch_norm(adapted, target)
     if calibration:
         shift_calibration_to_target(adapted, target, classifier.training["data"]["success_fraction"])
-    if (classifier.training.get("config") or {}).get("decode") == "auto" and adapted.temporal_filter is not None:
-        adapted.decode = auto_decode(True)  # what fit would have chosen with these target demos
+    if (classifier.training.get("config") or {}).get("decoder") == "auto" and adapted.temporal_filter is not None:
+        adapted.decoder = auto_decoder(True)  # what fit would have chosen with these target demos
     adapted.training["calibration"] = adapted.calibration.to_dict()
     choose_thresholds(adapted, threshold_rule, target)
     adapted.training["batch_norm_statistics"] = ("target frames (AdaBN)" if batch_norm

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
-from tasksuccess.decision.decoders import decoder, decoder_names
+from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshold_rule_names
 from tasksuccess.errors import ConfigError
 from tasksuccess.options import MAX_SEED, check_options, option
@@ -42,7 +42,7 @@ class TrainConfig:
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
     threshold_rule: str | float = option("auto", f"decision threshold: {', '.join((AUTO, *threshold_rule_names()))} or a number "
                                                       "in (0, 1)")
-    decode: str = option("auto", "; ".join(f"{name}: {decoder(name).description}" for name in decoder_names())
+    decoder: str = option("auto", "; ".join(f"{name}: {registered_decoder(name).description}" for name in decoder_names())
                          + "; auto: as measured (filter when target demos are given, frame otherwise)",
                          (AUTO, *decoder_names()))
     target_batch_norm: str = option("on", "BatchNorm statistics from the unlabelled target frames (AdaBN) when "

@@ -1,4 +1,4 @@
-"""What `threshold="auto"`, `decode="auto"` and the target calibration mean, as measured by benchmarks/reliability.py.
+"""What `threshold_rule="auto"`, `decoder="auto"` and the target calibration mean, as measured by benchmarks/reliability.py.
 
 Issue 8 chose the thresholds on 7 simulator tasks in two unseen looks each (and
 seeds 1-2 on three tasks) at 64 px and up to 15 epochs; issue 22 measured again at
@@ -32,5 +32,5 @@ def auto_threshold(has_target: bool) -> str:
     return THRESHOLD_WITH_TARGET if has_target else THRESHOLD_WITHOUT_TARGET
 
 
-def auto_decode(has_target: bool) -> str:
+def auto_decoder(has_target: bool) -> str:
     return DECODE_WITH_TARGET if has_target else DECODE_WITHOUT_TARGET

@@ -42,7 +42,7 @@ from tasksuccess.training.backbone_features import FeatureCache, backbone_featur
 from tasksuccess.training.batch_norm import adaptable_batch_norm, recalibrate_batch_norm
 from tasksuccess.training.bf16_check import bf16_check
 from tasksuccess.training.config import TrainConfig
-from tasksuccess.training.defaults import auto_decode
+from tasksuccess.training.defaults import auto_decoder
 from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
@@ -157,7 +157,7 @@ def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainCon
 
     Each source batch is paired with as many target frames drawn at random, for
     the objectives that adapt; `training_fraction_at(fraction of this epoch)` is the
-    training progress that schedules (DANN's lambda) follow.
+    fraction of training done that schedules (DANN's lambda) follow.
     """
     objective, generator, sampler = run.objective, run.generator, run.training_sampler
     run.network.train()
@@ -494,7 +494,7 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
     classifier = SuccessClassifier(members, spec.name, preprocessing, model_config=model_config,
                                    calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
-                                   decode=auto_decode(bool(target)) if config.decode == "auto" else config.decode,
+                                   decoder=auto_decoder(bool(target)) if config.decoder == "auto" else config.decoder,
                                    device=trained.device, precision=config.precision)
     target_statistics = (target is not None and (spec.adapts_to_target or config.target_batch_norm != "off")
                          and bool(adaptable_batch_norm(image_network(members[0]))))

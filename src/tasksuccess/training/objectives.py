@@ -166,8 +166,8 @@ class SupervisedObjective:
                     logs: dict[str, float], training_fraction: float = 0.0) -> torch.Tensor | float:
         """What the unlabelled target frames teach: their timing (known, unlike their success) with `target_timing`,
         with `target_consistency` the same P(success) for two augmentations of each frame, and with
-        `target_pseudo_labels` the network's own confident classes, weighed in on Ganin's ramp over training
-        progress so that the labels come from a network that has learned the task first."""
+        `target_pseudo_labels` the network's own confident classes, weighed in on Ganin's ramp over the fraction of
+        training done, so that the labels come from a network that has learned the task first."""
         loss = 0.0
         if self.target_timing:
             timing_loss = F.mse_loss(target_outputs["timing"].float(), target.timing)
