@@ -1,10 +1,14 @@
-"""Inference and training speed on this machine, fp32 / bf16 / ONNX Runtime, and bf16's accuracy against fp32.
+"""Inference and training speed on this machine through every backend, and bf16's accuracy against fp32.
 
-Speed: images per second of one network per model (`--members` for an ensemble) at
-batch 1 (one `predict_proba` call per frame), batch 32, and "stream" (one
+Speed: images per second of each model through every inference backend (eager
+PyTorch fp32 and bf16, ONNX Runtime, OpenVINO, optionally torch.compile), for one
+network and for ensembles (`--members 1 3`: fit's default is 3), at batch 1 (one
+`predict_proba` call per frame), batch 32, and "stream" (one
 `classifier.stream().update(frame)` per frame, what `SuccessReward` calls each
-step), on frames already at the model's input size (as `make_env(size=160)` gives).
-A sequence model's time includes embedding the frame and reading its window.
+step); `--busy N` also times the stream beside N processes that each keep a core
+busy. Frames are already at the model's input size (as `make_env(size=160)` gives);
+a sequence model's time includes embedding the frame and reading its window. Each
+row's ratio is to eager fp32 PyTorch on one network at the same batch, in the same run.
 
 Accuracy (`--accuracy`): t-fcn and t-fcn-adda trained at 160x160 on simulator demos
 (5 train-look demos, 5 unlabelled unseen-look target demos, 5 unseen-look test
@@ -13,6 +17,7 @@ threshold; also training images per second from the fit record. Results are
 cached per (task, model) in `--out`, so a rerun resumes.
 
     .venv/bin/python benchmarks/inference_speed.py
+    .venv/bin/python benchmarks/inference_speed.py --models t-fcn --members 1 3 --busy 2
     .venv/bin/python benchmarks/inference_speed.py --models t-fcn t-fcn-adda --compile --profile
     MUJOCO_GL=egl .venv/bin/python benchmarks/inference_speed.py --accuracy --out runs/bf16-accuracy.json
     .venv/bin/python benchmarks/inference_speed.py --frames 32 --models nasnet nasnet:resnet18 spatial-mlp
@@ -22,7 +27,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -68,27 +77,61 @@ def images_per_second(classifier: SuccessClassifier, frames: np.ndarray, batch) 
     return len(frames) / (time.perf_counter() - started)
 
 
-def speed_rows(models: list[str], image_size: int, frame_count: int, members: int, compiled: bool) -> list[dict]:
+def backend_variants(compiled: bool, reads: str) -> list[tuple[str, str]]:
+    """(precision, backend) pairs to time: eager fp32 first (the baseline), then every other backend this model runs in."""
+    variants = [("fp32", "torch")] + ([("bf16", "torch")] if cpu_has_fast_bf16() else [])
+    if reads == "frame":
+        variants += [("fp32", "onnxruntime"), ("auto", "openvino")]
+        if compiled:
+            variants.append(("auto", "compiled"))
+    return variants
+
+
+@contextmanager
+def busy_cpu(processes: int):
+    """`processes` other processes, each keeping one core busy with single-threaded matrix products."""
+    script = "import numpy as np\nm = np.random.rand(256, 256)\nwhile True:\n    m = m @ m; m /= m.max()\n"
+    environment = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    workers = [subprocess.Popen([sys.executable, "-c", script], env=environment) for _ in range(processes)]
+    try:
+        time.sleep(1.0)
+        yield
+    finally:
+        for worker in workers:
+            worker.kill()
+            worker.wait()
+
+
+def speed_rows(models: list[str], image_size: int, frame_count: int, members_list: list[int], compiled: bool,
+               busy: int) -> list[dict]:
+    """Every (members, backend, precision, batch) of each model, with its ratio to eager fp32 PyTorch on one
+    network at the same batch, measured in the same run; with `busy`, also the stream beside busy processes."""
     rows = []
     for name in models:
-        classifier = build_classifier(name, image_size, members)
-        size = classifier.preprocessing.image_size
-        frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
-        variants = [("fp32", "torch")] + ([("bf16", "torch")] if cpu_has_fast_bf16() else [])
-        if classifier.reads == "frame":
-            variants.append(("fp32", "onnxruntime"))
-            if compiled:
-                variants.append((variants[1][0] if len(variants) > 2 else "fp32", "torch.compile"))
-        for precision, backend in variants:
-            classifier.precision = precision
-            classifier.use_backend("compiled" if backend == "torch.compile" else backend)
-            if backend == "torch.compile":
-                classifier.predict_proba(frames[:1], batch_size=1)  # compiles for batch 1 (the stream's shape too)
-            for batch in (1, 32, "stream"):
-                rate = images_per_second(classifier, frames, batch)
-                rows.append({"model": name, "input": size, "members": members, "precision": precision,
-                             "backend": backend, "batch": batch, "ms / image": 1000 / rate, "images / s": rate})
-        classifier.use_backend("torch")
+        baseline = {}
+        for members in members_list:
+            classifier = build_classifier(name, image_size, members)
+            size = classifier.preprocessing.image_size
+            frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
+            for precision, backend in backend_variants(compiled, classifier.reads):
+                classifier.precision = precision
+                classifier.use_backend(backend)
+                if backend == "compiled":
+                    classifier.predict_proba(frames[:1], batch_size=1)  # compiles for batch 1 (the stream's shape too)
+                batches = [1, 32, "stream"] + (["stream, busy"] if busy else [])
+                for batch in batches:
+                    if batch == "stream, busy":
+                        with busy_cpu(busy):
+                            rate = images_per_second(classifier, frames[: max(32, frame_count // 4)], "stream")
+                    else:
+                        rate = images_per_second(classifier, frames, batch)
+                    if members == 1 and backend == "torch" and precision == "fp32":
+                        baseline[batch] = rate
+                    rows.append({"model": name, "input": size, "members": members,
+                                 "precision": classifier.backend.precision, "backend": backend, "batch": batch,
+                                 "ms / image": 1000 / rate, "images / s": rate,
+                                 "x eager fp32, 1 net": rate / baseline[batch] if batch in baseline else None})
+            classifier.use_backend("torch")
     return rows
 
 
@@ -143,7 +186,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--image-size", type=int, default=160)
     parser.add_argument("--frames", type=int, default=256)
-    parser.add_argument("--members", type=int, default=1, help="networks per classifier (fit's default ensemble: 3)")
+    parser.add_argument("--members", type=int, nargs="+", default=[1], help="networks per classifier (fit's default: 3)")
+    parser.add_argument("--busy", type=int, default=0, help="also time the stream beside this many busy processes")
     parser.add_argument("--models", nargs="+", default=FRAME_MODELS + SEQUENCE_MODELS)
     parser.add_argument("--profile", action="store_true", help="also profile one bf16 stream update of each model")
     parser.add_argument("--compile", action="store_true", help="also time frame models through the compiled backend")
@@ -157,7 +201,7 @@ def main() -> None:
         print(format_table(rows, list(rows[0]), digits=3))
         return
     print(f"{torch.get_num_threads()} threads, {args.frames} frames at the input size")
-    rows = speed_rows(args.models, args.image_size, args.frames, args.members, args.compile)
+    rows = speed_rows(args.models, args.image_size, args.frames, args.members, args.compile, args.busy)
     print(format_table(rows, list(rows[0]), digits=2))
     if args.profile:
         for name in args.models:

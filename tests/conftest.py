@@ -18,6 +18,12 @@ import pytest
 from tasksuccess.demos.demo import Demo
 
 
+@pytest.fixture(autouse=True, scope="session")
+def compiled_model_cache(tmp_path_factory):
+    """Backends that cache compiled models on disk (OpenVINO) write into the test's own folder, not the user's."""
+    os.environ["TASKSUCCESS_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+
+
 def square_demo(index: int, frames: int = 24, size: int = 64, success_from: int | None = None, seed: int = 0) -> Demo:
     """A noisy scene in which a bright square appears once the task has succeeded."""
     rng = np.random.default_rng([seed, index])

@@ -23,7 +23,7 @@ def test_save_then_load_gives_identical_probabilities(tmp_path, classifier, squa
     frames = square_demos[0].frames
     before = classifier.predict_proba(frames)
     classifier.save(tmp_path / "model")
-    loaded = load(tmp_path / "model")
+    loaded = load(tmp_path / "model", backend="torch")  # the same weights in the same backend: bit for bit
     np.testing.assert_array_equal(before, loaded.predict_proba(frames))
     assert (loaded.model_name, loaded.threshold, loaded.preprocessing.image_size) == ("t-fcn", 0.4, 64)
 
@@ -168,12 +168,14 @@ def test_every_registered_model_saves_loads_and_streams_as_it_predicts(tmp_path,
     classifier = SuccessClassifier([spec.build(config), spec.build(config)], name, Preprocessing(64), model_config=config)
     frames = square_demos[0].frames
     classifier.save(tmp_path / name)
-    loaded = load(tmp_path / name)
+    loaded = load(tmp_path / name, backend="torch")
     assert loaded.model_config == config and json.loads((tmp_path / name / CONFIG_FILE).read_text())["model_config"]
     np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))
     stream = loaded.stream()
     streamed = [stream.update(frame) for frame in frames]
     np.testing.assert_allclose(streamed, loaded.predict_proba(frames), atol=1e-6)
+    by_default = load(tmp_path / name)  # backend "auto": OpenVINO where it serves the model
+    np.testing.assert_allclose(by_default.predict_proba(frames), classifier.predict_proba(frames), atol=1e-4)
 
 
 @pytest.mark.parametrize("name", [name for name in model_names() if hasattr(model_spec(name).config, "width")])
@@ -181,7 +183,7 @@ def test_a_model_option_is_saved_and_rebuilds_the_same_network(tmp_path, name, s
     narrow = model_spec(name).make_config(image_size=64, width=8)
     classifier = SuccessClassifier(build_network(name, config=narrow), name, Preprocessing(64), model_config=narrow)
     classifier.save(tmp_path / "narrow")
-    loaded = load(tmp_path / "narrow")
+    loaded = load(tmp_path / "narrow", backend="torch")
     assert loaded.model_config.width == 8
     count = sum(parameter.numel() for parameter in loaded.network.parameters())
     assert count == sum(parameter.numel() for parameter in classifier.network.parameters())

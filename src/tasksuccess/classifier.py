@@ -37,7 +37,7 @@ class SuccessClassifier:
     through a causal two-state filter over the episode. `thresholds` holds the
     decision threshold of each decoder; `threshold` is the one in use.
     `training` is a JSON-safe summary of how it was trained (options, data, time).
-    `backend` runs the members (inference/: "torch" unless `use_backend` names another).
+    `backend` runs the members (inference/: "torch" as trained, `load`'s "auto" or what `use_backend` names).
     """
 
     def __init__(
@@ -110,8 +110,8 @@ class SuccessClassifier:
         return resolve_precision(self.precision, torch.device(self.device))
 
     def use_backend(self, backend: str, **options) -> SuccessClassifier:
-        """Run the members with the registered backend `backend` ("torch", "compiled", "onnxruntime"...),
-        prepared now from the networks as they are."""
+        """Run the members with the registered backend `backend` ("torch", "compiled", "onnxruntime", "openvino",
+        or "auto"), prepared now from the networks as they are."""
         self.backend = make_backend(backend, self, **options)
         return self
 
@@ -242,7 +242,7 @@ class SuccessClassifier:
         return save_classifier(self, directory, overwrite)
 
     @classmethod
-    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "torch",
+    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
              precision: str | None = None) -> SuccessClassifier:
         return load_classifier(directory, device, backend, precision)
 
@@ -317,9 +317,10 @@ class SuccessStream:
         return None if self.probability is None else self.probability >= self.classifier.threshold
 
 
-def load(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None):
+def load(directory: str | Path, device: str = "cpu", backend: str = "auto", precision: str | None = None):
     """Load a classifier saved by `SuccessClassifier.save` (or a `ModelEnsemble`); `backend` names the inference
-    backend that runs it (inference/), `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
+    backend that runs it (inference/; "auto": OpenVINO where installed for frame models, else PyTorch),
+    `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
     from tasksuccess.ensemble import ENSEMBLE_FILE, ModelEnsemble
 
     if (Path(directory) / ENSEMBLE_FILE).is_file():

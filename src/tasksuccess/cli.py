@@ -272,10 +272,11 @@ def evaluate(args: argparse.Namespace) -> None:
 
 
 def _add_inference_options(parser: argparse.ArgumentParser) -> None:
-    from tasksuccess.inference import backend_names
+    from tasksuccess.inference import AUTO, backend_names
 
-    parser.add_argument("--backend", choices=backend_names(), default="torch",
-                        help="what runs the networks: PyTorch (default), torch.compile'd copies or ONNX Runtime")
+    parser.add_argument("--backend", choices=(AUTO, *backend_names()), default=AUTO,
+                        help="what runs the networks: auto (OpenVINO where installed for frame models, else PyTorch), "
+                             "PyTorch, torch.compile'd copies, ONNX Runtime or OpenVINO")
     from tasksuccess.classifier import PRECISIONS
 
     parser.add_argument("--precision", choices=PRECISIONS,

@@ -124,7 +124,7 @@ class ModelEnsemble:
         return directory
 
     @classmethod
-    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "torch",
+    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
              precision: str | None = None) -> ModelEnsemble:
         path = Path(directory) / ENSEMBLE_FILE
         description = read_json(path, ModelFileError, want_object=True)

@@ -5,7 +5,8 @@ import pytest
 import torch
 from conftest import square_demo
 
-from tasksuccess.classifier import SuccessClassifier
+from tasksuccess.classifier import SuccessClassifier, load
+from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError
 from tasksuccess.inference import Backend, backend_names, register_backend
 from tasksuccess.models import model_spec
@@ -13,15 +14,21 @@ from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 
-TOLERANCE = {"torch": 1e-6, "compiled": 1e-5, "onnxruntime": 1e-4}
+TOLERANCE = {"torch": 1e-6, "compiled": 1e-5, "onnxruntime": 1e-4, "openvino": 1e-4}
+BF16_TOLERANCE = 3e-2  # of P(success), for a backend that computes in bf16 against PyTorch fp32
 
 
-def random_classifier(name: str = "fcn") -> SuccessClassifier:
+def random_classifier(name: str = "fcn", **options) -> SuccessClassifier:
     spec = model_spec(name)
-    config = spec.make_config(image_size=64, **({"width": 4} if name == "fcn" else {}))
+    config = spec.make_config(image_size=64, **({"width": 4} if name == "fcn" else {}), **options)
     torch.manual_seed(0)
     return SuccessClassifier([spec.build(config) for _ in range(2)], name, Preprocessing(64), model_config=config,
                              precision="fp32")
+
+
+def two_camera_demo() -> Demo:
+    main, wrist = square_demo(0), square_demo(1, seed=1, size=48)
+    return Demo(main.frames[:6], main.success[:6], name="two-cameras", views={"wrist": wrist.frames[:6]})
 
 
 def test_every_backend_is_checked_here():
@@ -29,16 +36,31 @@ def test_every_backend_is_checked_here():
 
 
 @pytest.mark.parametrize("name", backend_names())
-def test_a_backend_gives_pytorch_fp32s_numbers_in_a_batch_and_in_a_stream(name):
-    frames = square_demo(0).frames[:6]
-    classifier = random_classifier()
+@pytest.mark.parametrize("cameras", ["", "main,wrist"])
+def test_a_backend_gives_pytorch_fp32s_numbers_in_a_batch_and_in_a_stream(name, cameras):
+    frames = two_camera_demo() if cameras else square_demo(0).frames[:6]
+    classifier = random_classifier(cameras=cameras)
     expected = classifier.member_probabilities(frames, batch_size=1)
     classifier.use_backend(name)
     assert classifier.backend.name == name and classifier.backend.precision == "fp32"
     np.testing.assert_allclose(classifier.member_probabilities(frames, batch_size=1), expected, atol=TOLERANCE[name])
+    np.testing.assert_allclose(classifier.member_probabilities(frames, batch_size=4), expected, atol=TOLERANCE[name])
     stream = classifier.stream()
-    live = [stream.member_probabilities(frame) for frame in frames]
+    live = [stream.member_probabilities({"main": frames.frames[index], "wrist": frames.views["wrist"][index]}
+                                        if cameras else frames[index]) for index in range(6)]
     np.testing.assert_allclose(np.stack(live, axis=1), expected, atol=TOLERANCE[name])
+
+
+@pytest.mark.parametrize("name", backend_names())
+def test_a_backend_asked_for_bf16_says_what_it_computes_in_and_stays_near_fp32(name):
+    frames = square_demo(0).frames[:6]
+    classifier = random_classifier()
+    expected = classifier.member_probabilities(frames)
+    classifier.precision = "bf16"
+    classifier.use_backend(name)
+    assert classifier.backend.precision in ("bf16", "fp32")
+    tolerance = BF16_TOLERANCE if classifier.backend.precision == "bf16" else TOLERANCE[name]
+    np.testing.assert_allclose(classifier.member_probabilities(frames), expected, atol=tolerance)
 
 
 @pytest.mark.parametrize("name", [name for name in backend_names() if name != "torch"])
@@ -48,7 +70,7 @@ def test_a_backend_that_runs_frame_models_refuses_a_window_model_by_name(name):
 
 
 def test_an_unknown_backend_and_a_second_registration_are_refused():
-    with pytest.raises(ConfigError, match="backend must be one of .*torch.*, got .tensorrt."):
+    with pytest.raises(ConfigError, match="backend must be auto or one of .*torch.*, got .tensorrt."):
         random_classifier().use_backend("tensorrt")
     with pytest.raises(ConfigError, match="registered twice"):
         register_backend("torch")(type("Again", (Backend,), {}))
@@ -66,3 +88,42 @@ def test_an_adapted_copy_runs_its_own_weights_in_the_original_backend():
     frames = target[0].frames
     np.testing.assert_allclose(adapted.member_probabilities(frames), eager.member_probabilities(frames), atol=1e-4)
     assert not np.allclose(adapted.member_probabilities(frames), classifier.member_probabilities(frames), atol=1e-3)
+
+
+def test_openvino_keeps_one_compiled_model_on_disk_and_a_second_load_reuses_it(tmp_path, monkeypatch):
+    from tasksuccess.inference.openvino_backend import cache_folder
+
+    monkeypatch.setenv("TASKSUCCESS_CACHE", str(tmp_path))
+    frames = square_demo(0).frames[:3]
+    classifier = random_classifier().use_backend("openvino")
+    cached = sorted(cache_folder().iterdir())
+    assert cache_folder() == tmp_path / "openvino" and cached
+    again = random_classifier().use_backend("openvino")
+    assert sorted(cache_folder().iterdir()) == cached
+    np.testing.assert_array_equal(again.member_probabilities(frames), classifier.member_probabilities(frames))
+
+
+def test_a_missing_inference_package_is_named_with_how_to_install_it(monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def without(name, *args, **kwargs):
+        if name in ("openvino", "onnxruntime"):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", without)
+    with pytest.raises(ConfigError, match=r"needs openvino: pip install openvino"):
+        random_classifier().use_backend("openvino")
+    with pytest.raises(ConfigError, match=r"needs onnxruntime: pip install 'tasksuccess\[onnx\]'"):
+        random_classifier().use_backend("onnxruntime")
+
+
+def test_auto_runs_frame_models_in_openvino_and_window_models_in_pytorch(tmp_path):
+    classifier = random_classifier()
+    classifier.save(tmp_path / "frame")
+    assert load(tmp_path / "frame").backend.name == "openvino"
+    assert random_classifier("transformer").use_backend("auto").backend.name == "torch"
+    with pytest.raises(ConfigError, match="registered twice"):
+        register_backend("auto")(type("Auto", (Backend,), {}))

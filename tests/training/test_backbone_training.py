@@ -50,7 +50,7 @@ def test_a_frozen_backbone_is_shared_unchanged_computed_once_and_saved_once(tmp_
         keys = list(file.keys())
     assert any(key.startswith("members.0.backbone.") for key in keys)
     assert not any(key.startswith(("members.1.backbone.", "members.2.backbone.")) for key in keys)
-    loaded = load(tmp_path / "model")  # offline: the weights come from the saved file alone
+    loaded = load(tmp_path / "model", backend="torch")  # offline: the weights come from the saved file alone
     assert len({id(network.backbone) for network in loaded.networks}) == 1
     frames = square_demos[0].frames
     np.testing.assert_allclose(loaded.predict_proba(frames), classifier.predict_proba(frames), atol=1e-6)

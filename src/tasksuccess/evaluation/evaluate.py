@@ -150,7 +150,7 @@ class EvaluationReport:
             rows.append([decoder + (" (in use)" if decoder == self.decoder else ""), f"{entry['threshold']:.3g}", pooled["accuracy"],
                          pooled["f1"], pooled["roc_auc"], float(np.mean(np.abs(delays))) if delays else None,
                          entry["detection_delays"].count(None)])
-        return format_table(rows, ["Decode", "Threshold", "ACC", "F1", "ROC-AUC", "Mean |delay| (frames)", "Missed"],
+        return format_table(rows, ["Decoder", "Threshold", "ACC", "F1", "ROC-AUC", "Mean |delay| (frames)", "Missed"],
                             title="Each frame on its own against the causal temporal filter, all frames")
 
     def _reliability_lines(self) -> list[str]:

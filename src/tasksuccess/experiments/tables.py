@@ -173,7 +173,7 @@ def timing_table(plan: Plan, records: list[dict]) -> Table:
 
 def settings_table(plan: Plan, records: list[dict]) -> Table:
     columns = ["Cell", "Model", "Task", "Demos", "Seed", "Image size", "Epochs (best)", "Threshold", "Rule",
-               "Decode", "Test frames", "Seconds", "Finished", "Model folder"]
+               "Decoder", "Test frames", "Seconds", "Finished", "Model folder"]
     table = Table("settings", "Every cell and its settings", columns, digits={"Seconds": 0},
                   note="Every option a cell trained with is in cells.json (settings.options); the model folder "
                        "loads with tasksuccess.load().")

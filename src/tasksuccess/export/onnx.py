@@ -26,11 +26,14 @@ OPSET = 18
 
 
 class _Exported(nn.Module):
-    """Every member on the same images, their class logits stacked and their calibrated mean."""
+    """Every member on the same images (its paper blocks pooled first, inference/rewrites.py), their class logits
+    stacked and their calibrated mean."""
 
     def __init__(self, classifier) -> None:
         super().__init__()
-        self.members = nn.ModuleList(classifier.networks)
+        from tasksuccess.inference.rewrites import inference_copy
+
+        self.members = nn.ModuleList(inference_copy(network) for network in classifier.networks)
         calibration = classifier.calibration
         self.scale, self.offset = float(calibration.scale), float(calibration.bias + calibration.shift)
 

@@ -1,6 +1,7 @@
-"""Inference backends: what runs a classifier's members (torch, compiled, onnxruntime), one file each."""
+"""Inference backends: what runs a classifier's members (torch, compiled, onnxruntime, openvino), one file each."""
 
-from tasksuccess.inference import compiled_backend, onnxruntime_backend, torch_backend  # noqa: F401 - they register
-from tasksuccess.inference.backends import Backend, backend_names, make_backend, register_backend
+from tasksuccess.inference import (compiled_backend, onnxruntime_backend, openvino_backend,  # noqa: F401 - they register
+                                  torch_backend)
+from tasksuccess.inference.backends import AUTO, Backend, auto_backend, backend_names, make_backend, register_backend
 
-__all__ = ["Backend", "backend_names", "make_backend", "register_backend"]
+__all__ = ["AUTO", "Backend", "auto_backend", "backend_names", "make_backend", "register_backend"]

@@ -10,18 +10,20 @@ pick it up from the registry.
 
 from __future__ import annotations
 
+import importlib.util
 from typing import ClassVar
 
 import torch
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.errors import ConfigError, ModelFileError
 
+AUTO = "auto"
 _BACKENDS: dict[str, type[Backend]] = {}
 
 
 def register_backend(name: str):
     def register(cls: type[Backend]) -> type[Backend]:
-        if name in _BACKENDS:
+        if name in _BACKENDS or name == AUTO:
             raise ConfigError(f"inference backend {name!r} is registered twice")
         cls.name = name
         _BACKENDS[name] = cls
@@ -34,10 +36,25 @@ def backend_names() -> tuple[str, ...]:
     return tuple(_BACKENDS)
 
 
+def auto_backend(classifier, **options) -> Backend:
+    """What `backend="auto"` runs: OpenVINO where it is installed and serves the model (frame models that export to
+    ONNX, on the CPU), measured 1.7x (one network, stream) to 3x (the default three, batch 1) eager PyTorch's speed
+    in fp32 (benchmarks/README.md, "Inference backends"); PyTorch otherwise."""
+    if classifier.reads == "frame" and str(classifier.device) == "cpu" and importlib.util.find_spec("openvino"):
+        try:
+            return make_backend("openvino", classifier, **options)
+        except ModelFileError:  # a network the ONNX export does not take (a backbone's dynamic pooling)
+            pass
+    return make_backend("torch", classifier)
+
+
 def make_backend(name: str, classifier, **options) -> Backend:
-    """The backend `name`, prepared once for `classifier` (an export or a compilation happens here)."""
+    """The backend `name` ("auto": `auto_backend`), prepared once for `classifier` (an export or a compilation
+    happens here)."""
+    if name == AUTO:
+        return auto_backend(classifier, **options)
     if name not in _BACKENDS:
-        raise ConfigError(f"backend must be one of {', '.join(_BACKENDS)}, got {name!r}")
+        raise ConfigError(f"backend must be {AUTO} or one of {', '.join(_BACKENDS)}, got {name!r}")
     return _BACKENDS[name](classifier, **options)
 
 

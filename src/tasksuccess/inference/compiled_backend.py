@@ -2,22 +2,21 @@
 
 from __future__ import annotations
 
-import copy
-
 import torch
 
 from tasksuccess.inference.backends import Backend, register_backend
+from tasksuccess.inference.rewrites import inference_copy
 
 
 @register_backend("compiled")
 class CompiledBackend(Backend):
-    """Copies of the networks in the precision in use when it is prepared (bf16 copies hold bf16 weights, so no
-    cast per call), compiled at the first call of each batch shape (tens of seconds). Frame models."""
+    """Copies of the networks (paper blocks pooled first, inference/rewrites.py) in the precision in use when it is
+    prepared (bf16 copies hold bf16 weights, so no cast per call), compiled at the first call of each batch shape (tens of seconds). Frame models."""
 
     def __init__(self, classifier) -> None:
         super().__init__(classifier)
         self.dtype = classifier.inference_dtype or torch.float32
-        self.networks = [torch.compile(copy.deepcopy(network).eval().to(self.dtype), dynamic=False)
+        self.networks = [torch.compile(inference_copy(network).to(self.dtype), dynamic=False)
                          for network in classifier.networks]
 
     @property

@@ -1,0 +1,72 @@
+"""OpenVINO on the classifier's own ONNX export: bf16 where the CPU computes it natively, fp32 elsewhere.
+
+The compiled model is cached on disk (OpenVINO's model cache, keyed by the graph, its
+weights and the settings), so a second load of the same model skips compilation.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.inference.backends import Backend, register_backend
+
+
+def cache_folder() -> Path:
+    """Where compiled models are kept: $TASKSUCCESS_CACHE/openvino, else the user's cache folder."""
+    root = os.environ.get("TASKSUCCESS_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "tasksuccess"
+    return Path(root) / "openvino"
+
+
+def _openvino():
+    try:
+        import openvino
+    except ImportError:
+        raise ConfigError("the OpenVINO backend needs openvino: pip install openvino") from None
+    return openvino
+
+
+def native_bf16(core) -> bool:
+    """Whether this CPU computes bf16 in hardware (AMX or AVX-512-BF16), as OpenVINO reports it."""
+    return "BF16" in core.get_property("CPU", "OPTIMIZATION_CAPABILITIES")
+
+
+@register_backend("openvino")
+class OpenVinoBackend(Backend):
+    """Every member in one compiled graph (a snapshot of the networks when prepared), for batch 1 latency."""
+
+    def __init__(self, classifier, threads: int | None = None) -> None:
+        super().__init__(classifier)
+        from tasksuccess.export.onnx import onnx_bytes
+
+        openvino = _openvino()
+        core = openvino.Core()
+        self._precision = "bf16" if classifier.inference_dtype is not None and native_bf16(core) else "fp32"
+        config = {"INFERENCE_PRECISION_HINT": "bf16" if self._precision == "bf16" else "f32", "PERFORMANCE_HINT": "LATENCY"}
+        try:
+            cache_folder().mkdir(parents=True, exist_ok=True)
+            config["CACHE_DIR"] = str(cache_folder())
+        except OSError:
+            pass  # an unwritable cache only costs a compilation per load
+        if threads:
+            config["INFERENCE_NUM_THREADS"] = int(threads)
+        try:
+            model = core.read_model(io.BytesIO(onnx_bytes(classifier)))
+            self.compiled = core.compile_model(model, "CPU", config)
+        except RuntimeError as error:
+            raise ModelFileError(f"OpenVINO cannot run the exported model ({error})") from None
+        self.request = self.compiled.create_infer_request()
+
+    @property
+    def precision(self) -> str:
+        return self._precision
+
+    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
+        feed = np.ascontiguousarray(images.cpu().numpy(), dtype=np.float32)
+        result = self.request.infer({"images": feed})
+        return list(torch.from_numpy(np.array(result["member_logits"], dtype=np.float32)))
