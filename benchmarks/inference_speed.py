@@ -6,9 +6,10 @@ network and for ensembles (`--members 1 3`: fit's default is 3), at batch 1 (one
 `predict_proba` call per frame), batch 32, and "stream" (one
 `classifier.stream().update(frame)` per frame, what `SuccessReward` calls each
 step); `--busy N` also times the stream beside N processes that each keep a core
-busy. Frames are already at the model's input size (as `make_env(size=160)` gives);
+busy, with the backend on every core and on one (`threads=1`). Each figure is the
+median of `--rounds` rounds that visit every variant in turn. Frames are already at the model's input size (as `make_env(size=160)` gives);
 a sequence model's time includes embedding the frame and reading its window. Each
-row's ratio is to eager fp32 PyTorch on one network at the same batch, in the same run.
+row's ratio is to quiet eager fp32 PyTorch on one network at the same batch, in the same run.
 
 Accuracy (`--accuracy`): t-fcn and t-fcn-adda trained at 160x160 on simulator demos
 (5 train-look demos, 5 unlabelled unseen-look target demos, 5 unseen-look test
@@ -26,6 +27,7 @@ cached per (task, model) in `--out`, so a rerun resumes.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import os
 import subprocess
@@ -45,6 +47,7 @@ from tasksuccess.models.backbone import BackboneConfig
 from tasksuccess.preprocessing import Preprocessing
 
 FRAME_MODELS = ["fcn", "t-fcn", "dann", "adda", "t-fcn-adda"]
+DEFAULT_THREADS = torch.get_num_threads()
 SEQUENCE_MODELS = ["attention-rnn", "transformer"]
 
 
@@ -103,35 +106,42 @@ def busy_cpu(processes: int):
 
 
 def speed_rows(models: list[str], image_size: int, frame_count: int, members_list: list[int], compiled: bool,
-               busy: int) -> list[dict]:
-    """Every (members, backend, precision, batch) of each model, with its ratio to eager fp32 PyTorch on one
-    network at the same batch, measured in the same run; with `busy`, also the stream beside busy processes."""
+               busy: int, rounds: int) -> list[dict]:
+    """Every (members, backend, precision, batch) of each model: the median of `rounds` rounds that visit every
+    variant in turn (a shared machine's speed drifts over minutes), with its ratio to eager fp32 PyTorch on one
+    network at the same batch. With `busy`, also the stream beside busy processes, on every core and on one."""
     rows = []
     for name in models:
-        baseline = {}
+        variants, rates = [], {}
         for members in members_list:
             classifier = build_classifier(name, image_size, members)
-            size = classifier.preprocessing.image_size
-            frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
             for precision, backend in backend_variants(compiled, classifier.reads):
-                classifier.precision = precision
-                classifier.use_backend(backend)
-                if backend == "compiled":
-                    classifier.predict_proba(frames[:1], batch_size=1)  # compiles for batch 1 (the stream's shape too)
-                batches = [1, 32, "stream"] + (["stream, busy"] if busy else [])
+                for threads in (None, 1) if busy else (None,):
+                    copy_ = copy.deepcopy(classifier)
+                    copy_.precision = precision
+                    copy_.use_backend(backend, **({"threads": threads} if threads else {}))
+                    variants.append((members, backend, threads, copy_))
+        size = variants[0][3].preprocessing.image_size
+        frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
+        for _ in range(rounds):
+            for members, backend, threads, classifier in variants:
+                torch.set_num_threads(threads or DEFAULT_THREADS)
+                batches = ["stream, busy"] if threads else [1, 32, "stream"] + (["stream, busy"] if busy else [])
                 for batch in batches:
                     if batch == "stream, busy":
                         with busy_cpu(busy):
                             rate = images_per_second(classifier, frames[: max(32, frame_count // 4)], "stream")
                     else:
                         rate = images_per_second(classifier, frames, batch)
-                    if members == 1 and backend == "torch" and precision == "fp32":
-                        baseline[batch] = rate
-                    rows.append({"model": name, "input": size, "members": members,
-                                 "precision": classifier.backend.precision, "backend": backend, "batch": batch,
-                                 "ms / image": 1000 / rate, "images / s": rate,
-                                 "x eager fp32, 1 net": rate / baseline[batch] if batch in baseline else None})
-            classifier.use_backend("torch")
+                    rates.setdefault((members, backend, classifier.backend.precision, threads, batch), []).append(rate)
+        torch.set_num_threads(DEFAULT_THREADS)
+        baseline = {batch: float(np.median(rates[(1, "torch", "fp32", None, batch)])) for batch in (1, 32, "stream")}
+        baseline["stream, busy"] = baseline["stream"]
+        for (members, backend, precision, threads, batch), measured in rates.items():
+            rate = float(np.median(measured))
+            rows.append({"model": name, "input": size, "members": members, "precision": precision, "backend": backend,
+                         "threads": threads or DEFAULT_THREADS, "batch": batch, "ms / image": 1000 / rate,
+                         "images / s": rate, "x eager fp32, 1 net, quiet": rate / baseline[batch]})
     return rows
 
 
@@ -188,6 +198,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=256)
     parser.add_argument("--members", type=int, nargs="+", default=[1], help="networks per classifier (fit's default: 3)")
     parser.add_argument("--busy", type=int, default=0, help="also time the stream beside this many busy processes")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds over every variant; each figure is their median")
     parser.add_argument("--models", nargs="+", default=FRAME_MODELS + SEQUENCE_MODELS)
     parser.add_argument("--profile", action="store_true", help="also profile one bf16 stream update of each model")
     parser.add_argument("--compile", action="store_true", help="also time frame models through the compiled backend")
@@ -201,7 +212,7 @@ def main() -> None:
         print(format_table(rows, list(rows[0]), digits=3))
         return
     print(f"{torch.get_num_threads()} threads, {args.frames} frames at the input size")
-    rows = speed_rows(args.models, args.image_size, args.frames, args.members, args.compile, args.busy)
+    rows = speed_rows(args.models, args.image_size, args.frames, args.members, args.compile, args.busy, args.rounds)
     print(format_table(rows, list(rows[0]), digits=2))
     if args.profile:
         for name in args.models:

@@ -243,8 +243,8 @@ class SuccessClassifier:
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
-             precision: str | None = None) -> SuccessClassifier:
-        return load_classifier(directory, device, backend, precision)
+             precision: str | None = None, threads: int | None = None) -> SuccessClassifier:
+        return load_classifier(directory, device, backend, precision, threads)
 
 
 def warn_if_another_camera(classifier, demo: Demo) -> None:
@@ -317,12 +317,14 @@ class SuccessStream:
         return None if self.probability is None else self.probability >= self.classifier.threshold
 
 
-def load(directory: str | Path, device: str = "cpu", backend: str = "auto", precision: str | None = None):
+def load(directory: str | Path, device: str = "cpu", backend: str = "auto", precision: str | None = None,
+         threads: int | None = None):
     """Load a classifier saved by `SuccessClassifier.save` (or a `ModelEnsemble`); `backend` names the inference
     backend that runs it (inference/; "auto": OpenVINO where installed for frame models, else PyTorch),
-    `precision` overrides the saved inference precision ("auto", "fp32", "bf16")."""
+    `precision` overrides the saved inference precision ("auto", "fp32", "bf16"), `threads` caps the cores it
+    computes on (1 beside a simulator or a learner that keeps the other cores busy)."""
     from tasksuccess.ensemble import ENSEMBLE_FILE, ModelEnsemble
 
     if (Path(directory) / ENSEMBLE_FILE).is_file():
-        return ModelEnsemble.load(directory, device=device, backend=backend, precision=precision)
-    return SuccessClassifier.load(directory, device=device, backend=backend, precision=precision)
+        return ModelEnsemble.load(directory, device=device, backend=backend, precision=precision, threads=threads)
+    return SuccessClassifier.load(directory, device=device, backend=backend, precision=precision, threads=threads)

@@ -281,12 +281,14 @@ def _add_inference_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--precision", choices=PRECISIONS,
                         help="inference precision (default: the model's own, saved at training)")
+    parser.add_argument("--threads", type=POSITIVE,
+                        help="cores inference computes on (default: the backend's; 1 beside other busy processes)")
 
 
 def _load(args: argparse.Namespace):
     from tasksuccess.classifier import load
 
-    return load(args.model_dir, backend=args.backend, precision=args.precision)
+    return load(args.model_dir, backend=args.backend, precision=args.precision, threads=args.threads)
 
 
 def export(args: argparse.Namespace) -> None:

@@ -125,7 +125,7 @@ class ModelEnsemble:
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
-             precision: str | None = None) -> ModelEnsemble:
+             precision: str | None = None, threads: int | None = None) -> ModelEnsemble:
         path = Path(directory) / ENSEMBLE_FILE
         description = read_json(path, ModelFileError, want_object=True)
         if "format" not in description:
@@ -141,7 +141,8 @@ class ModelEnsemble:
         for name in members:
             if not isinstance(name, str) or Path(name).is_absolute() or ".." in Path(name).parts:
                 raise ModelFileError(f"{path}: member {name!r} is not a folder inside the ensemble")
-        classifiers = [SuccessClassifier.load(Path(directory) / name, device=device, backend=backend, precision=precision)
+        classifiers = [SuccessClassifier.load(Path(directory) / name, device=device, backend=backend, precision=precision,
+                                              threads=threads)
                        for name in members]
         try:
             ensemble = cls(classifiers, threshold=thresholds["frame"], decoder=decoder)

@@ -148,8 +148,10 @@ def _networks(description: dict, spec, model_config, weights_path: Path) -> list
     return networks
 
 
-def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "torch", precision: str | None = None):
-    """The `SuccessClassifier` saved in `directory`, run by `backend`; `precision` overrides the saved one."""
+def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "auto", precision: str | None = None,
+                    threads: int | None = None):
+    """The `SuccessClassifier` saved in `directory`, run by `backend` on `threads` cores (None: the backend's
+    default); `precision` overrides the saved one."""
     from tasksuccess.classifier import SuccessClassifier
 
     directory = Path(directory)
@@ -168,7 +170,7 @@ def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "
         raise ModelFileError(f"{config_path}: {error}") from None
     if precision is not None:
         classifier.precision = precision
-    return classifier.use_backend(backend)
+    return classifier.use_backend(backend, **({"threads": threads} if threads else {}))
 
 
 def _json_default(value):

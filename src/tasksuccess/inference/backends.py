@@ -45,7 +45,7 @@ def auto_backend(classifier, **options) -> Backend:
             return make_backend("openvino", classifier, **options)
         except ModelFileError:  # a network the ONNX export does not take (a backbone's dynamic pooling)
             pass
-    return make_backend("torch", classifier)
+    return make_backend("torch", classifier, **options)
 
 
 def make_backend(name: str, classifier, **options) -> Backend:
@@ -61,6 +61,8 @@ def make_backend(name: str, classifier, **options) -> Backend:
 class Backend:
     """Runs the members of one classifier: prepared once, then called per batch of preprocessed frames.
 
+    Every backend takes `threads` (None: the library's default), how many cores it computes on: 1 beside other
+    busy processes (a simulator, a learner) keeps it from collapsing (benchmarks/README.md, "Inference backends").
     Frames come as float32 B x 3 x S x S in [0, 1] (B x V x 3 x S x S for V cameras),
     as `Preprocessing.scale` gives them. A backend that snapshots the networks
     (an export, a compilation) does not see later changes to them; `use_backend` again.

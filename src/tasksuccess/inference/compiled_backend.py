@@ -13,8 +13,10 @@ class CompiledBackend(Backend):
     """Copies of the networks (paper blocks pooled first, inference/rewrites.py) in the precision in use when it is
     prepared (bf16 copies hold bf16 weights, so no cast per call), compiled at the first call of each batch shape (tens of seconds). Frame models."""
 
-    def __init__(self, classifier) -> None:
+    def __init__(self, classifier, threads: int | None = None) -> None:
         super().__init__(classifier)
+        if threads:
+            torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
         self.dtype = classifier.inference_dtype or torch.float32
         self.networks = [torch.compile(inference_copy(network).to(self.dtype), dynamic=False)
                          for network in classifier.networks]

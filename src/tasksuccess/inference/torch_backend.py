@@ -18,6 +18,11 @@ class TorchBackend(Backend):
 
     serves_windows = True
 
+    def __init__(self, classifier, threads: int | None = None) -> None:
+        super().__init__(classifier)
+        if threads:
+            torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
+
     @property
     def precision(self) -> str:
         return "fp32" if self.classifier.inference_dtype is None else "bf16"
