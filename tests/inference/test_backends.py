@@ -127,3 +127,15 @@ def test_auto_runs_frame_models_in_openvino_and_window_models_in_pytorch(tmp_pat
     assert random_classifier("transformer").use_backend("auto").backend.name == "torch"
     with pytest.raises(ConfigError, match="registered twice"):
         register_backend("auto")(type("Auto", (Backend,), {}))
+
+
+def test_threads_reach_the_backend_through_load(tmp_path):
+    random_classifier().save(tmp_path / "model")
+    loaded = load(tmp_path / "model", threads=1)
+    assert loaded.backend.name == "openvino" and loaded.backend.compiled.get_property("INFERENCE_NUM_THREADS") == 1
+    before = torch.get_num_threads()
+    try:
+        load(tmp_path / "model", backend="torch", threads=1)
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)

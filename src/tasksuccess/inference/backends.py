@@ -38,8 +38,8 @@ def backend_names() -> tuple[str, ...]:
 
 def auto_backend(classifier, **options) -> Backend:
     """What `backend="auto"` runs: OpenVINO where it is installed and serves the model (frame models that export to
-    ONNX, on the CPU), measured 1.7x (one network, stream) to 3x (the default three, batch 1) eager PyTorch's speed
-    in fp32 (benchmarks/README.md, "Inference backends"); PyTorch otherwise."""
+    ONNX, on the CPU): on the default model it streamed 2.0x (one network) and 2.4x (the default three) eager
+    PyTorch's speed in fp32 (benchmarks/README.md, "Inference backends"); PyTorch otherwise."""
     if classifier.reads == "frame" and str(classifier.device) == "cpu" and importlib.util.find_spec("openvino"):
         try:
             return make_backend("openvino", classifier, **options)

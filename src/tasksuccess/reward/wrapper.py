@@ -18,6 +18,10 @@ class SuccessReward(gymnasium.Wrapper):
     the classifier was trained on, when the dict has it); a classifier that reads
     several cameras gets the whole dict. The environment's own reward and
     success flag stay in `info["env_reward"]` and `info["env_success"]`.
+
+    Beside vectorised environments or a learner that keep the other cores busy,
+    load the classifier with `threads=1` (`ts.load(path, threads=1)`): threads that
+    wait for each other on busy cores are what makes a stream collapse.
     """
 
     def __init__(self, env, classifier, observation_key: str | None = None, camera: str | None = None,
