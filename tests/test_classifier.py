@@ -107,7 +107,7 @@ def ensemble():
 def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_demos):
     frames = square_demos[1].frames
     ensemble.save(tmp_path / "model")
-    loaded = load(tmp_path / "model")
+    loaded = load(tmp_path / "model", backend="torch")
     assert len(loaded.networks) == 3 and loaded.decoder == "filter" and loaded.thresholds == ensemble.thresholds
     assert loaded.calibration == ensemble.calibration and loaded.temporal_filter == ensemble.temporal_filter
     np.testing.assert_array_equal(loaded.predict_proba(frames), ensemble.predict_proba(frames))
@@ -227,6 +227,22 @@ def test_a_model_saved_before_a_decoder_existed_loads_and_says_it_has_no_thresho
     assert set(report.decoders) == {"frame"}
 
 
+def test_a_model_saved_in_format_4_loads_with_its_decode_read_as_decoder(tmp_path, square_demos):
+    classifier = SuccessClassifier(build_network("t-fcn"), "t-fcn", Preprocessing(64), threshold=0.4,
+                                   temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25), decoder="filter",
+                                   training={"config": {"threshold_rule": "auto", "decoder": "auto"}})
+    classifier.save(tmp_path / "model")
+    path = tmp_path / "model" / CONFIG_FILE
+    description = json.loads(path.read_text())
+    description["format_version"], description["decode"] = 4, description.pop("decoder")
+    description["training"]["config"] = {"threshold_rule": "auto", "decode": "auto"}
+    path.write_text(json.dumps(description))
+    loaded = load(tmp_path / "model", backend="torch")
+    assert loaded.decoder == "filter" and loaded.training["config"] == {"threshold_rule": "auto", "decoder": "auto"}
+    frames = square_demos[0].frames
+    np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))
+
+
 def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words(tmp_path, square_demos):
     """model.json of format 3 from before `trunk` existed: a t-fcn then had the paper's trunk, today's default aside,
     and its training config said `threshold` for what is now `threshold_rule`."""
@@ -242,7 +258,7 @@ def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words
     description["format_version"], description["training"]["config"] = 3, {"threshold": "auto", "decode": "auto"}
     description["decode"] = description.pop("decoder")
     path.write_text(json.dumps(description))
-    loaded = load(tmp_path / "model")
+    loaded = load(tmp_path / "model", backend="torch")
     assert loaded.model_config.trunk == "paper" and loaded.training["config"] == {"threshold_rule": "auto", "decoder": "auto"}
     assert loaded.decoder == classifier.decoder
     frames = square_demos[0].frames
