@@ -7,9 +7,10 @@ network and for ensembles (`--members 1 3`: fit's default is 3), at batch 1 (one
 `classifier.stream().update(frame)` per frame, what `SuccessReward` calls each
 step); `--busy N` also times the stream beside N processes that each keep a core
 busy, with the backend on every core and on one (`threads=1`). Each figure is the
-median of `--rounds` rounds that visit every variant in turn. Frames are already at the model's input size (as `make_env(size=160)` gives);
-a sequence model's time includes embedding the frame and reading its window. Each
-row's ratio is to quiet eager fp32 PyTorch on one network at the same batch, in the same run.
+median of `--rounds` rounds that visit every variant in turn. Frames are already at
+the model's input size (as `make_env(size=160)` gives); a sequence model's time
+includes embedding the frame and reading its window. Each row's ratio is to quiet
+eager fp32 PyTorch on one network at the same batch, in the same run.
 
 Accuracy (`--accuracy`): t-fcn and t-fcn-adda trained at 160x160 on simulator demos
 (5 train-look demos, 5 unlabelled unseen-look target demos, 5 unseen-look test

@@ -295,8 +295,8 @@ class SuccessStream:
     def update(self, frame) -> float:
         classifier = self.classifier
         members = self.member_probabilities(frame)
-        self.decoder_state, probability = registered_decoder(classifier.decoder).step(self.decoder_state, float(members.mean()),
-                                                                          classifier.temporal_filter)
+        decoder = registered_decoder(classifier.decoder)
+        self.decoder_state, probability = decoder.step(self.decoder_state, float(members.mean()), classifier.temporal_filter)
         self.probability, self.uncertainty = probability, float(members.std())
         self.frames_seen += 1
         return probability

@@ -57,7 +57,7 @@ def check_description(description, path: Path, format_version: int, decoders: tu
     if description.get("decoder") not in decoders:
         fail("decoder", f"one of {', '.join(decoders)}")
     thresholds = description["thresholds"]
-    for decoder in {description["decoder"], *thresholds}:
+    for decoder in dict.fromkeys([description["decoder"], *thresholds]):  # the one in use first
         value = thresholds.get(decoder, "<missing>")
         if decoder not in decoders:
             raise ModelFileError(f"{path}: thresholds.{decoder}: no such decoder; this version has {', '.join(decoders)}")

@@ -11,7 +11,8 @@ from tasksuccess.inference.rewrites import inference_copy
 @register_backend("compiled")
 class CompiledBackend(Backend):
     """Copies of the networks (paper blocks pooled first, inference/rewrites.py) in the precision in use when it is
-    prepared (bf16 copies hold bf16 weights, so no cast per call), compiled at the first call of each batch shape (tens of seconds). Frame models."""
+    prepared (bf16 copies hold bf16 weights, so no cast per call), compiled at the first call of each batch shape
+    (tens of seconds). Frame models."""
 
     def __init__(self, classifier, threads: int | None = None) -> None:
         super().__init__(classifier)

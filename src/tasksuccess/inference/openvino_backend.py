@@ -19,8 +19,9 @@ from tasksuccess.inference.backends import Backend, register_backend
 
 def cache_folder() -> Path:
     """Where compiled models are kept: $TASKSUCCESS_CACHE/openvino, else the user's cache folder."""
-    root = os.environ.get("TASKSUCCESS_CACHE") or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "tasksuccess"
-    return Path(root) / "openvino"
+    if os.environ.get("TASKSUCCESS_CACHE"):
+        return Path(os.environ["TASKSUCCESS_CACHE"]) / "openvino"
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "tasksuccess" / "openvino"
 
 
 def _openvino():
@@ -47,7 +48,8 @@ class OpenVinoBackend(Backend):
         openvino = _openvino()
         core = openvino.Core()
         self._precision = "bf16" if classifier.inference_dtype is not None and native_bf16(core) else "fp32"
-        config = {"INFERENCE_PRECISION_HINT": "bf16" if self._precision == "bf16" else "f32", "PERFORMANCE_HINT": "LATENCY"}
+        config = {"INFERENCE_PRECISION_HINT": "bf16" if self._precision == "bf16" else "f32",
+                  "PERFORMANCE_HINT": "LATENCY"}
         try:
             cache_folder().mkdir(parents=True, exist_ok=True)
             config["CACHE_DIR"] = str(cache_folder())

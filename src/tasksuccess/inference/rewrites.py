@@ -41,7 +41,7 @@ class PooledFirstBlock(nn.Module):
 
 
 def is_paper_block(module: nn.Module) -> bool:
-    """[Conv2d, ReLU, BatchNorm2d, MaxPool2d(2)] in eval mode (models/fcn.py's `conv_block`)."""
+    """[Conv2d, ReLU, BatchNorm2d with running statistics, MaxPool2d(2)]: models/fcn.py's `conv_block`."""
     if not isinstance(module, nn.Sequential) or len(module) != 4:
         return False
     conv, relu, norm, pool = module
