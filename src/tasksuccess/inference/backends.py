@@ -55,7 +55,9 @@ def make_backend(name: str, classifier, **options) -> Backend:
         return auto_backend(classifier, **options)
     if name not in _BACKENDS:
         raise ConfigError(f"backend must be {AUTO} or one of {', '.join(_BACKENDS)}, got {name!r}")
-    return _BACKENDS[name](classifier, **options)
+    backend = _BACKENDS[name](classifier, **options)
+    backend.options = dict(options)  # what it was prepared with, for a copy run the same way (adapt)
+    return backend
 
 
 class Backend:
@@ -75,6 +77,7 @@ class Backend:
         if classifier.reads == "window" and not self.serves_windows:
             raise ConfigError(f"the {self.name} backend runs frame models; {classifier.model_name} reads windows")
         self.classifier = classifier
+        self.options: dict = {}
 
     @property
     def precision(self) -> str:

@@ -117,4 +117,5 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
                                                  else classifier.training.get("batch_norm_statistics"))
     adapted.training["target_data"] = {"demos": len(target), "frames": int(sum(len(demo) for demo in target)),
                                        "names": [demo.name for demo in target]}
-    return adapted.use_backend(classifier.backend.name)  # the copy ran in PyTorch; now as the original runs
+    # the copy ran in PyTorch; now it runs as the original does (its backend and that backend's options)
+    return adapted.use_backend(classifier.backend.name, **classifier.backend.options)
