@@ -118,10 +118,10 @@ def speed_rows(models: list[str], image_size: int, frame_count: int, members_lis
             classifier = build_classifier(name, image_size, members)
             for precision, backend in backend_variants(compiled, classifier.reads):
                 for threads in (None, 1) if busy else (None,):
-                    copy_ = copy.deepcopy(classifier)
-                    copy_.precision = precision
-                    copy_.use_backend(backend, **({"threads": threads} if threads else {}))
-                    variants.append((members, backend, threads, copy_))
+                    prepared = copy.deepcopy(classifier)
+                    prepared.precision = precision
+                    prepared.use_backend(backend, threads=threads)
+                    variants.append((members, backend, threads, prepared))
         size = variants[0][3].preprocessing.image_size
         frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
         for _ in range(rounds):

@@ -131,7 +131,7 @@ class ModelEnsemble:
         if "format" not in description:
             raise ModelFileError(f"{path}: not an ensemble description (it has no format)")
         if description["format"] not in (1, ENSEMBLE_FORMAT):
-            raise ModelFileError(f"{path}: ensemble format {description.get('format')!r}; this version reads "
+            raise ModelFileError(f"{path}: ensemble format {description['format']!r}; this version reads "
                                  f"1 to {ENSEMBLE_FORMAT}")
         try:
             members, thresholds = description["members"], description["thresholds"]

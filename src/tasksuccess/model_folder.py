@@ -170,7 +170,7 @@ def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "
         raise ModelFileError(f"{config_path}: {error}") from None
     if precision is not None:
         classifier.precision = precision
-    return classifier.use_backend(backend, **({"threads": threads} if threads else {}))
+    return classifier.use_backend(backend, threads=threads)
 
 
 def _json_default(value):

@@ -419,9 +419,10 @@ def _by_decoder(classifier, decoded: dict[str, list[np.ndarray]], demos: list[_S
     result = {}
     for name, sequences in decoded.items():
         cut = classifier.threshold_for(name) if hasattr(classifier, "threshold_for") else threshold
+        returned = np.concatenate(sequences)
         result[name] = {"threshold": float(cut),
-                        "pooled": binary_metrics(truth, np.concatenate(sequences), cut),
-                        "ece": expected_calibration_error(truth, np.concatenate(sequences)),
+                        "pooled": binary_metrics(truth, returned, cut),
+                        "ece": expected_calibration_error(truth, returned),
                         "detection_delays": [_first_call(demo, p, cut)[1] for demo, p in zip(demos, sequences)]}
     return result
 
