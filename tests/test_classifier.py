@@ -263,3 +263,22 @@ def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words
     assert loaded.decoder == classifier.decoder
     frames = square_demos[0].frames
     np.testing.assert_array_equal(loaded.predict_proba(frames), classifier.predict_proba(frames))
+
+
+def test_fit_keeps_training_frames_for_int8_and_they_survive_save_and_load(tmp_path, square_demos):
+    from tasksuccess.model_folder import QUANTISATION_FILE
+    from tasksuccess.training import fit
+
+    trained = fit("fcn", square_demos[:3], image_size=64, width=4, epochs=1, folds=2, seed=0, progress=False)
+    kept = trained.quantisation_frames
+    assert kept.dtype == torch.uint8 and kept.shape[1:] == (3, 64, 64) and len(kept) == 64
+    trained.save(tmp_path / "model")
+    assert torch.equal(load(tmp_path / "model", backend="torch").quantisation_frames, kept)
+    (tmp_path / "model" / QUANTISATION_FILE).unlink()
+    assert load(tmp_path / "model", backend="torch").quantisation_frames is None, "older folders have none"
+    np.save(tmp_path / "model" / QUANTISATION_FILE, np.zeros((4, 3, 16, 16), dtype=np.uint8))
+    with pytest.raises(ModelFileError, match=r"quantisation_frames.npy: holds uint8 frames of shape \(4, 3, 16, 16\)"):
+        load(tmp_path / "model", backend="torch")
+    (tmp_path / "model" / QUANTISATION_FILE).write_bytes(b"not an array")
+    with pytest.raises(ModelFileError, match="quantisation_frames.npy: not a readable .npy file"):
+        load(tmp_path / "model", backend="torch")

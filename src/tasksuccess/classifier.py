@@ -38,6 +38,8 @@ class SuccessClassifier:
     decision threshold of each decoder; `threshold` is the one in use.
     `training` is a JSON-safe summary of how it was trained (options, data, time).
     `backend` runs the members (inference/: "torch" as trained, `load`'s "auto" or what `use_backend` names).
+    `quantisation_frames` (uint8, as `preprocessing.resize_views` gives them) are a few of its training frames that
+    INT8 quantisation calibrates on (inference/openvino_int8_backend.py); `fit` keeps them, None if unknown.
     """
 
     def __init__(
@@ -55,6 +57,7 @@ class SuccessClassifier:
         device: str = "cpu",
         model_config: ModelConfig | None = None,
         precision: str = "auto",
+        quantisation_frames: torch.Tensor | None = None,
     ) -> None:
         self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
         if not self.networks:
@@ -73,6 +76,7 @@ class SuccessClassifier:
         self.training = training or {}
         self.device = device
         self.precision = precision
+        self.quantisation_frames = quantisation_frames
         for network in self.networks:
             network.to(self.device).to(memory_format=torch.channels_last).eval()
         self.backend = make_backend("torch", self)

@@ -28,6 +28,7 @@ FORMAT_VERSION = 5
 OLDEST_READ = 3  # formats from this one on load; `upgraded` puts an older one in today's words
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
+QUANTISATION_FILE = "quantisation_frames.npy"  # optional: what INT8 calibrates on (older folders lack it)
 
 
 def package_version() -> str:
@@ -62,7 +63,28 @@ def save_classifier(classifier, directory: str | Path, overwrite: bool = False) 
                                     classifier.preprocessing.to_dict(), aliases)
         save_file(state, str(staging / WEIGHTS_FILE), metadata=metadata)
         (staging / CONFIG_FILE).write_text(description, encoding="utf-8")
+        if classifier.quantisation_frames is not None:
+            np.save(staging / QUANTISATION_FILE, np.asarray(classifier.quantisation_frames, dtype=np.uint8))
     return directory
+
+
+def read_quantisation_frames(directory: Path, preprocessing: Preprocessing, cameras: list[str] | None):
+    """The training frames INT8 calibrates on, if the folder keeps them, checked against the model's input."""
+    import torch
+
+    path = directory / QUANTISATION_FILE
+    if not path.exists():
+        return None
+    try:
+        frames = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise ModelFileError(f"{path}: not a readable .npy file ({error})") from None
+    size = preprocessing.image_size
+    shape = (3, size, size) if cameras is None else (len(cameras), 3, size, size)
+    if frames.dtype != np.uint8 or frames.ndim != len(shape) + 1 or frames.shape[1:] != shape or not len(frames):
+        raise ModelFileError(f"{path}: holds {frames.dtype} frames of shape {frames.shape}; this model reads uint8 "
+                             f"N x {' x '.join(map(str, shape))}")
+    return torch.from_numpy(frames)
 
 
 def read_description(directory: Path) -> dict:
@@ -165,7 +187,9 @@ def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "
                                        temporal_filter=parts["temporal_filter"], decoder=description["decoder"],
                                        training=description.get("training", {}), device=device,
                                        model_config=parts["model_config"],
-                                       precision=description.get("precision", "auto"))
+                                       precision=description.get("precision", "auto"),
+                                       quantisation_frames=read_quantisation_frames(
+                                           directory, parts["preprocessing"], parts["model_config"].camera_names()))
     except ConfigError as error:
         raise ModelFileError(f"{config_path}: {error}") from None
     if precision is not None:

@@ -14,20 +14,26 @@ from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 
-TOLERANCE = {"torch": 1e-6, "compiled": 1e-5, "onnxruntime": 1e-4, "openvino": 1e-4}
+TOLERANCE = {"torch": 1e-6, "compiled": 1e-5, "onnxruntime": 1e-4, "openvino": 1e-4, "openvino-int8": 3e-2}
 BF16_TOLERANCE = 3e-2  # of P(success), for a backend that computes in bf16 against PyTorch fp32
+PRECISION = {"openvino-int8": "int8"}  # what a backend computes in when asked for fp32 (others: fp32)
 
 
 def random_classifier(name: str = "fcn", **options) -> SuccessClassifier:
+    """Two untrained networks, with frames of other demos than the tests' to calibrate INT8 on (as fit keeps)."""
     spec = model_spec(name)
     config = spec.make_config(image_size=64, **({"width": 4} if name == "fcn" else {}), **options)
     torch.manual_seed(0)
-    return SuccessClassifier([spec.build(config) for _ in range(2)], name, Preprocessing(64), model_config=config,
-                             precision="fp32")
+    preprocessing = Preprocessing(64)
+    calibration_demos = [two_camera_demo(seed=seed) for seed in (7, 8)]
+    quantisation_frames = torch.cat([preprocessing.resize_views(demo if config.camera_names() else demo.frames,
+                                                                config.camera_names()) for demo in calibration_demos])
+    return SuccessClassifier([spec.build(config) for _ in range(2)], name, preprocessing, model_config=config,
+                             precision="fp32", quantisation_frames=quantisation_frames)
 
 
-def two_camera_demo() -> Demo:
-    main, wrist = square_demo(0), square_demo(1, seed=1, size=48)
+def two_camera_demo(seed: int = 0) -> Demo:
+    main, wrist = square_demo(0, seed=seed), square_demo(1, seed=seed + 1, size=48)
     return Demo(main.frames[:6], main.success[:6], name="two-cameras", views={"wrist": wrist.frames[:6]})
 
 
@@ -42,7 +48,7 @@ def test_a_backend_gives_pytorch_fp32s_numbers_in_a_batch_and_in_a_stream(name, 
     classifier = random_classifier(cameras=cameras)
     expected = classifier.member_probabilities(frames, batch_size=1)
     classifier.use_backend(name)
-    assert classifier.backend.name == name and classifier.backend.precision == "fp32"
+    assert classifier.backend.name == name and classifier.backend.precision == PRECISION.get(name, "fp32")
     np.testing.assert_allclose(classifier.member_probabilities(frames, batch_size=1), expected, atol=TOLERANCE[name])
     np.testing.assert_allclose(classifier.member_probabilities(frames, batch_size=4), expected, atol=TOLERANCE[name])
     stream = classifier.stream()
@@ -58,7 +64,7 @@ def test_a_backend_asked_for_bf16_says_what_it_computes_in_and_stays_near_fp32(n
     expected = classifier.member_probabilities(frames)
     classifier.precision = "bf16"
     classifier.use_backend(name)
-    assert classifier.backend.precision in ("bf16", "fp32")
+    assert classifier.backend.precision in ("bf16", PRECISION.get(name, "fp32"))
     tolerance = BF16_TOLERANCE if classifier.backend.precision == "bf16" else TOLERANCE[name]
     np.testing.assert_allclose(classifier.member_probabilities(frames), expected, atol=tolerance)
 
@@ -107,10 +113,10 @@ def test_openvino_keeps_one_compiled_model_on_disk_and_a_second_load_reuses_it(t
 def test_a_missing_inference_package_is_named_with_how_to_install_it(monkeypatch):
     import builtins
 
-    real_import = builtins.__import__
+    real_import, missing = builtins.__import__, {"openvino", "onnxruntime"}
 
     def without(name, *args, **kwargs):
-        if name in ("openvino", "onnxruntime"):
+        if name in missing:
             raise ImportError(name)
         return real_import(name, *args, **kwargs)
 
@@ -119,6 +125,9 @@ def test_a_missing_inference_package_is_named_with_how_to_install_it(monkeypatch
         random_classifier().use_backend("openvino")
     with pytest.raises(ConfigError, match=r"needs onnxruntime: pip install 'tasksuccess\[onnx\]'"):
         random_classifier().use_backend("onnxruntime")
+    missing = {"nncf"}
+    with pytest.raises(ConfigError, match=r"needs nncf: pip install 'tasksuccess\[int8\]'"):
+        random_classifier().use_backend("openvino-int8")
 
 
 def test_auto_runs_frame_models_in_openvino_and_window_models_in_pytorch(tmp_path):
@@ -140,3 +149,32 @@ def test_threads_reach_the_backend_through_load(tmp_path):
         assert torch.get_num_threads() == 1
     finally:
         torch.set_num_threads(before)
+
+
+def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tmp_path, monkeypatch):
+    from tasksuccess.inference.openvino_backend import cache_folder
+
+    monkeypatch.setenv("TASKSUCCESS_CACHE", str(tmp_path))
+    classifier = random_classifier().use_backend("openvino-int8")
+    assert 0.9 <= classifier.backend.decision_agreement <= 1.0
+    quantised = sorted(path.name for path in cache_folder().glob("int8-*"))
+    assert quantised, "the quantised graph is kept in the cache"
+    again = random_classifier().use_backend("openvino-int8")
+    assert sorted(path.name for path in cache_folder().glob("int8-*")) == quantised
+    frames = square_demo(0).frames[:3]
+    np.testing.assert_array_equal(again.member_probabilities(frames), classifier.member_probabilities(frames))
+
+
+def test_int8_warns_when_it_changes_too_many_decisions(monkeypatch):
+    from tasksuccess.inference.openvino_int8_backend import OpenVinoInt8Backend
+
+    monkeypatch.setattr(OpenVinoInt8Backend, "_decision_agreement", lambda self: 0.9)
+    with pytest.warns(RuntimeWarning, match="keeps the decision of only 90.0% of its quantisation frames"):
+        random_classifier().use_backend("openvino-int8")
+
+
+def test_int8_without_training_frames_to_calibrate_on_says_so():
+    classifier = random_classifier()
+    classifier.quantisation_frames = None
+    with pytest.raises(ConfigError, match="INT8 calibrates on the training frames that fit keeps"):
+        classifier.use_backend("openvino-int8")

@@ -51,3 +51,23 @@ def test_epoch_batches_never_leave_a_single_frame_batch():
     batches = epoch_batches(torch.zeros(33, dtype=torch.int64), np.arange(33), 16, torch.Generator(), balanced=False)
     assert sorted(torch.cat(batches).tolist()) == list(range(33))
     assert min(len(batch) for batch in batches) > 1
+
+
+def test_the_quantisation_sample_is_half_training_half_target_frames_drawn_with_the_seed():
+    from tasksuccess.training.frames import QUANTISATION_FRAMES, quantisation_sample
+
+    training = FrameSet.from_demos([square_demo(index, frames=40) for index in range(3)], Preprocessing(32))
+    target = FrameSet.from_demos([square_demo(index, frames=40, seed=9) for index in range(2)], Preprocessing(32),
+                                 labelled=False)
+    sample = quantisation_sample(training, target, seed=0)
+    assert sample.dtype == torch.uint8 and sample.shape == (QUANTISATION_FRAMES, 3, 32, 32)
+    half = QUANTISATION_FRAMES // 2
+
+    def rows_of(images):
+        return {bytes(image.numpy().tobytes()) for image in images}
+
+    assert rows_of(sample[:half]) <= rows_of(training.images) and rows_of(sample[half:]) <= rows_of(target.images)
+    assert torch.equal(sample, quantisation_sample(training, target, seed=0))
+    assert not torch.equal(sample, quantisation_sample(training, target, seed=1))
+    few = FrameSet.from_demos([square_demo(0, frames=10)], Preprocessing(32))
+    assert torch.equal(quantisation_sample(few, None, seed=0), few.images), "fewer frames than asked: all of them"

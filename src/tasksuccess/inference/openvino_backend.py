@@ -58,11 +58,15 @@ class OpenVinoBackend(Backend):
         if threads:
             config["INFERENCE_NUM_THREADS"] = int(threads)
         try:
-            model = core.read_model(io.BytesIO(onnx_bytes(classifier)))
+            model = self.prepared_model(core, onnx_bytes(classifier))
             self.compiled = core.compile_model(model, "CPU", config)
         except RuntimeError as error:
             raise ModelFileError(f"OpenVINO cannot run the exported model ({error})") from None
         self.request = self.compiled.create_infer_request()
+
+    def prepared_model(self, core, model_bytes: bytes):
+        """The OpenVINO model compiled from the classifier's ONNX export (a subclass may transform it)."""
+        return core.read_model(io.BytesIO(model_bytes))
 
     @property
     def precision(self) -> str:

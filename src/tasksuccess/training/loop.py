@@ -45,7 +45,7 @@ from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decoder
 from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
-from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, split_validation
+from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, quantisation_sample, split_validation
 from tasksuccess.training.memory import check_training_memory, describe_memory, training_memory
 from tasksuccess.training.objectives import Stage, objective_class
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
@@ -495,7 +495,8 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
                                    calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
                                    decoder=auto_decoder(bool(target)) if config.decoder == "auto" else config.decoder,
-                                   device=trained.device, precision=config.precision)
+                                   device=trained.device, precision=config.precision,
+                                   quantisation_frames=quantisation_sample(data.frames, data.target_frames, config.seed))
     target_statistics = (target is not None and (spec.adapts_to_target or config.target_batch_norm != "off")
                          and bool(adaptable_batch_norm(image_network(members[0]))))
     if target_statistics:

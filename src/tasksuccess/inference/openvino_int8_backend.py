@@ -1,0 +1,89 @@
+"""OpenVINO in INT8: the classifier's ONNX export quantised after training by NNCF, calibrated on its training frames.
+
+INT8 convolutions run 1.4-3x faster than fp32 on CPUs with VNNI (benchmarks/README.md,
+"INT8"). NNCF calibrates the activations' ranges on the frames that `fit` keeps with the
+model (`quantisation_frames`: a few of its training and unlabelled target frames, never a
+test frame). Quantising changes the probabilities a little, so the backend measures
+how many of those frames keep their decision at the model's frame threshold
+(`decision_agreement`) and warns below the bar bf16 must meet. The quantised graph is
+cached beside OpenVINO's compiled models, keyed by the export, the frames and NNCF's
+version, so a second load does not quantise again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import warnings
+
+import numpy as np
+import torch
+
+from tasksuccess.decision.calibration import success_logits
+from tasksuccess.errors import ConfigError
+from tasksuccess.inference.backends import register_backend
+from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder
+from tasksuccess.preprocessing import Preprocessing
+
+
+def _nncf():
+    try:
+        import nncf
+    except ImportError:
+        raise ConfigError("the openvino-int8 backend needs nncf: pip install 'tasksuccess[int8]'") from None
+    return nncf
+
+
+@register_backend("openvino-int8")
+class OpenVinoInt8Backend(OpenVinoBackend):
+    """Every member in one INT8 graph; `decision_agreement` is the share of the quantisation frames whose decision
+    INT8 keeps against PyTorch fp32."""
+
+    def __init__(self, classifier, threads: int | None = None) -> None:
+        from tasksuccess.classifier import BF16_AGREEMENT
+
+        if classifier.quantisation_frames is None:
+            raise ConfigError(f"{classifier.model_name}: INT8 calibrates on the training frames that fit keeps with "
+                              "the model, and this one has none (saved before they were kept); fit it again, or set "
+                              "classifier.quantisation_frames to some of its training frames (uint8, as "
+                              "preprocessing.resize_views gives them)")
+        self.calibration_inputs = Preprocessing.scale(torch.as_tensor(classifier.quantisation_frames))
+        super().__init__(classifier, threads)
+        self.decision_agreement = self._decision_agreement()
+        if self.decision_agreement < BF16_AGREEMENT:
+            warnings.warn(f"{classifier.model_name} in INT8 keeps the decision of only {self.decision_agreement:.1%} "
+                          f"of its quantisation frames (bf16 must keep {BF16_AGREEMENT:.1%}); prefer "
+                          "backend='openvino'", RuntimeWarning, stacklevel=2)
+
+    @property
+    def precision(self) -> str:
+        return "int8"
+
+    def prepared_model(self, core, model_bytes: bytes):
+        nncf = _nncf()
+        import openvino
+
+        inputs = np.ascontiguousarray(self.calibration_inputs.numpy())
+        digest = hashlib.sha256(model_bytes + inputs.tobytes() + nncf.__version__.encode()).hexdigest()
+        cached = cache_folder() / f"int8-{digest[:32]}.xml"
+        if cached.exists():
+            return core.read_model(str(cached))
+        samples = [inputs[index : index + 1] for index in range(len(inputs))]
+        model = nncf.quantize(super().prepared_model(core, model_bytes), nncf.Dataset(samples),
+                              subset_size=len(samples))
+        try:
+            openvino.save_model(model, str(cached))
+        except (OSError, RuntimeError):
+            pass  # an unwritable cache only costs a quantisation per load
+        return model
+
+    def _decision_agreement(self) -> float:
+        """Share of the quantisation frames decided alike in INT8 and by the networks in fp32, at the frame threshold."""
+        classifier = self.classifier
+        with torch.inference_mode():
+            reference = [network.eval()(self.calibration_inputs.to(classifier.device))["logits"].float().cpu()
+                         for network in classifier.networks]
+        decisions = []
+        for outputs in (reference, self.frame_outputs(self.calibration_inputs)):
+            logits = np.stack([success_logits(member.numpy()) for member in outputs])
+            decisions.append(classifier.calibration.probability(logits).mean(axis=0) >= classifier.threshold_for("frame"))
+        return float((decisions[0] == decisions[1]).mean())
