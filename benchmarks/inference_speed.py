@@ -85,7 +85,7 @@ def backend_variants(compiled: bool, reads: str) -> list[tuple[str, str]]:
     """(precision, backend) pairs to time: eager fp32 first (the baseline), then every other backend this model runs in."""
     variants = [("fp32", "torch")] + ([("bf16", "torch")] if cpu_has_fast_bf16() else [])
     if reads == "frame":
-        variants += [("fp32", "onnxruntime"), ("auto", "openvino")]
+        variants += [("fp32", "onnxruntime"), ("fp32", "openvino")] + ([("bf16", "openvino")] if cpu_has_fast_bf16() else [])
         if compiled:
             variants.append(("auto", "compiled"))
     return variants

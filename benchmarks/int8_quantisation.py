@@ -2,8 +2,9 @@
 
 Speed (`--speed`): untrained `t-fcn` (EfficientNet-Lite0 trunk, the default) and
 `t-fcn-adda` (the paper's trunk), one network and three, at 160x160 on this machine's
-cores: OpenVINO fp32 on the classifier's ONNX export against the same graph quantised
-to INT8 by NNCF (calibrated on 64 random frames; speed does not depend on the data),
+cores: OpenVINO fp32 on the classifier's ONNX export against bf16 (where the CPU has it)
+and the same graph quantised to INT8 by NNCF as the `openvino-int8` backend does (the encoder in INT8, the heads in
+fp32; calibrated on 64 random frames; speed does not depend on the data),
 images per second at batch 1 and 32, the median of `--rounds` interleaved rounds.
 
 Decisions (`--decisions`): at `make demo`'s settings (96 px, 40 epochs, 3 members, 5
@@ -36,6 +37,8 @@ import torch
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.evaluation.report import format_table
 from tasksuccess.export.onnx import onnx_bytes
+from tasksuccess.hardware import cpu_has_fast_bf16
+from tasksuccess.inference.openvino_int8_backend import encoder_name, quantised
 from tasksuccess.models import model_spec
 from tasksuccess.preprocessing import Preprocessing
 
@@ -43,19 +46,16 @@ CELLS = {"chosen-on": ("drawer-open", "window-close", "button-press-topdown"), "
 CALIBRATION_FRAMES = 64
 
 
-def compiled_model(classifier, calibration: np.ndarray | None):
-    """The classifier's ONNX export compiled by OpenVINO in fp32, quantised to INT8 first when calibration frames
-    (float N x 3 x S x S in [0, 1]) are given."""
+def compiled_model(classifier, calibration: np.ndarray | None, hint: str = "f32"):
+    """The classifier's ONNX export compiled by OpenVINO (`hint`: its INFERENCE_PRECISION_HINT), quantised to INT8
+    first when calibration frames (float N x 3 x S x S in [0, 1]) are given."""
     import openvino
 
     core = openvino.Core()
     model = core.read_model(io.BytesIO(onnx_bytes(classifier)))
-    if calibration is not None:
-        import nncf
-
-        samples = [calibration[index : index + 1] for index in range(len(calibration))]
-        model = nncf.quantize(model, nncf.Dataset(samples), subset_size=len(samples))
-    return core.compile_model(model, "CPU", {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_PRECISION_HINT": "f32"})
+    if calibration is not None:  # as the openvino-int8 backend quantises: the encoder in INT8, the heads in fp32
+        model = quantised(model, calibration, encoder_name(classifier.networks[0]))
+    return core.compile_model(model, "CPU", {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_PRECISION_HINT": hint})
 
 
 def rate(request, images: np.ndarray, batch: int) -> float:
@@ -70,15 +70,15 @@ def speed_rows(rounds: int, frame_count: int) -> list[dict]:
     torch.manual_seed(0)
     images = np.random.default_rng(0).random((frame_count, 3, 160, 160), dtype=np.float32)
     calibration = np.random.default_rng(1).random((CALIBRATION_FRAMES, 3, 160, 160), dtype=np.float32)
-    requests = {}
+    requests, bf16 = {}, [("bf16", None, "bf16")] if cpu_has_fast_bf16() else []
     for model in ("t-fcn", "t-fcn-adda"):
         spec = model_spec(model)
         config = spec.make_config(image_size=160)
         for members in (1, 3):
             classifier = SuccessClassifier([spec.build(config) for _ in range(members)], model, Preprocessing(160),
                                            model_config=config, precision="fp32")
-            for precision, frames in (("fp32", None), ("int8", calibration)):
-                requests[(model, members, precision)] = compiled_model(classifier, frames).create_infer_request()
+            for precision, frames, hint in (("fp32", None, "f32"), ("int8", calibration, "f32"), *bf16):
+                requests[(model, members, precision)] = compiled_model(classifier, frames, hint).create_infer_request()
     rates: dict[tuple, list[float]] = {}
     for _ in range(rounds):
         for key, request in requests.items():
@@ -108,14 +108,19 @@ def decision_rows(out: Path, data_root: Path) -> list[dict]:
             classifier = fit("t-fcn", train, target=target, image_size=SIZE, epochs=40, seed=0, progress=False)
             row = {"split": split, "task": task, "look": "unseen", "threshold": classifier.threshold_for("frame")}
             decisions = {}
-            for backend in ("openvino", "openvino-int8"):
+            for backend, asked in (("openvino", "fp32"), ("openvino", "bf16"), ("openvino-int8", "fp32")):
+                classifier.precision = asked
                 classifier.use_backend(backend)
                 precision = classifier.backend.precision
+                if precision in decisions:
+                    continue  # bf16 asked on a CPU without it: fp32 again
                 decisions[precision] = np.concatenate([classifier.predict(demo.frames, decoder="frame") for demo in test])
                 pooled = evaluate(classifier, test, progress=False).pooled
                 row[f"ACC {precision}"], row[f"F1 {precision}"] = pooled["accuracy"], pooled["f1"]
-            row["kept, quantisation frames"] = classifier.backend.decision_agreement
-            row["kept, test frames"] = float((decisions["fp32"] == decisions["int8"]).mean())
+            row["int8 kept, quantisation frames"] = classifier.backend.decision_agreement
+            row["int8 kept, test frames"] = float((decisions["fp32"] == decisions["int8"]).mean())
+            if "bf16" in decisions:
+                row["bf16 kept, test frames"] = float((decisions["fp32"] == decisions["bf16"]).mean())
             done[key] = row
             out.parent.mkdir(parents=True, exist_ok=True)
             out.write_text(json.dumps(done, indent=2))

@@ -13,6 +13,8 @@ version, so a second load does not quantise again.
 from __future__ import annotations
 
 import hashlib
+import logging
+import re
 import warnings
 
 import numpy as np
@@ -30,7 +32,23 @@ def _nncf():
         import nncf
     except ImportError:
         raise ConfigError("the openvino-int8 backend needs nncf: pip install 'tasksuccess[int8]'") from None
+    nncf.set_log_level(logging.ERROR)  # it lists every node it leaves in fp32
     return nncf
+
+
+def encoder_name(network: torch.nn.Module) -> str:
+    """The path of the network's encoder (`trunk`, `classifier/trunk`), as the ONNX export names its nodes."""
+    return next(name for name, module in network.named_modules() if module is network.encoder).replace(".", "/")
+
+
+def quantised(model, inputs: np.ndarray, encoder: str):
+    """`model` (an OpenVINO model of the ONNX export) with its members' encoders in INT8, calibrated on `inputs`
+    (float N x ... in [0, 1]); the heads stay in fp32: on the demo model, quantising the small head too moved
+    P(success) by up to 0.56 and changed 11% of the decisions, the encoder alone by 0.04 and none."""
+    nncf = _nncf()
+    heads = nncf.IgnoredScope(patterns=[rf"^(?!/members\.\d+/{re.escape(encoder)}/).*"], validate=False)
+    samples = [inputs[index : index + 1] for index in range(len(inputs))]
+    return nncf.quantize(model, nncf.Dataset(samples), subset_size=len(samples), ignored_scope=heads)
 
 
 @register_backend("openvino-int8")
@@ -67,9 +85,7 @@ class OpenVinoInt8Backend(OpenVinoBackend):
         cached = cache_folder() / f"int8-{digest[:32]}.xml"
         if cached.exists():
             return core.read_model(str(cached))
-        samples = [inputs[index : index + 1] for index in range(len(inputs))]
-        model = nncf.quantize(super().prepared_model(core, model_bytes), nncf.Dataset(samples),
-                              subset_size=len(samples))
+        model = quantised(super().prepared_model(core, model_bytes), inputs, encoder_name(self.classifier.networks[0]))
         try:
             openvino.save_model(model, str(cached))
         except (OSError, RuntimeError):
