@@ -144,7 +144,8 @@ def main() -> None:
     if args.decisions:
         rows = decision_rows(Path(args.out), Path(args.data))
         print(format_table(rows, list(rows[0]), digits=3,
-                           title="t-fcn at make demo's settings, unseen look, frame decoder at the model's threshold"))
+                           title="t-fcn at make demo's settings, unseen look: ACC and F1 through the decoder in use, "
+                                 "kept: frame decisions at the model's frame threshold equal to OpenVINO fp32's"))
 
 
 if __name__ == "__main__":

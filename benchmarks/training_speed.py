@@ -5,9 +5,9 @@ demos of the `unseen` look), fit's defaults (3 fold networks, batch 32) for `--e
 epochs without early stopping, at 96 px (`make demo`'s size) and 160 px. Images per
 second is fit's own record (images through a network in training / training seconds).
 "steps" is the share of fit's time in training steps (the rest: preparing the frames,
-validation each epoch, finishing the classifier); "fused Adam" runs the same with
-PyTorch's fused Adam step. Every figure is the median of `--rounds` rounds that visit
-every variant in turn.
+validation each epoch, finishing the classifier); "Adam" is PyTorch's for-loop step (the
+library's until 2026-12-20) or its fused one (the library's since). Every figure is the
+median of `--rounds` rounds that visit every variant in turn.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/training_speed.py > benchmarks/training-speed-sixth.txt
 """
@@ -31,9 +31,12 @@ from tasksuccess.evaluation.report import format_table
 from tasksuccess.hardware import cpu_has_fast_bf16
 
 
-def fused_adam(parameters, config):
-    kind = torch.optim.AdamW if config.optimizer == "adamw" else torch.optim.Adam
-    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay, fused=True)
+def adam(fused: bool):
+    def make(parameters, config):
+        kind = torch.optim.AdamW if config.optimizer == "adamw" else torch.optim.Adam
+        return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay, fused=fused)
+
+    return make
 
 
 def timed_fit(train, target, size: int, epochs: int, precision: str, fused: bool) -> dict:
@@ -49,8 +52,7 @@ def timed_fit(train, target, size: int, epochs: int, precision: str, fused: bool
 
     with ExitStack() as patches:
         patches.enter_context(mock.patch.object(loop, "train_one_epoch", counted))
-        if fused:
-            patches.enter_context(mock.patch.object(objectives, "make_optimizer", fused_adam))
+        patches.enter_context(mock.patch.object(objectives, "make_optimizer", adam(fused)))
         started = time.perf_counter()
         classifier = loop.fit("t-fcn", train, target=target, image_size=size, epochs=epochs, patience=epochs,
                               precision=precision, seed=0, progress=False)

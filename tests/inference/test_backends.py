@@ -163,6 +163,9 @@ def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tm
     assert sorted(path.name for path in cache_folder().glob("int8-*")) == quantised
     frames = square_demo(0).frames[:3]
     np.testing.assert_array_equal(again.member_probabilities(frames), classifier.member_probabilities(frames))
+    monkeypatch.setattr("tasksuccess.inference.openvino_int8_backend.QUANTISATION_RECIPE", "another recipe")
+    random_classifier().use_backend("openvino-int8")
+    assert len(list(cache_folder().glob("int8-*.xml"))) == 2, "another way of quantising never reads the old graph"
 
 
 def test_int8_warns_when_it_changes_too_many_decisions(monkeypatch):

@@ -38,8 +38,9 @@ def backend_names() -> tuple[str, ...]:
 
 def auto_backend(classifier, **options) -> Backend:
     """What `backend="auto"` runs: OpenVINO where it is installed and serves the model (frame models that export to
-    ONNX, on the CPU): on the default model it streamed 2.0x (one network) and 2.4x (the default three) eager
-    PyTorch's speed in fp32 (benchmarks/README.md, "Inference backends"); PyTorch otherwise."""
+    ONNX, on the CPU): one default network streamed at 2.0-2.3x eager PyTorch's speed in fp32 and 3.4x in bf16 where
+    the CPU has it (benchmarks/README.md, "Inference backends", "Inference on an AVX-512 machine"); PyTorch
+    otherwise. INT8 (`openvino-int8`) is never chosen for the user: it needs NNCF and moves probabilities more."""
     if classifier.reads == "frame" and str(classifier.device) == "cpu" and importlib.util.find_spec("openvino"):
         try:
             return make_backend("openvino", classifier, **options)

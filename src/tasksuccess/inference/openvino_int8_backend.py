@@ -1,7 +1,9 @@
 """OpenVINO in INT8: the classifier's ONNX export quantised after training by NNCF, calibrated on its training frames.
 
-INT8 convolutions run 1.4-3x faster than fp32 on CPUs with VNNI (benchmarks/README.md,
-"INT8"). NNCF calibrates the activations' ranges on the frames that `fit` keeps with the
+On a CPU with VNNI, INT8 ran the paper's trunk 2.6x and the default Lite0 trunk 1.2-1.4x
+faster than fp32; where the CPU has bf16, `openvino` in bf16 is faster still on Lite0
+(benchmarks/README.md, "Inference on an AVX-512 machine"). Only the encoder is quantised;
+the small heads stay in fp32 (see `quantised`). NNCF calibrates the activations' ranges on the frames that `fit` keeps with the
 model (`quantisation_frames`: a few of its training and unlabelled target frames, never a
 test frame). Quantising changes the probabilities a little, so the backend measures
 how many of those frames keep their decision at the model's frame threshold
@@ -25,6 +27,9 @@ from tasksuccess.errors import ConfigError
 from tasksuccess.inference.backends import register_backend
 from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder
 from tasksuccess.preprocessing import Preprocessing
+
+
+QUANTISATION_RECIPE = "encoder-int8-heads-fp32 v1"  # part of the cache key: a new recipe never reads an old graph
 
 
 def _nncf():
@@ -80,12 +85,13 @@ class OpenVinoInt8Backend(OpenVinoBackend):
         nncf = _nncf()
         import openvino
 
-        inputs = np.ascontiguousarray(self.calibration_inputs.numpy())
-        digest = hashlib.sha256(model_bytes + inputs.tobytes() + nncf.__version__.encode()).hexdigest()
+        inputs, encoder = np.ascontiguousarray(self.calibration_inputs.numpy()), encoder_name(self.classifier.networks[0])
+        recipe = f"{QUANTISATION_RECIPE} {encoder} nncf {nncf.__version__}".encode()
+        digest = hashlib.sha256(model_bytes + inputs.tobytes() + recipe).hexdigest()
         cached = cache_folder() / f"int8-{digest[:32]}.xml"
         if cached.exists():
             return core.read_model(str(cached))
-        model = quantised(super().prepared_model(core, model_bytes), inputs, encoder_name(self.classifier.networks[0]))
+        model = quantised(super().prepared_model(core, model_bytes), inputs, encoder)
         try:
             openvino.save_model(model, str(cached))
         except (OSError, RuntimeError):
