@@ -6,7 +6,7 @@ epochs without early stopping, at 96 px (`make demo`'s size) and 160 px. Images 
 second is fit's own record (images through a network in training / training seconds).
 "steps" is the share of fit's time in training steps (the rest: preparing the frames,
 validation each epoch, finishing the classifier); "Adam" is PyTorch's for-loop step (the
-library's until 2026-12-20) or its fused one (the library's since). Every figure is the
+library's) or its fused one. Every figure is the
 median of `--rounds` rounds that visit every variant in turn.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/training_speed.py > benchmarks/training-speed-sixth.txt

@@ -31,7 +31,7 @@ def test_t_fcn_adda_beats_fcn_in_an_unseen_scene():
     # half the paper's width: 3x faster, and on these demos no worse (accuracy 0.880 against fcn's 0.777, F1 0.767 against
     # 0.0; the paper's width gave 0.877 and 0.672)
     options = dict(image_size=64, width=32, epochs=10, augment=False, seed=0, progress=False, validation="holdout",
-                   calibration="none")
+                   calibration="none", precision="fp32")  # fp32 on every CPU, as the margins were measured
     plain = evaluate(fit("fcn", train, threshold_rule=0.5, **options), test, progress=False).pooled
     adapted = evaluate(fit("t-fcn-adda", train, target=target, threshold_rule="target-prior", decoder="frame", **options), test,
                        progress=False).pooled

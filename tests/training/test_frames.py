@@ -56,11 +56,11 @@ def test_epoch_batches_never_leave_a_single_frame_batch():
 def test_the_quantisation_sample_is_half_training_half_target_frames_drawn_with_the_seed():
     from tasksuccess.training.frames import QUANTISATION_FRAMES, quantisation_sample
 
-    training = FrameSet.from_demos([square_demo(index, frames=40) for index in range(3)], Preprocessing(32))
-    target = FrameSet.from_demos([square_demo(index, frames=40, seed=9) for index in range(2)], Preprocessing(32),
+    training = FrameSet.from_demos([square_demo(index, frames=40) for index in range(3)], Preprocessing(64))
+    target = FrameSet.from_demos([square_demo(index, frames=40, seed=9) for index in range(2)], Preprocessing(64),
                                  labelled=False)
     sample = quantisation_sample(training, target, seed=0)
-    assert sample.dtype == torch.uint8 and sample.shape == (QUANTISATION_FRAMES, 3, 32, 32)
+    assert sample.dtype == torch.uint8 and sample.shape == (QUANTISATION_FRAMES, 3, 64, 64)
     half = QUANTISATION_FRAMES // 2
 
     def rows_of(images):
@@ -69,5 +69,5 @@ def test_the_quantisation_sample_is_half_training_half_target_frames_drawn_with_
     assert rows_of(sample[:half]) <= rows_of(training.images) and rows_of(sample[half:]) <= rows_of(target.images)
     assert torch.equal(sample, quantisation_sample(training, target, seed=0))
     assert not torch.equal(sample, quantisation_sample(training, target, seed=1))
-    few = FrameSet.from_demos([square_demo(0, frames=10)], Preprocessing(32))
+    few = FrameSet.from_demos([square_demo(0, frames=10)], Preprocessing(64))
     assert torch.equal(quantisation_sample(few, None, seed=0), few.images), "fewer frames than asked: all of them"

@@ -71,12 +71,9 @@ class Stage:
 
 
 def make_optimizer(parameters, config: TrainConfig) -> torch.optim.Optimizer:
-    """Adam (the paper's) or AdamW at the configured rate and weight decay; `parameters` may be groups with their own rates.
-
-    Fused: one kernel updates every parameter, where the for-loop step costs a few kernels per tensor; fit ran
-    1.23-1.25x as many images per second in fp32 with it (benchmarks/README.md, "Training speed")."""
+    """Adam (the paper's) or AdamW at the configured rate and weight decay; `parameters` may be groups with their own rates."""
     kind = torch.optim.AdamW if config.optimizer == "adamw" else torch.optim.Adam
-    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay, fused=True)
+    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay)
 
 
 def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
