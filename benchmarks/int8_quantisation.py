@@ -20,7 +20,7 @@ measures itself), ACC and F1 of each. Results are cached per cell in `--out` (re
     TASKSUCCESS_CACHE=/tmp/cache .venv/bin/python benchmarks/int8_quantisation.py --speed
     MUJOCO_GL=egl .venv/bin/python benchmarks/int8_quantisation.py --decisions --out runs/int8.json
 
-Needs `pip install nncf` (not a dependency of tasksuccess).
+Needs NNCF: `pip install 'tasksuccess[int8]'` (`make test` installs it).
 """
 
 from __future__ import annotations
