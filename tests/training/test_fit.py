@@ -144,3 +144,20 @@ def test_a_target_of_a_few_frames_trains_and_adapts_with_a_warning(square_demos)
 def test_training_too_few_frames_to_validate_is_refused():
     with pytest.raises(DataError, match="2 training frames in 1 demos leave none to validate on"):
         fit("fcn", [square_demo(0, frames=2, success_from=1)], **FAST)
+
+
+def test_adapting_to_a_new_scene_calibrates_int8_on_its_frames_too(square_demos):
+    from tasksuccess.preprocessing import Preprocessing
+    from tasksuccess.training.frames import QUANTISATION_FRAMES
+
+    classifier = fit("fcn", square_demos[:3], image_size=64, width=4, epochs=1, folds=2, seed=0, progress=False)
+    before = classifier.quantisation_frames.clone()
+    new_scene = [square_demo(index, seed=7) for index in range(2)]
+    adapted = adapt_to_target(classifier, new_scene)
+    half = QUANTISATION_FRAMES // 2
+    assert torch.equal(adapted.quantisation_frames[:half], before[:half]), "the training half stays"
+    scene_frames = {bytes(image.numpy().tobytes())
+                    for image in Preprocessing(64).resize(np.concatenate([demo.frames for demo in new_scene]))}
+    assert {bytes(image.numpy().tobytes()) for image in adapted.quantisation_frames[half:]} <= scene_frames
+    assert len(adapted.quantisation_frames) == QUANTISATION_FRAMES
+    assert torch.equal(classifier.quantisation_frames, before), "the original is left as it was"

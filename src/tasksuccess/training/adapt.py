@@ -24,6 +24,7 @@ from tasksuccess.errors import ConfigError, DataWarning
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.defaults import auto_decoder, auto_threshold
+from tasksuccess.training.frames import FrameSet, with_new_target
 
 
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
@@ -117,5 +118,10 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
                                                  else classifier.training.get("batch_norm_statistics"))
     adapted.training["target_data"] = {"demos": len(target), "frames": int(sum(len(demo) for demo in target)),
                                        "names": [demo.name for demo in target]}
+    if adapted.quantisation_frames is not None:  # INT8 calibrates on the new scene's frames too
+        new_scene = FrameSet.from_demos(target, adapted.preprocessing, labelled=False,
+                                        cameras=adapted.model_config.camera_names())
+        adapted.quantisation_frames = with_new_target(adapted.quantisation_frames, new_scene,
+                                                      (classifier.training.get("config") or {}).get("seed", 0))
     # the copy ran in PyTorch; now it runs as the original does (its backend and that backend's options)
     return adapted.use_backend(classifier.backend.name, **classifier.backend.options)

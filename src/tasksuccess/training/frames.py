@@ -120,3 +120,11 @@ def quantisation_sample(frames: FrameSet, target_frames: FrameSet | None, seed: 
     return torch.cat([frame_set.images[np.sort(generator.choice(len(frame_set), min(per_set, len(frame_set)),
                                                                 replace=False))]
                       for frame_set in sets]).contiguous()
+
+
+def with_new_target(quantisation_frames: torch.Tensor, target_frames: FrameSet, seed: int) -> torch.Tensor:
+    """An adapted classifier's quantisation sample: the training half of its original one (training frames come
+    first in every sample) and frames of the new scene in place of the rest."""
+    half = QUANTISATION_FRAMES // 2
+    chosen = np.random.default_rng(seed).choice(len(target_frames), min(half, len(target_frames)), replace=False)
+    return torch.cat([quantisation_frames[:half], target_frames.images[np.sort(chosen)]]).contiguous()
