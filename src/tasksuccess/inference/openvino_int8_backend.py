@@ -3,13 +3,14 @@
 On a CPU with VNNI, INT8 ran the paper's trunk 2.6x and the default Lite0 trunk 1.2-1.4x
 faster than fp32; where the CPU has bf16, `openvino` in bf16 is faster still on Lite0
 (benchmarks/README.md, "Inference on an AVX-512 machine"). Only the encoder is quantised;
-the small heads stay in fp32 (see `quantised`). NNCF calibrates the activations' ranges on the frames that `fit` keeps with the
-model (`quantisation_frames`: a few of its training and unlabelled target frames, never a
-test frame). Quantising changes the probabilities a little, so the backend measures
-how many of those frames keep their decision at the model's frame threshold
-(`decision_agreement`) and warns below the bar bf16 must meet. The quantised graph is
-cached beside OpenVINO's compiled models, keyed by the export, the frames and NNCF's
-version, so a second load does not quantise again.
+the small heads stay in fp32 (see `quantised`). NNCF calibrates the activations' ranges
+on the frames that `fit` keeps with the model (`quantisation_frames`: a few of its
+training and unlabelled target frames, never a test frame). Quantising changes the
+probabilities a little, so the backend measures how many of those frames keep their
+decision at the model's frame threshold (`decision_agreement`) and warns below the bar
+bf16 must meet. The quantised graph is cached beside OpenVINO's compiled models, keyed by
+the export, the frames, the recipe and NNCF's version, so a second load does not
+quantise again.
 """
 
 from __future__ import annotations
