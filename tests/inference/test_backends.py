@@ -155,16 +155,24 @@ def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tm
     from tasksuccess.inference.openvino_backend import cache_folder
 
     monkeypatch.setenv("TASKSUCCESS_CACHE", str(tmp_path))
-    classifier = random_classifier().use_backend("openvino-int8")
-    assert 0.0 <= classifier.backend.decision_agreement <= 1.0  # random networks: any share; the warning is tested below
+    classifier = random_classifier()
+    calibration_frames = classifier.quantisation_frames.permute(0, 2, 3, 1).numpy()  # at the input size already
+    fp32_probabilities = classifier.member_probabilities(calibration_frames).mean(axis=0)
+    threshold = classifier.thresholds["frame"] = float(np.median(fp32_probabilities))  # decisions INT8 can flip
+    fp32_decisions = fp32_probabilities >= threshold
+    classifier.use_backend("openvino-int8")
+    int8_decisions = classifier.member_probabilities(calibration_frames).mean(axis=0) >= threshold
+    assert classifier.backend.decision_agreement == pytest.approx(float((fp32_decisions == int8_decisions).mean()))
     quantised = sorted(path.name for path in cache_folder().glob("int8-*"))
     assert quantised, "the quantised graph is kept in the cache"
-    again = random_classifier().use_backend("openvino-int8")
+    again = random_classifier()
+    again.thresholds["frame"] = threshold  # the same model, saved thresholds included
+    again.use_backend("openvino-int8")
     assert sorted(path.name for path in cache_folder().glob("int8-*")) == quantised
     frames = square_demo(0).frames[:3]
     np.testing.assert_array_equal(again.member_probabilities(frames), classifier.member_probabilities(frames))
     monkeypatch.setattr("tasksuccess.inference.openvino_int8_backend.QUANTISATION_RECIPE", "another recipe")
-    random_classifier().use_backend("openvino-int8")
+    again.use_backend("openvino-int8")
     assert len(list(cache_folder().glob("int8-*.xml"))) == 2, "another way of quantising never reads the old graph"
 
 
