@@ -9,7 +9,10 @@ Frames are ordered by the natural sort of their file names across both folders
 appear in both), the Non-success frames come first. When the two folders name
 their frames differently (frame_0001.png, done_0042.png), the frame numbers
 alone give the order. A folder of plain images with no Non-success/Success
-folders is read as one unlabelled demo. Hidden files and folders (a leftover
+folders is read as one unlabelled demo, and a folder of such folders (raw
+recordings, one folder of frames per demo) as one demo each, labelled by its
+`labels.csv` (`demo,first_success_frame`, the frame's place in name order; see
+demos/labels_file.py) where it has a row, else unlabelled. Hidden files and folders (a leftover
 `.name.partial-*` of an interrupted write among them) are never read.
 """
 
@@ -25,6 +28,7 @@ import numpy as np
 from tasksuccess.demos.demo import MAX_FPS, Demo
 from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
+from tasksuccess.demos.labels_file import LABELS_FILE, FirstSuccess, first_success_frame, read_labels_table
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.errors import DataError, DataWarning
 from tasksuccess.json_files import read_json
@@ -146,8 +150,8 @@ def _fps(metadata: dict, folder: Path) -> float:
     return float(value)
 
 
-def demo_entry(folder: str | Path) -> DemoEntry:
-    """One demo folder (labelled), or a folder of plain frames (unlabelled), listed but not yet decoded."""
+def demo_entry(folder: str | Path, first_success: FirstSuccess | None = None) -> DemoEntry:
+    """One demo folder (labelled), or a folder of plain frames (labelled by its `first_success` row, else not)."""
     folder = Path(folder)
     if not folder.exists():
         raise DataError(f"{folder}: no such folder")
@@ -159,6 +163,12 @@ def demo_entry(folder: str | Path) -> DemoEntry:
         if not paths:
             raise DataError(f"{folder}: holds no images and no {NON_SUCCESS_FOLDER}/{SUCCESS_FOLDER} folders")
         labels = None
+        if first_success is not None:
+            first = first_success_frame(first_success, len(paths), folder.parent / LABELS_FILE, folder.name)
+            labels = np.arange(len(paths)) >= (len(paths) if first is None else first)
+    elif first_success is not None:
+        raise DataError(f"{folder.parent / LABELS_FILE}: has a row for demo {folder.name!r}, which is labelled by its "
+                        f"{NON_SUCCESS_FOLDER}/ and {SUCCESS_FOLDER}/ folders; keep one of the two")
     else:
         ordered = _ordered_frames(_images(non_success), _images(success))
         if not ordered:
@@ -200,8 +210,8 @@ def _holds_splits(root: Path) -> list[Path]:
 def find_demos(root: str | Path) -> list[DemoEntry]:
     """All demos under `root`, in natural order of their folder names.
 
-    `root` may also be a single demo folder, or a folder of plain frames (one
-    unlabelled demo). A root that holds splits (root/Train/<demo>, root/unseen/<demo>)
+    `root` may also be a single demo folder, a folder of plain frames (one
+    unlabelled demo) or a folder of folders of plain frames (labels.csv). A root that holds splits (root/Train/<demo>, root/unseen/<demo>)
     is refused with the folders to pass.
     """
     root = Path(root)
@@ -213,6 +223,12 @@ def find_demos(root: str | Path) -> list[DemoEntry]:
         return [demo_entry(root)]
     children = sorted((child for child in _children(root) if child.is_dir()), key=lambda path: natural_key(path.name))
     demo_folders = [child for child in children if is_demo_folder(child)]
+    table = read_labels_table(root) or {}
+    if not demo_folders and not _images(root):
+        demo_folders = [child for child in children if _images(child)]  # one folder of frames per demo
+    unknown = sorted(set(table) - {folder.name for folder in demo_folders})
+    if unknown:
+        raise DataError(f"{root / LABELS_FILE}: names demo {unknown[0]!r}, which has no folder in {root}")
     if not demo_folders:
         splits = _holds_splits(root)
         if splits:
@@ -221,9 +237,10 @@ def find_demos(root: str | Path) -> list[DemoEntry]:
         if _images(root):
             return [demo_entry(root)]
         raise DataError(
-            f"{root}: no demos found (a demo is a folder with {NON_SUCCESS_FOLDER}/ and {SUCCESS_FOLDER}/ image folders)"
+            f"{root}: no demos found (a demo is a folder with {NON_SUCCESS_FOLDER}/ and {SUCCESS_FOLDER}/ image folders, "
+            "or a folder of frames)"
         )
-    return [demo_entry(folder) for folder in demo_folders]
+    return [demo_entry(folder, table.get(folder.name)) for folder in demo_folders]
 
 
 def _write_demo_files(demo: Demo, folder: Path, image_format: str) -> None:

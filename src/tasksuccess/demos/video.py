@@ -2,9 +2,11 @@
 
 The layout is a folder of `<demo>.mp4` (or .avi, .mkv, .mov, .webm) files with,
 optionally, `labels.csv` (one row per demo: `demo` and either `first_success_s` or
-`first_success_frame`; an empty cell: the demo never succeeds) or a per-frame
-`<demo>.csv` (columns `frame,success`, one row per frame of the video) beside each
-video. Without labels the demos are unlabelled (target data, or frames to predict).
+`first_success_frame`; an empty cell: the demo never succeeds; see
+demos/labels_file.py) or a per-frame `<demo>.csv` (columns `frame,success`, one
+row per frame of the video) beside each video. A demo without labels is
+unlabelled (target data, frames to predict, or a folder labelled part-way with
+`tasksuccess label`).
 A single video file is one demo.
 
 Frame times are the decoded frames' timestamps, so variable frame rates and
@@ -18,20 +20,18 @@ ambiguous, is an error rather than a guess.
 
 from __future__ import annotations
 
-import csv
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import non_negative_number, register_format
+from tasksuccess.demos.labels_file import (FRAME, LABELS_FILE, SECONDS, FirstSuccess, csv_header, csv_rows,
+                                           read_labels_table, row_cells)
 from tasksuccess.demos.lazy import DemoEntry
 from tasksuccess.demos.video_files import Video, checked_fps, is_video_file, read_video, video_frame_count
 from tasksuccess.errors import DataError
 
-LABELS_FILE = "labels.csv"
-SECONDS, FRAME = "first_success_s", "first_success_frame"
 TRUE_WORDS, FALSE_WORDS = ("1", "true", "yes"), ("0", "false", "no")
 
 
@@ -43,69 +43,6 @@ def _videos_in(folder: Path) -> list[Path]:
 
 def holds_videos(path: Path) -> bool:
     return is_video_file(path) or (path.is_dir() and bool(_videos_in(path)))
-
-
-@dataclass(frozen=True)
-class FirstSuccess:
-    """One demo's row of labels.csv: where its success starts ('' in `value`: never)."""
-
-    line: int
-    column: str  # SECONDS or FRAME ('' when the row gives neither)
-    value: str
-
-
-def _csv_rows(path: Path) -> list[tuple[int, list[str]]]:
-    """(line number, stripped cells) of every non-blank row; a byte-order mark (Excel) is dropped."""
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as file:
-            rows = [(number, [cell.strip() for cell in row]) for number, row in enumerate(csv.reader(file), start=1)]
-    except (OSError, UnicodeDecodeError, csv.Error) as error:
-        raise DataError(f"{path}: cannot be read ({error})") from None
-    return [(number, row) for number, row in rows if any(row)]
-
-
-def _header(path: Path, rows: list[tuple[int, list[str]]], needs: str) -> list[str]:
-    if not rows:
-        raise DataError(f"{path}: is empty; it needs a header row {needs}")
-    header = rows[0][1]
-    repeated = sorted({name for name in header if name and header.count(name) > 1})
-    if repeated:
-        raise DataError(f"{path}: the header names column {repeated[0]!r} twice")
-    return header
-
-
-def _cells(path: Path, header: list[str], number: int, row: list[str]) -> dict[str, str]:
-    """A row as column -> cell; a row with more filled cells than columns (a decimal comma?) is refused."""
-    if any(row[len(header):]):
-        raise DataError(f"{path}: line {number} has {len(row)} cells for {len(header)} columns "
-                        f"({','.join(row)!r}; a decimal comma? write 1.5, not 1,5)")
-    return dict(zip(header, row + [""] * (len(header) - len(row))))
-
-
-def _labels_table(folder: Path) -> dict[str, FirstSuccess] | None:
-    """demo -> its first success from labels.csv, or None without the file; bad or repeated rows are errors."""
-    path = folder / LABELS_FILE
-    if not path.is_file():
-        return None
-    rows = _csv_rows(path)
-    header = _header(path, rows, f"demo,{SECONDS} (or demo,{FRAME})")
-    if "demo" not in header or not {SECONDS, FRAME} & set(header):
-        raise DataError(f"{path}: needs a 'demo' column and '{SECONDS}' or '{FRAME}' (its header: {','.join(header)})")
-    table: dict[str, FirstSuccess] = {}
-    for number, row in rows[1:]:
-        cells = _cells(path, header, number, row)
-        demo = cells["demo"]
-        if not demo:
-            raise DataError(f"{path}: line {number} names no demo")
-        if demo in table:
-            raise DataError(f"{path}: names demo {demo!r} twice (lines {table[demo].line} and {number}); keep one row")
-        given = [(column, cells[column]) for column in (SECONDS, FRAME) if cells.get(column)]
-        if len(given) > 1:
-            raise DataError(f"{path}: demo {demo!r} has both {SECONDS} {given[0][1]!r} and {FRAME} {given[1][1]!r} "
-                            f"(line {number}); fill in one of them")
-        column, value = given[0] if given else ("", "")
-        table[demo] = FirstSuccess(number, column, value)
-    return table
 
 
 def _first_success_labels(label: FirstSuccess, video: Video, where: Path, demo: str) -> np.ndarray:
@@ -136,8 +73,8 @@ def _first_success_labels(label: FirstSuccess, video: Video, where: Path, demo: 
 
 def _per_frame_labels(path: Path, video: Video) -> np.ndarray:
     """The label of each source frame from `<demo>.csv`, taken for the frames kept; every frame once, no others."""
-    rows = _csv_rows(path)
-    header = _header(path, rows, "frame,success")
+    rows = csv_rows(path)
+    header = csv_header(path, rows, "frame,success")
     if {"frame", "success"} - set(header):
         raise DataError(f"{path}: needs the columns frame,success (its header: {','.join(header)})")
     count = len(video.source_times)
@@ -145,7 +82,7 @@ def _per_frame_labels(path: Path, video: Video) -> np.ndarray:
         raise DataError(f"{path}: {len(rows) - 1} label rows for the video's {count} frames; give one row per frame")
     labels, lines = np.zeros(count, dtype=bool), {}
     for number, row in rows[1:]:
-        cells = _cells(path, header, number, row)
+        cells = row_cells(path, header, number, row)
         frame, success = cells["frame"], cells["success"].lower()
         if not (frame.isascii() and frame.isdigit()):
             raise DataError(f"{path}: line {number}: frame must be a whole number from 0, got {frame!r}")
@@ -169,8 +106,6 @@ def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: in
         success = _first_success_labels(labels[path.stem], video, path.parent / LABELS_FILE, path.stem)
     elif per_frame.is_file():
         success = _per_frame_labels(per_frame, video)
-    elif labels is not None:
-        raise DataError(f"{path.parent / LABELS_FILE}: has no row for demo {path.stem!r}")
     return Demo(video.frames, success, fps=video.fps, name=path.stem, source=str(path), times=video.times,
                 metadata={"video": path.name, **video.timing_metadata()})
 
@@ -182,7 +117,7 @@ def find_video_demos(path: Path, fps: float | None = None) -> list[DemoEntry]:
     """Every video at `path` (a folder of videos, or one video file) as a demo, resampled to `fps` when given."""
     fps = checked_fps(fps)
     folder = path.parent if path.is_file() else path
-    labels = _labels_table(folder)
+    labels = read_labels_table(folder)
     videos = [path] if path.is_file() else _videos_in(path)
     if labels is not None and not path.is_file():
         names = {video.stem for video in videos}

@@ -1,0 +1,271 @@
+"""A folder of demos as the labelling page sees it: each demo's frames and label, and where a mark is written.
+
+A mark is written in the folder's own convention, at once and atomically:
+`labels.csv` (`demo,first_success_frame`) beside a folder of videos or in a
+folder of image folders. Nothing else of the user's is touched: a `labels.csv`
+they wrote keeps its other rows and columns (and is first copied once to
+`labels.csv.orig`); demos labelled some other way (Kitchen `Success/` folders, a
+per-frame `<demo>.csv`, a LeRobot or RLDS data set) are shown, not changed; a
+folder that cannot be written is shown read-only. With `reorganise_into`, each
+image-folder demo is also copied, as marked, into the Kitchen layout there
+(`<demo>/Non-success/`, `<demo>/Success/`): copies, never moves.
+
+One page per folder: a lock file (`.tasksuccess-label.lock`, naming the process
+and its page) keeps a second page from writing the same labels.csv.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.folder import is_demo_folder, natural_key
+from tasksuccess.demos.formats import detect_format, find_demos
+from tasksuccess.demos.images import is_image_file
+from tasksuccess.demos.labels_file import LABELS_FILE, UNLABELLED, read_labels_table, set_first_success
+from tasksuccess.errors import DataError
+from tasksuccess.outputs import output_folder
+
+LOCK_FILE = ".tasksuccess-label.lock"
+BACKUP_SUFFIX = ".orig"
+STATE_FILE = ".tasksuccess-label.json"  # the labels.csv this page last wrote, to know it is ours
+
+
+@dataclass
+class DemoLabel:
+    """Where one demo's success starts as the page knows it."""
+
+    first_success_frame: int | None = None
+    never: bool = False  # labelled: it never succeeds
+
+    @property
+    def labelled(self) -> bool:
+        return self.never or self.first_success_frame is not None
+
+    def as_json(self) -> dict:
+        return {"first_success_frame": self.first_success_frame, "never": self.never, "labelled": self.labelled}
+
+
+def folder_is_writable(folder: Path) -> bool:
+    """Whether a file can be made in `folder` (tried, as permissions alone do not tell for root or a read-only mount)."""
+    try:
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=".tasksuccess-label-probe-")
+    except OSError:
+        return False
+    os.close(handle)
+    os.unlink(probe)
+    return True
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+class LabelFolder:
+    """The demos at `folder` and the labels the page reads and writes; `open()` takes the folder's lock."""
+
+    def __init__(self, folder: str | Path, format: str = "auto", reorganise_into: str | Path | None = None) -> None:
+        self.folder = Path(folder)
+        if not self.folder.is_dir():
+            raise DataError(f"{self.folder}: {'not a folder' if self.folder.exists() else 'no such folder'}; "
+                            "give the folder that holds your demos")
+        self.format = detect_format(self.folder) if format == "auto" else format
+        self.entries = find_demos(self.folder, self.format)
+        self.reorganise_into = Path(reorganise_into) if reorganise_into else None
+        self.read_only = self._read_only_reason()
+        if self.reorganise_into is not None:
+            self._check_reorganise_target()
+        self.labels: dict[int, DemoLabel] = {}
+        self._demo: tuple[int, Demo] | None = None
+        self.locked = False
+
+    # ---- what may be written ------------------------------------------------------------------
+
+    def _read_only_reason(self) -> str | None:
+        if self.format not in ("video", "kitchen"):
+            return (f"a {self.format} data set keeps its labels in its own files: the page shows them and changes "
+                    "nothing (`tasksuccess relabel` writes a classifier's rewards into a LeRobot copy)")
+        if self.format == "kitchen" and all(Path(entry.source) == self.folder for entry in self.entries):
+            return "this is one demo's folder: open the folder that holds your demo folders to label them"
+        if not folder_is_writable(self.folder):
+            return f"{self.folder} cannot be written here (permissions or a read-only disk): labels are shown, not saved"
+        return None
+
+    def why_not_editable(self, index: int) -> str | None:
+        """Why demo `index` cannot be marked here (None: it can)."""
+        if self.read_only:
+            return self.read_only
+        source = Path(self.entries[index].source)
+        if self.format == "video" and source.with_suffix(".csv").is_file():
+            return f"labelled frame by frame in {source.with_suffix('.csv').name}; edit that file instead"
+        if self.format == "kitchen" and is_demo_folder(source):
+            return "labelled by its Success/ and Non-success/ folders; move frames between them to change it"
+        return None
+
+    def _check_reorganise_target(self) -> None:
+        target = self.reorganise_into.resolve()
+        if self.format != "kitchen" or self.read_only:
+            raise DataError(f"--reorganise copies folders of frames into the Kitchen layout; {self.folder} holds "
+                            f"{self.format} demos{' and is read-only here' if self.read_only else ''}")
+        if target == self.folder.resolve() or target.is_relative_to(self.folder.resolve()):
+            raise DataError(f"{self.reorganise_into}: inside the folder being labelled; reorganise into another folder")
+
+    # ---- the lock -----------------------------------------------------------------------------
+
+    def open(self, page_url: str) -> None:
+        """Take the folder's lock (a read-only page needs none); a live page already on it is an error."""
+        if self.read_only:
+            return
+        path = self.folder / LOCK_FILE
+        record = json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "url": page_url})
+        for _ in range(2):
+            try:
+                handle = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = self._lock_holder(path)
+                if holder is not None:
+                    raise DataError(f"{self.folder}: already open in another labelling page ({holder}); close that "
+                                    f"one first (or delete {path} if no page is running)") from None
+                path.unlink(missing_ok=True)  # left by a page that died
+                continue
+            with os.fdopen(handle, "w", encoding="utf-8") as file:
+                file.write(record)
+            self.locked = True
+            return
+
+    @staticmethod
+    def _lock_holder(path: Path) -> str | None:
+        """Who holds a lock, or None when it is stale (its process has gone)."""
+        try:
+            holder = json.loads(path.read_text(encoding="utf-8"))
+            pid, host = int(holder["pid"]), str(holder.get("host", ""))
+        except (OSError, ValueError, KeyError, TypeError):
+            return f"lock file {path.name} unreadable"
+        if host == socket.gethostname() and not _alive(pid):
+            return None
+        return f"process {pid} on {host}, {holder.get('url', '')}".rstrip(", ")
+
+    def close(self) -> None:
+        if self.locked:
+            (self.folder / LOCK_FILE).unlink(missing_ok=True)
+            self.locked = False
+
+    def __enter__(self) -> LabelFolder:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    # ---- demos and labels ---------------------------------------------------------------------
+
+    def demo(self, index: int) -> Demo:
+        """Demo `index` at its stored size (the last one opened is kept, as the page asks for frame after frame)."""
+        if not 0 <= index < len(self.entries):
+            raise DataError(f"no demo {index}; the folder has {len(self.entries)}")
+        if self._demo is None or self._demo[0] != index:
+            self._demo = (index, self.entries[index].load(None))
+        demo = self._demo[1]
+        if index not in self.labels:
+            self.labels[index] = _label_of(demo)
+        return demo
+
+    def overview(self) -> list[dict]:
+        """Every demo's name, frame count and whether it is labelled, without decoding the demos not yet opened."""
+        table = self._table()
+        rows = []
+        for index, entry in enumerate(self.entries):
+            if index in self.labels:
+                labelled = self.labels[index].labelled
+            elif self.format == "kitchen" and is_demo_folder(Path(entry.source)):
+                labelled = True
+            else:
+                labelled = entry.name in table if table is not None else None
+            rows.append({"index": index, "name": entry.name, "frames": entry.frames, "labelled": labelled,
+                         "editable": self.why_not_editable(index) is None})
+        return rows
+
+    def _table(self) -> dict | None:
+        if self.format not in ("video", "kitchen"):
+            return None
+        return read_labels_table(self.folder) or {}
+
+    def mark(self, index: int, first_success_frame: int | None, never: bool = False) -> DemoLabel:
+        """Label demo `index` (a first success frame, `never`, or neither: unlabelled) and write it at once."""
+        reason = self.why_not_editable(index)
+        if reason:
+            raise DataError(f"{self.entries[index].name}: cannot be labelled here: {reason}")
+        demo = self.demo(index)
+        if first_success_frame is not None and not 0 <= first_success_frame < len(demo):
+            raise DataError(f"{demo.name}: frame {first_success_frame} is not in the demo (0 to {len(demo) - 1})")
+        label = DemoLabel(None if never else first_success_frame, never)
+        self._back_up_users_labels()
+        path = set_first_success(self.folder, self.entries[index].name,
+                                 None if never else UNLABELLED if first_success_frame is None else first_success_frame)
+        self._remember_written(path)
+        self.labels[index] = label
+        if self.reorganise_into is not None:
+            self._reorganise(index, label)
+        return label
+
+    def _back_up_users_labels(self) -> None:
+        """Before the first change to a labels.csv this page did not write, keep the user's version beside it."""
+        path, backup = self.folder / LABELS_FILE, self.folder / (LABELS_FILE + BACKUP_SUFFIX)
+        if path.is_file() and not backup.exists() and _digest(path) != self._written_digest():
+            shutil.copy2(path, backup)
+
+    def _written_digest(self) -> str | None:
+        try:
+            return json.loads((self.folder / STATE_FILE).read_text(encoding="utf-8")).get("labels_sha256")
+        except (OSError, ValueError, AttributeError):
+            return None
+
+    def _remember_written(self, path: Path) -> None:
+        from tasksuccess.outputs import write_text_atomically
+
+        write_text_atomically(self.folder / STATE_FILE, json.dumps({"labels_sha256": _digest(path)}))
+
+    def _reorganise(self, index: int, label: DemoLabel) -> None:
+        """The demo's frames copied into reorganise_into/<demo>/Non-success|Success as marked (unlabelled: none)."""
+        entry = self.entries[index]
+        source = Path(entry.source)
+        frames = sorted((path for path in source.iterdir() if is_image_file(path) and not path.name.startswith(".")),
+                        key=lambda path: natural_key(path.name))
+        if not label.labelled:
+            return
+        first = len(frames) if label.never else label.first_success_frame
+        with output_folder(self.reorganise_into / entry.name, "demo", overwrite=True, option="--reorganise") as staging:
+            for folder in ("Non-success", "Success"):
+                (staging / folder).mkdir()
+            for number, frame in enumerate(frames):
+                shutil.copy2(frame, staging / ("Success" if number >= first else "Non-success") / frame.name)
+            for extra in ("demo.json",):
+                if (source / extra).is_file():
+                    shutil.copy2(source / extra, staging / extra)
+
+
+def _label_of(demo: Demo) -> DemoLabel:
+    if demo.success is None:
+        return DemoLabel()
+    if not demo.success.any():
+        return DemoLabel(never=True)
+    return DemoLabel(int(np.argmax(demo.success)))
+
+
+def _digest(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()

@@ -1,0 +1,291 @@
+"""The labelling page: marked in a real browser (Playwright driving Debian's chromium), written as labels.csv."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import square_demo
+from tasksuccess.demos import read_demos, write_demos
+from tasksuccess.demos.images import write_image
+from tasksuccess.demos.video_files import write_video
+from tasksuccess.errors import DataError
+from tasksuccess.label import label_folder
+from tasksuccess.label.label_folder import LOCK_FILE, LabelFolder
+from tasksuccess.label.server import LabelServer
+
+SCREENSHOTS = os.environ.get("TASKSUCCESS_SCREENSHOTS")  # a folder: the browser test saves its screenshot there too
+
+
+def chromium_path() -> str:
+    path = shutil.which("chromium") or shutil.which("chromium-headless-shell")
+    if path is None:
+        pytest.skip("no Chromium: install Debian's chromium package (make test installs it)")
+    return path
+
+
+@pytest.fixture(scope="module")
+def browser():
+    playwright = pytest.importorskip("playwright.sync_api")
+    with playwright.sync_playwright() as driver:
+        launched = driver.chromium.launch(executable_path=chromium_path(), args=["--no-sandbox", "--disable-gpu"])
+        yield launched
+        launched.close()
+
+
+def video_folder(folder: Path, count: int = 3, frames: int = 30) -> Path:
+    folder.mkdir()
+    for index in range(count):
+        write_video(folder / f"demo_{index}.mp4", square_demo(index, frames=frames, size=64).frames, 10.0)
+    return folder
+
+
+def image_folders(root: Path, count: int = 2, frames: int = 12) -> Path:
+    """Raw recordings: one folder of numbered frames per demo, no labels."""
+    for index in range(count):
+        demo = square_demo(index, frames=frames, size=32)
+        (root / f"take_{index}").mkdir(parents=True)
+        for number, frame in enumerate(demo.frames):
+            write_image(root / f"take_{index}" / f"frame{number}.png", frame)
+    return root
+
+
+def files_of(folder: Path) -> dict[str, tuple[str, int]]:
+    """Every file under `folder`: its content digest and modification time."""
+    return {str(path.relative_to(folder)): (hashlib.sha256(path.read_bytes()).hexdigest(), path.stat().st_mtime_ns)
+            for path in sorted(folder.rglob("*")) if path.is_file()}
+
+
+def call(server: LabelServer, path: str, body: dict | None = None, headers: dict | None = None):
+    """(status, JSON answer) of one request to the page's server."""
+    data = None if body is None else json.dumps(body).encode()
+    request = urllib.request.Request(server.url.rstrip("/") + path, data=data, headers={
+        **({"Content-Type": "application/json"} if body is not None else {}), **(headers or {})})
+    try:
+        with urllib.request.urlopen(request) as response:
+            return response.status, json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        return error.code, json.loads(error.read())
+
+
+def open_page(browser, server: LabelServer):
+    page = browser.new_page(viewport={"width": 1200, "height": 900})
+    page.goto(server.url)
+    page.wait_for_selector("body[data-ready='1']")
+    return page
+
+
+def wait_saved(page, text: str) -> None:
+    page.wait_for_function("text => document.getElementById('status').textContent.includes(text)", arg=text)
+
+
+def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_back(tmp_path, browser, square_demos):
+    from tasksuccess.training import fit
+
+    folder = video_folder(tmp_path / "videos")
+    before = files_of(folder)
+    model = fit("fcn", square_demos, epochs=2, image_size=64, width=4, progress=False, seed=0)
+    with LabelServer(folder, model=model).start() as server:
+        page = open_page(browser, server)
+        assert page.text_content("#model-name") == f"model: {model.display_name}"
+        assert page.evaluate("document.body.dataset.demo") == "0"
+        page.keyboard.press("Home")
+        for _ in range(3):
+            page.keyboard.press("Shift+ArrowRight")  # 29: the last frame stops it
+        page.keyboard.press("ArrowLeft")
+        page.keyboard.press("ArrowLeft")
+        assert page.evaluate("document.body.dataset.frame") == "27"
+        page.keyboard.press("End")
+        page.keyboard.press("Shift+ArrowLeft")  # 19
+        page.keyboard.press("ArrowRight")  # 20
+        assert page.evaluate("document.body.dataset.frame") == "20"
+        page.keyboard.press("s")
+        wait_saved(page, "demo_0 success from frame 20")
+        page.keyboard.press("]")
+        page.wait_for_function("document.body.dataset.demo === '1'")
+        page.keyboard.press("n")
+        wait_saved(page, "demo_1 never succeeds")
+        assert page.text_content("#label-text") == "never succeeds"
+        assert [item.text_content() for item in page.query_selector_all("#demos li .mark")] == ["\u2713", "\u2713", "\u2013"]
+        screenshot = tmp_path / "label-page.png"
+        page.keyboard.press("[")
+        page.wait_for_function("document.body.dataset.demo === '0'")
+        page.screenshot(path=str(screenshot))
+        page.close()
+    assert screenshot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    if SCREENSHOTS:
+        shutil.copy(screenshot, Path(SCREENSHOTS) / "label-page.png")
+
+    assert (folder / "labels.csv").read_text() == "demo,first_success_frame\ndemo_0,20\ndemo_1,\n"
+    demos = read_demos(folder)
+    assert demos[0].success_index == 20 and demos[0].success.sum() == 10
+    assert demos[1].labelled and not demos[1].success.any()
+    assert not demos[2].labelled  # not marked: unlabelled, and the folder still reads
+    after = files_of(folder)
+    assert {name: after[name] for name in before} == before  # the videos are untouched
+    assert set(after) - set(before) == {"labels.csv", label_folder.STATE_FILE}  # the lock went with the page
+
+    with LabelServer(folder).start() as server:  # reopening shows what was marked
+        page = open_page(browser, server)
+        assert page.evaluate("document.body.dataset.demo") == "2"  # it opens the first unlabelled demo
+        page.keyboard.press("[")
+        page.wait_for_function("document.body.dataset.demo === '1'")
+        assert page.text_content("#label-text") == "never succeeds"
+        page.keyboard.press("[")
+        page.wait_for_function("document.body.dataset.demo === '0'")
+        assert page.text_content("#label-text") == "success from frame 20"
+        assert page.evaluate("document.body.dataset.frame") == "20"
+        page.close()
+
+
+def test_the_model_curve_suggests_a_frame_that_a_keypress_accepts(tmp_path, browser):
+    folder = video_folder(tmp_path / "videos", count=1)
+
+    class Certain:  # a stand-in model: sure of success from frame 12 on
+        display_name, decoder = "stand-in", "frame"
+
+        def threshold_for(self, decoder):
+            return 0.5
+
+        def predict_proba(self, demo, decoder=None):
+            return (np.arange(len(demo)) >= 12).astype(float) * 0.9
+
+    with LabelServer(folder) as server:
+        server.page.classifier = Certain()
+        server.start()
+        page = open_page(browser, server)
+        assert page.evaluate("document.body.dataset.frame") == "12"  # opened at the suggestion
+        assert "calls success from frame 12" in page.text_content("#status")
+        page.keyboard.press("Home")
+        page.keyboard.press("a")
+        wait_saved(page, "success from frame 12")
+        page.close()
+    assert read_demos(folder)[0].success_index == 12
+
+
+def test_image_folders_get_labels_csv_and_a_kitchen_copy_when_asked(tmp_path):
+    root = image_folders(tmp_path / "takes")
+    before = files_of(root)
+    with LabelServer(root, reorganise_into=tmp_path / "kitchen").start() as server:
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 7})[0] == 200
+        status, answer = call(server, "/api/demo/1/label", {"never": True})
+        assert status == 200 and [demo["labelled"] for demo in answer["demos"]] == [True, True]
+    assert (root / "labels.csv").read_text() == "demo,first_success_frame\ntake_0,7\ntake_1,\n"
+    takes = read_demos(root)
+    assert [demo.success_index for demo in takes] == [7, None] and takes[1].labelled
+    assert {name: value for name, value in files_of(root).items() if name in before} == before
+    copied = read_demos(tmp_path / "kitchen")
+    assert [demo.success_index for demo in copied] == [7, None]
+    np.testing.assert_array_equal(copied[0].frames, takes[0].frames)
+    assert len(list((tmp_path / "kitchen" / "take_0" / "Success").iterdir())) == 5
+
+
+def test_a_users_labels_csv_keeps_its_other_rows_and_columns_and_a_copy_of_how_it_was(tmp_path):
+    folder = video_folder(tmp_path / "videos")
+    written = "demo,first_success_s,first_success_frame,notes\ndemo_2,1.5,,by hand\ndemo_0,,3,old\n"
+    (folder / "labels.csv").write_text(written)
+    with LabelServer(folder).start() as server:
+        assert call(server, "/api/demo/0")[1]["label"]["first_success_frame"] == 3
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 9})[0] == 200
+        assert call(server, "/api/demo/1/label", {"first_success_frame": 4})[0] == 200
+        assert call(server, "/api/demo/1/label", {"first_success_frame": None})[0] == 200  # cleared again
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 10})[0] == 200
+    assert (folder / "labels.csv").read_text() == ("demo,first_success_s,first_success_frame,notes\n"
+                                                   "demo_2,1.5,,by hand\ndemo_0,,10,old\n")
+    assert (folder / "labels.csv.orig").read_text() == written  # kept once, before the first change
+
+
+def test_a_folder_that_cannot_be_written_is_shown_read_only_and_nothing_is_written(tmp_path, browser, monkeypatch):
+    folder = video_folder(tmp_path / "videos", count=2)
+    before = files_of(folder)
+    monkeypatch.setattr(label_folder, "folder_is_writable", lambda path: False)  # root ignores chmod; the probe is the test
+    with LabelServer(folder).start() as server:
+        page = open_page(browser, server)
+        assert "cannot be written" in page.text_content("#read-only")
+        assert page.is_disabled("#mark-success")
+        page.keyboard.press("s")
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 1})[0] == 400
+        page.close()
+    assert files_of(folder) == before
+
+
+def test_demos_labelled_another_way_are_shown_not_changed(tmp_path):
+    kitchen = tmp_path / "kitchen"
+    write_demos([square_demo(0, frames=8, size=32)], kitchen)
+    with LabelServer(kitchen).start() as server:
+        status, answer = call(server, "/api/demo/0")
+        assert status == 200 and "Success/ and Non-success/" in answer["not_editable"]
+        assert answer["label"]["first_success_frame"] == 6
+        assert call(server, "/api/demo/0/label", {"never": True})[0] == 400
+    lerobot = tmp_path / "lerobot"
+    write_demos([square_demo(0, frames=8, size=32)], lerobot, format="lerobot")
+    with LabelServer(lerobot).start() as server:
+        assert "lerobot data set keeps its labels in its own files" in call(server, "/api/state")[1]["read_only"]
+        assert call(server, "/api/demo/0/label", {"never": True})[0] == 400
+    assert not (lerobot / LOCK_FILE).exists() and not (lerobot / "labels.csv").exists()
+
+
+def test_a_second_page_on_one_folder_is_refused_and_a_dead_pages_lock_is_taken_over(tmp_path):
+    folder = video_folder(tmp_path / "videos", count=1)
+    with LabelServer(folder) as first:
+        with pytest.raises(DataError, match=f"already open in another labelling page .*{first.url}"):
+            LabelServer(folder)
+    assert not (folder / LOCK_FILE).exists()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    import socket
+
+    (folder / LOCK_FILE).write_text(json.dumps({"pid": int(dead.stdout), "host": socket.gethostname(), "url": "x"}))
+    with LabelServer(folder):
+        assert json.loads((folder / LOCK_FILE).read_text())["pid"] == os.getpid()
+
+
+def test_bad_folders_and_requests_get_clear_answers(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(DataError, match="no demos found"):
+        LabelFolder(empty)
+    with pytest.raises(DataError, match="no such folder"):
+        LabelFolder(tmp_path / "missing")
+    folder = video_folder(tmp_path / "videos", count=1)
+    with pytest.raises(DataError, match="inside the folder being labelled"):
+        LabelFolder(image_folders(tmp_path / "takes"), reorganise_into=tmp_path / "takes" / "out")
+    with LabelServer(folder).start() as server:
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 99})[1]["error"].endswith("(0 to 29)")
+        assert call(server, "/api/demo/0/label", {"first_success_frame": "3"})[0] == 400
+        assert call(server, "/api/demo/5")[0] == 400
+        assert call(server, "/api/state", headers={"Host": "evil.example:80"})[0] == 403  # DNS rebinding
+        request = urllib.request.Request(server.url + "api/demo/0/label", data=b"first_success_frame=3",
+                                         headers={"Content-Type": "application/x-www-form-urlencoded"})
+        with pytest.raises(urllib.error.HTTPError, match="415"):
+            urllib.request.urlopen(request)
+        assert server.http.server_address[0] == "127.0.0.1"
+    assert not (folder / "labels.csv").exists()
+
+
+def test_the_command_prints_its_address_serves_and_stops_on_ctrl_c(tmp_path):
+    folder = video_folder(tmp_path / "videos", count=1)
+    process = subprocess.Popen([sys.executable, "-m", "tasksuccess", "label", str(folder)], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        lines = [process.stdout.readline() for _ in range(2)]
+        assert lines[0].startswith(f"labelling 1 demos in {folder} (video)")
+        url = lines[1].split()[1]
+        assert url.startswith("http://127.0.0.1:") and (folder / LOCK_FILE).exists()
+        with urllib.request.urlopen(url + "api/state") as response:
+            assert json.loads(response.read())["demos"][0]["name"] == "demo_0"
+    finally:
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=30)
+    assert process.returncode == 0 and "stopped" in out and "Traceback" not in err
+    assert not (folder / LOCK_FILE).exists()
