@@ -87,49 +87,53 @@ def open_page(browser, server: LabelServer):
 
 
 def wait_saved(page, text: str) -> None:
-    page.wait_for_function("text => document.getElementById('status').textContent.includes(text)", arg=text)
+    page.wait_for_function("text => document.getElementById('status').textContent === text", arg=f"saved: {text}")
 
 
-def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_back(tmp_path, browser, square_demos):
+def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_back(tmp_path, browser):
+    from tasksuccess.demos.synthetic import synthesize
     from tasksuccess.training import fit
 
-    folder = video_folder(tmp_path / "videos")
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    for index, demo in enumerate(synthesize(3, size=96, seed=50)):
+        write_video(folder / f"demo_{index}.mp4", demo.frames, demo.fps)
+    last = len(read_demos(folder)[0]) - 1
     before = files_of(folder)
-    model = fit("fcn", square_demos, epochs=2, image_size=64, width=4, progress=False, seed=0)
+    model = fit("fcn", synthesize(5, size=64, seed=0), epochs=6, image_size=64, width=8, progress=False, seed=0)
     with LabelServer(folder, model=model).start() as server:
         page = open_page(browser, server)
         assert page.text_content("#model-name") == f"model: {model.display_name}"
         assert page.evaluate("document.body.dataset.demo") == "0"
+        page.keyboard.press("End")
+        page.keyboard.press("ArrowRight")
+        assert page.evaluate("document.body.dataset.frame") == str(last)  # the last frame stops it
         page.keyboard.press("Home")
         for _ in range(3):
-            page.keyboard.press("Shift+ArrowRight")  # 29: the last frame stops it
+            page.keyboard.press("Shift+ArrowRight")
         page.keyboard.press("ArrowLeft")
         page.keyboard.press("ArrowLeft")
-        assert page.evaluate("document.body.dataset.frame") == "27"
-        page.keyboard.press("End")
-        page.keyboard.press("Shift+ArrowLeft")  # 19
-        page.keyboard.press("ArrowRight")  # 20
-        assert page.evaluate("document.body.dataset.frame") == "20"
+        assert page.evaluate("document.body.dataset.frame") == "28"
         page.keyboard.press("s")
-        wait_saved(page, "demo_0 success from frame 20")
+        wait_saved(page, "demo_0 success from frame 28")
         page.keyboard.press("]")
         page.wait_for_function("document.body.dataset.demo === '1'")
         page.keyboard.press("n")
         wait_saved(page, "demo_1 never succeeds")
         assert page.text_content("#label-text") == "never succeeds"
         assert [item.text_content() for item in page.query_selector_all("#demos li .mark")] == ["\u2713", "\u2713", "\u2013"]
+        page.keyboard.press("]")
+        page.wait_for_function("document.body.dataset.demo === '2' && document.getElementById('curve').dataset.drawn")
         screenshot = tmp_path / "label-page.png"
-        page.keyboard.press("[")
-        page.wait_for_function("document.body.dataset.demo === '0'")
         page.screenshot(path=str(screenshot))
         page.close()
     assert screenshot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     if SCREENSHOTS:
         shutil.copy(screenshot, Path(SCREENSHOTS) / "label-page.png")
 
-    assert (folder / "labels.csv").read_text() == "demo,first_success_frame\ndemo_0,20\ndemo_1,\n"
+    assert (folder / "labels.csv").read_text() == "demo,first_success_frame\ndemo_0,28\ndemo_1,\n"
     demos = read_demos(folder)
-    assert demos[0].success_index == 20 and demos[0].success.sum() == 10
+    assert demos[0].success_index == 28 and demos[0].success.sum() == last + 1 - 28
     assert demos[1].labelled and not demos[1].success.any()
     assert not demos[2].labelled  # not marked: unlabelled, and the folder still reads
     after = files_of(folder)
@@ -144,8 +148,8 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
         assert page.text_content("#label-text") == "never succeeds"
         page.keyboard.press("[")
         page.wait_for_function("document.body.dataset.demo === '0'")
-        assert page.text_content("#label-text") == "success from frame 20"
-        assert page.evaluate("document.body.dataset.frame") == "20"
+        assert page.text_content("#label-text") == "success from frame 28"
+        assert page.evaluate("document.body.dataset.frame") == "28"
         page.close()
 
 
@@ -169,7 +173,7 @@ def test_the_model_curve_suggests_a_frame_that_a_keypress_accepts(tmp_path, brow
         assert "calls success from frame 12" in page.text_content("#status")
         page.keyboard.press("Home")
         page.keyboard.press("a")
-        wait_saved(page, "success from frame 12")
+        wait_saved(page, "demo_0 success from frame 12")
         page.close()
     assert read_demos(folder)[0].success_index == 12
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import json
+import sys
 import threading
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -177,6 +178,15 @@ def _handler(page: LabelPage, allowed_hosts: set[str]):
     return Handler
 
 
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True
+
+    def handle_error(self, request, client_address) -> None:
+        """A browser drops a frame's request when the next frame is asked for first: not an error to print."""
+        if not isinstance(sys.exc_info()[1], ConnectionError):
+            super().handle_error(request, client_address)
+
+
 class LabelServer:
     """The page served on 127.0.0.1:`port` (0: a free port); `url` says where. Use as a context manager."""
 
@@ -188,14 +198,13 @@ class LabelServer:
         classifier = model if isinstance(model, SuccessClassifier) or model is None else load(model)
         self.page = LabelPage(self.label_folder, classifier)
         try:
-            self.http = ThreadingHTTPServer((HOST, port), None)
+            self.http = _Server((HOST, port), None)
         except OSError as error:
             raise DataError(f"cannot serve the labelling page on {HOST}:{port} ({error.strerror or error}); "
                             "try another --port, or leave it out for a free one") from None
         self.port = self.http.server_address[1]
         self.url = f"http://{HOST}:{self.port}/"
         self.http.RequestHandlerClass = _handler(self.page, {f"{HOST}:{self.port}", f"localhost:{self.port}"})
-        self.http.daemon_threads = True
         self._thread: threading.Thread | None = None
         try:
             self.label_folder.open(self.url)
