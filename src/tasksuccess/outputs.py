@@ -29,7 +29,7 @@ from pathlib import Path
 from tasksuccess.errors import DataError
 
 MANIFEST = ".tasksuccess.json"
-KINDS = ("demos", "demo", "model", "report", "cell")
+KINDS = ("demos", "demo", "model", "report", "cell", "overlays")
 _LEGACY_MODEL_FILES = ("model.json", "model.safetensors")  # model folders saved before manifests
 
 

@@ -94,7 +94,7 @@ def test_the_report_in_a_browser_holds_the_cells_numbers_and_decoded_figures(tin
         assert row[7] == f"{cells[row[0]]['threshold']['value']:.3f}"
 
     # Every figure is there, the browser decoded it, and it is the PNG the report inlined.
-    assert len(page.images) == 3
+    assert len(page.images) == 5  # three figures and the overlay previews of the two cells they show
     for image in page.images:
         decoded = image.get("data-decoded", "")
         assert re.fullmatch(r"[1-9]\d*x[1-9]\d*", decoded), f"{image.get('alt')}: not decoded ({decoded!r})"

@@ -284,8 +284,13 @@ def resample(video: Video, fps: float) -> Video:
                  source_index=video.source_index[chosen], clock_tick=video.clock_tick)
 
 
-def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "libx264", crf: int = 18) -> Path:
-    """Encode uint8 T x H x W x 3 frames (even width and height: they are stored as yuv420p) as a video file."""
+def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "libx264", crf: int = 18,
+                container_format: str | None = None, metadata: dict[str, str] | None = None) -> Path:
+    """Encode uint8 T x H x W x 3 frames (even width and height: they are stored as yuv420p) as a video file.
+
+    `container_format` (e.g. "mp4") is for a path whose name does not say it (a temporary name);
+    `metadata` tags the container, so a file can later be told apart as one the project wrote.
+    """
     av = _av()
     path = Path(path)
     frames = np.asarray(frames)
@@ -299,7 +304,8 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "
     fps = checked_fps(fps)
     if not _has_codec(av, codec, "w"):
         raise ConfigError(f"{path}: the installed FFmpeg has no encoder {codec!r}")
-    with av.open(str(path), mode="w") as container:
+    with av.open(str(path), mode="w", format=container_format) as container:
+        container.metadata.update(metadata or {})
         stream = container.add_stream(codec, rate=Fraction(fps).limit_denominator(1000))
         stream.width, stream.height = width, height
         stream.pix_fmt = "yuv420p"

@@ -4,7 +4,9 @@
 data (a `CellJob`), writes the cell's folder completely or not at all
 (`cells/<name>/`: record.json, the saved model, the evaluation report) and
 returns the record. The record holds the cell's settings and their fingerprint,
-so a later run knows whether the cell is still valid for its plan.
+so a later run knows whether the cell is still valid for its plan. The cell also
+draws its first test demo as an animated overlay preview (preview.webp) for the
+report, since only here is the model at hand.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 from tasksuccess.experiments.plan import Cell
 
 RECORD_FILE = "record.json"
+PREVIEW_FILE = "preview.webp"
 # The metrics a cell keeps from its evaluation (pooled over every test frame, as the paper reports them).
 METRICS = ("accuracy", "precision", "recall", "f1", "average_precision", "roc_auc", "tpr", "tnr")
 
@@ -75,6 +78,7 @@ def _run_cell(job: CellJob) -> dict:
     from tasksuccess.evaluation import evaluate
     from tasksuccess.evaluation.report import json_safe, write_json
     from tasksuccess.experiments.data import cell_demos
+    from tasksuccess.label.overlay import write_preview
     from tasksuccess.outputs import output_folder
     from tasksuccess.training import fit
 
@@ -86,6 +90,7 @@ def _run_cell(job: CellJob) -> dict:
     with output_folder(job.folder, "cell", overwrite=True) as staging:
         classifier.save(staging / "model")
         report = evaluate(classifier, test, report_dir=staging / "report", progress=False)
+        write_preview(staging / PREVIEW_FILE, test.at_size(None)[0], report.probabilities[0], report.threshold)
         record = {
             "cell": asdict(cell),
             "name": cell.name,
@@ -103,6 +108,7 @@ def _run_cell(job: CellJob) -> dict:
                      "target": [demo.name for demo in target or []], "test": list(report.demo_names)},
             "model_folder": "model",
             "report_folder": "report",
+            "preview": PREVIEW_FILE,  # records from before previews have none
             "best_epoch": classifier.training.get("best_epoch"),
             "started_at": started_at,
             "finished_at": _now(),

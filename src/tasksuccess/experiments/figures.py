@@ -61,7 +61,7 @@ def _cell_report(out: Path, record: dict) -> EvaluationReport:
     return EvaluationReport.load(out / "cells" / record["name"] / record["report_folder"])
 
 
-def _shown_cells(plan: Plan, records: list[dict], task: str) -> list[dict]:
+def shown_cells(plan: Plan, records: list[dict], task: str) -> list[dict]:
     """The table's cells of one task: the table's demo count and the first seed that finished."""
     index = records_by_cell(records)
     for seed in plan.seeds:
@@ -73,12 +73,12 @@ def _shown_cells(plan: Plan, records: list[dict], task: str) -> list[dict]:
 
 def plot_over_time(plan: Plan, out: Path, records: list[dict], path: Path, demo_index: int = 0) -> Path:
     """P(success) over one test demo per task, every model on the same axes, with the labelled success."""
-    tasks = [task for task in plan.data.tasks if _shown_cells(plan, records, task)]
+    tasks = [task for task in plan.data.tasks if shown_cells(plan, records, task)]
     figure = Figure(figsize=(10.0, 2.4 * max(1, len(tasks)) + 0.6), layout="constrained")
     panels = figure.subplots(max(1, len(tasks)), 1, squeeze=False)[:, 0]
     for axes, task in zip(panels, tasks):
         name = None
-        for record in _shown_cells(plan, records, task):
+        for record in shown_cells(plan, records, task):
             report = _cell_report(out, record)
             index = min(demo_index, len(report.probabilities) - 1)
             name, labels = report.demo_names[index], report.labels[index]
@@ -104,7 +104,7 @@ def plot_roc_pr(plan: Plan, out: Path, records: list[dict], path: Path) -> Path:
     for model in plan.models:
         labels, probabilities = [], []
         for task in plan.data.tasks:
-            for record in _shown_cells(plan, records, task):
+            for record in shown_cells(plan, records, task):
                 if record["cell"]["model"] == model:
                     report = _cell_report(out, record)
                     labels += report.labels

@@ -1,9 +1,11 @@
 """The experiment's report: one self-contained report.html, the same tables as Markdown, every cell as CSV and JSON.
 
 report.html needs no network and no other file: its figures are PNGs inlined as
-data URIs and its style is inline. Each figure marks itself once the browser
-has decoded it (`data-decoded="WIDTHxHEIGHT"`) and shows a visible notice if it
-cannot be decoded, so a broken figure is seen, not silently missing.
+data URIs (with, for each cell the figures show, the animated overlay preview
+the cell drew, a WebP, where its record has one) and its style is inline. Each
+figure marks itself once the browser has decoded it (`data-decoded="WIDTHxHEIGHT"`)
+and shows a visible notice if it cannot be decoded, so a broken figure is seen,
+not silently missing.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from tasksuccess.evaluation.report import write_json
-from tasksuccess.experiments.figures import plot_over_time, plot_roc_pr, plot_sweep
+from tasksuccess.experiments.figures import plot_over_time, plot_roc_pr, plot_sweep, shown_cells
 from tasksuccess.experiments.plan import Plan
 from tasksuccess.experiments.tables import Table, all_tables
 from tasksuccess.outputs import output_folder
@@ -42,7 +44,9 @@ p.note { color: #555; font-size: 0.9em; max-width: 70em; }
 figure { margin: 1em 0; } img { max-width: 100%; border: 1px solid #eee; }
 .broken { color: #b00; font-weight: bold; }
 .scroll { overflow-x: auto; }
+.previews { display: flex; flex-wrap: wrap; gap: 1em; } .previews figure { margin: 0; max-width: 340px; }
 """
+IMAGE_TYPES = {".png": "image/png", ".webp": "image/webp"}
 
 
 def write_report(out: Path, plan: Plan, records: list[dict]) -> Path:
@@ -51,8 +55,8 @@ def write_report(out: Path, plan: Plan, records: list[dict]) -> Path:
     tables = all_tables(plan, records)
     with output_folder(out / REPORT_FOLDER, "report", overwrite=True) as staging:
         figures = _figures(plan, out, records, staging)
-        (staging / HTML_FILE).write_text(render_html(plan, tables, figures, len(plan.cells()), len(records)),
-                                         encoding="utf-8")
+        (staging / HTML_FILE).write_text(render_html(plan, tables, figures, len(plan.cells()), len(records),
+                                                     _previews(plan, out, records)), encoding="utf-8")
         (staging / MARKDOWN_FILE).write_text(render_markdown(plan, tables), encoding="utf-8")
         write_json(records, staging / JSON_FILE)
         _write_csv(records, staging / CSV_FILE)
@@ -74,6 +78,18 @@ def _figures(plan: Plan, out: Path, records: list[dict], folder: Path) -> dict[s
                          "test frame of every task; the areas in the legends.",
                          plot_roc_pr(plan, out, records, folder / "roc_pr.png"))
     return figures
+
+
+def _previews(plan: Plan, out: Path, records: list[dict]) -> dict[str, tuple[str, Path]]:
+    """Figure id -> (caption, WebP path): the overlay preview of each cell the figures show, where the cell drew one."""
+    previews = {}
+    for task in plan.data.tasks:
+        for record in shown_cells(plan, records, task):
+            path = out / "cells" / record["name"] / record.get("preview", "")
+            if record.get("preview") and path.is_file():
+                previews[f"preview-{record['name']}"] = (f"{record['cell']['model']} on {task}, test demo "
+                                                        f"{record['data']['test'][0]}", path)
+    return previews
 
 
 def _html_table(table: Table) -> str:
@@ -101,7 +117,8 @@ def _html_table(table: Table) -> str:
 
 def _figure_html(figure_id: str, caption: str, path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode("ascii")
-    return (f'<figure id="figure-{figure_id}"><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}" '
+    return (f'<figure id="figure-{figure_id}"><img alt="{html.escape(caption)}" '
+            f'src="data:{IMAGE_TYPES[path.suffix]};base64,{data}" '
             f"onload=\"this.dataset.decoded = this.naturalWidth + 'x' + this.naturalHeight\" "
             f"onerror=\"this.dataset.decoded = 'failed'; this.insertAdjacentHTML('afterend', "
             f"'<p class=broken>This figure could not be decoded.</p>')\">"
@@ -114,7 +131,7 @@ LAYOUT = (("accuracy", None), ("rates", None), ("paper", None), ("sweep", "sweep
 
 
 def render_html(plan: Plan, tables: list[Table], figures: dict[str, tuple[str, str, Path]], cells: int,
-                finished: int) -> str:
+                finished: int, previews: dict[str, tuple[str, Path]] | None = None) -> str:
     title = plan.title or "tasksuccess experiment"
     made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     status = (f"{finished} of {cells} cells finished" + ("" if finished == cells else
@@ -135,6 +152,13 @@ def render_html(plan: Plan, tables: list[Table], figures: dict[str, tuple[str, s
             if heading:
                 body.append(f"<h2>{html.escape(heading)}</h2>")
             body.append(_figure_html(figure_id, caption, path))
+        if figure_id == "over-time" and previews:  # the same demos, as each model watched them
+            body.append("<h2>The first test demo, as each model saw it</h2>")
+            body.append('<p class="note">Each cell\'s overlay: P(success) over time, the threshold (yellow line), the '
+                        'decision (badge) and the labelled success (blue); the video of any demo comes from '
+                        '<code>tasksuccess evaluate MODEL DATA --overlay DIR</code>.</p>')
+            shown = [_figure_html(preview_id, caption, path) for preview_id, (caption, path) in previews.items()]
+            body.append('<div class="previews">' + "".join(shown) + "</div>")
     body.append("<h2>The plan</h2>")
     body.append(f"<pre>{html.escape(plan.text or json.dumps(plan.to_dict(), indent=1))}</pre>")
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
