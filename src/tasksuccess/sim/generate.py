@@ -98,6 +98,12 @@ class Simulator:
         self.renderer.close()
         self.environment.close()
 
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
     def views(self) -> dict[str, np.ndarray]:
         """The scene now, from every camera (the main one first)."""
         start = time.perf_counter()

@@ -9,9 +9,11 @@ it), then the other. Both give byte-identical frames on llvmpipe.
 
 from __future__ import annotations
 
+import atexit
 import os
 import subprocess
 import sys
+import weakref
 
 import numpy as np
 
@@ -20,6 +22,8 @@ from tasksuccess.errors import SimulatorUnavailableError
 BACKENDS = ("egl", "osmesa")
 SYSTEM_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6"
 _settled = False
+_open_renderers: weakref.WeakSet = weakref.WeakSet()  # closed at exit, before MuJoCo's EGL module is torn down
+_closes_at_exit = False
 
 _PROBE = """
 import sys
@@ -139,13 +143,33 @@ def _gl_context(width: int, height: int):
     raise _unavailable("; ".join(failures))
 
 
+def _close_at_exit(renderer) -> None:
+    """Close `renderer` when Python exits, if nobody did.
+
+    A GL context freed only by its `__del__` during interpreter shutdown finds
+    MuJoCo's EGL module already emptied and prints a traceback (`'NoneType' object
+    has no attribute 'eglGetCurrentContext'`). Registered after MuJoCo's own exit
+    hook (eglTerminate, set up with the first context), this runs before it.
+    """
+    global _closes_at_exit
+    _open_renderers.add(renderer)
+    if not _closes_at_exit:
+        atexit.register(close_open_renderers)
+        _closes_at_exit = True
+
+
+def close_open_renderers() -> None:
+    for renderer in list(_open_renderers):
+        renderer.close()
+
+
 class OffscreenRenderer:
     """Renders one MuJoCo model to RGB arrays with CPU-friendly settings.
 
     No shadow map, no multisampling and no reflections: on llvmpipe they cost
     seven times the frame rate and a success classifier does not need them.
-    Use as a context manager so the GL context is always freed (an EGL context
-    left open prints an error when Python exits).
+    Use as a context manager, or call `close()`, to free the GL context when you
+    are done; one still open when Python exits is closed then (`_close_at_exit`).
     """
 
     def __init__(self, model, width: int, height: int) -> None:
@@ -161,6 +185,7 @@ class OffscreenRenderer:
         self.width = width
         self.height = height
         self._gl = _gl_context(width, height)
+        _close_at_exit(self)
         self.backend = type(self._gl).__module__.rsplit(".", 1)[-1]  # "egl", "osmesa" ...
         try:
             self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
