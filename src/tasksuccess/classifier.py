@@ -297,18 +297,43 @@ class SuccessStream:
         return classifier.member_probabilities(as_one_frame(frame))[:, 0]
 
     def update(self, frame) -> float:
+        return self.advance(self.member_probabilities(frame))
+
+    def advance(self, members: np.ndarray) -> float:
+        """The episode's next frame, given its members' calibrated P(success) (computed here or in a batch)."""
         classifier = self.classifier
-        members = self.member_probabilities(frame)
         decoder = registered_decoder(classifier.decoder)
         self.decoder_state, probability = decoder.step(self.decoder_state, float(members.mean()), classifier.temporal_filter)
         self.probability, self.uncertainty = probability, float(members.std())
         self.frames_seen += 1
         return probability
 
+    def batch_member_probabilities(self, streams: list[SuccessStream], frames: list) -> np.ndarray:
+        """Members x N: each stream's next frame (`frames[i]` for `streams[i]`, streams of this classifier) with one
+        network call for all, the same numbers as each stream's `member_probabilities` gives (a window model's
+        streams each take their frame into their own history)."""
+        classifier = self.classifier
+        if classifier.reads == "window":
+            embeddings = self._embeddings(np.concatenate([as_one_frame(frame) for frame in frames]))
+            return np.stack([classifier.calibration.probability(stream._window_logits_of([row[index : index + 1]
+                                                                                          for row in embeddings]))
+                             for index, stream in enumerate(streams)], axis=1)
+        if classifier.model_config.camera_names() is not None and isinstance(frames[0], dict):
+            return classifier.member_probabilities({name: np.concatenate([as_one_frame(frame[name]) for frame in frames])
+                                                    for name in frames[0]})
+        return classifier.member_probabilities(np.concatenate([as_one_frame(frame) for frame in frames]))
+
+    def _embeddings(self, frames: np.ndarray) -> list[torch.Tensor]:
+        classifier = self.classifier
+        return classifier.backend.frame_outputs(Preprocessing.scale(classifier.preprocessing.resize(frames)))
+
     def _window_logits(self, frame: np.ndarray) -> np.ndarray:
         """Every member's success logit of the window that ends at this frame."""
+        return self._window_logits_of(self._embeddings(frame))
+
+    def _window_logits_of(self, embeddings: list[torch.Tensor]) -> np.ndarray:
+        """Every member's success logit of the window that ends at the frame of these (1 x E per member) embeddings."""
         classifier = self.classifier
-        embeddings = classifier.backend.frame_outputs(Preprocessing.scale(classifier.preprocessing.resize(frame)))
         logits = []
         for index, (history, embedding) in enumerate(zip(self.history, embeddings)):
             history.append(embedding[0])

@@ -167,3 +167,7 @@ class EnsembleStream(SuccessStream):
 
     def member_probabilities(self, frame) -> np.ndarray:
         return np.concatenate([stream.member_probabilities(frame) for stream in self.streams])
+
+    def batch_member_probabilities(self, streams: list[EnsembleStream], frames: list) -> np.ndarray:
+        return np.concatenate([own.batch_member_probabilities([stream.streams[index] for stream in streams], frames)
+                               for index, own in enumerate(self.streams)])

@@ -38,7 +38,11 @@ class RewardFunction:
         self.probability = None
 
     def __call__(self, frame) -> float:
-        self.probability = self.stream.update(frame)
+        return self.advance(self.stream.member_probabilities(frame))
+
+    def advance(self, members) -> float:
+        """The reward of the episode's next frame from its members' P(success) (scored here or in a batch)."""
+        self.probability = self.stream.advance(members)
         return self.reward_of(self.probability)
 
     def reward_of(self, probability: float) -> float:
