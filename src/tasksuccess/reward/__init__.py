@@ -1,6 +1,9 @@
-"""A trained classifier as a reward: `SuccessReward` for gymnasium, `RewardFunction` for any other loop."""
+"""A trained classifier as a reward: `SuccessReward` for gymnasium (`SuccessRewardVector` for its vector environments), `RewardFunction` for any other loop, and
+`relabel_lerobot` to write a classifier's rewards into a copy of a LeRobotDataset."""
 
 from tasksuccess.reward.function import REWARDS, RewardFunction
+from tasksuccess.reward.relabel import Relabelled, relabel_lerobot
+from tasksuccess.reward.vector_wrapper import SuccessRewardVector
 from tasksuccess.reward.wrapper import SuccessReward
 
-__all__ = ["REWARDS", "RewardFunction", "SuccessReward"]
+__all__ = ["REWARDS", "RewardFunction", "Relabelled", "SuccessReward", "SuccessRewardVector", "relabel_lerobot"]

@@ -1,0 +1,193 @@
+"""`relabel_lerobot`: a copy of a LeRobotDataset whose rewards and success flags are a trained classifier's.
+
+Per frame the copy holds `next.reward` (the reward `RewardFunction` gives:
+binary, probability or log-probability, times `success_reward`), `next.success`
+(P(success) at or above the classifier's threshold for its decoder),
+`complementary_info.success_probability` (P(success) exactly as `predict_proba`
+gives it on the episode our reader reads, with the camera the model learned from)
+and, for a model of several networks, `complementary_info.success_uncertainty`
+(their spread, as `predict_uncertainty` gives it). One network has no spread, so
+that column is left out (and one left by an earlier relabel removed) rather than
+filled with zeros or NaN. Everything else is copied as it is (relabel_copy.py),
+in the source's own layout: a v2.1 dataset gives a v2.1 copy, since laying its
+videos out as v3.0 would mean re-encoding or remuxing them.
+
+The source is only read. --out must lie outside it and be new, empty, or (with
+`overwrite`) a folder tasksuccess wrote. Episodes are scored here, in local
+processes or on Ray (relabel_scoring.py), each kept as it finishes
+(relabel_cache.py); the copy is assembled from them at the end and renamed into
+place, so a killed run, rerun, scores only the episodes it had not finished.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tasksuccess.errors import ConfigError, DataError, DataWarning
+from tasksuccess.outputs import check_folder, output_folder
+from tasksuccess.progress import progress_bar
+from tasksuccess.reward.function import REWARDS, RewardFunction
+from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
+from tasksuccess.reward.relabel_copy import INFO, Column, Layout, read_layout, write_copy
+from tasksuccess.reward.relabel_scoring import ScoringJob, scored
+
+REWARD, SUCCESS = "next.reward", "next.success"
+PROBABILITY = "complementary_info.success_probability"
+UNCERTAINTY = "complementary_info.success_uncertainty"
+
+
+@dataclass(frozen=True)
+class Relabelled:
+    """What a relabel wrote."""
+
+    out: Path
+    episodes: int
+    frames: int
+    scored: int  # episodes scored in this run
+    reused: int  # episodes a killed run with the same model, data and settings had scored
+    replaced: list[str]
+    added: list[str]
+    removed: list[str]
+
+
+def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, reward: str = "binary",
+                    success_reward: float = 1.0, camera: str | None = None, workers: int = 1,
+                    ray_address: str | None = None, backend: str = "auto", precision: str | None = None,
+                    threads: int | None = None, overwrite: bool = False, progress: bool = True,
+                    log: Callable[[str], None] | None = None) -> Relabelled:
+    """Write a copy of the LeRobotDataset `dataset` at `out`, labelled per frame by the model saved at `model`.
+
+    `camera`: the camera feature(s) to score (default: the one the model learned from). `workers`: local processes;
+    `ray_address`: score as Ray tasks on that cluster instead. `threads`: cores each scorer computes on (default:
+    the backend's own in this process, the cores shared out between local processes, 1 per Ray task).
+    """
+    from tasksuccess.classifier import load
+    from tasksuccess.demos.formats import find_demos
+
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    dataset, out = Path(dataset), Path(out).absolute()
+    if reward not in REWARDS:
+        raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
+    _check_paths(dataset, out, overwrite)
+    find_demos(dataset, format="lerobot", labels="none")  # every episode's metadata checked, a bad one named
+    layout = read_layout(dataset)
+    threads = threads or _default_threads(workers, ray_address)
+    classifier = load(model, backend=backend, precision=precision, threads=threads)
+    rewards = RewardFunction(classifier, reward, success_reward)
+    reading = reading_options(classifier, layout, camera)
+    entries = find_demos(dataset, format="lerobot", **reading)  # the chosen camera's files checked too
+    columns, removed = _columns(len(classifier.networks), layout.info["features"])
+    replaced = [column.name for column in columns if column.name in layout.info["features"]]
+    added = [column.name for column in columns if column.name not in layout.info["features"]]
+    log(columns_line(replaced, added, removed))
+    key = {"model": files_digest(Path(model), contents=True), "dataset": str(dataset.resolve()),
+           "dataset_files": files_digest(dataset, contents=False), "reading": reading, "backend": backend,
+           "precision": precision}
+    job = ScoringJob(str(Path(model).absolute()), key["model"], str(dataset.absolute()), reading, backend, precision,
+                     threads)
+    indices = [episode.index for episode in layout.episodes]
+    with ScoreCache(out, key) as cache:
+        if cache.discarded:
+            log(f"discarded {cache.discarded} episode score(s) an earlier run made with another model, dataset or "
+                "settings")
+        done = cache.done() & set(indices)
+        pending = [index for index in indices if index not in done]
+        where = (f"as Ray tasks on {ray_address}" if ray_address else f"in {workers} local processes" if workers > 1
+                 else "in this process")
+        log(f"{len(indices)} episodes: {len(done)} scored before, {len(pending)} to score {where}")
+        with progress_bar(total=len(indices), desc="Relabelling", unit="episode", enabled=progress,
+                          initial=len(done)) as bar:
+            for index, probability, uncertainty in scored(job, classifier, layout, pending, workers, ray_address):
+                cache.save(index, probability, uncertainty)
+                bar.update(1)
+        with output_folder(out, "demos", overwrite) as staging:
+            write_copy(layout, staging, columns, lambda index: _values(cache, rewards, index), removed)
+        cache.remove()
+    return Relabelled(out, len(indices), sum(entry.frames or 0 for entry in entries), len(pending), len(done),
+                      replaced, added, removed)
+
+
+def _columns(networks: int, features: dict) -> tuple[list[Column], list[str]]:
+    """The columns to write, and those to remove: a spread left by an earlier relabel, which one network cannot give."""
+    columns = [Column(REWARD, "float32"), Column(SUCCESS, "bool"), Column(PROBABILITY, "float32")]
+    if networks > 1:
+        return columns + [Column(UNCERTAINTY, "float32")], []
+    return columns, [UNCERTAINTY] if UNCERTAINTY in features else []
+
+
+def columns_line(replaced: list[str], added: list[str], removed: list[str]) -> str:
+    """"replacing next.reward, next.success; adding complementary_info.success_probability"."""
+    parts = [f"{verb} {', '.join(names)}" for verb, names in (("replacing", replaced), ("adding", added),
+                                                              ("removing", removed)) if names]
+    if removed:
+        parts[-1] += " (one network has no spread)"
+    return "; ".join(parts)
+
+
+def _check_paths(dataset: Path, out: Path, overwrite: bool) -> None:
+    from tasksuccess.demos.lerobot import holds_lerobot
+
+    if not holds_lerobot(dataset):
+        raise DataError(f"{dataset}: not a LeRobotDataset (no {INFO}); relabel copies LeRobotDataset v2.1 and v3.0")
+    source, target = dataset.resolve(), out.resolve()
+    if target == source or target.is_relative_to(source):
+        raise DataError(f"{out}: is the dataset {dataset} or inside it; relabel writes a copy, choose an --out "
+                        "outside it (nothing was written)")
+    if source.is_relative_to(target):
+        raise DataError(f"{out}: holds the dataset {dataset}; choose an --out outside it (nothing was written)")
+    check_folder(out, "demos", overwrite)
+
+
+def _default_threads(workers: int, ray_address: str | None) -> int | None:
+    from tasksuccess.experiments.runner import cores
+
+    if ray_address:
+        return 1
+    return max(1, cores() // workers) if workers > 1 else None
+
+
+def reading_options(classifier, layout: Layout, camera: str | None) -> dict:
+    """How the model reads the dataset: the camera given, else the one it learned from (its saved reader options, or
+    the camera its training demos were read with); no labels, which the copy replaces. One warning, not one per
+    episode, when a single-camera model is given a camera it did not learn from."""
+    from tasksuccess.demos.formats import options_like
+
+    reading = options_like((classifier.training.get("data") or {}).get("reading"), layout.root, "lerobot",
+                           camera=camera, labels="none")
+    trained = (classifier.training.get("data") or {}).get("cameras") or []
+    if "camera" not in reading:
+        reading["camera"] = _trained_camera(classifier, layout, trained)
+    elif classifier.model_config.camera_names() is None and trained and reading["camera"] not in trained:
+        warnings.warn(f"{layout.root}: scoring camera {reading['camera']!r}, but {classifier.display_name} learned "
+                      f"from {', '.join(map(repr, trained))}", DataWarning, stacklevel=3)
+    return reading
+
+
+def _trained_camera(classifier, layout: Layout, trained: list[str]) -> str:
+    if classifier.model_config.camera_names() is not None:
+        return "all"  # a model of several views picks its own among every camera
+    available = layout.cameras("all")
+    known = [name for name in trained if name in available]
+    if len(known) == 1 or not trained:
+        return known[0] if known else available[0]
+    what = "several of its cameras" if known else "none of its cameras"
+    raise DataError(f"{layout.root / INFO}: the model learned from {', '.join(map(repr, trained))}, {what}; its "
+                    f"cameras: {', '.join(available)}; pass --camera (camera=...) to choose the one to score")
+
+
+def _values(cache: ScoreCache, rewards: RewardFunction, index: int) -> dict[str, np.ndarray]:
+    """An episode's new columns, from its stored P(success): the reward and decision as `RewardFunction` gives them."""
+    probability, uncertainty = cache.load(index)
+    values = {REWARD: np.array([rewards.reward_of(float(value)) for value in probability], dtype=np.float32),
+              SUCCESS: probability >= rewards.threshold, PROBABILITY: probability}
+    if uncertainty is not None:
+        values[UNCERTAINTY] = uncertainty
+    return values

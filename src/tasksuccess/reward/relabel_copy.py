@@ -1,0 +1,266 @@
+"""A copy of a LeRobotDataset with some per-frame columns set, every other byte as it was.
+
+The copy keeps the source's layout (v3.0 or v2.1): every file is copied as it is
+(videos, tasks, images, READMEs), except the data parquet files, rewritten with
+the new columns (row order, the other columns and their schema kept), and the
+metadata that describes those columns: `meta/info.json`'s features,
+`meta/stats.json`, and the per-episode statistics (v3.0: the `stats/<column>/<stat>`
+columns of `meta/episodes/`; v2.1: `meta/episodes_stats.jsonl`) where the source
+has them, with the statistics it already keeps (min, max, mean, std, count, and
+quantiles such as q01 when it has those).
+
+The layout is read after `find_demos` has checked the dataset (every episode's
+metadata, every file it names inside the folder), so it trusts what it reads.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tasksuccess.errors import DataError
+from tasksuccess.outputs import MANIFEST
+
+INFO = Path("meta") / "info.json"
+STATS = Path("meta") / "stats.json"
+EPISODES_V21 = Path("meta") / "episodes.jsonl"
+EPISODE_STATS_V21 = Path("meta") / "episodes_stats.jsonl"
+STAT_PREFIX = "stats/"
+QUANTILE = re.compile(r"q(\d{2})")  # LeRobot's quantile statistics: q01, q10, q50, q90, q99
+
+
+@dataclass(frozen=True)
+class Column:
+    """A per-frame column to write: its name and LeRobot feature dtype ("float32" or "bool")."""
+
+    name: str
+    dtype: str
+
+    def arrow_type(self):
+        import pyarrow as pa
+
+        return {"float32": pa.float32(), "bool": pa.bool_()}[self.dtype]
+
+    def empty(self, rows: int) -> np.ndarray:
+        return np.zeros(rows, dtype=np.float32 if self.dtype == "float32" else bool)
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Where one episode's rows and videos are, relative to the dataset's folder."""
+
+    index: int
+    data: str
+    videos: dict[str, str]  # video feature -> its file
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A dataset as its metadata lays it out: info.json, each episode's files, the files of episode metadata."""
+
+    root: Path
+    info: dict
+    episodes: list[Episode]  # in index order
+    episode_files: list[str]  # v3.0: the meta/episodes parquet files; v2.1: none
+
+    @property
+    def data_files(self) -> list[str]:
+        return sorted({episode.data for episode in self.episodes})
+
+    def cameras(self, camera: str) -> list[str]:
+        """The camera features a reader option names ("all", or comma-separated keys)."""
+        every = [key for key, feature in self.info["features"].items() if feature["dtype"] in ("video", "image")]
+        return every if camera == "all" else [name.strip() for name in camera.split(",") if name.strip()]
+
+
+def read_layout(root: Path) -> Layout:
+    """Each episode's data file and video files, from info.json's path templates and the episode metadata."""
+    import pyarrow.parquet as pq
+
+    info = json.loads((root / INFO).read_text(encoding="utf-8"))
+    videos = [key for key, feature in info["features"].items() if feature["dtype"] == "video"]
+    if info["codebase_version"] == "v2.1":
+        chunks = int(info.get("chunks_size", 1000))
+        lines = (root / EPISODES_V21).read_text(encoding="utf-8").splitlines()
+        indices = sorted(int(json.loads(line)["episode_index"]) for line in lines if line.strip())
+        episodes = [Episode(index, info["data_path"].format(episode_chunk=index // chunks, episode_index=index),
+                            {key: info["video_path"].format(episode_chunk=index // chunks, video_key=key,
+                                                            episode_index=index) for key in videos})
+                    for index in indices]
+        return Layout(root, info, episodes, [])
+    files = sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet"))
+    rows = [row for name in files for row in pq.read_table(root / name).to_pylist()]
+    episodes = [Episode(int(row["episode_index"]),
+                        info["data_path"].format(chunk_index=int(row["data/chunk_index"]),
+                                                 file_index=int(row["data/file_index"])),
+                        {key: info["video_path"].format(video_key=key,
+                                                        chunk_index=int(row[f"videos/{key}/chunk_index"]),
+                                                        file_index=int(row[f"videos/{key}/file_index"]))
+                         for key in videos})
+                for row in rows]
+    return Layout(root, info, sorted(episodes, key=lambda episode: episode.index), files)
+
+
+def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Callable[[int], dict[str, np.ndarray]],
+               removed: list[str]) -> None:
+    """Copy the dataset into `staging` with `columns` set from `values(episode index)` (one array per column, in
+    frame_index order) and the `removed` columns dropped, data and metadata alike."""
+    root = layout.root
+    rewritten = {INFO, STATS, EPISODE_STATS_V21, *map(Path, layout.data_files), *map(Path, layout.episode_files)}
+
+    def skip(folder: str, names: list[str]) -> set[str]:
+        here = Path(folder).relative_to(root)
+        return {name for name in names if here / name in rewritten or (here == Path(".") and name == MANIFEST)}
+
+    shutil.copytree(root, staging, ignore=skip, dirs_exist_ok=True)  # links followed: a hub snapshot's files
+    listed = {episode.index for episode in layout.episodes}
+    per_episode: dict[int, dict[str, np.ndarray]] = {}
+    for name in layout.data_files:
+        per_episode.update(_rewrite_data_file(root / name, staging / name, columns, values, listed, removed))
+    names = [column.name for column in columns]
+    every = {name: np.concatenate([per_episode[index][name] for index in sorted(per_episode)]) for name in names}
+    _write_info(layout.info, staging / INFO, columns, removed)
+    if (root / STATS).is_file():
+        stats = json.loads((root / STATS).read_text(encoding="utf-8"))
+        kept = {key for entry in stats.values() if isinstance(entry, dict) for key in entry}
+        stats = {name: entry for name, entry in stats.items() if name not in removed}
+        stats.update({name: statistics(every[name], kept) for name in names})
+        _write_json(staging / STATS, stats)
+    for name in layout.episode_files:
+        _rewrite_episodes_file(root / name, staging / name, per_episode, removed)
+    if (root / EPISODE_STATS_V21).is_file():
+        _rewrite_episode_stats_lines(root / EPISODE_STATS_V21, staging / EPISODE_STATS_V21, per_episode, removed)
+
+
+def statistics(values: np.ndarray, kept: set[str]) -> dict[str, list]:
+    """LeRobot's statistics of a one-number feature, each a one-element list: min, max, mean, std and count, and the
+    quantiles among `kept` (the statistics names the dataset keeps for its other features)."""
+    array = np.asarray(values, dtype=np.float64)
+    found = {"min": [float(array.min())], "max": [float(array.max())], "mean": [float(array.mean())],
+             "std": [float(array.std())], "count": [int(len(array))]}
+    for name in sorted(kept):
+        quantile = QUANTILE.fullmatch(name)
+        if quantile:
+            found[name] = [float(np.quantile(array, int(quantile.group(1)) / 100))]
+    return found
+
+
+def _rewrite_data_file(source: Path, target: Path, columns: list[Column], values, listed: set[int],
+                       removed: list[str]) -> dict[int, dict[str, np.ndarray]]:
+    """Write `source` to `target` with the columns set, each row from its episode's values at its frame_index rank."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(source)
+    episode = table.column("episode_index").to_numpy()
+    frame = table.column("frame_index").to_numpy()
+    order = np.lexsort((frame, episode))  # the rows by episode, then by frame_index, as the reader orders frames
+    starts = np.flatnonzero(np.r_[True, episode[order][1:] != episode[order][:-1]]) if len(order) else np.array([], int)
+    filled = {column.name: column.empty(len(table)) for column in columns}
+    found = {}
+    for start, end in zip(starts, [*starts[1:], len(order)]):
+        rows, index = order[start:end], int(episode[order[start]])
+        if index not in listed:
+            raise DataError(f"{source}: holds rows of episode {index}, which the episode metadata does not list")
+        found[index] = values(index)
+        for name, array in found[index].items():
+            if len(array) != len(rows):
+                raise DataError(f"{source}: holds {len(rows)} rows of episode {index}, which was scored on "
+                                f"{len(array)} frames")
+            filled[name][rows] = array
+    table = table.drop_columns([name for name in removed if name in table.column_names])
+    for column in columns:
+        field = pa.field(column.name, column.arrow_type())
+        array = pa.array(filled[column.name], field.type)
+        if column.name in table.column_names:
+            table = table.set_column(table.column_names.index(column.name), field, array)
+        else:
+            table = table.append_column(field, array)
+    table = table.replace_schema_metadata(_huggingface_metadata(table.schema.metadata, columns, removed))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, target)
+    return found
+
+
+def _huggingface_metadata(metadata: dict | None, columns: list[Column], removed: list[str]) -> dict | None:
+    """The schema metadata, with the Hugging Face `datasets` features (when the file has them) saying the new types."""
+    if not metadata or b"huggingface" not in metadata:
+        return metadata
+    try:
+        described = json.loads(metadata[b"huggingface"])
+        features = described["info"]["features"]
+    except (ValueError, KeyError, TypeError):
+        return metadata
+    for name in removed:
+        features.pop(name, None)
+    for column in columns:
+        features[column.name] = {"dtype": column.dtype, "_type": "Value"}
+    return {**metadata, b"huggingface": json.dumps(described).encode()}
+
+
+def _write_info(info: dict, target: Path, columns: list[Column], removed: list[str]) -> None:
+    features = {name: feature for name, feature in info["features"].items() if name not in removed}
+    for column in columns:
+        features[column.name] = {"dtype": column.dtype, "shape": [1], "names": None}
+    _write_json(target, {**info, "features": features})
+
+
+def _stat_column(name: str) -> tuple[str, str] | None:
+    """(feature, statistic) of a per-episode statistics column `stats/<feature>/<stat>`; None for other columns."""
+    if not name.startswith(STAT_PREFIX) or "/" not in name[len(STAT_PREFIX):]:
+        return None
+    feature, stat = name[len(STAT_PREFIX):].rsplit("/", 1)
+    return feature, stat
+
+
+def _rewrite_episodes_file(source: Path, target: Path, per_episode: dict, removed: list[str]) -> None:
+    """A v3.0 meta/episodes parquet file: its statistics columns of the written columns recomputed, when it has any."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(source)
+    existing = {name: found for name in table.column_names if (found := _stat_column(name))}
+    if not existing:
+        shutil.copyfile(source, target)
+        return
+    kept = {stat for _, stat in existing.values()}
+    table = table.drop_columns([name for name, (feature, _) in existing.items() if feature in removed])
+    rows = [per_episode[int(index)] for index in table.column("episode_index").to_pylist()]
+    for feature in rows[0] if rows else []:
+        computed = [statistics(row[feature], kept) for row in rows]
+        for stat in sorted(computed[0]):
+            name = f"{STAT_PREFIX}{feature}/{stat}"
+            kind = pa.list_(pa.int64() if stat == "count" else pa.float64())
+            array = pa.array([entry[stat] for entry in computed], kind)
+            if name in table.column_names:
+                table = table.set_column(table.column_names.index(name), name, array)
+            else:
+                table = table.append_column(name, array)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, target)
+
+
+def _rewrite_episode_stats_lines(source: Path, target: Path, per_episode: dict, removed: list[str]) -> None:
+    """v2.1's meta/episodes_stats.jsonl: each episode's line with the written columns' statistics recomputed."""
+    lines = []
+    for line in source.read_text(encoding="utf-8").splitlines():
+        if not line.strip():
+            continue
+        entry = json.loads(line)
+        stats = {name: value for name, value in entry.get("stats", {}).items() if name not in removed}
+        kept = {key for value in stats.values() if isinstance(value, dict) for key in value}
+        for feature, values in per_episode.get(int(entry["episode_index"]), {}).items():
+            stats[feature] = statistics(values, kept)
+        lines.append(json.dumps({**entry, "stats": stats}))
+    target.write_text("".join(line + "\n" for line in lines), encoding="utf-8")
+
+
+def _write_json(path: Path, value: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(value, indent=4) + "\n", encoding="utf-8")
