@@ -262,6 +262,10 @@ def ensemble(args: argparse.Namespace) -> None:
 def evaluate(args: argparse.Namespace) -> None:
     from tasksuccess.evaluation import evaluate as run_evaluation
 
+    if args.overlay:
+        if args.report and Path(args.overlay).absolute() == Path(args.report).absolute():
+            raise ConfigError(f"{args.overlay}: --report and --overlay need two different folders")
+        check_folder(args.overlay, "overlays", args.overwrite, option="--overlay")
     classifier = _load(args)
     demos = _read(args, args.data, classifier.preprocessing.image_size, like=classifier)
     report = run_evaluation(classifier, demos, batch_size=args.batch_size, report_dir=args.report,
@@ -269,6 +273,12 @@ def evaluate(args: argparse.Namespace) -> None:
     print(report.table())
     if args.report:
         print(f"\nreport written to {args.report}")
+    if args.overlay:
+        from tasksuccess.label.overlay import write_overlay_videos
+
+        write_overlay_videos(args.overlay, _read(args, args.data, like=classifier), report, overwrite=args.overwrite,
+                             progress=not args.no_progress)  # the frames as stored, not at the model's size
+        print(f"overlay videos of {len(report.demo_names)} demos written to {args.overlay}")
 
 
 def _add_inference_options(parser: argparse.ArgumentParser) -> None:
@@ -307,6 +317,12 @@ def predict(args: argparse.Namespace) -> None:
 
     if args.out:
         check_file(args.out, args.overwrite, made_here=_is_predictions_csv)
+    if args.overlay:
+        from tasksuccess.label.overlay import check_overlay_path, write_overlay_video
+
+        if args.out and Path(args.overlay).absolute() == Path(args.out).absolute():
+            raise ConfigError(f"{args.overlay}: --out and --overlay need two different files")
+        check_overlay_path(args.overlay, args.overwrite)
     classifier = _load(args)
     decoder = args.decoder or classifier.decoder
     demo = read_demo(args.path, format=args.format, image_size=classifier.preprocessing.image_size,
@@ -320,10 +336,41 @@ def predict(args: argparse.Namespace) -> None:
              for index, (time, probability) in enumerate(zip(demo.frame_times, probabilities))]
     if not args.out:
         csv.writer(sys.stdout).writerows(rows)
-        return
-    with output_file(args.out, args.overwrite, made_here=_is_predictions_csv) as temporary:
-        with open(temporary, "w", newline="", encoding="utf-8") as file:
-            csv.writer(file).writerows(rows)
+    else:
+        with output_file(args.out, args.overwrite, made_here=_is_predictions_csv) as temporary:
+            with open(temporary, "w", newline="", encoding="utf-8") as file:
+                csv.writer(file).writerows(rows)
+    if args.overlay:  # the frames as stored, not at the model's input size
+        stored = read_demo(args.path, format=args.format, **_reader_options(args, args.path, like=classifier))
+        write_overlay_video(args.overlay, stored, probabilities, threshold, overwrite=args.overwrite)
+
+
+def label(args: argparse.Namespace) -> None:
+    from tasksuccess.label.server import LabelServer
+
+    with LabelServer(args.folder, model=args.model, port=args.port, format=args.format,
+                     reorganise_into=args.reorganise) as server:
+        folder = server.label_folder
+        print(f"labelling {len(folder.entries)} demos in {folder.folder} ({folder.format})"
+              + (f" with {server.page.classifier.display_name}'s suggestions" if args.model else ""))
+        if folder.read_only:
+            print(f"read-only: {folder.read_only}")
+        print(f"open {server.url} in a browser; Ctrl-C stops", flush=True)
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            print("stopped; the labels were saved as they were marked")
+
+
+def relabel(args: argparse.Namespace) -> None:
+    from tasksuccess.reward import relabel_lerobot
+
+    done = relabel_lerobot(args.model_dir, args.dataset, args.out, reward=args.reward,
+                           success_reward=args.success_reward, camera=args.camera, workers=args.workers,
+                           ray_address=args.ray, backend=args.backend, precision=args.precision, threads=args.threads,
+                           overwrite=args.overwrite, progress=not args.no_progress, log=print)
+    print(f"relabelled {done.episodes} episodes, {done.frames} frames ({done.scored} scored now, {done.reused} by an "
+          f"earlier run); next.reward: {args.reward} x {args.success_reward:g}; copy written to {done.out}")
 
 
 def experiment_run(args: argparse.Namespace) -> None:
@@ -493,7 +540,10 @@ def _add_evaluate_command(commands) -> None:
     evaluate_parser.add_argument("model_dir")
     evaluate_parser.add_argument("data", help="folder of labelled test demos")
     evaluate_parser.add_argument("--report", help="folder for metrics.json and plots")
-    evaluate_parser.add_argument("--overwrite", action="store_true", help="replace a report written in --report before")
+    evaluate_parser.add_argument("--overlay", metavar="DIR", help="folder for one overlay video per demo (<demo>.mp4): "
+                                 "the frames with P(success), threshold, decision and label drawn on them")
+    evaluate_parser.add_argument("--overwrite", action="store_true",
+                                 help="replace a report or overlay videos written in --report or --overlay before")
     evaluate_parser.add_argument("--batch-size", type=POSITIVE, default=64, help="inference batch size (default: 64)")
     evaluate_parser.add_argument("--no-progress", action="store_true")
     _add_inference_options(evaluate_parser)
@@ -506,12 +556,57 @@ def _add_predict_command(commands) -> None:
     predict_parser.add_argument("model_dir")
     predict_parser.add_argument("path", help="a demo folder, a folder of frames or a video file")
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")
-    predict_parser.add_argument("--overwrite", action="store_true", help="replace a CSV that predict wrote before")
+    predict_parser.add_argument("--overlay", metavar="VIDEO", help="also write the demo as an MP4 with P(success), "
+                                "threshold, decision and label drawn on each frame")
+    predict_parser.add_argument("--overwrite", action="store_true",
+                                help="replace a CSV or overlay video that predict wrote before")
     predict_parser.add_argument("--batch-size", type=POSITIVE, default=64)
     predict_parser.add_argument("--decoder", choices=decoder_names(), help="default: the model's own")
     _add_inference_options(predict_parser)
     _add_format_options(predict_parser)
     predict_parser.set_defaults(handler=predict)
+
+
+def _add_label_command(commands) -> None:
+    label_parser = commands.add_parser("label", help="a web page on this machine for marking where success starts in "
+                                                     "each demo; writes labels.csv as you mark")
+    label_parser.add_argument("folder", help="the folder of demos: videos, or one folder of frames per demo")
+    label_parser.add_argument("--model", metavar="RUN", help="a trained model whose P(success) curve and first "
+                                                            "success frame the page shows as a suggestion")
+    label_parser.add_argument("--port", type=_whole_number(0, 65535), default=0,
+                              help="port on 127.0.0.1 (default: a free one, printed)")
+    label_parser.add_argument("--reorganise", metavar="OUT", help="also copy each labelled folder of frames into the "
+                                                                   "Kitchen layout in OUT (<demo>/Non-success, Success)")
+    from tasksuccess.demos import format_names
+
+    label_parser.add_argument("--format", default="auto", choices=["auto", *format_names()],
+                              help="data format of the demos (default: auto, detected from what is on disk)")
+    label_parser.set_defaults(handler=label)
+
+
+def _add_relabel_command(commands) -> None:
+    from tasksuccess.reward.function import REWARDS
+
+    relabel_parser = commands.add_parser("relabel", help="copy a LeRobotDataset with a trained model's reward, "
+                                                         "success and P(success) per frame")
+    relabel_parser.add_argument("model_dir", metavar="RUN", help="a trained model (or ensemble)")
+    relabel_parser.add_argument("dataset", metavar="DATASET", help="a LeRobotDataset v3.0 or v2.1 folder (only read)")
+    relabel_parser.add_argument("--out", required=True, help="folder for the copy, in the dataset's own layout "
+                                "(v3.0 or v2.1); rerunning a killed relabel with the same --out resumes it")
+    relabel_parser.add_argument("--reward", choices=REWARDS, default="binary",
+                                help="next.reward: binary (1 on the frames called success at the model's "
+                                     "threshold, else 0), probability (P(success)) or log-probability "
+                                     "(log P(success)), times --success-reward (default: binary)")
+    relabel_parser.add_argument("--success-reward", type=float, default=1.0, help="the reward's scale (default: 1)")
+    relabel_parser.add_argument("--camera", help="camera feature(s) to score (default: the one the model learned from)")
+    relabel_parser.add_argument("--workers", type=POSITIVE, default=1,
+                                help="episodes scored at once in local processes (default: 1)")
+    relabel_parser.add_argument("--ray", metavar="ADDRESS", help="score the episodes as Ray tasks on the cluster at "
+                                "ADDRESS (host:port, or auto) instead; needs tasksuccess[ray]")
+    relabel_parser.add_argument("--overwrite", action="store_true", help="replace a copy relabel wrote in --out before")
+    relabel_parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_inference_options(relabel_parser)
+    relabel_parser.set_defaults(handler=relabel)
 
 
 def _add_experiment_commands(commands) -> None:
@@ -561,6 +656,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_ensemble_command(commands)
     _add_evaluate_command(commands)
     _add_predict_command(commands)
+    _add_label_command(commands)
+    _add_relabel_command(commands)
     _add_experiment_commands(commands)
     _add_export_command(commands)
     return parser
