@@ -307,6 +307,15 @@ def _located(root: Path, info: dict, videos: list[str], index: int, where: str, 
     return _Episode(index, None if length is None else _whole(length), data, files)
 
 
+def episode_files(root: Path) -> tuple[dict, list[tuple[int, Path, dict[str, Path]]]]:
+    """info.json, and each episode's data file and video files (of every video feature), found and checked as the
+    reader finds them: for a copy of the dataset that rewrites some files and copies the rest."""
+    info = _info(root)
+    cameras = [key for key, feature in info["features"].items() if feature["dtype"] in CAMERA_DTYPES]
+    return info, [(episode.index, episode.data, {key: path for key, (path, _) in episode.videos.items()})
+                  for episode in _episodes(root, info, cameras, None)]
+
+
 def _tasks(root: Path, info: dict) -> dict[int, str]:
     """Task index -> task text; a missing or broken tasks file only leaves the demos' task names empty."""
     name = "tasks.jsonl" if info["codebase_version"] == "v2.1" else "tasks.parquet"

@@ -29,7 +29,6 @@ from tasksuccess.outputs import MANIFEST
 
 INFO = Path("meta") / "info.json"
 STATS = Path("meta") / "stats.json"
-EPISODES_V21 = Path("meta") / "episodes.jsonl"
 EPISODE_STATS_V21 = Path("meta") / "episodes_stats.jsonl"
 STAT_PREFIX = "stats/"
 QUANTILE = re.compile(r"q(\d{2})")  # LeRobot's quantile statistics: q01, q10, q50, q90, q99
@@ -80,31 +79,16 @@ class Layout:
 
 
 def read_layout(root: Path) -> Layout:
-    """Each episode's data file and video files, from info.json's path templates and the episode metadata."""
-    import pyarrow.parquet as pq
+    """Each episode's data file and video files, as the reader finds them, and the files of episode metadata."""
+    from tasksuccess.demos.lerobot import episode_files
 
-    info = json.loads((root / INFO).read_text(encoding="utf-8"))
-    videos = [key for key, feature in info["features"].items() if feature["dtype"] == "video"]
-    if info["codebase_version"] == "v2.1":
-        chunks = int(info.get("chunks_size", 1000))
-        lines = (root / EPISODES_V21).read_text(encoding="utf-8").splitlines()
-        indices = sorted(int(json.loads(line)["episode_index"]) for line in lines if line.strip())
-        episodes = [Episode(index, info["data_path"].format(episode_chunk=index // chunks, episode_index=index),
-                            {key: info["video_path"].format(episode_chunk=index // chunks, video_key=key,
-                                                            episode_index=index) for key in videos})
-                    for index in indices]
-        return Layout(root, info, episodes, [])
-    files = sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet"))
-    rows = [row for name in files for row in pq.read_table(root / name).to_pylist()]
-    episodes = [Episode(int(row["episode_index"]),
-                        info["data_path"].format(chunk_index=int(row["data/chunk_index"]),
-                                                 file_index=int(row["data/file_index"])),
-                        {key: info["video_path"].format(video_key=key,
-                                                        chunk_index=int(row[f"videos/{key}/chunk_index"]),
-                                                        file_index=int(row[f"videos/{key}/file_index"]))
-                         for key in videos})
-                for row in rows]
-    return Layout(root, info, sorted(episodes, key=lambda episode: episode.index), files)
+    info, found = episode_files(root)
+    episodes = [Episode(index, str(data.relative_to(root)), {key: str(path.relative_to(root))
+                                                             for key, path in videos.items()})
+                for index, data, videos in found]
+    files = ([] if info["codebase_version"] == "v2.1" else
+             sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet")))
+    return Layout(root, info, episodes, files)
 
 
 def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Callable[[int], dict[str, np.ndarray]],
