@@ -1,12 +1,14 @@
 """Does an agent learn from the learned reward? SAC on a Meta-World task with the simulator's reward or the classifier's.
 
-Four rewards, the same seeds and the same number of environment steps for each:
+Five rewards, the same seeds and the same number of environment steps for each (every step also costs 1, see
+`StepCost`):
 
 - `sim`: the simulator's own sparse success (1 on the step it succeeds, which ends the episode);
 - `learned-binary`: the classifier's call through `SuccessReward` (1 when it calls success, which ends the episode);
 - `learned-probability`: the classifier's P(success) every step (`reward="probability"`; episodes run their length);
-- `unseen-binary`: as `learned-binary`, with the environment rendered in an `unseen` look and the classifier
-  adapted to it with 5 unlabelled demos of that look (`adapt_to_target`).
+- `unseen-binary`, `unseen-probability`: as `learned-binary` and `learned-probability`, with the environment
+  rendered in an `unseen` look and the classifier adapted to it with 5 unlabelled demos of that look
+  (`adapt_to_target`).
 
 The classifier is the default `t-fcn` trained on 5 expert demos of the train look (96 px, 40 epochs, as `make demo`
 trains) recorded at the environment's 5 frames/s: each action is held for 16 control steps, so an episode is 62
@@ -17,7 +19,7 @@ episodes every `--eval-every` steps. During training each run also counts the cl
 called success while the simulator did not, and episodes the simulator succeeded in that the classifier never called.
 
 Each run is one process on one thread (`torch.set_num_threads(1)`, the classifier loaded with `threads=1`, as the
-README advises beside a learner); `--workers` runs go at once. Finished runs are kept in `--out`/runs/*.json, so a
+README advises beside a learner); `--workers` runs go at once. Finished runs are kept in `--out`/records/*.json, so a
 rerun does only what is missing. Needs `pip install 'tasksuccess[rl]'` (stable-baselines3).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/rl_learned_reward.py --out benchmarks/rl-learned-reward
@@ -36,7 +38,7 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
-REWARDS = ("sim", "learned-binary", "learned-probability", "unseen-binary")
+REWARDS = ("sim", "learned-binary", "learned-probability", "unseen-binary", "unseen-probability")
 TASK, SIZE, FPS, EPOCHS, DEMOS, UNSEEN_SEED = "drawer-close", 96, 5.0, 40, 5, 1
 
 
@@ -69,7 +71,7 @@ def make_training_env(reward: str, out: Path):
         kind = "probability" if reward.endswith("probability") else "binary"
         env = SuccessReward(env, classifier, reward=kind, terminate_on_success=kind == "binary")
     env = FalseRewardCounter(env)
-    return gymnasium.wrappers.TimeLimit(StateObservation(env), env.unwrapped.max_episode_steps)
+    return StepCost(gymnasium.wrappers.TimeLimit(StateObservation(env), env.unwrapped.max_episode_steps))
 
 
 class SimSuccessReward(gymnasium.Wrapper):
@@ -79,6 +81,14 @@ class SimSuccessReward(gymnasium.Wrapper):
         observation, _, terminated, truncated, info = self.env.step(action)
         success = bool(info["success"])
         return observation, float(success), terminated or success, truncated, {**info, "env_success": success}
+
+
+class StepCost(gymnasium.RewardWrapper):
+    """Every step costs 1 (reward - 1), whichever reward: with SAC's entropy bonus a step that earns nothing is
+    still worth more than ending the episode, so without a cost the agent learns to avoid the success that ends it."""
+
+    def reward(self, reward):
+        return reward - 1.0
 
 
 class StateObservation(gymnasium.ObservationWrapper):
@@ -132,14 +142,14 @@ def evaluate_policy(model, episodes: int, seed: int) -> float:
     return wins / episodes
 
 
-def run(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path) -> dict:
+def run(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path, sac: dict) -> dict:
     import torch
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(1)
     env = make_training_env(reward, out)
-    counter = env.env.env  # TimeLimit -> StateObservation -> FalseRewardCounter
+    counter = env.env.env.env  # StepCost -> TimeLimit -> StateObservation -> FalseRewardCounter
     curve = []
 
     class Evaluate(BaseCallback):
@@ -150,20 +160,20 @@ def run(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int,
             return True
 
     started = time.perf_counter()
-    model = SAC("MlpPolicy", env, seed=seed, learning_starts=1000, verbose=0, device="cpu")
+    model = SAC("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **sac)
     model.learn(total_timesteps=steps, callback=Evaluate())
     episodes = counter.episodes[:-1]  # the last one was cut short by the step budget
     env.close()
-    return {"reward": reward, "seed": seed, "steps": steps, "curve": curve, "seconds": time.perf_counter() - started,
+    return {"reward": reward, "seed": seed, "steps": steps, "sac": sac, "curve": curve, "seconds": time.perf_counter() - started,
             "episodes": len(episodes),
             "false_success_steps_per_episode": float(np.mean([e["false_success_steps"] for e in episodes])),
             "missed_success_episodes": int(sum(e["env_success"] and not e["called"] for e in episodes)),
             "env_success_episodes": int(sum(e["env_success"] for e in episodes))}
 
 
-def run_and_save(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path) -> str:
-    path = out / "runs" / f"{reward}-seed{seed}.json"
-    record = run(reward, seed, steps, eval_every, eval_episodes, out)
+def run_and_save(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path, sac: dict) -> str:
+    path = out / "records" / f"{reward}-seed{seed}.json"
+    record = run(reward, seed, steps, eval_every, eval_episodes, out, sac)
     temporary = path.with_suffix(".partial")
     temporary.write_text(json.dumps(record, indent=1))
     os.replace(temporary, path)
@@ -173,7 +183,7 @@ def run_and_save(reward: str, seed: int, steps: int, eval_every: int, eval_episo
 def summarise(out: Path, steps: int) -> str:
     from tasksuccess.evaluation.report import format_table
 
-    records = [json.loads(path.read_text()) for path in sorted((out / "runs").glob("*.json"))]
+    records = [json.loads(path.read_text()) for path in sorted((out / "records").glob("*.json"))]
     records = [record for record in records if record["steps"] == steps]
     rows = []
     for reward in REWARDS:
@@ -199,16 +209,19 @@ def plot(records: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(figsize=(7, 4))
-    for reward in REWARDS:
+    for place, reward in enumerate(REWARDS):
         curves = [np.array(record["curve"]) for record in records if record["reward"] == reward]
         if not curves:
             continue
         length = min(len(curve) for curve in curves)
         stacked = np.stack([curve[:length] for curve in curves])
-        axes.plot(stacked[0, :, 0], stacked[:, :, 1].mean(axis=0), marker="o", label=f"{reward} ({len(curves)} seeds)")
-        axes.fill_between(stacked[0, :, 0], stacked[:, :, 1].min(axis=0), stacked[:, :, 1].max(axis=0), alpha=0.15)
+        apart = 0.015 * (place - len(REWARDS) // 2)  # equal curves drawn a little apart, so each stays visible
+        axes.plot(stacked[0, :, 0], stacked[:, :, 1].mean(axis=0) + apart, marker="o",
+                  label=f"{reward} ({len(curves)} seeds)")
+        axes.fill_between(stacked[0, :, 0], stacked[:, :, 1].min(axis=0) + apart, stacked[:, :, 1].max(axis=0) + apart,
+                          alpha=0.15)
     axes.set_xlabel("environment steps")
-    axes.set_ylabel("simulator success rate (deterministic policy)")
+    axes.set_ylabel("simulator success rate\n(deterministic policy; curves offset by 0.015)")
     axes.set_ylim(-0.05, 1.05)
     axes.set_title(f"SAC on {TASK}: the simulator's reward or the learned one")
     axes.legend(loc="lower right", fontsize=8)
@@ -226,15 +239,18 @@ def main() -> None:
     parser.add_argument("--eval-every", type=int, default=2_000)
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2, help="runs at once, one thread each")
+    parser.add_argument("--learning-starts", type=int, default=1000, help="SAC: random steps before learning")
+    parser.add_argument("--gamma", type=float, default=0.99, help="SAC's discount")
     args = parser.parse_args()
-    (args.out / "runs").mkdir(parents=True, exist_ok=True)
+    (args.out / "records").mkdir(parents=True, exist_ok=True)
+    sac = {"learning_starts": args.learning_starts, "gamma": args.gamma}
     prepare_classifiers(args.out)
     jobs = [(reward, int(seed)) for seed in args.seeds.split(",") for reward in args.rewards.split(",")
-            if not (args.out / "runs" / f"{reward}-seed{seed}.json").exists()]
+            if not (args.out / "records" / f"{reward}-seed{seed}.json").exists()]
     print(f"{len(jobs)} runs to do, {args.workers} at once", flush=True)
     with ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:  # fork after torch hangs
         for path in pool.map(run_and_save, *zip(*jobs), *[[value] * len(jobs) for value in
-                                                         (args.steps, args.eval_every, args.eval_episodes, args.out)]):
+                                                         (args.steps, args.eval_every, args.eval_episodes, args.out, sac)]):
             print("wrote", path, flush=True)
     table = summarise(args.out, args.steps)
     (args.out / "table.md").write_text(table + "\n")
