@@ -62,8 +62,12 @@ def structured_rows(draw) -> tuple[tuple[str, ...], list[list[str]]]:
     return header, rows
 
 
+UNLABELLED = "unlabelled"
+
+
 def expected_first_success(header, rows, fps) -> dict[str, int | None] | None:
-    """Each demo's first success frame (None: never) as the layout defines it, or None where it must be refused."""
+    """Each demo's first success frame (None: never, UNLABELLED: no row) as the layout defines it, or None where it
+    must be refused."""
     table = {}
     for row in rows:
         cells = {column: cell.strip() for column, cell in zip(header, row)}
@@ -75,9 +79,7 @@ def expected_first_success(header, rows, fps) -> dict[str, int | None] | None:
         if len(given) > 1:
             return None
         table[cells["demo"]] = given[0] if given else None
-    if set(table) != set(LENGTHS):
-        return None  # a video without a row
-    first = {}
+    first = {demo: UNLABELLED for demo in LENGTHS if demo not in table}  # no row: unlabelled (labelled part-way)
     for demo, given in table.items():
         count = LENGTHS[demo]
         if given is None:
@@ -130,7 +132,11 @@ def test_labels_csv_is_read_exactly_or_refused(videos, table, fps):
         assert [demo.name for demo in demos] == list(LENGTHS)
         for demo in demos:
             count = LENGTHS[demo.name] if fps is None else LENGTHS[demo.name] // 2
-            assert len(demo) == count and demo.success is not None and demo.success.dtype == bool
+            assert len(demo) == count
+            if demo.success is None:
+                assert expected == "unknown" or expected[demo.name] == UNLABELLED, (table, demo.name, expected)
+                continue
+            assert demo.success.dtype == bool
             first = demo.success_index
             assert first is None or demo.success[first:].all()  # success, once reached, stays
             if expected != "unknown":
