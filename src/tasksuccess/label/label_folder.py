@@ -16,6 +16,7 @@ and its page) keeps a second page from writing the same labels.csv.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -27,12 +28,12 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.folder import is_demo_folder, natural_key
+from tasksuccess.demos.folder import METADATA_FILE, is_demo_folder, natural_key
 from tasksuccess.demos.formats import detect_format, find_demos
 from tasksuccess.demos.images import is_image_file
 from tasksuccess.demos.labels_file import LABELS_FILE, UNLABELLED, read_labels_table, set_first_success
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import output_folder
+from tasksuccess.outputs import output_folder, write_text_atomically
 
 LOCK_FILE = ".tasksuccess-label.lock"
 BACKUP_SUFFIX = ".orig"
@@ -234,12 +235,10 @@ class LabelFolder:
             return None
 
     def _remember_written(self, path: Path) -> None:
-        from tasksuccess.outputs import write_text_atomically
-
         write_text_atomically(self.folder / STATE_FILE, json.dumps({"labels_sha256": _digest(path)}))
 
     def _reorganise(self, index: int, label: DemoLabel) -> None:
-        """The demo's frames copied into reorganise_into/<demo>/Non-success|Success as marked (unlabelled: none)."""
+        """The demo's frames copied into reorganise_into/<demo>/Non-success|Success as marked (cleared: a copy stays)."""
         entry = self.entries[index]
         source = Path(entry.source)
         frames = sorted((path for path in source.iterdir() if is_image_file(path) and not path.name.startswith(".")),
@@ -252,9 +251,8 @@ class LabelFolder:
                 (staging / folder).mkdir()
             for number, frame in enumerate(frames):
                 shutil.copy2(frame, staging / ("Success" if number >= first else "Non-success") / frame.name)
-            for extra in ("demo.json",):
-                if (source / extra).is_file():
-                    shutil.copy2(source / extra, staging / extra)
+            if (source / METADATA_FILE).is_file():
+                shutil.copy2(source / METADATA_FILE, staging / METADATA_FILE)
 
 
 def _label_of(demo: Demo) -> DemoLabel:
@@ -266,6 +264,4 @@ def _label_of(demo: Demo) -> DemoLabel:
 
 
 def _digest(path: Path) -> str:
-    import hashlib
-
     return hashlib.sha256(path.read_bytes()).hexdigest()
