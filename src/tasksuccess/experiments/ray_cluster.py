@@ -24,7 +24,8 @@ from tasksuccess.experiments.cell import RECORD_FILE, CellJob
 INSTALL = "pip install 'tasksuccess[ray]'"
 
 
-def _ray():
+def ray_module():
+    """Ray, or one line saying how to install it."""
     try:
         import ray
     except ImportError:
@@ -37,7 +38,7 @@ class RayCluster:
         self.address, self.threads = address, threads
 
     def __enter__(self):
-        ray = _ray()
+        ray = ray_module()
         self.connected_here = not ray.is_initialized()  # a caller's own Ray session stays theirs
         try:
             ray.init(address=self.address, log_to_driver=False, ignore_reinit_error=True,
@@ -50,12 +51,12 @@ class RayCluster:
 
     def __exit__(self, *exc_info) -> None:
         if self.connected_here:
-            _ray().shutdown()
+            ray_module().shutdown()
 
     def map(self, function, jobs):
         from tasksuccess.experiments.runner import as_finished
 
-        ray = _ray()
+        ray = ray_module()
         archives: dict[str, object] = {}  # one copy of each data folder in the object store
         futures = {}
         for job in jobs:

@@ -77,8 +77,7 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
     _check_paths(dataset, out, overwrite)
-    find_demos(dataset, format="lerobot", labels="none")  # every episode's metadata checked, a bad one named
-    layout = read_layout(dataset)
+    layout = read_layout(dataset)  # every episode's metadata and files checked by the reader, a bad one named
     threads = threads or _default_threads(workers, ray_address)
     classifier = load(model, backend=backend, precision=precision, threads=threads)
     rewards = RewardFunction(classifier, reward, success_reward)

@@ -143,13 +143,9 @@ def _in_processes(job: ScoringJob, groups: list[list[int]], workers: int) -> Ite
 
 
 def _ray():
-    from tasksuccess.experiments.ray_cluster import INSTALL
+    from tasksuccess.experiments.ray_cluster import ray_module
 
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError(f"--ray needs Ray, an optional extra: {INSTALL}") from None
-    return ray
+    return ray_module()
 
 
 def _score_on_ray(job: ScoringJob, model: list, meta: dict[str, bytes], paths: list[str], episodes: list[int],
