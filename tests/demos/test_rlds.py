@@ -1,6 +1,7 @@
 import io
 import json
 import struct
+import warnings
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from test_video import smooth_frames
 from tasksuccess.cli import main
 from tasksuccess.demos import detect_format, read_demos
 from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc, parse_example
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.errors import ConfigError, DataError, DataWarning
 
 PKG = "tensorflow_datasets.core.features."
 
@@ -149,16 +150,44 @@ def test_a_corrupt_or_truncated_tfrecord_is_named(tmp_path):
         read_demos(root, labels="success")
 
 
-def test_the_default_camera_is_the_first_image_in_features_json_not_the_records_key_order(tmp_path):
-    wrist = smooth_frames(4)[:, ::-1].copy()
-    record = encode_example({"steps/observation/wrist_image": [png(frame) for frame in wrist],  # first in the record
-                             "steps/observation/image": [png(frame) for frame in smooth_frames(4)],
-                             "steps/reward": [0.0, 0.0, 1.0, 1.0]})
-    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)},
-                        features=features_json(cameras=("image", "wrist_image")))
-    (demo,) = read_demos(root)
+def two_camera_folder(root, cameras: dict[str, np.ndarray]):
+    """One episode with the given cameras (name -> frames), features.json sorted by name as TFDS writes it."""
+    record = encode_example({**{f"steps/observation/{name}": [png(frame) for frame in frames]
+                                for name, frames in cameras.items()},
+                             "steps/reward": [0.0] * (len(next(iter(cameras.values()))) - 2) + [1.0, 1.0]})
+    return write_folder(root, {"toy-train.tfrecord-00000-of-00001": encode_record(record)},
+                        features=features_json(cameras=sorted(cameras)))
+
+
+def test_the_default_camera_is_the_primary_camera_not_the_first_in_features_json_or_the_record(tmp_path):
+    """berkeley_autolab_ur5's layout: TFDS sorts features.json, so hand_image comes first; image is the scene."""
+    hand = smooth_frames(4)[:, ::-1].copy()
+    root = two_camera_folder(tmp_path / "toy" / "1.0.0", {"hand_image": hand, "image": smooth_frames(4)})
+    with pytest.warns(DataWarning, match=r"cameras hand_image, image; reading 'image' \(a primary camera's name "
+                                         r"first, then the largest image, then the first name\); choose another "
+                                         r"with camera="):
+        (demo,) = read_demos(root)
     assert demo.camera == "image"
     np.testing.assert_array_equal(demo.frames, smooth_frames(4))
+
+
+def test_without_a_primary_camera_name_the_largest_image_then_the_first_name_is_the_default(tmp_path):
+    small, large = smooth_frames(4, size=16), smooth_frames(4, size=32)
+    with pytest.warns(DataWarning, match="reading 'cam_b'"):
+        (demo,) = read_demos(two_camera_folder(tmp_path / "size" / "1.0.0", {"cam_a": small, "cam_b": large}))
+    assert demo.camera == "cam_b"
+    with pytest.warns(DataWarning, match="reading 'cam_a'"):
+        (demo,) = read_demos(two_camera_folder(tmp_path / "name" / "1.0.0", {"cam_b": small, "cam_a": small}))
+    assert demo.camera == "cam_a"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a camera asked for, or the only one, is read without a word
+        read_demos(two_camera_folder(tmp_path / "asked" / "1.0.0", {"cam_a": small, "cam_b": large}), camera="cam_a")
+        read_demos(two_camera_folder(tmp_path / "one" / "1.0.0", {"cam_a": small}))
+
+
+def test_a_camera_is_read_by_its_name(tmp_path):
+    wrist = smooth_frames(4)[:, ::-1].copy()
+    root = two_camera_folder(tmp_path / "toy" / "1.0.0", {"wrist_image": wrist, "image": smooth_frames(4)})
     for camera in ("wrist_image", "steps/observation/wrist_image"):
         (demo,) = read_demos(root, camera=camera)
         assert demo.camera == "wrist_image"

@@ -17,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
@@ -127,6 +128,7 @@ def damaged_folder(draw) -> tuple[str, int | None, str | None, dict[str, bytes]]
     return kind, number, key, files
 
 
+@pytest.mark.filterwarnings("ignore:.*cameras image, wrist_image; reading:tasksuccess.errors.DataWarning")
 def test_the_fuzzed_folder_reads_as_built():
     assert [parse_example(payload) for payload in PAYLOADS] == [_episode(number) for number in range(2)]
     demos = _read(VALID)
@@ -142,6 +144,7 @@ def _read(files: dict[str, bytes]):
         return read_demos(root)
 
 
+@pytest.mark.filterwarnings("ignore:.*cameras image, wrist_image; reading:tasksuccess.errors.DataWarning")
 @settings(max_examples=200, derandomize=True, deadline=None, database=None)
 @given(damaged_folder())
 def test_the_rlds_reader_survives_random_and_mutated_bytes(damage):

@@ -14,15 +14,20 @@ folders, is refused with the path to pass instead. A shard holding fewer episode
 than `dataset_info.json`'s `shardLengths` says (a copy cut at a record boundary
 passes every CRC) is refused too.
 
-Options: `camera` (an image feature, `image` or `steps/observation/image`; default
-the first image feature in `features.json`, the order the dataset's author
-declared, since the protobuf's key order means nothing), `split` (default `train`,
+Options: `camera` (an image feature, `image` or `steps/observation/image`), `split` (default `train`,
 or the only split; `all` reads every split), `episodes` (comma-separated indices
 in shard order within what is read) and `labels`: `reward` (success from the
 first step with reward > 0; the default), `terminal` (the last step of an episode
 that ended in a terminal state), or `none`; `fps`, the rate the steps were
 recorded at (RLDS does not record one; 10 unless given). A step feature
 `language_instruction` becomes the demo's task.
+
+The default camera is chosen by a rule, said in a warning when there are several:
+a primary camera's name first (`PRIMARY_CAMERAS`, the scene cameras of Open
+X-Embodiment's data sets, in that order), then the largest image (its step 0),
+then the first name. Neither order on disk says which camera the author meant:
+TFDS writes `features.json` sorted by name (berkeley_autolab_ur5's `hand_image`
+before its `image`) and a protobuf's key order means nothing.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import functools
 import io
 import re
 import struct
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,7 +47,7 @@ from tasksuccess.demos.formats import episode_indices, register_format
 from tasksuccess.demos.images import to_rgb
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.tfrecord import parse_example, record_at, tfrecords
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.json_files import read_json
 
 INFO_FILE = "dataset_info.json"
@@ -53,6 +59,13 @@ ALL_SPLITS = "all"
 LABEL_RULES = ("reward", "terminal", "none")
 TASK_KEYS = ("steps/language_instruction", "steps/observation/natural_language_instruction")
 SHARD_NUMBER = re.compile(r"-(\d+)-of-(\d+)$")
+# The scene (not wrist) camera of Open X-Embodiment's data sets, by the names they use, e.g. fractal's and
+# berkeley_autolab_ur5's image, language_table's rgb, taco_play's rgb_static, viola's agentview_rgb, roboturk's
+# front_rgb, DROID's exterior_image_1_left, bridge's image_0, fmb's image_side_1, roboset's image_left
+PRIMARY_CAMERAS = ("image", "rgb", "rgb_static", "agentview_image", "agentview_rgb", "front_rgb", "front_image",
+                   "image_front", "exterior_image_1_left", "image_0", "image_1", "image_side_1", "image_left",
+                   "highres_image", "static_image")
+DEFAULT_CAMERA_RULE = "a primary camera's name first, then the largest image, then the first name"
 
 def _example(payload: bytes, where: str) -> dict:
     try:
@@ -214,18 +227,52 @@ def _camera_key(camera: str) -> str:
     return camera if camera.startswith("steps/") else f"steps/observation/{camera}"
 
 
+def _camera_name(key: str) -> str:
+    return key.removeprefix("steps/observation/")
+
+
+def _cameras(example: dict, declared: list[str] | None) -> list[str]:
+    """The step image keys: those features.json declares, else those whose step 0 is PNG or JPEG bytes."""
+    return declared or [key for key, values in example.items() if key.startswith("steps/") and values
+                        and isinstance(values[0], bytes) and values[0].startswith(IMAGE_MAGIC)]
+
+
+def _pixels(values: list | None) -> int:
+    """Width x height of a camera's step 0, read from the image's header (0 where it has none)."""
+    from PIL import Image
+
+    try:
+        with Image.open(io.BytesIO(values[0])) as image:
+            return image.width * image.height
+    except Exception:  # noqa: BLE001 - not an image: the decode names it if this camera is read
+        return 0
+
+
+def _default_camera(example: dict, images: list[str]) -> str:
+    """The camera read when none is asked for, by DEFAULT_CAMERA_RULE (the module docstring says why)."""
+    primary = [key for name in PRIMARY_CAMERAS for key in images if _camera_name(key) == name]
+    if primary:
+        return primary[0]
+    return min(images, key=lambda key: (-_pixels(example.get(key)), key))
+
+
+def _say_default_camera(path: Path, images: list[str], key: str) -> None:
+    if len(images) > 1:
+        warnings.warn(f"{path}: cameras {', '.join(sorted(_camera_name(image) for image in images))}; reading "
+                      f"{_camera_name(key)!r} ({DEFAULT_CAMERA_RULE}); choose another with camera=NAME",
+                      DataWarning, stacklevel=2)
+
+
 def _camera(example: dict, camera: str | None, declared: list[str] | None, where: str) -> str:
-    """The step image key to read: the one asked for, else the first image features.json declares."""
-    found = [key for key, values in example.items() if key.startswith("steps/") and values
-             and isinstance(values[0], bytes) and values[0].startswith(IMAGE_MAGIC)]
-    images = declared or found
+    """The step image key to read: the one asked for, else the default camera."""
+    images = _cameras(example, declared)
     if camera is not None:
         key = _camera_key(camera)
         if key not in images:
-            names = ", ".join(image.removeprefix("steps/observation/") for image in images) or "none"
+            names = ", ".join(_camera_name(image) for image in images) or "none"
             raise ConfigError(f"{where}: no camera {camera!r}; its cameras: {names}")
     elif images:
-        key = images[0]
+        key = _default_camera(example, images)
     else:
         raise DataError(f"{where}: holds no step images (no steps/observation/... of PNG or JPEG bytes)")
     if key not in example:
@@ -299,8 +346,8 @@ def _task(example: dict, where: str) -> str:
 @register_format("rlds", detect=holds_rlds,
                  description="RLDS / Open X-Embodiment TFDS folder (dataset_info.json, features.json and "
                              "*.tfrecord-* shards), or one shard file",
-                 option_help={"camera": "an image feature, e.g. image or wrist_image (default: the first image in "
-                                        "features.json)",
+                 option_help={"camera": "an image feature, e.g. image or wrist_image (default: a primary camera's "
+                                        "name, e.g. image, rgb or agentview_image, else the largest image)",
                               "split": "the split to read, e.g. train, val, test, or all (default: train, or the only "
                                        "split)",
                               "episodes": "comma-separated episode indices within the split read (default: all)",
@@ -324,7 +371,7 @@ def find_rlds(path: Path, camera: str | None = None, split: str | None = None, e
         frames = _decode_images(example[key], key, where, image_size)
         return Demo(frames, _labels(example, len(frames), labels, key, where), fps=fps or DEFAULT_FPS,
                     task=_task(example, where), name=f"episode_{index:06d}", source=where,
-                    camera=key.removeprefix("steps/observation/"),
+                    camera=_camera_name(key),
                     metadata={"format": "rlds", "labels": labels, "split": shard.split,
                               "terminal": bool((example.get("steps/is_terminal") or [0])[-1])})
 
@@ -336,6 +383,8 @@ def find_rlds(path: Path, camera: str | None = None, split: str | None = None, e
                 where = f"{shard.path} episode {index}"
                 example = _example(payload, where)
                 key = _camera(example, camera, declared, where)
+                if camera is None and not entries:
+                    _say_default_camera(path, _cameras(example, declared), key)
                 _labels(example, len(example[key]), labels, key, where)  # a bad reward is an error now, not later
                 _task(example, where)
                 entries.append(DemoEntry(f"episode_{index:06d}", where,
