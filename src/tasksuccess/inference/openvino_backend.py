@@ -24,7 +24,18 @@ def cache_folder() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "tasksuccess" / "openvino"
 
 
+TELEMETRY_OPT_OUT = "OPENVINO_TELEMETRY_OPTOUT"
+
+
+def opt_out_of_telemetry() -> None:
+    """Keep OpenVINO and NNCF from sending usage events (a Google Analytics lookup and post, ~/intel written) when
+    imported, which they do unless OPENVINO_TELEMETRY_OPTOUT=1; a user who set it (to 0: opted in) keeps their
+    choice. Called before every import of openvino or nncf."""
+    os.environ.setdefault(TELEMETRY_OPT_OUT, "1")
+
+
 def _openvino():
+    opt_out_of_telemetry()
     try:
         import openvino
     except ImportError:

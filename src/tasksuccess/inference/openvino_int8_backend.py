@@ -26,7 +26,7 @@ import torch
 from tasksuccess.decision.calibration import success_logits
 from tasksuccess.errors import ConfigError
 from tasksuccess.inference.backends import register_backend
-from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder
+from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder, opt_out_of_telemetry
 from tasksuccess.preprocessing import Preprocessing
 
 
@@ -34,6 +34,7 @@ QUANTISATION_RECIPE = "encoder-int8-heads-fp32 v1"  # part of the cache key: a n
 
 
 def _nncf():
+    opt_out_of_telemetry()
     try:
         import nncf
     except ImportError:
