@@ -17,6 +17,7 @@ from tasksuccess.cli import main
 from tasksuccess.demos import write_demos
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.synthetic import synthesize
+from tasksuccess.demos.video_files import write_video
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.experiments import run_experiment, write_experiment_report
 from tasksuccess.experiments.plan import plan_from_dict
@@ -217,3 +218,30 @@ def test_the_experiment_report_shows_each_cells_preview_and_renders_an_older_cel
     write_experiment_report(out)
     page = (out / "report" / "report.html").read_text()
     assert "figure-preview" not in page and 'id="figure-over-time"' in page and "1 of 1 cells finished" in page
+
+
+def test_a_variable_rate_demo_keeps_its_frame_times_in_the_overlay_video(tmp_path):
+    demo = flat_demo(size=32)
+    gaps = np.resize([0.02, 0.3, 0.05, 0.56, 0.1], FRAMES - 1)  # a camera that stalls now and then
+    demo.times = np.concatenate([[0.0], np.cumsum(gaps)])
+    path = write_overlay_video(tmp_path / "overlay.mp4", demo, ramp(), THRESHOLD)
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        origin = float(stream.start_time * stream.time_base)
+        times = np.array([float(frame.time) - origin for frame in container.decode(stream)])
+    np.testing.assert_allclose(times, demo.times, atol=1e-3)
+    with pytest.raises(DataError, match="back.mp4: frame times must be 20 finite seconds"):
+        write_video(tmp_path / "back.mp4", demo.frames, FPS, times=demo.times[::-1])
+
+
+@pytest.mark.parametrize("height, width", [(4000, 8), (8, 3000), (2, 2), (3000, 3000)])
+def test_an_extreme_frame_shape_gives_a_bounded_canvas_and_a_valid_video(tmp_path, height, width):
+    frames = np.full((3, height, width, 3), 120, dtype=np.uint8)
+    demo = Demo(frames, np.array([False, False, True]), fps=10.0, name="odd")
+    layout = overlay_layout(height, width, 3, 10.0)
+    x0, y0, x1, y1 = layout.frame
+    assert x1 - x0 <= layout.width <= 3840 and 2 <= y1 - y0 <= 2160, "the frame fits a 4K box, the canvas too"
+    assert 0 <= layout.badge[0] < layout.badge[2] <= layout.width and layout.plot[0] < layout.plot[2]
+    path = write_overlay_video(tmp_path / "odd.mp4", demo, [0.1, 0.5, 0.9], 0.5)
+    written, _ = decoded(path)
+    assert written.shape == (3, layout.height, layout.width, 3)

@@ -25,6 +25,7 @@ from tasksuccess.demos.lazy import FrameCollector
 from tasksuccess.errors import ConfigError, DataError
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm")
+WRITE_CLOCK = Fraction(1, 90000)  # s: the tick of written timestamps (MPEG's clock), far finer than any frame rate
 CLOCK_TOLERANCE_S = 1e-6  # the least slack given to a timestamp; a coarse stream clock gives more (its tick)
 STEADY_SHARE = 0.01  # frame intervals that differ by more than this share of the typical one: a variable rate
 
@@ -285,11 +286,14 @@ def resample(video: Video, fps: float) -> Video:
 
 
 def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "libx264", crf: int = 18,
-                container_format: str | None = None, metadata: dict[str, str] | None = None) -> Path:
+                container_format: str | None = None, metadata: dict[str, str] | None = None,
+                times: np.ndarray | None = None) -> Path:
     """Encode uint8 T x H x W x 3 frames (even width and height: they are stored as yuv420p) as a video file.
 
     `container_format` (e.g. "mp4") is for a path whose name does not say it (a temporary name);
     `metadata` tags the container, so a file can later be told apart as one the project wrote.
+    `times` (seconds, increasing) are the frames' timestamps, so a variable-rate source plays as it was
+    recorded (to WRITE_CLOCK's tick, from the first frame's time); without them frame i is at i / fps.
     """
     av = _av()
     path = Path(path)
@@ -302,6 +306,7 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "
         raise DataError(f"{path}: frames are {width}x{height}; video frames need an even width and height "
                         "(crop or pad them by a pixel)")
     fps = checked_fps(fps)
+    ticks = None if times is None else _ticks(path, times, len(frames))
     if not _has_codec(av, codec, "w"):
         raise ConfigError(f"{path}: the installed FFmpeg has no encoder {codec!r}")
     with av.open(str(path), mode="w", format=container_format) as container:
@@ -309,12 +314,27 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "
         stream = container.add_stream(codec, rate=Fraction(fps).limit_denominator(1000))
         stream.width, stream.height = width, height
         stream.pix_fmt = "yuv420p"
+        if ticks is not None:
+            stream.time_base = stream.codec_context.time_base = WRITE_CLOCK
         if codec in ("libx264", "libsvtav1"):
             stream.options = {"crf": str(crf)}
-        for image in frames:
-            for packet in stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")):
+        for index, image in enumerate(frames):
+            frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
+            if ticks is not None:
+                frame.pts, frame.time_base = int(ticks[index]), WRITE_CLOCK
+            for packet in stream.encode(frame):
                 container.mux(packet)
         for packet in stream.encode():
             container.mux(packet)
     return path
 
+
+
+def _ticks(path: Path, times, count: int) -> np.ndarray:
+    """Each frame's timestamp in WRITE_CLOCK ticks from the first frame's, refused unless they increase."""
+    times = np.asarray(times, dtype=np.float64)
+    ticks = np.round((times - times[0]) / float(WRITE_CLOCK)) if times.shape == (count,) else None
+    if ticks is None or not np.isfinite(ticks).all() or (np.diff(ticks) <= 0).any():
+        raise DataError(f"{path}: frame times must be {count} finite seconds, each at least one tick "
+                        f"({WRITE_CLOCK} s) after the one before")
+    return ticks

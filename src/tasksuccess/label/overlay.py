@@ -41,7 +41,9 @@ BACKGROUND_COLOUR = (16, 16, 20)
 TEXT_COLOUR = (235, 235, 235)
 
 MIN_FRAME_HEIGHT = 320  # px: smaller frames are upscaled to it, so the chart's text can be read beside them
-MIN_WIDTH = 320  # px: the chart is never narrower; a narrower frame is centred above it
+MIN_WIDTH = 320  # px: the chart is never narrower (at MIN_FRAME_HEIGHT); a narrower frame is centred above it
+MAX_FRAME_WIDTH, MAX_FRAME_HEIGHT = 3840, 2160  # px: a larger or long thin frame is scaled into this 4K box,
+# so the canvas stays one H.264 encodes (a frame of 8 x 3000 px would otherwise ask for 120,000 px)
 WINDOW_SECONDS = 10.0  # how much of the past the chart shows
 PREVIEW_FRAME_HEIGHT = 200  # px: the frame in a report's animated preview
 PREVIEW_FRAMES = 40  # at most, so a report holding many previews stays small
@@ -76,11 +78,13 @@ class OverlayLayout:
 
 def overlay_layout(height: int, width: int, frames: int, fps: float, frame_height: int | None = None) -> OverlayLayout:
     """The layout for `frames` source frames of `height` x `width` at `fps`; the frame is drawn `frame_height`
-    tall (default: as stored, upscaled to MIN_FRAME_HEIGHT). Every side is even, as H.264 needs."""
-    frame_height = _even(frame_height or max(height, MIN_FRAME_HEIGHT))
-    frame_width = _even(width * frame_height / height)
-    canvas_width = max(frame_width, MIN_WIDTH)
+    tall (default: as stored, upscaled to MIN_FRAME_HEIGHT), within MAX_FRAME_WIDTH x MAX_FRAME_HEIGHT. Every side
+    is even, as H.264 needs."""
+    frame_height = min(frame_height or max(height, MIN_FRAME_HEIGHT), MAX_FRAME_HEIGHT, MAX_FRAME_WIDTH * height / width)
+    frame_height = _even(frame_height)
+    frame_width = min(_even(width * frame_height / height), MAX_FRAME_WIDTH)
     unit = max(1.0, frame_height / MIN_FRAME_HEIGHT)  # large frames get a chart and text of the same proportions
+    canvas_width = max(frame_width, _even(MIN_WIDTH * unit))
     pad, font_size = round(6 * unit), round(13 * unit)
     top = frame_height
     height = top + _even(96 * unit)
@@ -235,7 +239,8 @@ def check_overlay_path(path: str | Path, overwrite: bool = False, option: str = 
 
 def write_overlay_video(path: str | Path, demo: Demo, probabilities, threshold: float, overwrite: bool = False,
                         option: str = "--overlay") -> Path:
-    """Write `demo` with its overlay as an H.264 MP4 at the demo's fps, completely or not at all.
+    """Write `demo` with its overlay as an H.264 MP4 at the demo's frame times (`demo.times` for a variable-rate
+    source, else its fps), completely or not at all.
 
     The video shows `demo.frames` at the size they have: read the demo at its
     stored size (`read_demo` without image_size), not at the model's input size,
@@ -246,7 +251,7 @@ def write_overlay_video(path: str | Path, demo: Demo, probabilities, threshold: 
     path = check_overlay_path(path, overwrite, option)
     frames = _drawn(path, demo.frames, probabilities, threshold, demo.success, demo.fps)
     with output_file(path, overwrite, option, made_here=is_overlay_video) as temporary:
-        write_video(temporary, frames, demo.fps, container_format="mp4", metadata=VIDEO_TAG)
+        write_video(temporary, frames, demo.fps, container_format="mp4", metadata=VIDEO_TAG, times=demo.times)
     return path
 
 
@@ -263,7 +268,7 @@ def write_overlay_videos(folder: str | Path, demos: Sequence[Demo], report: Eval
                 zip(demos, video_names(report.demo_names), report.probabilities, report.labels, strict=True),
                 desc="Writing overlay videos", unit="demo", total=len(report.demo_names), enabled=progress):
             frames = _drawn(Path(folder) / name, demo.frames, probabilities, report.threshold, labels, demo.fps)
-            write_video(staging / name, frames, demo.fps, metadata=VIDEO_TAG)
+            write_video(staging / name, frames, demo.fps, metadata=VIDEO_TAG, times=demo.times)
     return Path(folder)
 
 
