@@ -135,6 +135,39 @@ def test_episodes_read_in_shard_order_with_lossless_frames_and_each_label_rule(t
     assert read_demos(root, fps=5)[0].fps == 5
 
 
+def jpeg(frame, **options) -> bytes:
+    buffer = io.BytesIO()
+    Image.fromarray(frame).save(buffer, format="JPEG", quality=75, **options)
+    return buffer.getvalue()
+
+
+def test_jpeg_steps_decode_as_tensorflow_decodes_them_not_as_pillow_does(tmp_path):
+    """TF's decode_jpeg: libjpeg-turbo's fast integer DCT with fancy upsampling (benchmarks/rlds_jpeg_decode.py)."""
+    simplejpeg = pytest.importorskip("simplejpeg")
+    frames = smooth_frames(3)
+    encoded = [jpeg(frame) for frame in frames[:2]] + [jpeg(frames[2].mean(axis=-1).astype(np.uint8))]  # gray too
+    record = encode_example({"steps/observation/image": encoded, "steps/reward": [0.0, 0.0, 1.0]})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
+    (demo,) = read_demos(root)
+    like_tensorflow = np.stack([simplejpeg.decode_jpeg(data, colorspace="RGB", fastdct=True, fastupsample=False)
+                                for data in encoded])
+    np.testing.assert_array_equal(demo.frames, like_tensorflow)
+    assert demo.frames.dtype == np.uint8 and demo.frames.shape == (3, 64, 64, 3)
+    pillow = np.asarray(Image.open(io.BytesIO(encoded[0])).convert("RGB"))
+    assert np.abs(pillow.astype(int) - demo.frames[0]).max() > 0  # the accurate DCT Pillow uses differs
+
+
+def test_a_jpeg_that_libjpeg_turbo_cannot_convert_to_rgb_is_decoded_by_pillow(tmp_path):
+    cmyk = Image.fromarray(smooth_frames(1)[0]).convert("CMYK")
+    buffer = io.BytesIO()
+    cmyk.save(buffer, format="JPEG", quality=90)
+    record = encode_example({"steps/observation/image": [buffer.getvalue()], "steps/reward": [1.0]})
+    root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
+    (demo,) = read_demos(root)
+    expected = np.asarray(Image.open(io.BytesIO(buffer.getvalue())).convert("RGB"))
+    np.testing.assert_array_equal(demo.frames[0], expected)
+
+
 def test_a_corrupt_or_truncated_tfrecord_is_named(tmp_path):
     root = write_dataset(tmp_path / "toy")
     shard = root / "toy-train.tfrecord-00001-of-00002"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import warnings
 from pathlib import Path
@@ -35,6 +36,29 @@ def to_rgb(image: Image.Image) -> np.ndarray:
         background = Image.new("RGBA", image.size, (0, 0, 0, 255))
         image = Image.alpha_composite(background, image)
     return np.asarray(image.convert("RGB"), dtype=np.uint8)
+
+
+def decode_like_tensorflow(data: bytes) -> np.ndarray:
+    """Encoded image bytes as uint8 H x W x 3 RGB, a JPEG decoded as TensorFlow (and so TFDS) decodes it.
+
+    TensorFlow's decode_jpeg / decode_image use libjpeg-turbo's fast integer DCT
+    (dct_method "" means INTEGER_FAST) with fancy upsampling; Pillow's accurate DCT
+    lands 1.1 levels off on average, up to 14 (benchmarks/rlds-jpeg-decode.txt).
+    simplejpeg bundles libjpeg-turbo and takes the same two settings: there, every
+    pixel equals TensorFlow's. A JPEG it cannot decode (CMYK, 12-bit) and every
+    other format go through Pillow. Pillow opens the image first either way, so its
+    size limit refuses a decompression bomb before any decoding.
+    """
+    import simplejpeg
+
+    with Image.open(io.BytesIO(data)) as image:
+        if image.format == "JPEG" and image.mode in ("RGB", "L"):
+            try:
+                return simplejpeg.decode_jpeg(data, colorspace="RGB", fastdct=True, fastupsample=False)
+            except ValueError:
+                pass  # Pillow decodes what libjpeg-turbo refuses, or names it
+        image.load()
+        return to_rgb(image)
 
 
 def read_image(path: str | Path) -> np.ndarray:

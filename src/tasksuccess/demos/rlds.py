@@ -7,6 +7,8 @@ length, the payload, masked CRC32C of the payload; both checked) around a
 `tf.train.Example` protobuf, parsed here by hand, whose flattened keys hold the
 steps (`steps/observation/image`: encoded PNG/JPEG per step, `steps/reward`,
 `steps/is_terminal`, `steps/language_instruction`, ...); `tfrecord.py` reads both.
+JPEG steps decode as TFDS decodes them (`images.decode_like_tensorflow`), so the
+frames are the ones a user compares them with, not a level or more off.
 
 The path may be the version folder or one shard file of it (people often copy a
 few shards of a large data set); the dataset's name folder, which holds version
@@ -44,7 +46,7 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import episode_indices, register_format
-from tasksuccess.demos.images import to_rgb
+from tasksuccess.demos.images import decode_like_tensorflow
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.tfrecord import parse_example, record_at, tfrecords
 from tasksuccess.errors import ConfigError, DataError, DataWarning
@@ -287,9 +289,7 @@ def _decode_images(values: list, key: str, where: str, image_size: int | None) -
     first = None
     for step, value in enumerate(values):
         try:
-            with Image.open(io.BytesIO(value)) as image:
-                image.load()
-                frame = to_rgb(image)
+            frame = decode_like_tensorflow(value)
         except Image.DecompressionBombError as error:
             raise DataError(f"{where}: {key} of step {step} is too large to be a camera frame ({error})") from None
         except Exception:  # noqa: BLE001 - any undecodable image
