@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import MANIFEST, check_folder, folder_kind, output_file, output_folder
+from tasksuccess.outputs import MANIFEST, check_folder, folder_kind, output_file, output_folder, write_text_atomically
 
 
 def test_a_folder_appears_whole_or_not_at_all(tmp_path):
@@ -120,3 +120,18 @@ def test_outputs_that_are_not_regular_files_are_refused_even_with_overwrite(tmp_
     with pytest.raises(DataError, match="is not a regular file"):
         with output_file(path, overwrite=True, made_here=lambda _: True):
             pass
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o002])
+def test_a_replaced_file_keeps_its_mode_and_a_new_one_gets_the_umasks(tmp_path, mask):
+    labels = tmp_path / "labels.csv"
+    labels.write_text("demo,first_success_frame\n")
+    os.chmod(labels, 0o660)
+    previous = os.umask(mask)
+    try:
+        write_text_atomically(labels, "demo,first_success_frame\ndemo_000,4\n")  # a mark on the label page
+        write_text_atomically(tmp_path / "new.json", "{}\n")
+    finally:
+        os.umask(previous)
+    assert stat.S_IMODE(labels.stat().st_mode) == 0o660
+    assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o666 & ~mask

@@ -7,9 +7,11 @@ manifest in it (`.tasksuccess.json`) says what kind of folder it is and which
 files the project wrote. Only a folder whose manifest names the same kind may be
 overwritten, only when asked, and then only the files the project wrote there
 are replaced: whatever a user added stays. Single files (CSVs) go to a temporary
-name and are renamed over the destination in one step. What is written gets the
-permissions the user's umask gives (a lab's shared model stays readable), and a
-full disk is one line naming the destination.
+name and are renamed over the destination in one step. Every temporary file or
+folder is created exclusively under a random name (`tempfile`), so a link someone
+planted at a name they could predict is never followed. What is written gets the
+permissions the user's umask gives (a lab's shared model stays readable), a file
+rewritten in place keeps its own, and a full disk is one line naming the destination.
 
 `check_folder` and `check_file` are also called before long work, so that an
 output path that cannot be written is found before the training, not after it.
@@ -21,10 +23,12 @@ import errno
 import json
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import BinaryIO
 
 from tasksuccess.errors import DataError
 
@@ -175,14 +179,48 @@ def output_file(path: str | Path, overwrite: bool = False, option: str = "--out"
 
 
 def write_text_atomically(path: Path, text: str) -> None:
-    """Replace `path` with `text` in one step (a temporary file beside it, then a rename)."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    """Replace `path` with `text` in one step (see `replaced_file`)."""
+    with replaced_file(path) as file:
+        file.write(text.encode("utf-8"))
+
+
+@contextmanager
+def replaced_file(path: Path) -> Iterator[BinaryIO]:
+    """A binary file that replaces `path` in one step when the block ends, and leaves nothing if it fails.
+
+    It is created exclusively beside `path` under a random name (`mkstemp`: O_CREAT | O_EXCL, so a link planted
+    at any name there is never followed), and renamed over `path` (a link at `path` is replaced, not followed).
+    It keeps the permissions of the file it replaces (a labels.csv of mode 660 stays 660); a new file gets
+    the umask's, as `output_file` gives them."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
     try:
-        with _disk_full_named(path):
-            temporary.write_text(text, encoding="utf-8")
+        with _disk_full_named(path), os.fdopen(handle, "wb") as file:
+            os.fchmod(file.fileno(), _kept_mode(path))
+            yield file
         os.replace(temporary, path)
     finally:
-        temporary.unlink(missing_ok=True)
+        Path(temporary).unlink(missing_ok=True)  # there only when the write failed
+
+
+def _kept_mode(path: Path) -> int:
+    """The permissions of the regular file at `path`, or those the umask gives a new file."""
+    try:
+        status = os.lstat(path)
+    except FileNotFoundError:
+        status = None
+    if status is not None and stat.S_ISREG(status.st_mode):
+        return stat.S_IMODE(status.st_mode) & 0o777
+    return 0o666 & ~_umask()
+
+
+def open_lock_file(path: Path) -> int:
+    """A descriptor of the lock file `path` (created if absent) for `fcntl.flock`; a link planted there is
+    refused rather than followed."""
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+    except OSError as error:
+        reason = "is a link; remove it" if error.errno == errno.ELOOP else f"cannot be opened ({error.strerror or error})"
+        raise DataError(f"{path}: {reason} (a lock file tasksuccess makes)") from None
 
 
 def _umask() -> int:

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import write_text_atomically
+from tasksuccess.outputs import open_lock_file, replaced_file, write_text_atomically
 
 KEY_FILE = "key.json"
 LOCK_FILE = ".lock"
@@ -58,12 +58,14 @@ class ScoreCache:
         self.key = {"format": SCORES_FORMAT, **key}
 
     def __enter__(self) -> ScoreCache:
+        if self.folder.is_symlink():  # its name is predictable: a planted link would have us write (and delete) there
+            raise DataError(f"{self.folder}: is a link, not the work folder relabel makes; remove it")
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.lock = open(self.folder / LOCK_FILE, "a+")
+        self.lock = open_lock_file(self.folder / LOCK_FILE)
         try:
             fcntl.flock(self.lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released when this process ends, however it ends
         except BlockingIOError:
-            self.lock.close()
+            os.close(self.lock)
             raise DataError(f"{self.folder}: another relabel is writing this --out; wait for it to end") from None
         self.discarded = 0
         if self._stored_key() != self.key:
@@ -71,12 +73,12 @@ class ScoreCache:
                 path.unlink()
                 self.discarded += 1
             write_text_atomically(self.folder / KEY_FILE, json.dumps(self.key, indent=1) + "\n")
-        for path in self.folder.glob(".*.partial"):  # what a killed run was writing
+        for path in self.folder.glob(".*.partial"):  # what a killed run was writing (replaced_file's names)
             path.unlink()
         return self
 
     def __exit__(self, *exc_info) -> None:
-        self.lock.close()
+        os.close(self.lock)
 
     def _stored_key(self) -> dict | None:
         try:
@@ -93,10 +95,8 @@ class ScoreCache:
     def save(self, index: int, probability: np.ndarray, uncertainty: np.ndarray | None) -> None:
         arrays = {"probability": probability} if uncertainty is None else {"probability": probability,
                                                                            "uncertainty": uncertainty}
-        temporary = self.folder / f".{self._path(index).name}.{os.getpid()}.partial"
-        with open(temporary, "wb") as file:
+        with replaced_file(self._path(index)) as file:
             np.savez(file, **arrays)
-        os.replace(temporary, self._path(index))
 
     def load(self, index: int) -> tuple[np.ndarray, np.ndarray | None]:
         """(P(success), the spread or None) of a scored episode."""

@@ -11,13 +11,13 @@ seed, model head or data split) reads them instead of recomputing them.
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from tasksuccess.errors import ConfigError
+from tasksuccess.outputs import replaced_file
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
 
@@ -56,10 +56,8 @@ class FeatureCache:
             return None
 
     def write(self, image: torch.Tensor, features: np.ndarray) -> None:
-        path = self.path(image)
-        temporary = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npy")
-        np.save(temporary, features, allow_pickle=False)
-        os.replace(temporary, path)
+        with replaced_file(self.path(image)) as file:
+            np.save(file, features, allow_pickle=False)
 
 
 def backbone_features(network, images: torch.Tensor, device: torch.device, cache: FeatureCache | None = None,
