@@ -151,6 +151,13 @@ def test_threads_reach_the_backend_through_load(tmp_path):
         torch.set_num_threads(before)
 
 
+@pytest.mark.parametrize("name", ["auto", *backend_names()])
+@pytest.mark.parametrize("threads", [0, -1, 2.5, True, "two"])
+def test_threads_that_are_not_a_whole_number_of_cores_are_refused_by_every_backend(name, threads):
+    with pytest.raises(ConfigError, match=f"threads must be a whole number of cores, at least 1, got {threads!r}"):
+        random_classifier().use_backend(name, threads=threads)
+
+
 def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tmp_path, monkeypatch):
     from tasksuccess.inference.openvino_backend import cache_folder
 

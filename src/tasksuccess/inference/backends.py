@@ -13,6 +13,7 @@ from __future__ import annotations
 import importlib.util
 from typing import ClassVar
 
+import numpy
 import torch
 
 from tasksuccess.errors import ConfigError, ModelFileError
@@ -52,6 +53,7 @@ def auto_backend(classifier, **options) -> Backend:
 def make_backend(name: str, classifier, **options) -> Backend:
     """The backend `name` ("auto": `auto_backend`), prepared once for `classifier` (an export or a compilation
     happens here)."""
+    check_threads(options.get("threads"))
     if name == AUTO:
         return auto_backend(classifier, **options)
     if name not in _BACKENDS:
@@ -59,6 +61,14 @@ def make_backend(name: str, classifier, **options) -> Backend:
     backend = _BACKENDS[name](classifier, **options)
     backend.options = dict(options)  # what it was prepared with, for a copy run the same way (adapt)
     return backend
+
+
+def check_threads(threads) -> None:
+    """Refuse `threads` unless it is None or a whole number of cores, before a backend quietly drops it (0, True)
+    or fails deep inside a runtime (-1, "two")."""
+    whole = isinstance(threads, (int, numpy.integer)) and not isinstance(threads, bool)
+    if threads is not None and not (whole and threads >= 1):
+        raise ConfigError(f"threads must be a whole number of cores, at least 1, got {threads!r}")
 
 
 class Backend:

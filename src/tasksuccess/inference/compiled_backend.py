@@ -16,7 +16,7 @@ class CompiledBackend(Backend):
 
     def __init__(self, classifier, threads: int | None = None) -> None:
         super().__init__(classifier)
-        if threads:
+        if threads is not None:
             torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
         self.dtype = classifier.inference_dtype or torch.float32
         self.networks = [torch.compile(inference_copy(network).to(self.dtype), dynamic=False)

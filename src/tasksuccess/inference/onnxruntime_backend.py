@@ -16,7 +16,7 @@ def onnx_session(model: bytes, threads: int | None = None):
     except ImportError:
         raise ConfigError("the ONNX Runtime backend needs onnxruntime: pip install 'tasksuccess[onnx]'") from None
     options = onnxruntime.SessionOptions()
-    if threads:
+    if threads is not None:
         options.intra_op_num_threads = threads
     try:
         return onnxruntime.InferenceSession(model, options, providers=["CPUExecutionProvider"])

@@ -20,7 +20,7 @@ class TorchBackend(Backend):
 
     def __init__(self, classifier, threads: int | None = None) -> None:
         super().__init__(classifier)
-        if threads:
+        if threads is not None:
             torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
 
     @property
