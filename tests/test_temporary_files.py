@@ -153,9 +153,13 @@ def test_the_feature_cache_follows_no_planted_link(tmp_path, outside):
     np.testing.assert_array_equal(cache.read(image), np.ones(8, dtype=np.float32))
 
 
-def test_a_model_save_follows_no_planted_link(tmp_path, outside):
-    demos = [square_demo(index, frames=12) for index in range(3)]
-    classifier = fit("fcn", demos, image_size=64, epochs=1, folds=2, progress=False)
+@pytest.fixture(scope="module")
+def classifier():
+    return fit("fcn", [square_demo(index, frames=12) for index in range(3)], image_size=64, epochs=1, folds=2,
+               progress=False)
+
+
+def test_a_model_save_follows_no_planted_link(tmp_path, outside, classifier):
     destination = tmp_path / "model"
     plant_links(tmp_path, predictable_names(destination.name), outside)
     before = outside_tree(outside)
@@ -167,3 +171,17 @@ def test_a_model_save_follows_no_planted_link(tmp_path, outside):
     assert outside_tree(outside) == before
     for file in ("model.safetensors", "model.json", MANIFEST):
         assert_regular_file(destination / file)
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o002])
+def test_every_file_of_a_saved_model_gets_the_umasks_mode(tmp_path, classifier, mask):
+    """safetensors writes its file through a temporary file of mode 0600: a lab's shared model was unreadable."""
+    previous = os.umask(mask)
+    try:
+        classifier.save(tmp_path / "model")
+    finally:
+        os.umask(previous)
+    files = sorted((tmp_path / "model").iterdir())
+    assert "model.safetensors" in [file.name for file in files]
+    assert {file.name: oct(stat.S_IMODE(file.stat().st_mode)) for file in files} == {
+        file.name: oct(0o666 & ~mask) for file in files}

@@ -7,6 +7,7 @@ or not at all) and rebuilds a `SuccessClassifier` from them, with no download.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ from tasksuccess.json_files import read_json
 from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
 from tasksuccess.models.backbone import FeatureNetwork
 from tasksuccess.models.registry import model_spec
-from tasksuccess.outputs import output_folder
+from tasksuccess.outputs import new_file_mode, output_folder
 from tasksuccess.preprocessing import Preprocessing
 
 # 5: decoder, training.config.decoder (4 said decode); 4: training.config.threshold_rule (3 said threshold);
@@ -62,6 +63,7 @@ def save_classifier(classifier, directory: str | Path, overwrite: bool = False) 
         metadata = weights_metadata(classifier.model_name, len(classifier.networks),
                                     classifier.preprocessing.to_dict(), aliases)
         save_file(state, str(staging / WEIGHTS_FILE), metadata=metadata)
+        os.chmod(staging / WEIGHTS_FILE, new_file_mode())  # safetensors writes it through a mkstemp file (0600)
         (staging / CONFIG_FILE).write_text(description, encoding="utf-8")
         if classifier.quantisation_frames is not None:
             np.save(staging / QUANTISATION_FILE, np.asarray(classifier.quantisation_frames, dtype=np.uint8))

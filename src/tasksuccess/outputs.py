@@ -169,7 +169,7 @@ def output_file(path: str | Path, overwrite: bool = False, option: str = "--out"
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.partial-")
     os.close(handle)
-    os.chmod(temporary, 0o666 & ~_umask())
+    os.chmod(temporary, new_file_mode())
     try:
         with _disk_full_named(path):
             yield Path(temporary)
@@ -210,7 +210,7 @@ def _kept_mode(path: Path) -> int:
         status = None
     if status is not None and stat.S_ISREG(status.st_mode):
         return stat.S_IMODE(status.st_mode) & 0o777
-    return 0o666 & ~_umask()
+    return new_file_mode()
 
 
 def open_lock_file(path: Path) -> int:
@@ -221,6 +221,11 @@ def open_lock_file(path: Path) -> int:
     except OSError as error:
         reason = "is a link; remove it" if error.errno == errno.ELOOP else f"cannot be opened ({error.strerror or error})"
         raise DataError(f"{path}: {reason} (a lock file tasksuccess makes)") from None
+
+
+def new_file_mode() -> int:
+    """The permissions the umask gives a new file (for one a library wrote with its own: safetensors' are 0600)."""
+    return 0o666 & ~_umask()
 
 
 def _umask() -> int:
