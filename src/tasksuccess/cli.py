@@ -364,13 +364,15 @@ def label(args: argparse.Namespace) -> None:
 
 def relabel(args: argparse.Namespace) -> None:
     from tasksuccess.reward import relabel_lerobot
+    from tasksuccess.reward.relabel import UPLOAD_NOTE
 
     done = relabel_lerobot(args.model_dir, args.dataset, args.out, reward=args.reward,
                            success_reward=args.success_reward, camera=args.camera, workers=args.workers,
                            ray_address=args.ray, backend=args.backend, precision=args.precision, threads=args.threads,
                            overwrite=args.overwrite, progress=not args.no_progress, log=print)
     print(f"relabelled {done.episodes} episodes, {done.frames} frames ({done.scored} scored now, {done.reused} by an "
-          f"earlier run); next.reward: {args.reward} x {args.success_reward:g}; copy written to {done.out}")
+          f"earlier run); next.reward: {args.reward} x {args.success_reward:g}; copy written to {done.out}; "
+          + UPLOAD_NOTE)
 
 
 def experiment_run(args: argparse.Namespace) -> None:

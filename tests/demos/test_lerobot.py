@@ -145,6 +145,37 @@ def test_the_writer_gives_a_v30_dataset_that_reads_back_as_the_same_demos(tmp_pa
     assert json.loads(tasks.schema.metadata[b"pandas"])["index_columns"] == ["__index_level_0__"]  # as pandas writes it
 
 
+def test_the_writer_keeps_lerobots_statistics_of_every_column_and_camera(tmp_path):
+    """meta/stats.json and the per-episode stats/ columns as LeRobot writes them, images included (a policy trained
+    on the dataset normalises its images with them): per channel, shape 3 x 1 x 1, in [0, 1]."""
+    from tasksuccess.demos import Demo, write_demos
+    from tasksuccess.demos.lerobot_writer import QUANTILES, sampled_frames
+
+    frames = [smooth_frames(count, size=64) for count in (12, 9)]
+    demos = [Demo(episode, np.arange(len(episode)) >= 4, fps=FPS, task="push", camera="front") for episode in frames]
+    write_demos(demos, tmp_path / "dataset", format="lerobot")
+    stats = json.loads((tmp_path / "dataset" / "meta" / "stats.json").read_text())
+    front = stats["observation.images.front"]
+    assert sorted(front) == sorted(["min", "max", "mean", "std", "count", *QUANTILES])
+    assert all(np.asarray(front[name]).shape == (3, 1, 1) for name in front if name != "count")
+    assert all(-1e-9 <= value <= 1 + 1e-9 for name in front if name != "count"  # a quantile at an edge: 1e-10 out
+               for value in np.ravel(front[name]))
+    every = np.concatenate(frames).reshape(-1, 3) / 255.0
+    np.testing.assert_allclose(np.ravel(front["mean"]), every.mean(axis=0), atol=1e-9)  # every frame: fewer than 100
+    np.testing.assert_allclose(np.ravel(front["min"]), every.min(axis=0))
+    assert front["count"] == [21] and sampled_frames(1000)[:3] == [0, 6, 11] and len(sampled_frames(1000)) == 177
+    assert stats["next.success"]["min"] == [False] and stats["next.success"]["max"] == [True]  # bool, as LeRobot's
+    assert stats["timestamp"]["count"] == [21] and set(QUANTILES) <= set(stats["timestamp"])
+    episodes = pq.read_table(tmp_path / "dataset" / "meta" / "episodes" / "chunk-000" / "file-000.parquet")
+    assert episodes.schema.field("stats/observation.images.front/mean").type == \
+           pa.list_(pa.list_(pa.list_(pa.float64())))
+    assert episodes.schema.field("stats/next.success/min").type == pa.list_(pa.bool_())
+    assert episodes.schema.field("stats/frame_index/max").type == pa.list_(pa.int64())
+    assert episodes["stats/observation.images.front/count"].to_pylist() == [[12], [9]]
+    assert episodes["stats/frame_index/max"].to_pylist() == [[11], [8]]
+    assert len(read_demos(tmp_path / "dataset")) == 2
+
+
 def test_the_writer_refuses_what_a_lerobot_dataset_cannot_hold(tmp_path):
     from tasksuccess.demos import Demo, write_demos
 

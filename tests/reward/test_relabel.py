@@ -2,11 +2,14 @@
 was."""
 
 import contextlib
+import errno
 import hashlib
 import io
 import json
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -22,8 +25,9 @@ import tasksuccess.reward.relabel_scoring as scoring
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.cli import main
 from tasksuccess.demos import Demo, read_demos, write_demos
+from tasksuccess.demos.lerobot_writer import QUANTILES, aggregate_statistics, feature_statistics
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import DataError, DataWarning
+from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.reward import relabel_lerobot
 from tasksuccess.reward.relabel_cache import ScoreCache
 from tasksuccess.training import fit
@@ -45,7 +49,8 @@ def two_camera_demos(count: int = EPISODES) -> list[Demo]:
 
 
 def add_state_and_episode_stats(root) -> None:
-    """What LeRobot's own datasets hold and our writer does not: a vector column, per-episode statistics, quantiles."""
+    """What LeRobot's own datasets hold and our writer does not: a vector column; and per-episode statistics that
+    show whether they were kept or recomputed."""
     table = pq.read_table(root / DATA)
     state = pa.array([[float(index), -float(index)] for index in range(len(table))], pa.list_(pa.float32()))
     table = table.append_column("observation.state", state)
@@ -54,14 +59,13 @@ def add_state_and_episode_stats(root) -> None:
     episodes = pq.read_table(root / EPISODES_FILE)
     for feature in (REWARD, "timestamp"):
         for stat in ("min", "max", "mean", "std", "q01"):
-            episodes = episodes.append_column(f"stats/{feature}/{stat}", pa.array([[-1.0]] * len(episodes)))
+            name = f"stats/{feature}/{stat}"
+            episodes = episodes.set_column(episodes.column_names.index(name), name,
+                                           pa.array([[-1.0]] * len(episodes)))
     pq.write_table(episodes, root / EPISODES_FILE)
     info = json.loads((root / "meta/info.json").read_text())
     info["features"]["observation.state"] = {"dtype": "float32", "shape": [2], "names": None}
     (root / "meta/info.json").write_text(json.dumps(info, indent=2))
-    stats = json.loads((root / "meta/stats.json").read_text())
-    stats["timestamp"]["q01"] = [0.0]
-    (root / "meta/stats.json").write_text(json.dumps(stats, indent=2))
 
 
 def digests(root) -> dict[str, str]:
@@ -140,9 +144,11 @@ def test_the_metadata_describes_the_new_columns(relabelled):
     stats = json.loads((out / "meta/stats.json").read_text())
     probability = table[PROBABILITY].to_numpy().astype(np.float64)
     assert stats[PROBABILITY]["count"] == [len(table)]
-    np.testing.assert_allclose([stats[PROBABILITY][key][0] for key in ("min", "max", "mean", "std", "q01")],
-                               [probability.min(), probability.max(), probability.mean(), probability.std(),
-                                np.quantile(probability, 0.01)])
+    np.testing.assert_allclose([stats[PROBABILITY][key][0] for key in ("min", "max", "mean", "std")],
+                               [probability.min(), probability.max(), probability.mean(), probability.std()])
+    per_episode = [feature_statistics(table.filter(pc.equal(table["episode_index"], index))[PROBABILITY].to_numpy(),
+                                      QUANTILES) for index in range(EPISODES)]
+    assert stats[PROBABILITY]["q50"] == pytest.approx(aggregate_statistics(per_episode)["q50"])  # as LeRobot's
     episodes = pq.read_table(out / EPISODES_FILE)
     for row, index in enumerate(episodes["episode_index"].to_pylist()):
         rewards = table.filter(pc.equal(table["episode_index"], index))[REWARD].to_numpy().astype(np.float64)
@@ -162,7 +168,8 @@ def test_every_other_column_and_file_is_untouched(relabelled, source):
     assert new.select(kept).equals(old.select(kept)) and [new.schema.field(name) for name in kept] == \
            [old.schema.field(name) for name in kept]
     old_episodes, new_episodes = pq.read_table(source / EPISODES_FILE), pq.read_table(out / EPISODES_FILE)
-    others = [name for name in old_episodes.column_names if not name.startswith(f"stats/{REWARD}/")]
+    others = [name for name in old_episodes.column_names
+              if not name.startswith((f"stats/{REWARD}/", f"stats/{SUCCESS}/"))]  # the rewritten columns' stats
     assert new_episodes.select(others).equals(old_episodes.select(others))
     old_info, new_info = (json.loads((root / "meta/info.json").read_text()) for root in (source, out))
     assert {key: value for key, value in new_info.items() if key != "features"} == \
@@ -371,3 +378,225 @@ def test_a_rerun_with_another_model_discards_the_stale_scores_and_another_reward
     assert done.reused == 2 and len(scored) == EPISODES - 2  # P(success) does not depend on the reward
     rewards = data_table(rewarded)
     np.testing.assert_allclose(rewards[REWARD].to_numpy(), 2 * table[PROBABILITY].to_numpy(), rtol=1e-6)
+
+
+# ---- what relabel trusts and refuses (issue 36) ---------------------------------------------------
+
+
+def copy_of(source, tmp_path, name: str = "dataset"):
+    shutil.copytree(source, tmp_path / name, symlinks=True)
+    return tmp_path / name
+
+
+def nothing_written(out) -> bool:
+    return not out.exists() and not list(out.parent.glob(f".{out.name}.*"))
+
+
+def outside_file(root, tmp_path):
+    (tmp_path / "outside.txt").write_text("private")
+    (root / "README.md").symlink_to(tmp_path / "outside.txt")
+    return root / "README.md"
+
+
+def system_file(root, tmp_path):
+    (root / "meta/notes.txt").symlink_to("/etc/hostname")
+    return root / "meta/notes.txt"
+
+
+def outside_folder(root, tmp_path):
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "elsewhere" / "private.txt").write_text("private")
+    (root / "extra").symlink_to(tmp_path / "elsewhere", target_is_directory=True)
+    return root / "extra"
+
+
+def link_loop(root, tmp_path):
+    (root / "meta/a").symlink_to("b")
+    (root / "meta/b").symlink_to("a")
+    return root / "meta/a"
+
+
+def folder_loop(root, tmp_path):
+    (root / "meta/again").symlink_to("..", target_is_directory=True)
+    return root / "meta/again"
+
+
+@pytest.mark.parametrize("plant", [outside_file, system_file, outside_folder, link_loop, folder_loop])
+def test_a_link_that_leaves_the_dataset_is_refused_and_nothing_is_written(tmp_path, source, model, plant):
+    root = copy_of(source, tmp_path)
+    link = plant(root, tmp_path)
+    out = tmp_path / "copy"
+    with pytest.raises(DataError, match=f"{link}: is a link") as refused:
+        relabel_lerobot(model, root, out, progress=False, log=lambda line: None)
+    assert os.readlink(link) in str(refused.value) and "\n" not in str(refused.value)
+    assert nothing_written(out)
+
+
+def hub_snapshot(source, tmp_path):
+    """The dataset as the Hugging Face cache keeps it: every file of a snapshot a relative link into ../../blobs/."""
+    repo = tmp_path / "hub" / "datasets--lab--square"
+    snapshot, blobs = repo / "snapshots" / "0123abcd", repo / "blobs"
+    blobs.mkdir(parents=True)
+    for path in sorted(source.rglob("*")):
+        if path.is_file() and path.name != ".tasksuccess.json":
+            blob = blobs / hashlib.sha256(path.read_bytes()).hexdigest()
+            blob.write_bytes(path.read_bytes())
+            link = snapshot / path.relative_to(source)
+            link.parent.mkdir(parents=True, exist_ok=True)
+            link.symlink_to(os.path.relpath(blob, link.parent))
+    return snapshot
+
+
+def test_a_hugging_face_cache_snapshot_is_copied_through_its_links(tmp_path, source, model, relabelled):
+    snapshot = hub_snapshot(source, tmp_path)
+    out = tmp_path / "copy"
+    relabel_lerobot(model, snapshot, out, progress=False, log=lambda line: None)
+    assert not any(path.is_symlink() for path in out.rglob("*"))
+    assert digests(out) == digests(relabelled[0])
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf"), "2", True])
+def test_a_success_reward_that_is_not_a_finite_number_is_refused(tmp_path, source, model, value):
+    with pytest.raises(ConfigError, match=r"success_reward \(--success-reward\) must be a finite number"):
+        relabel_lerobot(model, source, tmp_path / "copy", success_reward=value, progress=False)
+    assert nothing_written(tmp_path / "copy")
+
+
+def test_a_full_disk_during_the_copy_is_one_line_naming_the_destination(tmp_path, source, model, monkeypatch):
+    copy_file = shutil.copyfile
+
+    def disk_full_for_the_tasks(source_path, target, *args, **kwargs):
+        if str(target).endswith("tasks.parquet"):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return copy_file(source_path, target, *args, **kwargs)
+
+    monkeypatch.setattr(shutil, "copyfile", disk_full_for_the_tasks)
+    out = tmp_path / "copy"
+    with pytest.raises(DataError, match=f"{out}: no space left on device"):
+        relabel_lerobot(model, source, out, progress=False, log=lambda line: None)
+    assert not out.exists() and not list(tmp_path.glob(".copy.partial-*"))
+
+
+def closed_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_ray_address_nothing_answers_at_is_one_line_within_seconds(tmp_path, source, model):
+    address, started = f"127.0.0.1:{closed_port()}", time.monotonic()
+    with pytest.raises(ConfigError, match=f"--ray {address}: cannot connect to Ray at {address}"):
+        relabel_lerobot(model, source, tmp_path / "copy", ray_address=address, progress=False)
+    assert time.monotonic() - started < 10 and nothing_written(tmp_path / "copy")
+
+
+@contextlib.contextmanager
+def umask(mask: int):
+    previous = os.umask(mask)
+    try:
+        yield
+    finally:
+        os.umask(previous)
+
+
+def test_copied_files_and_folders_follow_the_umask_as_fresh_writes_do(tmp_path, source, model):
+    root = copy_of(source, tmp_path)
+    (root / "README.md").write_text("mine")
+    (root / "README.md").chmod(0o600)
+    (root / "tools").mkdir(mode=0o700)
+    (root / "tools" / "run.sh").write_text("#!/bin/sh\n")
+    (root / "tools" / "run.sh").chmod(0o700)
+    with umask(0o002):
+        relabel_lerobot(model, root, tmp_path / "copy", progress=False, log=lambda line: None)
+    modes = {str(path.relative_to(tmp_path / "copy")): path.stat().st_mode & 0o777
+             for path in [tmp_path / "copy", *(tmp_path / "copy").rglob("*")]}
+    assert modes.pop("tools/run.sh") == 0o775
+    assert {mode for name, mode in modes.items() if (tmp_path / "copy" / name).is_dir()} == {0o775}
+    assert {mode for name, mode in modes.items() if (tmp_path / "copy" / name).is_file()} == {0o664}
+
+
+HANGS_IN_THE_COPY = """
+import sys, time
+import tasksuccess.reward.relabel as relabel
+copy = relabel.write_copy
+def copies_then_hangs(layout, staging, *args):
+    copy(layout, staging, *args)
+    (staging / "copied").touch()
+    time.sleep(600)  # killed here
+relabel.write_copy = copies_then_hangs
+from tasksuccess.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_later_run_removes_the_staging_folder_of_a_killed_one_and_only_that(tmp_path, source, model, relabelled,
+                                                                             monkeypatch):
+    out = tmp_path / "copy"
+    foreign = tmp_path / ".copy.partial-someone-elses"
+    foreign.mkdir()
+    command = ["relabel", str(model), str(source), "--out", str(out), "--no-progress"]
+    process = subprocess.Popen([sys.executable, "-c", HANGS_IN_THE_COPY, *command], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".copy.partial-*/copied")) and time.monotonic() < deadline:
+        assert process.poll() is None, process.stderr.read()
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    killed = [path.parent for path in tmp_path.glob(".copy.partial-*/copied")]
+    assert len(killed) == 1 and (killed[0] / DATA).is_file()
+    relabel_lerobot(model, source, out, progress=False, log=lambda line: None)
+    assert not killed[0].exists() and foreign.is_dir() and digests(out) == digests(relabelled[0])
+
+
+def test_a_failed_run_leaves_no_empty_work_folder(tmp_path, source, model, monkeypatch):
+    counted_scores(monkeypatch, fail_after=0)
+    with pytest.raises(RuntimeError, match="stopped"):
+        relabel_lerobot(model, source, tmp_path / "copy", progress=False, log=lambda line: None)
+    assert nothing_written(tmp_path / "copy")
+
+
+def test_a_one_camera_model_refuses_every_camera_and_names_them(tmp_path, source, model):
+    for camera in ("all", f"{FRONT},{WRIST}"):
+        with pytest.raises(DataError, match=f"--camera {camera}: fcn scores one camera; choose one of: {FRONT}, "
+                                            f"{WRIST}"):
+            relabel_lerobot(model, source, tmp_path / "copy", camera=camera, progress=False)
+    assert nothing_written(tmp_path / "copy")
+
+
+def test_a_one_camera_dataset_is_scored_with_its_camera_and_a_warning(tmp_path, model):
+    root = tmp_path / "one-camera"
+    write_demos([square_demo(index, frames=8, size=64) for index in range(2)], root, format="lerobot")
+    (camera,) = [name for name, feature in json.loads((root / "meta/info.json").read_text())["features"].items()
+                 if feature["dtype"] == "video"]
+    other = tmp_path / "other-camera"  # a model that learned from a camera (a folder's) this dataset does not have
+    shutil.copytree(model, other)
+    description = json.loads((other / "model.json").read_text())
+    description["training"]["data"].update(cameras=["main"], reading=None)
+    (other / "model.json").write_text(json.dumps(description))
+    with pytest.warns(DataWarning, match=f"scoring camera '{camera}', but fcn learned from 'main'") as warned:
+        done = relabel_lerobot(other, root, tmp_path / "copy", progress=False, log=lambda line: None)
+    assert len(warned) == 1 and done.episodes == 2
+
+
+def test_the_statistics_columns_keep_their_types_and_lerobots(relabelled, source):
+    out, _, _ = relabelled
+    old, new = pq.read_table(source / EPISODES_FILE).schema, pq.read_table(out / EPISODES_FILE).schema
+    assert {name: new.field(name).type for name in old.names if name.startswith("stats/")} == \
+           {name: old.field(name).type for name in old.names if name.startswith("stats/")}
+    assert new.field(f"stats/{SUCCESS}/min").type == pa.list_(pa.bool_())  # as LeRobot writes a bool feature's
+    assert new.field(f"stats/{SUCCESS}/max").type == pa.list_(pa.bool_())
+    assert new.field(f"stats/{SUCCESS}/mean").type == pa.list_(pa.float64())
+    assert new.field(f"stats/{PROBABILITY}/min").type == pa.list_(pa.float64())
+    assert new.field(f"stats/{PROBABILITY}/count").type == pa.list_(pa.int64())
+    stats = json.loads((out / "meta/stats.json").read_text())
+    assert isinstance(stats[SUCCESS]["min"][0], bool) and isinstance(stats[SUCCESS]["mean"][0], float)
+
+
+def test_quantiles_are_estimated_as_lerobot_estimates_them():
+    found = feature_statistics(np.arange(100, dtype=np.float32), ["q01", "q50"])
+    assert found["q01"] == pytest.approx([0.0], abs=1e-6)  # np.quantile: 0.99; LeRobot's histogram: the first edge
+    assert found["q50"] == pytest.approx([49.0], abs=0.03)  # np.quantile: 49.5
+    assert found["count"] == [100] and found["min"] == [0.0] and found["std"] == pytest.approx([np.arange(100).std()])
+    one = feature_statistics(np.array([True]), ["q01"])
+    assert one == {"min": [True], "max": [True], "mean": [1.0], "std": [0.0], "count": [1], "q01": [1.0]}

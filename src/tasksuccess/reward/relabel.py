@@ -16,11 +16,25 @@ The source is only read. --out must lie outside it and be new, empty, or (with
 `overwrite`) a folder tasksuccess wrote. Episodes are scored here, in local
 processes or on Ray (relabel_scoring.py), each kept as it finishes
 (relabel_cache.py); the copy is assembled from them at the end and renamed into
-place, so a killed run, rerun, scores only the episodes it had not finished.
+place, so a killed run, rerun, scores only the episodes it had not finished. The
+work folder also names the staging folder the copy is being assembled in, so a
+rerun removes the one a killed run left; a run that fails before it scored any
+episode removes its work folder on its way out.
+
+The copy holds `.tasksuccess.json`, our manifest (it lets a later relabel replace
+the copy with --overwrite). It is not part of the dataset; leave it out of an
+upload: `huggingface_hub.upload_folder(..., ignore_patterns=[".tasksuccess.json"])`.
+`LeRobotDataset.push_to_hub` would upload it: it passes only `images/` (and
+`videos/` without push_videos) as ignore_patterns, and huggingface_hub ignores
+only `.git` and `.cache/huggingface` by itself, not hidden files.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import os
+import shutil
 import sys
 import warnings
 from collections.abc import Callable
@@ -30,16 +44,20 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.outputs import check_folder, output_folder
+from tasksuccess.outputs import MANIFEST, check_folder, output_folder, write_text_atomically
 from tasksuccess.progress import progress_bar
 from tasksuccess.reward.function import REWARDS, RewardFunction
 from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
 from tasksuccess.reward.relabel_copy import INFO, Column, Layout, read_layout, write_copy
-from tasksuccess.reward.relabel_scoring import ScoringJob, scored
+from tasksuccess.reward.relabel_scoring import ScoringJob, check_ray_address, scored
 
 REWARD, SUCCESS = "next.reward", "next.success"
 PROBABILITY = "complementary_info.success_probability"
 UNCERTAINTY = "complementary_info.success_uncertainty"
+STAGING_RECORD = "staging.json"  # in the work folder: the staging folder a run is assembling the copy in, and its pid
+UPLOAD_NOTE = (f"{MANIFEST} in it is tasksuccess's bookkeeping, not the dataset's: leave it out of an upload "
+               f"(huggingface_hub.upload_folder(..., ignore_patterns=[{MANIFEST!r}]); LeRobotDataset.push_to_hub "
+               "uploads it)")
 
 
 @dataclass(frozen=True)
@@ -76,6 +94,11 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
         raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
+    if isinstance(success_reward, bool) or not isinstance(success_reward, int | float) or \
+            not math.isfinite(success_reward):
+        raise ConfigError(f"success_reward (--success-reward) must be a finite number, got {success_reward!r}")
+    if ray_address:
+        check_ray_address(ray_address)
     _check_paths(dataset, out, overwrite)
     layout = read_layout(dataset)  # every episode's metadata and files checked by the reader, a bad one named
     threads = threads or _default_threads(workers, ray_address)
@@ -94,6 +117,7 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
                      threads)
     indices = [episode.index for episode in layout.episodes]
     with ScoreCache(out, key) as cache:
+        _remove_dead_staging(cache.folder, out)
         if cache.discarded:
             log(f"discarded {cache.discarded} episode score(s) an earlier run made with another model, dataset or "
                 "settings")
@@ -102,16 +126,47 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
         where = (f"as Ray tasks on {ray_address}" if ray_address else f"in {workers} local processes" if workers > 1
                  else "in this process")
         log(f"{len(indices)} episodes: {len(done)} scored before, {len(pending)} to score {where}")
-        with progress_bar(total=len(indices), desc="Relabelling", unit="episode", enabled=progress,
-                          initial=len(done)) as bar:
-            for index, probability, uncertainty in scored(job, classifier, layout, pending, workers, ray_address):
-                cache.save(index, probability, uncertainty)
-                bar.update(1)
+        try:
+            with progress_bar(total=len(indices), desc="Relabelling", unit="episode", enabled=progress,
+                              initial=len(done)) as bar:
+                for index, probability, uncertainty in scored(job, classifier, layout, pending, workers, ray_address):
+                    cache.save(index, probability, uncertainty)
+                    bar.update(1)
+        except BaseException:
+            if not cache.done():  # nothing a rerun could resume from
+                cache.remove()
+            raise
         with output_folder(out, "demos", overwrite) as staging:
+            write_text_atomically(cache.folder / STAGING_RECORD,
+                                  json.dumps({"staging": staging.name, "pid": os.getpid()}) + "\n")
             write_copy(layout, staging, columns, lambda index: _values(cache, rewards, index), removed)
         cache.remove()
     return Relabelled(out, len(indices), sum(entry.frames or 0 for entry in entries), len(pending), len(done),
                       replaced, added, removed)
+
+
+def _remove_dead_staging(work: Path, out: Path) -> None:
+    """The staging folder a killed relabel to `out` left (named in its work folder, which this run now holds locked),
+    unless the process that made it still runs."""
+    try:
+        record = json.loads((work / STAGING_RECORD).read_text(encoding="utf-8"))
+        name, pid = str(record["staging"]), int(record["pid"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return
+    if not name.startswith(f".{out.name}.partial-") or "/" in name or _running(pid):
+        return
+    shutil.rmtree(out.parent / name, ignore_errors=True)
+    (work / STAGING_RECORD).unlink()
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def _columns(networks: int, features: dict) -> tuple[list[Column], list[str]]:
@@ -155,28 +210,43 @@ def _default_threads(workers: int, ray_address: str | None) -> int | None:
 
 def reading_options(classifier, layout: Layout, camera: str | None) -> dict:
     """How the model reads the dataset: the camera given, else the one it learned from (its saved reader options, or
-    the camera its training demos were read with); no labels, which the copy replaces. One warning, not one per
-    episode, when a single-camera model is given a camera it did not learn from."""
+    the camera its training demos were read with, or a one-camera dataset's camera); no labels, which the copy
+    replaces. One warning, not one per episode, when a single-camera model scores a camera it did not learn from."""
     from tasksuccess.demos.formats import options_like
 
     reading = options_like((classifier.training.get("data") or {}).get("reading"), layout.root, "lerobot",
                            camera=camera, labels="none")
     trained = (classifier.training.get("data") or {}).get("cameras") or []
-    if "camera" not in reading:
-        reading["camera"] = _trained_camera(classifier, layout, trained)
-    elif classifier.model_config.camera_names() is None and trained and reading["camera"] not in trained:
+    if classifier.model_config.camera_names() is not None:
+        reading.setdefault("camera", "all")  # a model of several views picks its own among every camera
+        return reading
+    if camera is not None:
+        reading["camera"] = _one_camera(classifier, layout, camera)
+    else:
+        carried = layout.cameras(reading["camera"]) if "camera" in reading else []  # the camera it was read with
+        reading["camera"] = carried[0] if len(carried) == 1 else _trained_camera(classifier, layout, trained)
+    if trained and reading["camera"] not in trained:
         warnings.warn(f"{layout.root}: scoring camera {reading['camera']!r}, but {classifier.display_name} learned "
                       f"from {', '.join(map(repr, trained))}", DataWarning, stacklevel=3)
     return reading
 
 
+def _one_camera(classifier, layout: Layout, camera: str) -> str:
+    """The camera a single-camera model scores, of those `camera` names ("all", or names): refused when it names
+    several, since the model would score only the first of them without a word."""
+    named = layout.cameras(camera)
+    if len(named) == 1:
+        return named[0]
+    raise DataError(f"--camera {camera}: {classifier.display_name} scores one camera; choose one of: "
+                    f"{', '.join(layout.cameras('all'))}")
+
+
 def _trained_camera(classifier, layout: Layout, trained: list[str]) -> str:
-    if classifier.model_config.camera_names() is not None:
-        return "all"  # a model of several views picks its own among every camera
+    """The camera the model learned from; a dataset of one camera: that one (with a warning when it is another)."""
     available = layout.cameras("all")
     known = [name for name in trained if name in available]
-    if len(known) == 1 or not trained:
-        return known[0] if known else available[0]
+    if len(known) == 1 or not trained or len(available) == 1:
+        return known[0] if len(known) == 1 else available[0]
     what = "several of its cameras" if known else "none of its cameras"
     raise DataError(f"{layout.root / INFO}: the model learned from {', '.join(map(repr, trained))}, {what}; its "
                     f"cameras: {', '.join(available)}; pass --camera (camera=...) to choose the one to score")

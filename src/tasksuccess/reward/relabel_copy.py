@@ -9,14 +9,27 @@ columns of `meta/episodes/`; v2.1: `meta/episodes_stats.jsonl`) where the source
 has them, with the statistics it already keeps (min, max, mean, std, count, and
 quantiles such as q01 when it has those).
 
-The layout is read after `find_demos` has checked the dataset (every episode's
+Statistics are computed as LeRobot computes them (lerobot_writer.py): min and
+max in the column's own type (a bool column's stay bool), quantiles from LeRobot's
+histogram, and meta/stats.json aggregated from the episodes' statistics; a
+statistics column the source has keeps its parquet type.
+
+The copy is meant to be published, so it holds only what lies in the dataset:
+a link is followed only to a file inside the dataset or inside a Hugging Face
+cache's `blobs/` (a snapshot there is made of links into ../../blobs/); any other
+link (outside, to a folder, broken or a loop) is refused before anything is
+written, rather than copied as a link, which would dangle or point elsewhere in
+the published copy. Copied files and folders get the modes the user's umask gives
+a fresh write (an executable stays executable), not the source's.
+
+The layout is read by the reader's own checked lookup (every episode's
 metadata, every file it names inside the folder), so it trusts what it reads.
 """
 
 from __future__ import annotations
 
 import json
-import re
+import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,14 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
+from tasksuccess.demos.lerobot_writer import QUANTILE, aggregate_statistics, feature_statistics
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import MANIFEST
+from tasksuccess.outputs import MANIFEST, _umask
 
 INFO = Path("meta") / "info.json"
 STATS = Path("meta") / "stats.json"
 EPISODE_STATS_V21 = Path("meta") / "episodes_stats.jsonl"
 STAT_PREFIX = "stats/"
-QUANTILE = re.compile(r"q(\d{2})")  # LeRobot's quantile statistics: q01, q10, q50, q90, q99
 
 
 @dataclass(frozen=True)
@@ -67,6 +80,8 @@ class Layout:
     info: dict
     episodes: list[Episode]  # in index order
     episode_files: list[str]  # v3.0: the meta/episodes parquet files; v2.1: none
+    folders: list[str]  # every folder in the dataset, each after the one holding it
+    files: list[str]  # every file in the dataset (a link: one checked to lead to a file it may copy)
 
     @property
     def data_files(self) -> list[str]:
@@ -82,13 +97,63 @@ def read_layout(root: Path) -> Layout:
     """Each episode's data file and video files, as the reader finds them, and the files of episode metadata."""
     from tasksuccess.demos.lerobot import episode_files
 
+    folders, files = dataset_tree(root)
     info, found = episode_files(root)
     episodes = [Episode(index, str(data.relative_to(root)), {key: str(path.relative_to(root))
                                                              for key, path in videos.items()})
                 for index, data, videos in found]
-    files = ([] if info["codebase_version"] == "v2.1" else
-             sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet")))
-    return Layout(root, info, episodes, files)
+    episode_files_found = ([] if info["codebase_version"] == "v2.1" else
+                           sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet")))
+    return Layout(root, info, episodes, episode_files_found, folders, files)
+
+
+def dataset_tree(root: Path) -> tuple[list[str], list[str]]:
+    """The dataset's folders and files, relative to it; a DataError naming the first link it may not follow."""
+    allowed = [root.resolve(), *_hub_blobs(root.resolve())]
+    folders, files = [], []
+    for folder, folder_names, file_names in os.walk(root):  # a link to a folder is listed here, not walked into
+        here = Path(folder)
+        folder_names.sort()
+        for name in [*folder_names, *sorted(file_names)]:
+            if (here / name).is_symlink():
+                _check_link(here / name, allowed)
+        folders += [str((here / name).relative_to(root)) for name in folder_names]
+        files += [str((here / name).relative_to(root)) for name in sorted(file_names)]
+    return folders, files
+
+
+def _hub_blobs(root: Path) -> list[Path]:
+    """The `blobs/` folder of the Hugging Face cache repository `root` is a snapshot of (or lies in), if any."""
+    return [folder.parent / "blobs" for folder in root.parents if folder.name == "snapshots"][:1]
+
+
+def _check_link(link: Path, allowed: list[Path]) -> None:
+    target = os.readlink(link)
+    try:
+        resolved = link.resolve(strict=True)
+    except (OSError, RuntimeError):  # missing, or a loop
+        raise DataError(f"{link}: is a link to {target}, which leads to no file (missing, or a loop of links); "
+                        "relabel copies what links point to: replace or remove it (nothing was written)") from None
+    if resolved.is_dir():
+        raise DataError(f"{link}: is a link to the folder {target}; relabel follows links to files only, in the "
+                        "dataset or a Hugging Face cache's blobs/: replace or remove it (nothing was written)")
+    if not any(resolved.is_relative_to(folder) for folder in allowed):
+        raise DataError(f"{link}: is a link to {target}, outside the dataset; relabel would copy that file into a "
+                        "copy meant to be published, so it follows links only inside the dataset or a Hugging Face "
+                        "cache's blobs/: replace or remove it (nothing was written)")
+
+
+def _copy_files(layout: Layout, staging: Path, skipped: set[Path]) -> None:
+    """Every file but the `skipped`, by contents (through its checked link), with the mode a fresh write gets."""
+    mask = _umask()
+    for name in layout.folders:
+        (staging / name).mkdir(exist_ok=True)
+    for name in layout.files:
+        if Path(name) in skipped:
+            continue
+        shutil.copyfile(layout.root / name, staging / name)
+        if os.stat(layout.root / name).st_mode & 0o111:
+            os.chmod(staging / name, 0o777 & ~mask)
 
 
 def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Callable[[int], dict[str, np.ndarray]],
@@ -97,24 +162,18 @@ def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Cal
     frame_index order) and the `removed` columns dropped, data and metadata alike."""
     root = layout.root
     rewritten = {INFO, STATS, EPISODE_STATS_V21, *map(Path, layout.data_files), *map(Path, layout.episode_files)}
-
-    def skip(folder: str, names: list[str]) -> set[str]:
-        here = Path(folder).relative_to(root)
-        return {name for name in names if here / name in rewritten or (here == Path(".") and name == MANIFEST)}
-
-    shutil.copytree(root, staging, ignore=skip, dirs_exist_ok=True)  # links followed: a hub snapshot's files
+    _copy_files(layout, staging, rewritten | {Path(MANIFEST)})
     listed = {episode.index for episode in layout.episodes}
     per_episode: dict[int, dict[str, np.ndarray]] = {}
     for name in layout.data_files:
         per_episode.update(_rewrite_data_file(root / name, staging / name, columns, values, listed, removed))
-    names = [column.name for column in columns]
-    every = {name: np.concatenate([per_episode[index][name] for index in sorted(per_episode)]) for name in names}
     _write_info(layout.info, staging / INFO, columns, removed)
     if (root / STATS).is_file():
         stats = json.loads((root / STATS).read_text(encoding="utf-8"))
         kept = {key for entry in stats.values() if isinstance(entry, dict) for key in entry}
         stats = {name: entry for name, entry in stats.items() if name not in removed}
-        stats.update({name: statistics(every[name], kept) for name in names})
+        stats.update({column.name: aggregate_statistics([statistics(per_episode[index][column.name], kept)
+                                                         for index in sorted(per_episode)]) for column in columns})
         _write_json(staging / STATS, stats)
     for name in layout.episode_files:
         _rewrite_episodes_file(root / name, staging / name, per_episode, removed)
@@ -123,16 +182,9 @@ def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Cal
 
 
 def statistics(values: np.ndarray, kept: set[str]) -> dict[str, list]:
-    """LeRobot's statistics of a one-number feature, each a one-element list: min, max, mean, std and count, and the
-    quantiles among `kept` (the statistics names the dataset keeps for its other features)."""
-    array = np.asarray(values, dtype=np.float64)
-    found = {"min": [float(array.min())], "max": [float(array.max())], "mean": [float(array.mean())],
-             "std": [float(array.std())], "count": [int(len(array))]}
-    for name in sorted(kept):
-        quantile = QUANTILE.fullmatch(name)
-        if quantile:
-            found[name] = [float(np.quantile(array, int(quantile.group(1)) / 100))]
-    return found
+    """LeRobot's statistics of a one-number column: min, max, mean, std and count, and the quantiles among `kept` (the
+    statistics the dataset keeps for its other features)."""
+    return feature_statistics(values, sorted(name for name in kept if QUANTILE.fullmatch(name)))
 
 
 def _rewrite_data_file(source: Path, target: Path, columns: list[Column], values, listed: set[int],
@@ -220,10 +272,10 @@ def _rewrite_episodes_file(source: Path, target: Path, per_episode: dict, remove
         computed = [statistics(row[feature], kept) for row in rows]
         for stat in sorted(computed[0]):
             name = f"{STAT_PREFIX}{feature}/{stat}"
-            kind = pa.list_(pa.int64() if stat == "count" else pa.float64())
-            array = pa.array([entry[stat] for entry in computed], kind)
-            if name in table.column_names:
-                table = table.set_column(table.column_names.index(name), name, array)
+            array = pa.array([entry[stat] for entry in computed])  # LeRobot's types: a bool column's min is bool
+            if name in table.column_names:  # the source's type kept
+                field = table.schema.field(name)
+                table = table.set_column(table.column_names.index(name), field, array.cast(field.type))
             else:
                 table = table.append_column(name, array)
     target.parent.mkdir(parents=True, exist_ok=True)

@@ -19,6 +19,7 @@ folder, reads its episodes there and sends back only the numbers per frame.
 from __future__ import annotations
 
 import math
+import socket
 import tempfile
 from collections import Counter, deque
 from collections.abc import Iterator
@@ -36,6 +37,7 @@ from tasksuccess.reward.relabel_copy import Layout
 MAX_EPISODES_PER_TASK = 16
 TASKS_PER_WORKER = 4
 TASKS_IN_FLIGHT_PER_CORE = 2
+RAY_CONNECT_TIMEOUT_S = 3.0
 
 Scored = tuple[int, np.ndarray, np.ndarray | None]  # episode index, P(success) per frame, the members' spread or None
 
@@ -157,6 +159,19 @@ def _score_on_ray(job: ScoringJob, model: list, meta: dict[str, bytes], paths: l
             (root / name).parent.mkdir(parents=True, exist_ok=True)
             (root / name).write_bytes(content)
         return list(score_episodes(_model_here(job, model), root, episodes, job.reading))
+
+
+def check_ray_address(address: str) -> None:
+    """A ConfigError within seconds when nothing answers at a Ray address of the form host:port (or
+    ray://host:port), where ray.init would retry for minutes; other forms ("auto") are Ray's to find."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as error:
+        raise ConfigError(f"--ray {address}: cannot connect to Ray at {host}:{port} ({error.strerror or error}); "
+                          "is the cluster running (ray start --head) and the address its head's?") from None
 
 
 def _on_ray(job: ScoringJob, layout: Layout, episodes: list[int], address: str) -> Iterator[Scored]:
