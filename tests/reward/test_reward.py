@@ -8,7 +8,10 @@ import pytest
 
 pytest.importorskip("metaworld")
 
+from tasksuccess.classifier import SuccessClassifier  # noqa: E402
 from tasksuccess.errors import ConfigError, DataError  # noqa: E402
+from tasksuccess.models import model_spec  # noqa: E402
+from tasksuccess.preprocessing import Preprocessing  # noqa: E402
 from tasksuccess.reward import RewardFunction, SuccessReward  # noqa: E402
 from tasksuccess.sim import generate, make_env  # noqa: E402
 from tasksuccess.training import fit  # noqa: E402
@@ -143,3 +146,56 @@ def test_the_default_camera_is_the_one_the_classifier_learned_from(classifier):
 
     _, info = SuccessReward(Cameras(), classifier, observation_key="pixels").reset()
     assert info["success_probability"] == pytest.approx(classifier.predict_proba(main[None])[0], abs=1e-5)
+
+
+@pytest.fixture(scope="module")
+def untrained():
+    """An untrained fcn: enough to see what the wrappers refuse and what they score, with no training."""
+    spec = model_spec("fcn")
+    config = spec.make_config(image_size=SIZE, width=4)
+    return SuccessClassifier(spec.build(config), "fcn", Preprocessing(SIZE), model_config=config)
+
+
+class Still(gymnasium.Env):
+    """Observes one fixed array every step and renders nothing, as an environment made without render_mode."""
+
+    def __init__(self, observation) -> None:
+        self.observation = observation
+
+    def reset(self, **kwargs):
+        return self.observation, {}
+
+    def step(self, action):
+        return self.observation, 0.0, False, False, {}
+
+    def render(self):
+        return None
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, "much"])
+def test_a_success_reward_that_is_not_a_finite_number_is_refused_when_the_wrapper_is_made(untrained, value):
+    frame = np.zeros((SIZE, SIZE, 3), np.uint8)
+    message = f"success_reward must be a finite number, got {value!r}"
+    with pytest.raises(ConfigError, match=message):
+        RewardFunction(untrained, success_reward=value)
+    with pytest.raises(ConfigError, match=message):
+        SuccessReward(Still(frame), untrained, success_reward=value)
+
+
+@pytest.mark.parametrize("shape, named", [
+    ((64, 64), r"no frame to score: the observation is a uint8 array of shape \(64, 64\), not an H x W x 3"),
+    ((3, 64, 64), r"no frame to score: the observation is a uint8 array of shape \(3, 64, 64\), not an H x W x 3"),
+    ((0, 0, 3), r"at least 1 x 1 pixels, got shape \(0, 0, 3\)"),
+])
+def test_an_observation_that_is_not_an_rgb_frame_is_refused_naming_its_shape(untrained, shape, named):
+    with pytest.raises(DataError, match=named):
+        SuccessReward(Still(np.zeros(shape, np.uint8)), untrained).reset()
+    with pytest.raises(DataError, match=r"got shape \(64, 64\) \(grayscale"):
+        SuccessReward(Still({"image": np.zeros((64, 64), np.uint8)}), untrained).reset()
+
+
+def test_an_rgba_observation_is_scored_as_its_rgb(untrained):
+    rgb = np.random.default_rng(0).integers(0, 256, (SIZE, SIZE, 3), dtype=np.uint8)
+    rgba = np.concatenate([rgb, np.full((SIZE, SIZE, 1), 255, np.uint8)], axis=-1)
+    _, info = SuccessReward(Still(rgba), untrained, reward="probability").reset()
+    assert info["success_probability"] == pytest.approx(untrained.predict_proba(rgb)[0], abs=1e-6)

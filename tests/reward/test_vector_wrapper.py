@@ -131,6 +131,13 @@ def test_terminating_on_success_with_next_step_autoreset_is_refused(classifiers)
         SuccessRewardVector(SyncVectorEnv([lambda: Recording(0)]), classifiers["frame"])
 
 
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_a_success_reward_that_is_not_finite_is_refused_when_the_vector_wrapper_is_made(classifiers, value):
+    env = SyncVectorEnv([lambda: Recording(0)], autoreset_mode=AutoresetMode.SAME_STEP)
+    with pytest.raises(ConfigError, match=f"success_reward must be a finite number, got {value!r}"):
+        SuccessRewardVector(env, classifiers["frame"], success_reward=value)
+
+
 def test_a_masked_reset_restarts_only_the_streams_it_resets(classifiers):
     vector = SuccessRewardVector(SyncVectorEnv([lambda: Recording(0), lambda: Recording(1)],
                                                autoreset_mode=AutoresetMode.DISABLED), classifiers["filter"])

@@ -28,7 +28,7 @@ class RewardFunction:
             raise ConfigError(f"threshold must be within [0, 1], got {threshold!r}")
         self.classifier = classifier
         self.reward = reward
-        self.success_reward = float(success_reward)
+        self.success_reward = finite_number("success_reward", success_reward)
         self.threshold = float(classifier.threshold if threshold is None else threshold)
         self.stream = classifier.stream()
         self.probability: float | None = None
@@ -67,3 +67,14 @@ class RewardFunction:
         if self.uncertainty is not None:
             info["success_uncertainty"] = self.uncertainty
         return info
+
+
+def finite_number(option: str, value) -> float:
+    """`value` as a float, refused when the wrapper is made unless it is finite (NaN or inf would be every reward)."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not math.isfinite(number):
+        raise ConfigError(f"{option} must be a finite number, got {value!r}")
+    return number
