@@ -56,6 +56,30 @@ def test_float_frames_are_refused_with_a_hint(classifier):
         classifier.predict_proba(np.zeros((2, 64, 64, 3), np.float32))
 
 
+@pytest.mark.parametrize("shape, named", [
+    ((0, 0, 3), r"at least 1 x 1 pixels, got shape \(0, 0, 3\)"),
+    ((2, 64, 0, 3), r"at least 1 x 1 pixels, got shape \(2, 64, 0, 3\)"),
+    ((64, 64), r"H x W x 3 .* got shape \(64, 64\) \(grayscale"),
+    ((3, 64, 64), r"H x W x 3 .* got shape \(3, 64, 64\) \(channels first"),
+    ((2, 3, 64, 64), r"H x W x 3 .* got shape \(2, 3, 64, 64\) \(channels first"),
+])
+def test_a_frame_of_another_shape_is_refused_naming_its_shape_in_predict_proba_and_the_stream(classifier, shape,
+                                                                                             named):
+    frames = np.zeros(shape, np.uint8)
+    with pytest.raises(DataError, match=named):
+        classifier.predict_proba(frames)
+    if len(shape) < 4:
+        with pytest.raises(DataError, match=named):
+            classifier.stream().update(frames)
+
+
+def test_an_rgba_frame_is_scored_as_its_rgb(classifier, square_demos):
+    rgb = square_demos[0].frames[:4]
+    rgba = np.concatenate([rgb, np.full((*rgb.shape[:3], 1), 7, np.uint8)], axis=-1)
+    np.testing.assert_array_equal(classifier.predict_proba(rgba), classifier.predict_proba(rgb))
+    assert classifier.stream().update(rgba[0]) == classifier.stream().update(rgb[0])
+
+
 def test_loading_a_folder_without_a_model_is_refused(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ModelFileError, match="holds no saved model"):

@@ -81,7 +81,9 @@ class Preprocessing:
 
 
 def as_frame_batch(frames) -> np.ndarray:
-    """Accept one frame (H x W x 3), a list of frames or a T x H x W x 3 array."""
+    """Accept one frame (H x W x 3), a list of frames or a T x H x W x 3 array: where every frame a user passes
+    enters. RGBA frames (H x W x 4) are scored as their RGB (the alpha channel dropped, as a screen shows them);
+    grayscale and channels-first frames are refused, naming their shape, as which axis is which would be a guess."""
     if isinstance(frames, (list, tuple)):
         frames = [np.asarray(frame) for frame in frames]
         for index, frame in enumerate(frames[1:], 1):
@@ -90,15 +92,30 @@ def as_frame_batch(frames) -> np.ndarray:
                                 f"is {frame.shape} (resize them first, or score them in separate calls)")
         frames = np.stack(frames) if frames else np.zeros((0,))
     frames = np.asarray(frames)
+    shape = frames.shape
     if frames.ndim == 3:
         frames = frames[None]
+    if frames.ndim == 4 and frames.shape[-1] == 4:
+        frames = frames[..., :3]
     if frames.ndim != 4 or frames.shape[-1] != 3:
-        raise DataError(f"frames must be H x W x 3 or T x H x W x 3 RGB, got shape {frames.shape}")
+        raise DataError(f"frames must be H x W x 3 (one frame) or T x H x W x 3 RGB, got shape {shape}"
+                        f"{_shape_hint(shape)}")
+    if not frames.shape[1] or not frames.shape[2]:
+        raise DataError(f"frames must be at least 1 x 1 pixels, got shape {shape}")
     if frames.dtype != np.uint8:
         if np.issubdtype(frames.dtype, np.floating) and frames.size and frames.max() <= 1.0 and frames.min() >= 0.0:
             raise DataError("frames must be uint8 in 0..255; got floats in [0, 1] (multiply by 255 and cast to uint8)")
         raise DataError(f"frames must be uint8 in 0..255, got {frames.dtype}")
     return frames
+
+
+def _shape_hint(shape: tuple) -> str:
+    """What a refused frame shape most likely is, and how to make it H x W x 3."""
+    if len(shape) == 2 or (len(shape) in (3, 4) and shape[-1] == 1):
+        return " (grayscale? repeat it into 3 channels)"
+    if len(shape) in (3, 4) and shape[-3] in (3, 4):
+        return " (channels first? move the channel axis last)"
+    return ""
 
 
 def as_one_frame(frame) -> np.ndarray:

@@ -10,9 +10,9 @@ from tasksuccess.errors import DataError
 
 
 class ObservationFrame:
-    """The frame to score in an observation: the observation itself (an image),
-    `observation[observation_key]` (default "image" when the observation is a dict
-    holding one), or the environment's render. When that is a dict of camera ->
+    """The frame to score in an observation: the observation itself (an H x W x 3 or
+    RGBA image), `observation[observation_key]` (default "image" when the observation
+    is a dict holding one), or the environment's render. When that is a dict of camera ->
     image, `camera` picks one (default: the one the classifier was trained on, when
     the dict has it); a classifier that reads several cameras gets the whole dict.
     """
@@ -32,7 +32,7 @@ class ObservationFrame:
             frame = observation[self.observation_key]
         elif isinstance(observation, dict):
             frame = observation["image"] if "image" in observation else render()
-        elif isinstance(observation, np.ndarray) and observation.ndim == 3 and observation.shape[-1] == 3:
+        elif isinstance(observation, np.ndarray) and observation.ndim == 3 and observation.shape[-1] in (3, 4):
             frame = observation
         else:
             frame = render()
@@ -42,8 +42,10 @@ class ObservationFrame:
             raise DataError(f"camera={self.camera!r} was given, but the observation holds one image, not a dict of "
                             "cameras; leave camera out")
         if frame is None:
-            raise DataError("no frame to score: the observation holds no image and env.render() returned None "
-                            "(make the environment with render_mode='rgb_array')")
+            held = (f"is a {observation.dtype} array of shape {observation.shape}, not an H x W x 3 RGB image,"
+                    if isinstance(observation, np.ndarray) else "holds no image")
+            raise DataError(f"no frame to score: the observation {held} and env.render() returned None "
+                            "(make the environment with render_mode='rgb_array', or pass H x W x 3 frames)")
         return frame
 
     def _one_camera(self, frames: dict):
