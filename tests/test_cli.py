@@ -52,7 +52,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     csv_path = tmp_path / "p.csv"
     code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out", str(csv_path))
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "label", "uncertainty"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "decision", "uncertainty"}
     assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
 
     code, out, _ = run_cli(capsys, "export", str(tmp_path / "model"), "--out", str(tmp_path / "model.onnx"))
@@ -60,7 +60,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--backend",
                          "onnxruntime", "--precision", "fp32", "--out", str(tmp_path / "ort.csv"))
     runtime_rows = list(csv.DictReader(io.StringIO((tmp_path / "ort.csv").read_text())))
-    assert code == 0 and [row["label"] for row in runtime_rows] == [row["label"] for row in rows]
+    assert code == 0 and [row["decision"] for row in runtime_rows] == [row["decision"] for row in rows]
 
     (tmp_path / "model" / "notes.txt").write_text("mine")  # --overwrite replaces what tasksuccess wrote, only that
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
@@ -68,9 +68,10 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     assert code == 0, err
     assert (tmp_path / "model" / "notes.txt").read_text() == "mine"
     assert json.loads((tmp_path / "model" / "model.json").read_text())["training"]["config"]["seed"] == 3
+    csv_path.write_text("frame,time_s,p_success,label\n0,0.000000,0.500000,1\n")  # as predict wrote before `decision`
     code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out",
                            str(csv_path), "--overwrite")
-    assert code == 0, err
+    assert code == 0 and csv_path.read_text().startswith("frame,time_s,p_success,decision,uncertainty\n"), err
     code, _, err = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report",
                            str(tmp_path / "eval"), "--no-progress", "--overwrite")
     assert code == 0, err
@@ -122,7 +123,7 @@ def test_predict_into_a_closed_pipe_stops_quietly(tmp_path, data_folder):
     first = os.read(read_end, 64).decode()
     os.close(read_end)
     _, err = child.communicate(timeout=300)
-    assert first.startswith("frame,time_s,p_success,label")
+    assert first.startswith("frame,time_s,p_success,decision")
     assert child.returncode == 141 and "Traceback" not in err and "BrokenPipe" not in err, err
 
 
@@ -230,9 +231,9 @@ def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, 
     code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"),
                            "--out", str(tmp_path / "p.csv"), "--decoder", "frame")
     rows = list(csv.DictReader(open(tmp_path / "p.csv")))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "label", "uncertainty"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "decision", "uncertainty"}
     threshold = description["thresholds"]["frame"]
-    assert all(int(row["label"]) == (float(row["p_success"]) >= threshold) for row in rows)
+    assert all(int(row["decision"]) == (float(row["p_success"]) >= threshold) for row in rows)
 
 
 def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys, data_folder):

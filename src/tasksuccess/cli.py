@@ -42,13 +42,14 @@ def _is_predictions_csv(path: Path) -> bool:
     """Only a CSV that `predict` wrote may be replaced with --overwrite."""
     try:
         with open(path, encoding="utf-8") as file:
-            return file.readline().startswith((PREDICTIONS_HEADER, EARLIER_PREDICTIONS_HEADER))
+            return file.readline().startswith((PREDICTIONS_HEADER, *EARLIER_PREDICTIONS_HEADERS))
     except (OSError, UnicodeDecodeError):
         return False
 
 
-PREDICTIONS_HEADER = "frame,time_s,p_success,label"  # time_s: the source's timestamp (variable-rate video)
-EARLIER_PREDICTIONS_HEADER = "frame,p_success,label"  # what versions before time_s wrote
+# time_s: the source's timestamp (variable-rate video); decision: the model's call at its threshold, not a label
+PREDICTIONS_HEADER = "frame,time_s,p_success,decision"
+EARLIER_PREDICTIONS_HEADERS = ("frame,time_s,p_success,label", "frame,p_success,label")  # what earlier versions wrote
 POSITIVE = _whole_number(1)
 SEED = _whole_number(0, MAX_SEED)
 
@@ -325,8 +326,7 @@ def predict(args: argparse.Namespace) -> None:
         check_overlay_path(args.overlay, args.overwrite)
     classifier = _load(args)
     decoder = args.decoder or classifier.decoder
-    demo = read_demo(args.path, format=args.format, image_size=classifier.preprocessing.image_size,
-                     **_reader_options(args, args.path, like=classifier))
+    demo = _one_demo(args, _read(args, args.path, classifier.preprocessing.image_size, like=classifier))
     probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decoder=decoder)
     spread = classifier.predict_uncertainty(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
     threshold = classifier.threshold_for(decoder)
@@ -343,6 +343,21 @@ def predict(args: argparse.Namespace) -> None:
     if args.overlay:  # the frames as stored, not at the model's input size
         stored = read_demo(args.path, format=args.format, **_reader_options(args, args.path, like=classifier))
         write_overlay_video(args.overlay, stored, probabilities, threshold, overwrite=args.overwrite)
+
+
+def _one_demo(args: argparse.Namespace, demos):
+    """The demo predict scores; a dataset of several is refused with the option (or path) that picks one."""
+    from tasksuccess.demos.formats import demo_format
+
+    if len(demos) == 1:
+        return demos[0]
+    names = [entry.name for entry in demos.entries]
+    shown = ", ".join(names) if len(names) <= 3 else f"{names[0]}, {names[1]}, ..., {names[-1]}"
+    reader = demo_format(demos.reading["format"])
+    if "episodes" in reader.options(reader.read):
+        raise ConfigError(f"{args.path}: holds {len(names)} episodes ({shown}) and predict scores one; choose it "
+                          f"with --episodes INDEX (the number in its name)")
+    raise ConfigError(f"{args.path}: holds {len(names)} demos ({shown}) and predict scores one; pass the path of one")
 
 
 def label(args: argparse.Namespace) -> None:

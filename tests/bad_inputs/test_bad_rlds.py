@@ -156,4 +156,17 @@ def episode_that_is_not_there(tmp, shared, monkeypatch):
     return [*show(root)[0], "--episodes", "5"], root
 
 
+@case("holds 3 episodes (episode_000000, episode_000001, episode_000002) and predict scores one; choose it with "
+      "--episodes INDEX")
+def predict_on_several_episodes(tmp, shared, monkeypatch):
+    root = rlds_folder(tmp, good(), good(count=5), good(count=6))
+    return ["predict", str(shared.model), str(root)], root
+
+
+@case("holds 2 episodes (episode_000001, episode_000002) and predict scores one")
+def predict_on_several_episodes_chosen(tmp, shared, monkeypatch):
+    root = rlds_folder(tmp, good(), good(count=5), good(count=6))
+    return ["predict", str(shared.model), str(root), "--episodes", "1,2"], root
+
+
 test_bad_input = catalogue.test()

@@ -164,11 +164,11 @@ def test_predict_writes_the_overlay_beside_the_csv_with_the_decisions_it_holds(t
     layout = overlay_layout(96, 96, len(rows), 10.0)  # the frames as stored (96 px), not the model's 64
     assert frames.shape == (len(rows), layout.height, layout.width, 3) and fps == 10.0
     assert [badge(frame, layout) for frame in frames] == [
-        "success" if row["label"] == "1" else "not yet" for row in rows]
+        "success" if row["decision"] == "1" else "not yet" for row in rows]
     assert main(["predict", str(trained / "model"), str(demo), "--overlay", str(video)]) == 1
     assert "pass --overwrite" in capsys.readouterr().err
     assert main(["predict", str(trained / "model"), str(demo), "--overlay", str(video), "--overwrite"]) == 0
-    assert capsys.readouterr().out.startswith("frame,time_s,p_success,label"), "the CSV still goes to stdout"
+    assert capsys.readouterr().out.startswith("frame,time_s,p_success,decision"), "the CSV still goes to stdout"
     assert main(["predict", str(trained / "model"), str(demo), "--overlay", str(tmp_path / "x.gif")]) == 1
     assert "x.gif: --overlay writes an MP4 video" in capsys.readouterr().err
 
