@@ -180,6 +180,8 @@ def test_a_success_reward_that_is_not_a_finite_number_is_refused_when_the_wrappe
         RewardFunction(untrained, success_reward=value)
     with pytest.raises(ConfigError, match=message):
         SuccessReward(Still(frame), untrained, success_reward=value)
+    with pytest.raises(ConfigError, match=f"threshold must be (a finite number|within \\[0, 1\\]), got {value!r}"):
+        SuccessReward(Still(frame), untrained, threshold=value)
 
 
 @pytest.mark.parametrize("shape, named", [

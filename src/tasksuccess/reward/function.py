@@ -24,7 +24,7 @@ class RewardFunction:
                  threshold: float | None = None) -> None:
         if reward not in REWARDS:
             raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
-        if threshold is not None and not 0.0 <= float(threshold) <= 1.0:
+        if threshold is not None and not 0.0 <= finite_number("threshold", threshold) <= 1.0:
             raise ConfigError(f"threshold must be within [0, 1], got {threshold!r}")
         self.classifier = classifier
         self.reward = reward
