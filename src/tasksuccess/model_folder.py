@@ -78,7 +78,7 @@ def read_quantisation_frames(directory: Path, preprocessing: Preprocessing, came
     if not path.exists():
         return None
     try:
-        frames = np.load(path, allow_pickle=False)
+        frames = np.load(_regular_file(path), allow_pickle=False)
     except (OSError, ValueError) as error:
         raise ModelFileError(f"{path}: not a readable .npy file ({error})") from None
     size = preprocessing.image_size
@@ -89,6 +89,13 @@ def read_quantisation_frames(directory: Path, preprocessing: Preprocessing, came
     return torch.from_numpy(frames)
 
 
+def _regular_file(path: Path) -> Path:
+    """`path`, refused before it is opened unless it is a regular file: a FIFO would block every load forever."""
+    if not path.is_file():
+        raise ModelFileError(f"{path}: is not a regular file")
+    return path
+
+
 def read_description(directory: Path) -> dict:
     """model.json of a model folder, checked field by field."""
     config_path, weights_path = directory / CONFIG_FILE, directory / WEIGHTS_FILE
@@ -97,8 +104,7 @@ def read_description(directory: Path) -> dict:
     for path in (config_path, weights_path):
         if not path.exists():
             raise ModelFileError(f"{directory}: holds no saved model (expected {CONFIG_FILE} and {WEIGHTS_FILE})")
-        if not path.is_file():
-            raise ModelFileError(f"{path}: is not a file")
+        _regular_file(path)
     description = upgraded(read_json(config_path, ModelFileError))
     check_description(description, config_path, FORMAT_VERSION, decoder_names())
     return description

@@ -48,6 +48,8 @@ def folder_kind(path: Path) -> str | None:
 
 
 def _read_manifest(path: Path) -> dict | None:
+    if not (path / MANIFEST).is_file():  # a FIFO there would block every check of the folder
+        return None
     try:
         manifest = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import struct
 import tempfile
@@ -381,6 +382,13 @@ def train_overwrite_a_users_folder(tmp, shared, monkeypatch):
     return train_argv(shared.data, tmp / "mine", "--overwrite"), tmp / "mine"
 
 
+@case("did not write")
+def train_out_whose_manifest_is_a_fifo(tmp, shared, monkeypatch):
+    (tmp / "out").mkdir()
+    os.mkfifo(tmp / "out" / ".tasksuccess.json")  # read to learn what made the folder, it would block forever
+    return train_argv(shared.data, tmp / "out"), tmp / "out"
+
+
 @case("already holds a model; pass --overwrite")
 def train_out_an_existing_model(tmp, shared, monkeypatch):
     return train_argv(shared.data, model_copy(tmp, shared)), tmp / "model"
@@ -422,7 +430,7 @@ def model_json_a_list(tmp, shared, monkeypatch):
     return model_json_text(tmp, shared, "[2]")
 
 
-@case("is not a file")
+@case("is not a regular file")
 def model_json_a_folder(tmp, shared, monkeypatch):
     model = model_copy(tmp, shared)
     (model / "model.json").unlink()
@@ -517,6 +525,18 @@ def weights_nan(tmp, shared, monkeypatch):
     state[key] = torch.full_like(state[key], float("nan"))
     save_file(state, str(path), metadata=metadata)
     return predict_with(model, shared)[0], key
+
+
+for name in ("model.json", "model.safetensors", "quantisation_frames.npy"):
+    def setup(tmp, shared, monkeypatch, name=name):
+        """A FIFO would block every load forever: refused before it is opened."""
+        model = model_copy(tmp, shared)
+        (model / name).unlink()
+        os.mkfifo(model / name)
+        return predict_with(model, shared)[0], model / name
+
+    setup.__name__ = f"{name.replace('.', '_')}_a_fifo"
+    case("is not a regular file")(setup)
 
 
 # ---- predict, evaluate and adapt ---------------------------------------------------------------
