@@ -20,6 +20,8 @@ import torch
 from conftest import square_demo
 
 from tasksuccess.errors import DataError
+from tasksuccess.inference.openvino_backend import import_openvino
+from tasksuccess.inference.openvino_int8_backend import save_to_cache
 from tasksuccess.outputs import MANIFEST, open_lock_file, output_file, output_folder, write_text_atomically
 from tasksuccess.reward.relabel_cache import ScoreCache, work_folder
 from tasksuccess.training import fit
@@ -185,3 +187,17 @@ def test_every_file_of_a_saved_model_gets_the_umasks_mode(tmp_path, classifier, 
     assert "model.safetensors" in [file.name for file in files]
     assert {file.name: oct(stat.S_IMODE(file.stat().st_mode)) for file in files} == {
         file.name: oct(0o666 & ~mask) for file in files}
+
+
+def test_the_int8_graph_cache_follows_no_planted_link(tmp_path, outside):
+    openvino = import_openvino()
+    inputs = openvino.opset13.parameter([1, 2], np.float32, name="images")
+    model = openvino.Model([openvino.opset13.relu(inputs)], [inputs])
+    cached = tmp_path / "cache" / "int8-0123.xml"
+    plant_links(cached.parent, [cached.name, cached.with_suffix(".bin").name, *predictable_names(cached.name)], outside)
+    before = outside_tree(outside)
+    save_to_cache(model, cached)
+    assert outside_tree(outside) == before
+    assert_regular_file(cached)
+    assert_regular_file(cached.with_suffix(".bin"))
+    assert len(openvino.Core().read_model(str(cached)).inputs) == 1

@@ -34,7 +34,8 @@ def opt_out_of_telemetry() -> None:
     os.environ.setdefault(TELEMETRY_OPT_OUT, "1")
 
 
-def _openvino():
+def import_openvino():
+    """The openvino module, imported with its telemetry off unless the user opted in."""
     opt_out_of_telemetry()
     try:
         import openvino
@@ -56,7 +57,7 @@ class OpenVinoBackend(Backend):
         super().__init__(classifier)
         from tasksuccess.export.onnx import onnx_bytes
 
-        openvino = _openvino()
+        openvino = import_openvino()
         core = openvino.Core()
         self._precision = "bf16" if classifier.inference_dtype is not None and native_bf16(core) else "fp32"
         config = {"INFERENCE_PRECISION_HINT": "bf16" if self._precision == "bf16" else "f32",

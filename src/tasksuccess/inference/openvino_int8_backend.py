@@ -17,8 +17,12 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import os
 import re
+import shutil
+import tempfile
 import warnings
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -26,7 +30,7 @@ import torch
 from tasksuccess.decision.calibration import success_logits
 from tasksuccess.errors import ConfigError
 from tasksuccess.inference.backends import register_backend
-from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder, opt_out_of_telemetry
+from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder, import_openvino, opt_out_of_telemetry
 from tasksuccess.preprocessing import Preprocessing
 
 
@@ -58,6 +62,19 @@ def quantised(model, inputs: np.ndarray, encoder: str):
     return nncf.quantize(model, nncf.Dataset(samples), subset_size=len(samples), ignored_scope=heads)
 
 
+def save_to_cache(model, cached: Path) -> None:
+    """`model` saved as `cached` (.xml) and its weights (.bin), written in a folder of its own and renamed into
+    place: the names are predictable, so a link planted at one is replaced, not followed, and a graph cut short by
+    a killed process is never read."""
+    staging = Path(tempfile.mkdtemp(dir=cached.parent, prefix=f".{cached.stem}.partial-"))
+    try:
+        import_openvino().save_model(model, str(staging / cached.name))
+        os.replace(staging / cached.with_suffix(".bin").name, cached.with_suffix(".bin"))
+        os.replace(staging / cached.name, cached)  # last: its presence says the graph is complete
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
 @register_backend("openvino-int8")
 class OpenVinoInt8Backend(OpenVinoBackend):
     """Every member in one INT8 graph; `decision_agreement` is the share of the quantisation frames whose decision
@@ -85,8 +102,6 @@ class OpenVinoInt8Backend(OpenVinoBackend):
 
     def prepared_model(self, core, model_bytes: bytes):
         nncf = _nncf()
-        import openvino
-
         inputs, encoder = np.ascontiguousarray(self.calibration_inputs.numpy()), encoder_name(self.classifier.networks[0])
         recipe = f"{QUANTISATION_RECIPE} {encoder} nncf {nncf.__version__}".encode()
         digest = hashlib.sha256(model_bytes + inputs.tobytes() + recipe).hexdigest()
@@ -95,7 +110,7 @@ class OpenVinoInt8Backend(OpenVinoBackend):
             return core.read_model(str(cached))
         model = quantised(super().prepared_model(core, model_bytes), inputs, encoder)
         try:
-            openvino.save_model(model, str(cached))
+            save_to_cache(model, cached)
         except (OSError, RuntimeError):
             pass  # an unwritable cache only costs a quantisation per load
         return model
