@@ -86,6 +86,30 @@ def test_a_multi_camera_model_exports_to_onnx_and_runs_as_a_reward(trained, tmp_
     np.testing.assert_allclose([info["success_probability"], *rewards], classifier.predict_proba(demo), atol=1e-5)
 
 
+def test_cameras_all_on_demos_read_with_one_camera_of_several_says_so(tmp_path):
+    """What a model learns from is saved with it: 'all' that comes out as one camera of two is said, not silent."""
+    import warnings
+
+    from tasksuccess.demos import read_demos, write_demos
+    from tasksuccess.errors import DataWarning
+
+    demos = [square_demo(index, frames=12) for index in range(3)]
+    write_demos([Demo(demo.frames, demo.success, fps=10, name=demo.name, views={"wrist": demo.frames[:, ::-1].copy()})
+                 for demo in demos], tmp_path / "data", format="lerobot")
+    options = dict(cameras="all", image_size=64, width=8, epochs=1, validation="holdout", progress=False)
+    with pytest.warns(DataWarning, match=r"cameras='all', but the training demos were read with one camera "
+                                         r"\(observation.images.main\) of the lerobot data; read them with "
+                                         r"camera='all' \(--camera all\) to learn from every camera"):
+        one = fit("fcn", read_demos(tmp_path / "data"), **options)
+    assert one.model_config.cameras == "observation.images.main"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DataWarning)  # every camera read, or a format of one camera: nothing to say
+        every = fit("fcn", read_demos(tmp_path / "data", camera="all"), **options)
+        write_demos(demos, tmp_path / "kitchen")
+        fit("fcn", read_demos(tmp_path / "kitchen"), **options)
+    assert every.model_config.cameras == "observation.images.main,observation.images.wrist"
+
+
 def test_sequence_models_refuse_cameras():
     with pytest.raises(ConfigError, match="sequence models read one camera"):
         fit("transformer", [two_camera_demo(index) for index in range(2)], cameras="all", image_size=64, epochs=1,

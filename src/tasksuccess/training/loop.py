@@ -12,6 +12,7 @@ import copy
 import random
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field, fields
 from functools import partial
 from pathlib import Path
@@ -25,12 +26,14 @@ from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid,
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.decision.threshold_rules import rules_needing_target
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.formats import demo_format
 from tasksuccess.demos.lazy import in_memory
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig
+from tasksuccess.models.cameras import ALL_CAMERAS
 from tasksuccess.models.network import image_network
 from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.registry import ModelConfig, model_spec
@@ -426,12 +429,24 @@ def resolve_options(spec, config: TrainConfig | None, model_config: ModelConfig 
     return config, spec.make_config(**model_options), embedder_state, embedder_record
 
 
+def warn_if_every_camera_is_one(model_config: ModelConfig, train: list[Demo]) -> None:
+    """cameras="all" on demos read with one camera of a format that holds several learns from that one alone."""
+    reading = next((demo.metadata["reading"] for demo in train if "reading" in demo.metadata), None)
+    if getattr(model_config, "cameras", None) != ALL_CAMERAS or reading is None or any(demo.views for demo in train):
+        return
+    if demo_format(reading["format"]).reads_every_camera and reading["options"].get("camera") != ALL_CAMERAS:
+        warnings.warn(f"cameras='all', but the training demos were read with one camera "
+                      f"({', '.join(sorted({demo.camera for demo in train}))}) of the {reading['format']} data; read "
+                      f"them with camera='all' (--camera all) to learn from every camera", DataWarning, stacklevel=4)
+
+
 def checked_demos(train: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
                   preprocessing: Preprocessing, model_config: ModelConfig):
     """The demos in memory at the training size, labels checked where they are needed and dropped where they are
     not to be read (target demos)."""
     train = in_memory(train, preprocessing.image_size)
     check_labelled(train, "training")
+    warn_if_every_camera_is_one(model_config, train)
     model_config.resolve_cameras(train)
     if target_validation:
         target_validation = in_memory(target_validation, preprocessing.image_size)
