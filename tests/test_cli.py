@@ -100,6 +100,17 @@ def test_demos_show_reads_a_plain_folder_of_frames_and_prints_warnings_as_one_li
     assert code == 0 and err.count("\n") == 1 and err.startswith("tasksuccess: warning: ") and "frame numbers" in err
 
 
+def test_demos_show_lists_every_camera_read(tmp_path, capsys):
+    demos = [square_demo(index, frames=6) for index in range(2)]
+    write_demos([Demo(demo.frames, demo.success, fps=10, name=demo.name, views={"wrist": demo.frames[:, ::-1].copy()})
+                 for demo in demos], tmp_path / "data", format="lerobot")
+    code, out, err = run_cli(capsys, "demos", "show", str(tmp_path / "data"), "--camera", "all")
+    rows = out.splitlines()[2:4]
+    assert code == 0 and all("observation.images.main, observation.images.wrist" in row for row in rows), out + err
+    code, out, _ = run_cli(capsys, "demos", "show", str(tmp_path / "data"))
+    assert code == 0 and "observation.images.main" in out and "observation.images.wrist" not in out
+
+
 def test_predict_into_a_closed_pipe_stops_quietly(tmp_path, data_folder):
     """`tasksuccess predict ... | head`: the reader leaves early, the writer stops without a traceback."""
     import fcntl

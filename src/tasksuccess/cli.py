@@ -149,7 +149,7 @@ def demos_show(args: argparse.Namespace) -> None:
                 "success %": f"{100 * demo.success.mean():.0f}" if labelled else "-",
                 "first success": demo.success_index if demo.success_index is not None else "-",
                 "size": f"{demo.frames.shape[2]}x{demo.frames.shape[1]}",
-                "camera": demo.camera,
+                "camera": ", ".join(demo.cameras),  # the main camera first, then the views read beside it
                 "fps": _fps_text(demo),
                 "task": demo.task or "-",
                 "condition": demo.condition or "-",
