@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import socket
 from pathlib import Path
 
 import pyarrow as pa
@@ -241,6 +242,46 @@ def lerobot_success_missing_values(tmp, shared, monkeypatch):
 def lerobot_unknown_camera(tmp, shared, monkeypatch):
     root = dataset(tmp, shared)
     return [*show(root)[0], "--camera", "observation.images.wrist"], root
+
+
+
+# ---- relabel ------------------------------------------------------------------------------------
+
+
+def relabel(tmp: Path, shared, root: Path, *options: str) -> list[str]:
+    return ["relabel", str(shared.model), str(root), "--out", str(tmp / "copy"), "--no-progress",
+            "--camera", FRONT, *options]
+
+
+@case("must be a finite number")
+def relabel_success_reward_nan(tmp, shared, monkeypatch):
+    return relabel(tmp, shared, dataset(tmp, shared), "--success-reward", "nan"), "--success-reward"
+
+
+@case("must be a finite number")
+def relabel_success_reward_inf(tmp, shared, monkeypatch):
+    return relabel(tmp, shared, dataset(tmp, shared), "--success-reward", "inf"), "--success-reward"
+
+
+@case("cannot connect to Ray at 127.0.0.1:")
+def relabel_ray_nothing_listens(tmp, shared, monkeypatch):
+    with socket.socket() as probe:  # a port nothing listens on once closed
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    return relabel(tmp, shared, dataset(tmp, shared), "--ray", f"127.0.0.1:{port}"), f"--ray 127.0.0.1:{port}"
+
+
+@case("outside the dataset")
+def relabel_link_to_a_file_outside(tmp, shared, monkeypatch):
+    root = dataset(tmp, shared)
+    (tmp / "private.txt").write_text("private")
+    (root / "README.md").symlink_to(tmp / "private.txt")
+    return relabel(tmp, shared, root), root / "README.md"
+
+
+@case("scores one camera; choose one of: observation.images.front, observation.images.side")
+def relabel_every_camera_with_a_one_camera_model(tmp, shared, monkeypatch):
+    return [*relabel(tmp, shared, dataset(tmp, shared)), "--camera", "all"], "--camera all"
 
 
 test_bad_input = catalogue.test()

@@ -82,6 +82,8 @@ class Layout:
     episode_files: list[str]  # v3.0: the meta/episodes parquet files; v2.1: none
     folders: list[str]  # every folder in the dataset, each after the one holding it
     files: list[str]  # every file in the dataset (a link: one checked to lead to a file it may copy)
+    stats: dict | None  # meta/stats.json, when the dataset has one
+    episode_stats: list[dict] | None  # v2.1: the lines of meta/episodes_stats.jsonl, when the dataset has it
 
     @property
     def data_files(self) -> list[str]:
@@ -104,7 +106,40 @@ def read_layout(root: Path) -> Layout:
                 for index, data, videos in found]
     episode_files_found = ([] if info["codebase_version"] == "v2.1" else
                            sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet")))
-    return Layout(root, info, episodes, episode_files_found, folders, files)
+    stats = _json_object(root / STATS, root / STATS) if (root / STATS).is_file() else None
+    return Layout(root, info, episodes, episode_files_found, folders, files, stats, _episode_stats_lines(root))
+
+
+def _json_object(path: Path, where: Path | str, text: str | None = None) -> dict:
+    """The JSON object in `text` (default: the file's); a DataError naming `where` when it is none."""
+    try:
+        value = json.loads(path.read_text(encoding="utf-8") if text is None else text)
+    except (OSError, ValueError) as error:
+        raise DataError(f"{where}: not readable as JSON ({error}); relabel rewrites its statistics") from None
+    if not isinstance(value, dict):
+        raise DataError(f"{where}: holds {type(value).__name__} where a JSON object of statistics belongs")
+    return value
+
+
+def _episode_stats_lines(root: Path) -> list[dict] | None:
+    """v2.1's meta/episodes_stats.jsonl, each line checked: an object with an episode_index and its stats object."""
+    path = root / EPISODE_STATS_V21
+    if not path.is_file():
+        return None
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, ValueError) as error:
+        raise DataError(f"{path}: cannot be read ({error})") from None
+    lines = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        entry = _json_object(path, f"{path} line {number}", line)
+        index, stats = entry.get("episode_index"), entry.get("stats", {})
+        if isinstance(index, bool) or not isinstance(index, int) or not isinstance(stats, dict):
+            raise DataError(f"{path} line {number}: needs a whole-number episode_index and a stats object")
+        lines.append(entry)
+    return lines
 
 
 def dataset_tree(root: Path) -> tuple[list[str], list[str]]:
@@ -168,8 +203,8 @@ def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Cal
     for name in layout.data_files:
         per_episode.update(_rewrite_data_file(root / name, staging / name, columns, values, listed, removed))
     _write_info(layout.info, staging / INFO, columns, removed)
-    if (root / STATS).is_file():
-        stats = json.loads((root / STATS).read_text(encoding="utf-8"))
+    if layout.stats is not None:
+        stats = layout.stats
         kept = {key for entry in stats.values() if isinstance(entry, dict) for key in entry}
         stats = {name: entry for name, entry in stats.items() if name not in removed}
         stats.update({column.name: aggregate_statistics([statistics(per_episode[index][column.name], kept)
@@ -177,8 +212,8 @@ def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Cal
         _write_json(staging / STATS, stats)
     for name in layout.episode_files:
         _rewrite_episodes_file(root / name, staging / name, per_episode, removed)
-    if (root / EPISODE_STATS_V21).is_file():
-        _rewrite_episode_stats_lines(root / EPISODE_STATS_V21, staging / EPISODE_STATS_V21, per_episode, removed)
+    if layout.episode_stats is not None:
+        _write_episode_stats_lines(layout.episode_stats, staging / EPISODE_STATS_V21, per_episode, removed)
 
 
 def statistics(values: np.ndarray, kept: set[str]) -> dict[str, list]:
@@ -275,23 +310,25 @@ def _rewrite_episodes_file(source: Path, target: Path, per_episode: dict, remove
             array = pa.array([entry[stat] for entry in computed])  # LeRobot's types: a bool column's min is bool
             if name in table.column_names:  # the source's type kept
                 field = table.schema.field(name)
-                table = table.set_column(table.column_names.index(name), field, array.cast(field.type))
+                try:
+                    array = array.cast(field.type)
+                except pa.ArrowException:
+                    raise DataError(f"{source}: column {name} is of type {field.type}, which cannot hold its "
+                                    f"statistics ({array.type}, as LeRobot writes them)") from None
+                table = table.set_column(table.column_names.index(name), field, array)
             else:
                 table = table.append_column(name, array)
     target.parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(table, target)
 
 
-def _rewrite_episode_stats_lines(source: Path, target: Path, per_episode: dict, removed: list[str]) -> None:
+def _write_episode_stats_lines(entries: list[dict], target: Path, per_episode: dict, removed: list[str]) -> None:
     """v2.1's meta/episodes_stats.jsonl: each episode's line with the written columns' statistics recomputed."""
     lines = []
-    for line in source.read_text(encoding="utf-8").splitlines():
-        if not line.strip():
-            continue
-        entry = json.loads(line)
+    for entry in entries:
         stats = {name: value for name, value in entry.get("stats", {}).items() if name not in removed}
         kept = {key for value in stats.values() if isinstance(value, dict) for key in value}
-        for feature, values in per_episode.get(int(entry["episode_index"]), {}).items():
+        for feature, values in per_episode.get(entry["episode_index"], {}).items():
             stats[feature] = statistics(values, kept)
         lines.append(json.dumps({**entry, "stats": stats}))
     target.write_text("".join(line + "\n" for line in lines), encoding="utf-8")
