@@ -20,6 +20,7 @@ import torch
 from conftest import square_demo
 
 from tasksuccess.errors import DataError
+from tasksuccess.experiments.demo import MARKER, prepare_output
 from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.openvino_int8_backend import save_to_cache
 from tasksuccess.outputs import MANIFEST, open_lock_file, output_file, output_folder, write_text_atomically
@@ -201,3 +202,12 @@ def test_the_int8_graph_cache_follows_no_planted_link(tmp_path, outside):
     assert_regular_file(cached)
     assert_regular_file(cached.with_suffix(".bin"))
     assert len(openvino.Core().read_model(str(cached)).inputs) == 1
+
+
+def test_the_demo_jobs_marker_follows_no_planted_link(tmp_path, outside):
+    out = tmp_path / "demo"
+    plant_links(out, [MARKER, *predictable_names(MARKER)], outside)
+    before = outside_tree(outside)
+    prepare_output(out)
+    assert outside_tree(outside) == before
+    assert_regular_file(out / MARKER)

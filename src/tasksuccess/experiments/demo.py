@@ -23,6 +23,7 @@ from tasksuccess.demos import write_demos
 from tasksuccess.errors import DataError, TaskSuccessError
 from tasksuccess.evaluation import evaluate
 from tasksuccess.models.registry import model_spec
+from tasksuccess.outputs import write_text_atomically
 from tasksuccess.training import fit
 
 MARKER = ".tasksuccess-demo"
@@ -40,7 +41,7 @@ def prepare_output(out: Path) -> None:
         for part in PARTS:
             shutil.rmtree(out / part, ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
-    (out / MARKER).write_text("made by tasksuccess.experiments.demo; rerunning replaces this folder\n")
+    write_text_atomically(out / MARKER, "made by tasksuccess.experiments.demo; rerunning replaces this folder\n")
 
 
 def run(out: Path, task: str, model: str, demos: int, size: int, fps: float, epochs: int, seed: int) -> SuccessClassifier:

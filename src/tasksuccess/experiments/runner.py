@@ -32,7 +32,7 @@ from tasksuccess.experiments.cell import CellJob, read_record, run_cell, set_thr
 from tasksuccess.experiments.data import DataJob, data_folder, data_jobs, is_ready, record_data
 from tasksuccess.experiments.estimate import estimate_seconds, format_duration
 from tasksuccess.experiments.plan import Plan, fingerprint
-from tasksuccess.outputs import folder_kind, write_text_atomically
+from tasksuccess.outputs import folder_kind, open_lock_file, write_text_atomically
 from tasksuccess.progress import progress_bar
 
 EXPERIMENT_FILE = "experiment.json"  # says this folder is an experiment of ours
@@ -159,7 +159,7 @@ def _held(out: Path) -> Iterator[Path]:
         raise DataError(f"{out}: is not empty and is not an experiment folder of tasksuccess; choose another "
                         f"--out (nothing was written)")
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / LOCK_FILE, "a+") as lock:
+    with os.fdopen(open_lock_file(out / LOCK_FILE), "a+") as lock:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released when this process ends, however it ends
         except BlockingIOError:
