@@ -600,3 +600,34 @@ def test_quantiles_are_estimated_as_lerobot_estimates_them():
     assert found["count"] == [100] and found["min"] == [0.0] and found["std"] == pytest.approx([np.arange(100).std()])
     one = feature_statistics(np.array([True]), ["q01"])
     assert one == {"min": [True], "max": [True], "mean": [1.0], "std": [0.0], "count": [1], "q01": [1.0]}
+
+
+def test_a_link_to_a_file_inside_the_dataset_is_copied_as_that_file(tmp_path, source, model):
+    root = copy_of(source, tmp_path)
+    (root / "meta/info-again.json").symlink_to("info.json")
+    relabel_lerobot(model, root, tmp_path / "copy", progress=False, log=lambda line: None)
+    copied = tmp_path / "copy" / "meta/info-again.json"
+    assert not copied.is_symlink() and copied.read_bytes() == (source / "meta/info.json").read_bytes()
+
+
+@pytest.mark.parametrize("name, content, words", [
+    ("meta/stats.json", "[]", "meta/stats.json: holds list where a JSON object of statistics belongs"),
+    ("meta/stats.json", "{", "meta/stats.json: not readable as JSON"),
+])
+def test_statistics_that_are_not_json_objects_are_named_before_any_scoring(tmp_path, source, model, monkeypatch,
+                                                                            name, content, words):
+    root = copy_of(source, tmp_path)
+    (root / name).write_text(content)
+    scored = counted_scores(monkeypatch)
+    with pytest.raises(DataError, match=words):
+        relabel_lerobot(model, root, tmp_path / "copy", progress=False, log=lambda line: None)
+    assert scored == [] and nothing_written(tmp_path / "copy")
+
+
+def test_v21_episode_statistics_lines_are_checked_before_any_scoring(tmp_path, model, monkeypatch):
+    write_v21(tmp_path / "v21", two_camera_demos(2))
+    (tmp_path / "v21/meta/episodes_stats.jsonl").write_text('{"episode_index": 0, "stats": {}}\n{"stats": []}\n')
+    scored = counted_scores(monkeypatch)
+    with pytest.raises(DataError, match="episodes_stats.jsonl line 2: needs a whole-number episode_index"):
+        relabel_lerobot(model, tmp_path / "v21", tmp_path / "copy", progress=False, log=lambda line: None)
+    assert scored == [] and nothing_written(tmp_path / "copy")
