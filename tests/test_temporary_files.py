@@ -11,6 +11,7 @@ destination is a regular file, not a link.
 """
 
 import os
+import shutil
 import stat
 from pathlib import Path
 
@@ -211,3 +212,21 @@ def test_the_demo_jobs_marker_follows_no_planted_link(tmp_path, outside):
     prepare_output(out)
     assert outside_tree(outside) == before
     assert_regular_file(out / MARKER)
+
+
+def test_an_overwrite_goes_through_no_folder_made_a_link(tmp_path, outside):
+    report = tmp_path / "report"
+    with output_folder(report, "report") as staging:
+        (staging / "plots").mkdir()
+        (staging / "plots" / "old.png").write_text("old plot")
+    (outside / "old.png").write_text("the user's plot")
+    shutil.rmtree(report / "plots")
+    (report / "plots").symlink_to(outside, target_is_directory=True)
+    before = outside_tree(outside)
+    with pytest.raises(DataError, match=r"plots/old.png: a link on its way leads out of"):
+        with output_folder(report, "report", overwrite=True) as staging:
+            (staging / "plots").mkdir()
+            (staging / "plots" / "old.png").write_text("new plot")
+    with output_folder(report, "report", overwrite=True) as staging:  # the stale plots/old.png is not removed there
+        (staging / "table.txt").write_text("table")
+    assert outside_tree(outside) == before

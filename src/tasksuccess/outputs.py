@@ -148,18 +148,27 @@ def _commit(staging: Path, path: Path, kind: str, overwrite: bool, option: str) 
         os.rename(staging, path)
         return
     previous = _read_manifest(path) or {"files": list(_LEGACY_MODEL_FILES)}
+    leaving = next((name for name in written if not _stays_inside(path, name)), None)
+    if leaving is not None:
+        raise DataError(f"{path / leaving}: a link on its way leads out of {path}; remove it, or choose another "
+                        f"{option} (nothing was replaced)")
     for name in written:
         (path / name).parent.mkdir(parents=True, exist_ok=True)
         os.replace(staging / name, path / name)
     for name in set(previous["files"]) - set(written):
-        if ".." in Path(name).parts or Path(name).is_absolute():
-            continue  # a manifest edited to point outside the folder is not followed
+        if not _stays_inside(path, name):
+            continue  # a manifest edited to point outside the folder, or a folder made a link, is not followed
         (path / name).unlink(missing_ok=True)
         for folder in (path / name).parents:  # folders emptied by the removal go too
             if folder == path or not folder.is_dir() or any(folder.iterdir()):
                 break
             folder.rmdir()
     write_text_atomically(path / MANIFEST, manifest)
+
+
+def _stays_inside(folder: Path, name: str) -> bool:
+    """Whether `folder / name` is reached without leaving `folder`: no `..`, no absolute name, no link on the way."""
+    return ".." not in Path(name).parts and (folder / name).parent.resolve().is_relative_to(folder.resolve())
 
 
 @contextmanager
