@@ -631,3 +631,11 @@ def test_v21_episode_statistics_lines_are_checked_before_any_scoring(tmp_path, m
     with pytest.raises(DataError, match="episodes_stats.jsonl line 2: needs a whole-number episode_index"):
         relabel_lerobot(model, tmp_path / "v21", tmp_path / "copy", progress=False, log=lambda line: None)
     assert scored == [] and nothing_written(tmp_path / "copy")
+
+
+def test_a_fifo_in_the_dataset_is_refused_rather_than_copied(tmp_path, source, model):
+    root = copy_of(source, tmp_path)
+    os.mkfifo(root / "meta/pipe")
+    with pytest.raises(DataError, match=f"{root / 'meta/pipe'}: is not a regular file"):
+        relabel_lerobot(model, root, tmp_path / "copy", progress=False, log=lambda line: None)
+    assert nothing_written(tmp_path / "copy")

@@ -229,5 +229,6 @@ def aggregate_statistics(episodes: list[dict[str, list]]) -> dict[str, list]:
     variance = ((stacked("std") ** 2 + (stacked("mean") - mean) ** 2) * weights).sum(axis=0) / total
     found = {"min": stacked("min").min(axis=0), "max": stacked("max").max(axis=0), "mean": mean,
              "std": np.sqrt(variance)}
-    found.update({name: (stacked(name) * weights).sum(axis=0) / total for name in episodes[0] if QUANTILE.fullmatch(name)})
+    quantiles = [name for name in episodes[0] if QUANTILE.fullmatch(name)]
+    found.update({name: (stacked(name) * weights).sum(axis=0) / total for name in quantiles})
     return {**{name: value.tolist() for name, value in found.items()}, "count": [int(total)]}

@@ -39,6 +39,7 @@ import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from numbers import Real
 from pathlib import Path
 
 import numpy as np
@@ -94,8 +95,7 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
         raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
-    if isinstance(success_reward, bool) or not isinstance(success_reward, int | float) or \
-            not math.isfinite(success_reward):
+    if isinstance(success_reward, bool) or not isinstance(success_reward, Real) or not math.isfinite(success_reward):
         raise ConfigError(f"success_reward (--success-reward) must be a finite number, got {success_reward!r}")
     if ray_address:
         check_ray_address(ray_address)
@@ -161,11 +161,11 @@ def _remove_dead_staging(work: Path, out: Path) -> None:
 
 def _running(pid: int) -> bool:
     try:
-        os.kill(pid, 0)
+        os.kill(pid, 0)  # signal 0 only asks whether the process exists
     except ProcessLookupError:
         return False
-    except PermissionError:  # another user's process
-        return True
+    except PermissionError:  # it exists, as another user's
+        pass
     return True
 
 

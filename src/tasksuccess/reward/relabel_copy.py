@@ -104,17 +104,24 @@ def read_layout(root: Path) -> Layout:
     episodes = [Episode(index, str(data.relative_to(root)), {key: str(path.relative_to(root))
                                                              for key, path in videos.items()})
                 for index, data, videos in found]
-    episode_files_found = ([] if info["codebase_version"] == "v2.1" else
-                           sorted(str(path.relative_to(root)) for path in (root / "meta" / "episodes").glob("*/*.parquet")))
-    stats = _json_object(root / STATS, root / STATS) if (root / STATS).is_file() else None
-    return Layout(root, info, episodes, episode_files_found, folders, files, stats, _episode_stats_lines(root))
+    metadata = sorted(path.relative_to(root) for path in (root / "meta" / "episodes").glob("*/*.parquet"))
+    episode_metadata = [] if info["codebase_version"] == "v2.1" else [str(path) for path in metadata]
+    stats = _json_object(_text(root / STATS), root / STATS) if (root / STATS).is_file() else None
+    return Layout(root, info, episodes, episode_metadata, folders, files, stats, _episode_stats_lines(root))
 
 
-def _json_object(path: Path, where: Path | str, text: str | None = None) -> dict:
-    """The JSON object in `text` (default: the file's); a DataError naming `where` when it is none."""
+def _text(path: Path) -> str:
     try:
-        value = json.loads(path.read_text(encoding="utf-8") if text is None else text)
+        return path.read_text(encoding="utf-8")
     except (OSError, ValueError) as error:
+        raise DataError(f"{path}: cannot be read ({error})") from None
+
+
+def _json_object(text: str, where: Path | str) -> dict:
+    """The JSON object in `text`; a DataError naming `where` when it is none."""
+    try:
+        value = json.loads(text)
+    except ValueError as error:
         raise DataError(f"{where}: not readable as JSON ({error}); relabel rewrites its statistics") from None
     if not isinstance(value, dict):
         raise DataError(f"{where}: holds {type(value).__name__} where a JSON object of statistics belongs")
@@ -126,15 +133,11 @@ def _episode_stats_lines(root: Path) -> list[dict] | None:
     path = root / EPISODE_STATS_V21
     if not path.is_file():
         return None
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, ValueError) as error:
-        raise DataError(f"{path}: cannot be read ({error})") from None
     lines = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(_text(path).splitlines(), start=1):
         if not line.strip():
             continue
-        entry = _json_object(path, f"{path} line {number}", line)
+        entry = _json_object(line, f"{path} line {number}")
         index, stats = entry.get("episode_index"), entry.get("stats", {})
         if isinstance(index, bool) or not isinstance(index, int) or not isinstance(stats, dict):
             raise DataError(f"{path} line {number}: needs a whole-number episode_index and a stats object")
@@ -152,6 +155,9 @@ def dataset_tree(root: Path) -> tuple[list[str], list[str]]:
         for name in [*folder_names, *sorted(file_names)]:
             if (here / name).is_symlink():
                 _check_link(here / name, allowed)
+            elif name in file_names and not (here / name).is_file():  # a FIFO would block the copy, a device be read
+                raise DataError(f"{here / name}: is not a regular file; relabel copies files only (nothing was "
+                                "written)")
         folders += [str((here / name).relative_to(root)) for name in folder_names]
         files += [str((here / name).relative_to(root)) for name in sorted(file_names)]
     return folders, files
@@ -169,8 +175,8 @@ def _check_link(link: Path, allowed: list[Path]) -> None:
     except (OSError, RuntimeError):  # missing, or a loop
         raise DataError(f"{link}: is a link to {target}, which leads to no file (missing, or a loop of links); "
                         "relabel copies what links point to: replace or remove it (nothing was written)") from None
-    if resolved.is_dir():
-        raise DataError(f"{link}: is a link to the folder {target}; relabel follows links to files only, in the "
+    if not resolved.is_file():
+        raise DataError(f"{link}: is a link to {target}, not to a file; relabel follows links to files only, in the "
                         "dataset or a Hugging Face cache's blobs/: replace or remove it (nothing was written)")
     if not any(resolved.is_relative_to(folder) for folder in allowed):
         raise DataError(f"{link}: is a link to {target}, outside the dataset; relabel would copy that file into a "
