@@ -99,17 +99,20 @@ def _add_writer_option(parser: argparse.ArgumentParser) -> None:
 
 def demos_synth(args: argparse.Namespace) -> None:
     from tasksuccess.demos import write_demos
+    from tasksuccess.demos.lerobot_writer import UPLOAD_NOTE
     from tasksuccess.demos.synthetic import synthesize
 
     out = check_folder(args.out, "demos")
     demos = synthesize(args.demos, condition=args.condition, seed=args.seed, size=args.size)
     write_demos(demos, out, format=args.format)
-    print(f"wrote {len(demos)} synthetic demos ({args.condition}, seed {args.seed}) to {out}")
+    print(f"wrote {len(demos)} synthetic demos ({args.condition}, seed {args.seed}) to {out}"
+          + (f"; {UPLOAD_NOTE}" if args.format == "lerobot" else ""))
 
 
 def demos_sim(args: argparse.Namespace) -> None:
     from tasksuccess import sim
     from tasksuccess.demos import write_demos
+    from tasksuccess.demos.lerobot_writer import UPLOAD_NOTE
 
     if args.list:
         from tasksuccess.sim.tasks import task_named
@@ -130,7 +133,8 @@ def demos_sim(args: argparse.Namespace) -> None:
         failures=args.failures, success_frames=args.success_frames, cameras=args.cameras,
     )
     write_demos(demos, out, format=args.format)
-    print(f"wrote {len(demos)} {args.task} demos ({args.condition}, seed {args.seed}) to {out}")
+    print(f"wrote {len(demos)} {args.task} demos ({args.condition}, seed {args.seed}) to {out}"
+          + (f"; {UPLOAD_NOTE}" if args.format == "lerobot" else ""))
 
 
 def demos_show(args: argparse.Namespace) -> None:
@@ -379,7 +383,7 @@ def label(args: argparse.Namespace) -> None:
 
 def relabel(args: argparse.Namespace) -> None:
     from tasksuccess.reward import relabel_lerobot
-    from tasksuccess.reward.relabel import UPLOAD_NOTE
+    from tasksuccess.demos.lerobot_writer import UPLOAD_NOTE
 
     done = relabel_lerobot(args.model_dir, args.dataset, args.out, reward=args.reward,
                            success_reward=args.success_reward, camera=args.camera, workers=args.workers,

@@ -192,6 +192,7 @@ def test_synthetic_demos_can_be_written_as_a_lerobot_dataset_from_the_command_li
     assert main(["demos", "synth", "--out", str(tmp_path / "synth"), "--demos", "2", "--size", "64",
                  "--format", "lerobot"]) == 0
     assert detect_format(tmp_path / "synth") == "lerobot" and len(read_demos(tmp_path / "synth")) == 2
+    assert "ignore_patterns=['.tasksuccess.json']" in capsys.readouterr().out  # our manifest stays off the Hub
 
 
 # ---- two cameras, and what a dataset may not say (issue 23) ------------------------------------

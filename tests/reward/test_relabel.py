@@ -128,6 +128,8 @@ def test_the_copy_holds_the_classifiers_numbers_as_our_reader_reads_them(relabel
     assert "replacing next.reward, next.success; adding complementary_info.success_probability, " \
            "complementary_info.success_uncertainty" in printed
     assert f"relabelled {EPISODES} episodes, {seen} frames ({EPISODES} scored now, 0 by an earlier run)" in printed
+    assert "leave it out of an upload (huggingface_hub.upload_folder(..., ignore_patterns=['.tasksuccess.json'])" \
+           in printed
     assert digests(source) == before  # the source is only read
 
 

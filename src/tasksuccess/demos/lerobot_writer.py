@@ -30,13 +30,16 @@ import numpy as np
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.video_files import write_video
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import output_folder
+from tasksuccess.outputs import MANIFEST, output_folder
 
 CODEBASE_VERSION = "v3.0"
 IMAGE_PREFIX = "observation.images."
 QUANTILES = ["q01", "q10", "q50", "q90", "q99"]  # the quantiles LeRobot v3.0 keeps per feature
 QUANTILE = re.compile(r"q(\d{2})")  # a quantile statistic's name
 QUANTILE_BINS = 5000  # LeRobot's histogram for quantile estimates
+UPLOAD_NOTE = (f"{MANIFEST} in it is tasksuccess's bookkeeping, not the dataset's: leave it out of an upload "
+               f"(huggingface_hub.upload_folder(..., ignore_patterns=[{MANIFEST!r}]); LeRobotDataset.push_to_hub "
+               "uploads it)")
 
 
 def _scalar(dtype: str) -> dict:

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.outputs import MANIFEST, check_folder, output_folder, write_text_atomically
+from tasksuccess.outputs import check_folder, output_folder, write_text_atomically
 from tasksuccess.progress import progress_bar
 from tasksuccess.reward.function import REWARDS, RewardFunction
 from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
@@ -56,9 +56,6 @@ REWARD, SUCCESS = "next.reward", "next.success"
 PROBABILITY = "complementary_info.success_probability"
 UNCERTAINTY = "complementary_info.success_uncertainty"
 STAGING_RECORD = "staging.json"  # in the work folder: the staging folder a run is assembling the copy in, and its pid
-UPLOAD_NOTE = (f"{MANIFEST} in it is tasksuccess's bookkeeping, not the dataset's: leave it out of an upload "
-               f"(huggingface_hub.upload_folder(..., ignore_patterns=[{MANIFEST!r}]); LeRobotDataset.push_to_hub "
-               "uploads it)")
 
 
 @dataclass(frozen=True)
