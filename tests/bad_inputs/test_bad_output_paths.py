@@ -11,6 +11,7 @@ import builtins
 import errno
 import io
 import os
+import shutil
 from pathlib import Path
 
 import safetensors.torch
@@ -87,6 +88,25 @@ def predict_out_a_full_device(tmp, shared, monkeypatch):
 def export_out_a_fifo(tmp, shared, monkeypatch):
     os.mkfifo(tmp / "pipe.onnx")
     return ["export", str(shared.model), "--out", str(tmp / "pipe.onnx"), "--overwrite"], tmp / "pipe.onnx"
+
+
+def takes_to_label(tmp: Path, shared) -> Path:
+    """A folder of raw recordings to label: one folder of frames per take."""
+    shutil.copytree(shared.frames, tmp / "takes" / "take_0")
+    return tmp / "takes"
+
+
+@case("exists and is not a folder")
+def label_reorganise_into_a_file(tmp, shared, monkeypatch):
+    (tmp / "notes.txt").write_text("mine")
+    return ["label", str(takes_to_label(tmp, shared)), "--reorganise", str(tmp / "notes.txt")], tmp / "notes.txt"
+
+
+@case("which tasksuccess did not write")
+def label_reorganise_into_a_folder_of_someone_elses_files(tmp, shared, monkeypatch):
+    (tmp / "theirs").mkdir()
+    (tmp / "theirs" / "photo.png").write_bytes(b"mine")
+    return ["label", str(takes_to_label(tmp, shared)), "--reorganise", str(tmp / "theirs")], tmp / "theirs"
 
 
 test_bad_input = catalogue.test()

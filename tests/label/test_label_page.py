@@ -117,13 +117,13 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
         page.keyboard.press("s")
         wait_saved(page, "demo_0 success from frame 28")
         page.keyboard.press("]")
-        page.wait_for_function("document.body.dataset.demo === '1'")
+        page.wait_for_function("() => document.body.dataset.demo === '1'")
         page.keyboard.press("n")
         wait_saved(page, "demo_1 never succeeds")
         assert page.text_content("#label-text") == "never succeeds"
         assert [item.text_content() for item in page.query_selector_all("#demos li .mark")] == ["\u2713", "\u2713", "\u2013"]
         page.keyboard.press("]")
-        page.wait_for_function("document.body.dataset.demo === '2' && document.getElementById('curve').dataset.drawn")
+        page.wait_for_function("() => document.body.dataset.demo === '2' && document.getElementById('curve').dataset.drawn")
         screenshot = tmp_path / "label-page.png"
         page.screenshot(path=str(screenshot))
         page.close()
@@ -144,10 +144,10 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
         page = open_page(browser, server)
         assert page.evaluate("document.body.dataset.demo") == "2"  # it opens the first unlabelled demo
         page.keyboard.press("[")
-        page.wait_for_function("document.body.dataset.demo === '1'")
+        page.wait_for_function("() => document.body.dataset.demo === '1'")
         assert page.text_content("#label-text") == "never succeeds"
         page.keyboard.press("[")
-        page.wait_for_function("document.body.dataset.demo === '0'")
+        page.wait_for_function("() => document.body.dataset.demo === '0'")
         assert page.text_content("#label-text") == "success from frame 28"
         assert page.evaluate("document.body.dataset.frame") == "28"
         page.close()
@@ -293,3 +293,167 @@ def test_the_command_prints_its_address_serves_and_stops_on_ctrl_c(tmp_path):
         out, err = process.communicate(timeout=30)
     assert process.returncode == 0 and "stopped" in out and "Traceback" not in err
     assert not (folder / LOCK_FILE).exists()
+
+
+HOSTILE = ("<img src=x onerror=\"window.pwned=1;fetch('/api/demo/0/label',{method:'POST',headers:"
+           "{'Content-Type':'application/json'},body:JSON.stringify({never:true})})\">")
+HOSTILE_FILE_NAME = '<img src=x onerror="window.pwned=2">'  # a file name holds no slash, so no fetch path
+CONTENT_SECURITY_POLICY = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; "
+                           "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+
+
+def raw_request(server: LabelServer, request: bytes, end_body: bool = True, timeout: float = 10):
+    """(status, headers, body) of one request written byte for byte; the socket's timeout catches a hang.
+
+    With `end_body` the request ends where its bytes do, whatever its Content-Length claims; without it the
+    connection stays open, as a browser's does, so a server that waits for more bytes hangs.
+    """
+    import socket
+
+    with socket.create_connection((server.http.server_address[0], server.port), timeout=timeout) as connection:
+        connection.sendall(request)
+        if end_body:
+            connection.shutdown(socket.SHUT_WR)
+        answer = b""
+        while chunk := connection.recv(65536):
+            answer += chunk
+    head, _, body = answer.partition(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    headers = dict(line.split(": ", 1) for line in lines[1:])
+    return int(lines[0].split()[1]), headers, body
+
+
+def post(server: LabelServer, body: bytes, headers: dict | None = None, path: str = "/api/demo/0/label",
+         end_body: bool = True):
+    """A POST to the label API with these headers, Host, a JSON Content-Type and the body's Content-Length unless
+    given (a header given as None is left out)."""
+    headers = {"Host": f"127.0.0.1:{server.port}", "Content-Type": "application/json",
+               "Content-Length": str(len(body)), **(headers or {})}
+    head = f"POST {path} HTTP/1.1\r\n" + "".join(f"{name}: {value}\r\n" for name, value in headers.items()
+                                                   if value is not None)
+    return raw_request(server, head.encode("latin-1") + b"\r\n" + body, end_body, timeout=5)
+
+
+def test_a_hostile_model_name_and_demo_file_name_are_shown_as_text_and_run_no_script(tmp_path, browser):
+    from tasksuccess.demos.synthetic import synthesize
+    from tasksuccess.training import fit
+
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    write_video(folder / f"{HOSTILE_FILE_NAME}.mp4", square_demo(0, frames=12, size=64).frames, 10.0)
+    write_video(folder / "demo_1.mp4", square_demo(1, frames=12, size=64).frames, 10.0)
+    fit("fcn", synthesize(3, size=64, seed=0), epochs=1, image_size=64, width=4, folds=2, progress=False,
+        seed=0).save(tmp_path / "model")
+    description = json.loads((tmp_path / "model" / "model.json").read_text())
+    description["training"]["backbone"] = {"name": HOSTILE, "weights": {"source": "random"}}  # in its display name
+    (tmp_path / "model" / "model.json").write_text(json.dumps(description))
+    before = files_of(folder)
+    with LabelServer(folder, model=tmp_path / "model").start() as server:
+        assert HOSTILE in server.page.classifier.display_name
+        page = browser.new_page()
+        response = page.goto(server.url)
+        page.wait_for_selector("body[data-ready='1']")
+        page.wait_for_function("() => document.getElementById('curve').dataset.drawn === 'curve'")
+        page.wait_for_timeout(300)  # time for an injected image's error handler to run, had there been one
+        assert page.evaluate("window.pwned") is None and page.query_selector_all("img[src='x']") == []
+        assert HOSTILE in page.text_content("#legend") and HOSTILE in page.text_content("#model-name")
+        assert HOSTILE_FILE_NAME in page.text_content("#demo-name") and HOSTILE_FILE_NAME in page.text_content("#demos")
+        page.close()
+    assert files_of(folder) == before  # no label was posted
+    assert response.headers["content-security-policy"] == CONTENT_SECURITY_POLICY
+
+
+def test_every_answer_forbids_inline_scripts_and_other_origins_and_the_page_has_none(tmp_path):
+    import re
+
+    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    with LabelServer(folder).start() as server:
+        for path in ("/", "/page.js", "/page.css", "/api/state", "/api/demo/0/frame/0", "/api/demo/9", "/nothing"):
+            request = urllib.request.Request(server.url.rstrip("/") + path)
+            try:
+                response = urllib.request.urlopen(request)
+            except urllib.error.HTTPError as error:
+                response = error
+            assert response.headers["Content-Security-Policy"] == CONTENT_SECURITY_POLICY, path
+            assert response.headers["X-Content-Type-Options"] == "nosniff", path
+            if path == "/":
+                html = response.read().decode()
+        assert post(server, b"{")[1]["Content-Security-Policy"] == CONTENT_SECURITY_POLICY
+    assert "<style" not in html and "style=" not in html and re.findall(r"<script[^>]*>", html) == [
+        '<script src="page.js">']
+    assert "innerHTML" not in (Path(label_folder.__file__).parent / "page.js").read_text()
+
+
+@pytest.mark.parametrize("body, says", [
+    ({"never": "false"}, "never must be true or false"),
+    ({"never": 1}, "never must be true or false"),
+    ({"first_success_frame": "3"}, "first_success_frame must be a frame number or null"),
+    ({"first_success_frame": 3.0}, "first_success_frame must be a frame number or null"),
+    ({"first_success_frame": True}, "first_success_frame must be a frame number or null"),
+    ({"first_success_frame": 4, "never": True}, "contradict"),
+    ({"first_success_frame": 4, "note": "x"}, "unknown key 'note'"),
+    ({}, "a mark gives first_success_frame or never"),
+    ([4], "a JSON object"),
+    (None, "a JSON object"),
+    ({"first_success_frame": -1}, "(0 to 3)"),
+    ({"first_success_frame": 10 ** 30}, "(0 to 3)"),
+])
+def test_marks_of_the_wrong_type_with_unknown_keys_or_contradicting_themselves_are_refused(tmp_path, body, says):
+    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    with LabelServer(folder).start() as server:
+        status, headers, answer = post(server, json.dumps(body).encode())
+        assert status == 400 and says in json.loads(answer)["error"], answer
+    assert not (folder / "labels.csv").exists()
+
+
+@pytest.mark.parametrize("headers, body, status, says", [
+    ({"Transfer-Encoding": "chunked", "Content-Length": None}, b"12\r\n{\"never\": true}\r\n0\r\n\r\n", 411, "Content-Length"),
+    ({"Content-Length": None}, b"{\"never\": true}", 411, "Content-Length"),
+    ({"Content-Length": "-1"}, b"{\"never\": true}", 400, "Content-Length"),
+    ({"Content-Length": "fifteen"}, b"{\"never\": true}", 400, "Content-Length"),
+    ({"Content-Length": "15", "Transfer-Encoding": "chunked"}, b"{\"never\": true}", 400, "Content-Length"),
+    ({"Content-Length": "20000"}, b"{\"never\": true}" + b" " * 19985, 413, "at most"),
+    ({"Content-Length": "30"}, b"{\"never\": true}", 400, "shorter than its Content-Length"),
+    ({"Content-Length": "3"}, b"{\"n", 400, "not JSON"),
+    ({"Content-Length": "2"}, b"\xff\xfe", 400, "not JSON"),
+    ({"Content-Length": "9000"}, b"[" * 4500 + b"]" * 4500, 400, "not JSON"),
+])
+def test_a_post_without_a_sound_content_length_or_json_body_is_refused_at_once(tmp_path, headers, body, status, says):
+    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    (folder / "labels.csv").write_text("demo,first_success_frame\ndemo_0,2\n")
+    before = files_of(folder)
+    with LabelServer(folder).start() as server:
+        answer = post(server, body, headers, end_body=says == "shorter than its Content-Length")
+        assert answer[0] == status and says in json.loads(answer[2])["error"], answer
+    assert files_of(folder) == before
+
+
+def test_a_mark_that_will_be_refused_writes_nothing(tmp_path):
+    folder = video_folder(tmp_path / "videos", count=2, frames=4)
+    with LabelServer(folder).start() as server:
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 2})[0] == 200
+        with open(folder / "labels.csv", "a") as file:  # the user edits the file while the page runs
+            file.write("demo_0,3\n")
+        before = files_of(folder)
+        status, answer = call(server, "/api/demo/1/label", {"never": True})
+        assert status == 400 and "names demo 'demo_0' twice" in answer["error"]
+        assert files_of(folder) == before
+
+
+def test_reorganise_into_a_file_or_a_folder_tasksuccess_did_not_make_is_refused_before_the_page_starts(tmp_path):
+    root = image_folders(tmp_path / "takes")
+    (tmp_path / "notes.txt").write_text("mine")
+    (tmp_path / "theirs").mkdir()
+    (tmp_path / "theirs" / "photo.png").write_bytes(b"mine")
+    before = files_of(tmp_path)
+    with pytest.raises(DataError, match=r"notes.txt: exists and is not a folder; choose another --reorganise"):
+        LabelServer(root, reorganise_into=tmp_path / "notes.txt")
+    with pytest.raises(DataError, match=r"theirs: holds photo.png, which tasksuccess did not write"):
+        LabelServer(root, reorganise_into=tmp_path / "theirs")
+    assert files_of(tmp_path) == before and not (root / LOCK_FILE).exists()
+
+    with LabelServer(root, reorganise_into=tmp_path / "kitchen").start() as server:  # its own copies may be replaced
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 7})[0] == 200
+    with LabelServer(root, reorganise_into=tmp_path / "kitchen").start() as server:
+        assert call(server, "/api/demo/0/label", {"first_success_frame": 5})[0] == 200
+    assert read_demos(tmp_path / "kitchen")[0].success_index == 5

@@ -8,7 +8,9 @@ they wrote keeps its other rows and columns (and is first copied once to
 per-frame `<demo>.csv`, a LeRobot or RLDS data set) are shown, not changed; a
 folder that cannot be written is shown read-only. With `reorganise_into`, each
 image-folder demo is also copied, as marked, into the Kitchen layout there
-(`<demo>/Non-success/`, `<demo>/Success/`): copies, never moves.
+(`<demo>/Non-success/`, `<demo>/Success/`): copies, never moves, into a new or
+empty folder or one holding only such copies. A mark is checked whole (the frame,
+the labels.csv it changes, the copy's destination) before anything is written.
 
 One page per folder: a lock file (`.tasksuccess-label.lock`, naming the process
 and its page) keeps a second page from writing the same labels.csv.
@@ -33,7 +35,7 @@ from tasksuccess.demos.formats import detect_format, find_demos
 from tasksuccess.demos.images import is_image_file
 from tasksuccess.demos.labels_file import LABELS_FILE, UNLABELLED, read_labels_table, set_first_success
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import output_folder, write_text_atomically
+from tasksuccess.outputs import check_folder, folder_kind, output_folder, write_text_atomically
 
 LOCK_FILE = ".tasksuccess-label.lock"
 BACKUP_SUFFIX = ".orig"
@@ -118,12 +120,28 @@ class LabelFolder:
         return None
 
     def _check_reorganise_target(self) -> None:
+        """Refuse, before the page starts, a --reorganise folder that holds anything but this page's own copies."""
         target = self.reorganise_into.resolve()
         if self.format != "kitchen" or self.read_only:
             raise DataError(f"--reorganise copies folders of frames into the Kitchen layout; {self.folder} holds "
                             f"{self.format} demos{' and is read-only here' if self.read_only else ''}")
         if target == self.folder.resolve() or target.is_relative_to(self.folder.resolve()):
             raise DataError(f"{self.reorganise_into}: inside the folder being labelled; reorganise into another folder")
+        if self.reorganise_into.exists() or self.reorganise_into.is_symlink():
+            if not self.reorganise_into.is_dir():
+                raise DataError(f"{self.reorganise_into}: exists and is not a folder; choose another --reorganise "
+                                "(nothing was written)")
+            strangers = sorted(path.name for path in self.reorganise_into.iterdir() if folder_kind(path) != "demo")
+            if strangers:
+                raise DataError(f"{self.reorganise_into}: holds {strangers[0]}, which tasksuccess did not write; "
+                                "choose a new or empty folder for --reorganise (nothing was written)")
+        for index in range(len(self.entries)):
+            self._reorganised_copy(index)
+
+    def _reorganised_copy(self, index: int) -> Path:
+        """Where demo `index` is copied by --reorganise, checked to be a new folder or this page's own copy."""
+        return check_folder(self.reorganise_into / self.entries[index].name, "demo", overwrite=True,
+                            option="--reorganise")
 
     # ---- the lock -----------------------------------------------------------------------------
 
@@ -213,6 +231,9 @@ class LabelFolder:
         if first_success_frame is not None and not 0 <= first_success_frame < len(demo):
             raise DataError(f"{demo.name}: frame {first_success_frame} is not in the demo (0 to {len(demo) - 1})")
         label = DemoLabel(None if never else first_success_frame, never)
+        self._table()  # a labels.csv the user broke since (a demo named twice) is refused before it is written
+        if self.reorganise_into is not None:
+            self._reorganised_copy(index)
         self._back_up_users_labels()
         path = set_first_success(self.folder, self.entries[index].name,
                                  None if never else UNLABELLED if first_success_frame is None else first_success_frame)
@@ -246,7 +267,7 @@ class LabelFolder:
         if not label.labelled:
             return
         first = len(frames) if label.never else label.first_success_frame
-        with output_folder(self.reorganise_into / entry.name, "demo", overwrite=True, option="--reorganise") as staging:
+        with output_folder(self._reorganised_copy(index), "demo", overwrite=True, option="--reorganise") as staging:
             for folder in ("Non-success", "Success"):
                 (staging / folder).mkdir()
             for number, frame in enumerate(frames):

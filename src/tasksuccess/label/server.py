@@ -5,15 +5,23 @@ standard library's HTTP server: no account, no network, nothing to install. It
 asks for one frame at a time as JPEG, so long videos scrub as fast as they
 decode once. With a model it also draws the model's P(success) under the frames
 and suggests the first frame the model calls success, so the next demos start
-from a guess. Requests whose Host is not this page's (a DNS-rebinding page
-elsewhere) are refused, and marks must come as JSON, which a form on another
-site cannot send.
+from a guess.
+
+Names on the page come from files someone else may have written (a shared
+model's model.json, a demo's file name), so the page puts them in as text, never
+as HTML, and every answer carries a Content-Security-Policy that runs only the
+page's own script file (page.js): a name that holds a script shows as text and
+runs nothing. Requests whose Host is not this page's (a DNS-rebinding page
+elsewhere) are refused, and a mark must come as a JSON object of a stated size
+and shape, which a form on another site cannot send: anything else is refused
+whole before anything is written.
 """
 
 from __future__ import annotations
 
 import io
 import json
+import reprlib
 import sys
 import threading
 from http import HTTPStatus
@@ -30,6 +38,59 @@ from tasksuccess.label.label_folder import LabelFolder
 HOST = "127.0.0.1"
 THUMBNAIL_HEIGHT = 72
 JPEG_QUALITY = 88
+MARK_KEYS = ("first_success_frame", "never")
+MAX_BODY_BYTES = 10_000  # a mark is a few dozen bytes
+REQUEST_TIMEOUT_S = 10  # a connection that stops sending is dropped, not waited on forever
+SECURITY_HEADERS = {
+    "Content-Security-Policy": "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; "
+                               "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
+    "X-Content-Type-Options": "nosniff",
+}
+STATIC_FILES = {"page.html": "text/html; charset=utf-8", "page.js": "text/javascript; charset=utf-8",
+                "page.css": "text/css; charset=utf-8"}
+
+
+class RequestRefused(Exception):
+    """A request refused with HTTP `status` (411, 413...) before its body is read."""
+
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+def demo_index(text: str) -> int:
+    """A demo number from a URL: plain digits only (int() would also take '+1', ' 1' or other scripts' digits)."""
+    if not (text.isascii() and text.isdigit()):
+        raise DataError(f"no demo {text!r}; demos are numbered from 0")
+    return int(text)
+
+
+def parse_mark(body) -> tuple[int | None, bool]:
+    """(first_success_frame, never) of a mark's JSON body; any other shape is refused, not guessed at."""
+    if not isinstance(body, dict):
+        raise DataError('a mark is a JSON object, e.g. {"first_success_frame": 12} or {"never": true}; '
+                        f"got {reprlib.repr(body)}")
+    unknown = sorted(set(body) - set(MARK_KEYS))
+    if unknown:
+        raise DataError(f"unknown key {reprlib.repr(unknown[0])} in a mark; it has first_success_frame or never")
+    if not body:
+        raise DataError("a mark gives first_success_frame or never; an empty object says neither")
+    frame, never = body.get("first_success_frame"), body.get("never", False)
+    if frame is not None and (isinstance(frame, bool) or not isinstance(frame, int)):
+        raise DataError(f"first_success_frame must be a frame number or null, got {reprlib.repr(frame)}")
+    if not isinstance(never, bool):
+        raise DataError(f"never must be true or false, got {reprlib.repr(never)}")
+    if never and frame is not None:
+        raise DataError(f"a mark with first_success_frame {frame} and never true contradicts itself; send one")
+    return frame, never
+
+
+def _object_without_repeated_keys(pairs: list[tuple[str, object]]) -> dict:
+    keys = [key for key, _ in pairs]
+    repeated = next((key for key in keys if keys.count(key) > 1), None)
+    if repeated is not None:
+        raise DataError(f"the body gives key {reprlib.repr(repeated)} twice; give each once")
+    return dict(pairs)
 
 
 class LabelPage:
@@ -87,23 +148,32 @@ class LabelPage:
                                       "suggestion": int(called[0]) if len(called) else None}
             return self.curves[index]
 
-    def mark(self, index: int, body: dict) -> dict:
-        frame, never = body.get("first_success_frame"), bool(body.get("never", False))
-        if frame is not None and (isinstance(frame, bool) or not isinstance(frame, int)):
-            raise DataError(f"first_success_frame must be a frame number or null, got {frame!r}")
+    def mark(self, index: int, body) -> dict:
+        frame, never = parse_mark(body)
         with self.lock:
             label = self.folder.mark(index, frame, never=never)
             return {"label": label.as_json(), "demos": self.folder.overview()}
 
 
 def _handler(page: LabelPage, allowed_hosts: set[str]):
-    html = resources.files("tasksuccess.label").joinpath("page.html").read_bytes()
+    files = {name: resources.files("tasksuccess.label").joinpath(name).read_bytes() for name in STATIC_FILES}
 
     class Handler(BaseHTTPRequestHandler):
         server_version = "tasksuccess-label"
+        timeout = REQUEST_TIMEOUT_S
 
         def log_message(self, format, *args) -> None:  # the terminal shows the URL and errors, not every frame
             pass
+
+        def end_headers(self) -> None:
+            for name, value in SECURITY_HEADERS.items():
+                self.send_header(name, value)
+            super().end_headers()
+
+        def send_error(self, code: int, message: str | None = None, explain: str | None = None) -> None:
+            """The standard library's own refusals (a malformed request line, an unknown method) as JSON too."""
+            self.close_connection = True
+            self._json({"error": message or HTTPStatus(code).phrase}, code)
 
         def _send(self, status: int, body: bytes, content_type: str) -> None:
             self.send_response(status)
@@ -125,6 +195,9 @@ def _handler(page: LabelPage, allowed_hosts: set[str]):
         def _answer(self, work) -> None:
             try:
                 work()
+            except RequestRefused as error:
+                self.close_connection = True
+                self._json({"error": str(error)}, error.status)
             except TaskSuccessError as error:
                 self._json({"error": str(error)}, HTTPStatus.BAD_REQUEST)
             except (ValueError, IndexError) as error:
@@ -138,18 +211,20 @@ def _handler(page: LabelPage, allowed_hosts: set[str]):
 
             def work():
                 if not parts:
-                    self._send(HTTPStatus.OK, html, "text/html; charset=utf-8")
+                    self._send(HTTPStatus.OK, files["page.html"], STATIC_FILES["page.html"])
+                elif len(parts) == 1 and parts[0] in files:
+                    self._send(HTTPStatus.OK, files[parts[0]], STATIC_FILES[parts[0]])
                 elif parts == ["favicon.ico"]:
                     self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
                 elif parts == ["api", "state"]:
                     self._json(page.state())
                 elif len(parts) == 3 and parts[:2] == ["api", "demo"]:
-                    self._json(page.demo(int(parts[2])))
+                    self._json(page.demo(demo_index(parts[2])))
                 elif len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "curve":
-                    self._json(page.curve(int(parts[2])))
+                    self._json(page.curve(demo_index(parts[2])))
                 elif len(parts) == 5 and parts[:2] == ["api", "demo"] and parts[3] == "frame":
                     thumbnail = parse_qs(url.query).get("thumbnail") == ["1"]
-                    self._send(HTTPStatus.OK, page.frame_jpeg(int(parts[2]), int(parts[4]), thumbnail), "image/jpeg")
+                    self._send(HTTPStatus.OK, page.frame_jpeg(demo_index(parts[2]), int(parts[4]), thumbnail), "image/jpeg")
                 else:
                     self._json({"error": f"no page {url.path}"}, HTTPStatus.NOT_FOUND)
 
@@ -159,21 +234,48 @@ def _handler(page: LabelPage, allowed_hosts: set[str]):
             if self._refused():
                 return
             parts = [part for part in urlparse(self.path).path.split("/") if part]
-            if not (len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "label"):
-                self._json({"error": "no such action"}, HTTPStatus.NOT_FOUND)
-                return
-            if self.headers.get("Content-Type", "").split(";")[0].strip() != "application/json":
-                self._json({"error": "marks are sent as application/json"}, HTTPStatus.UNSUPPORTED_MEDIA_TYPE)
-                return
 
             def work():
-                length = int(self.headers.get("Content-Length") or 0)
-                body = json.loads(self.rfile.read(min(length, 10_000)) or b"{}")
-                if not isinstance(body, dict):
-                    raise ValueError("the body must be a JSON object")
-                self._json(page.mark(int(parts[2]), body))
+                if not (len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "label"):
+                    raise RequestRefused(HTTPStatus.NOT_FOUND, "no such action")
+                if self.headers.get("Content-Type", "").split(";")[0].strip() != "application/json":
+                    raise RequestRefused(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "marks are sent as application/json")
+                body = self._json_body()
+                self._json(page.mark(demo_index(parts[2]), body))
 
             self._answer(work)
+
+        def _json_body(self):
+            """The body as JSON, read by a Content-Length checked first (a chunked or oversized body is not read)."""
+            lengths = self.headers.get_all("Content-Length") or []
+            if "Transfer-Encoding" in self.headers and lengths:
+                raise RequestRefused(HTTPStatus.BAD_REQUEST, "a body with both Transfer-Encoding and Content-Length "
+                                                             "is ambiguous; send a Content-Length only")
+            if not lengths:
+                raise RequestRefused(HTTPStatus.LENGTH_REQUIRED, "a mark needs a Content-Length (chunked bodies are "
+                                                                 "not read)")
+            text = lengths[0].strip()
+            if len(lengths) > 1 or not (text.isascii() and text.isdigit()):
+                raise RequestRefused(HTTPStatus.BAD_REQUEST, f"Content-Length must be one byte count, got "
+                                                             f"{reprlib.repr(', '.join(lengths))}")
+            length = int(text)
+            if length > MAX_BODY_BYTES:
+                raise RequestRefused(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                                     f"a mark's body is at most {MAX_BODY_BYTES} bytes; this one says {length}")
+            try:
+                raw = self.rfile.read(length)
+            except TimeoutError:
+                raise RequestRefused(HTTPStatus.REQUEST_TIMEOUT, f"the body did not come within "
+                                                                 f"{REQUEST_TIMEOUT_S} s") from None
+            if len(raw) < length:
+                raise RequestRefused(HTTPStatus.BAD_REQUEST, f"the body is shorter than its Content-Length "
+                                                             f"({len(raw)} of {length} bytes)")
+            try:
+                return json.loads(raw, object_pairs_hook=_object_without_repeated_keys)
+            except TaskSuccessError:
+                raise
+            except (ValueError, RecursionError) as error:
+                raise DataError(f"the body is not JSON that can be read ({error})") from None
 
     return Handler
 
