@@ -19,14 +19,16 @@ import argparse
 import copy
 
 import numpy as np
-import openvino
 import torch
 from rewrite_speed import rate
 from torch.func import functional_call, stack_module_state
 
 from tasksuccess.evaluation.report import format_table
+from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.rewrites import inference_copy
 from tasksuccess.models import model_spec
+
+openvino = import_openvino()  # telemetry off, as the library imports it
 
 BATCHES = (1, 32)
 

@@ -49,7 +49,9 @@ CALIBRATION_FRAMES = 64
 def compiled_model(classifier, calibration: np.ndarray | None, hint: str = "f32"):
     """The classifier's ONNX export compiled by OpenVINO (`hint`: its INFERENCE_PRECISION_HINT), quantised to INT8
     first when calibration frames (float N x 3 x S x S in [0, 1]) are given."""
-    import openvino
+    from tasksuccess.inference.openvino_backend import import_openvino
+
+    openvino = import_openvino()
 
     core = openvino.Core()
     model = core.read_model(io.BytesIO(onnx_bytes(classifier)))

@@ -13,15 +13,17 @@ import time
 from unittest import mock
 
 import numpy as np
-import openvino
 import torch
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.evaluation.report import format_table
 from tasksuccess.export.onnx import onnx_bytes
+from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.rewrites import inference_copy
 from tasksuccess.models import model_spec
 from tasksuccess.preprocessing import Preprocessing
+
+openvino = import_openvino()  # telemetry off, as the library imports it
 
 
 def rate(run, images: torch.Tensor, batch: int) -> float:

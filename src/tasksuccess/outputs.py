@@ -234,9 +234,9 @@ def open_lock_file(path: Path) -> int:
         raise DataError(f"{path}: {reason} (a lock file tasksuccess makes)") from None
 
 
-def new_file_mode() -> int:
+def new_file_mode(executable: bool = False) -> int:
     """The permissions the umask gives a new file (for one a library wrote with its own: safetensors' are 0600)."""
-    return 0o666 & ~_umask()
+    return (0o777 if executable else 0o666) & ~_umask()
 
 
 def _umask() -> int:

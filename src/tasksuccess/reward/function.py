@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from numbers import Real
 
 from tasksuccess.errors import ConfigError
 
@@ -70,11 +71,9 @@ class RewardFunction:
 
 
 def finite_number(option: str, value) -> float:
-    """`value` as a float, refused when the wrapper is made unless it is finite (NaN or inf would be every reward)."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
+    """`value` as a float, refused when the wrapper is made unless it is a finite number (NaN or inf would be every
+    reward; a string or a bool is a mistake, not a number)."""
+    number = float(value) if isinstance(value, Real) and not isinstance(value, bool) else math.nan
     if not math.isfinite(number):
         raise ConfigError(f"{option} must be a finite number, got {value!r}")
     return number

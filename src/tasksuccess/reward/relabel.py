@@ -32,14 +32,12 @@ only `.git` and `.cache/huggingface` by itself, not hidden files.
 from __future__ import annotations
 
 import json
-import math
 import os
 import shutil
 import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from numbers import Real
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +45,7 @@ import numpy as np
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.outputs import check_folder, output_folder, write_text_atomically
 from tasksuccess.progress import progress_bar
-from tasksuccess.reward.function import REWARDS, RewardFunction
+from tasksuccess.reward.function import REWARDS, RewardFunction, finite_number
 from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
 from tasksuccess.reward.relabel_copy import INFO, Column, Layout, read_layout, write_copy
 from tasksuccess.reward.relabel_scoring import ScoringJob, check_ray_address, scored
@@ -92,8 +90,7 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
         raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
-    if isinstance(success_reward, bool) or not isinstance(success_reward, Real) or not math.isfinite(success_reward):
-        raise ConfigError(f"success_reward (--success-reward) must be a finite number, got {success_reward!r}")
+    finite_number("success_reward (--success-reward)", success_reward)
     if ray_address:
         check_ray_address(ray_address)
     _check_paths(dataset, out, overwrite)

@@ -39,7 +39,7 @@ import numpy as np
 
 from tasksuccess.demos.lerobot_writer import QUANTILE, aggregate_statistics, feature_statistics
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import MANIFEST, _umask
+from tasksuccess.outputs import MANIFEST, new_file_mode
 
 INFO = Path("meta") / "info.json"
 STATS = Path("meta") / "stats.json"
@@ -186,7 +186,6 @@ def _check_link(link: Path, allowed: list[Path]) -> None:
 
 def _copy_files(layout: Layout, staging: Path, skipped: set[Path]) -> None:
     """Every file but the `skipped`, by contents (through its checked link), with the mode a fresh write gets."""
-    mask = _umask()
     for name in layout.folders:
         (staging / name).mkdir(exist_ok=True)
     for name in layout.files:
@@ -194,7 +193,7 @@ def _copy_files(layout: Layout, staging: Path, skipped: set[Path]) -> None:
             continue
         shutil.copyfile(layout.root / name, staging / name)
         if os.stat(layout.root / name).st_mode & 0o111:
-            os.chmod(staging / name, 0o777 & ~mask)
+            os.chmod(staging / name, new_file_mode(executable=True))
 
 
 def write_copy(layout: Layout, staging: Path, columns: list[Column], values: Callable[[int], dict[str, np.ndarray]],
