@@ -123,7 +123,8 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
         assert page.text_content("#label-text") == "never succeeds"
         assert [item.text_content() for item in page.query_selector_all("#demos li .mark")] == ["\u2713", "\u2713", "\u2013"]
         page.keyboard.press("]")
-        page.wait_for_function("() => document.body.dataset.demo === '2' && document.getElementById('curve').dataset.drawn")
+        page.wait_for_function("() => document.body.dataset.demo === '2' && "
+                               "document.getElementById('curve').dataset.drawn")
         screenshot = tmp_path / "label-page.png"
         page.screenshot(path=str(screenshot))
         page.close()
@@ -407,7 +408,8 @@ def test_marks_of_the_wrong_type_with_unknown_keys_or_contradicting_themselves_a
 
 
 @pytest.mark.parametrize("headers, body, status, says", [
-    ({"Transfer-Encoding": "chunked", "Content-Length": None}, b"12\r\n{\"never\": true}\r\n0\r\n\r\n", 411, "Content-Length"),
+    ({"Transfer-Encoding": "chunked", "Content-Length": None}, b'f\r\n{"never": true}\r\n0\r\n\r\n', 411,
+     "Content-Length"),
     ({"Content-Length": None}, b"{\"never\": true}", 411, "Content-Length"),
     ({"Content-Length": "-1"}, b"{\"never\": true}", 400, "Content-Length"),
     ({"Content-Length": "fifteen"}, b"{\"never\": true}", 400, "Content-Length"),
@@ -416,6 +418,7 @@ def test_marks_of_the_wrong_type_with_unknown_keys_or_contradicting_themselves_a
     ({"Content-Length": "30"}, b"{\"never\": true}", 400, "shorter than its Content-Length"),
     ({"Content-Length": "3"}, b"{\"n", 400, "not JSON"),
     ({"Content-Length": "2"}, b"\xff\xfe", 400, "not JSON"),
+    ({}, b'{"never": true, "never": false}', 400, "gives key 'never' twice"),
     ({"Content-Length": "9000"}, b"[" * 4500 + b"]" * 4500, 400, "not JSON"),
 ])
 def test_a_post_without_a_sound_content_length_or_json_body_is_refused_at_once(tmp_path, headers, body, status, says):
@@ -426,6 +429,17 @@ def test_a_post_without_a_sound_content_length_or_json_body_is_refused_at_once(t
         answer = post(server, body, headers, end_body=says == "shorter than its Content-Length")
         assert answer[0] == status and says in json.loads(answer[2])["error"], answer
     assert files_of(folder) == before
+
+
+def test_a_post_whose_body_stops_coming_is_answered_when_the_timeout_ends(tmp_path, monkeypatch):
+    from tasksuccess.label import server as label_server
+
+    monkeypatch.setattr(label_server, "REQUEST_TIMEOUT_S", 0.5)
+    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    with LabelServer(folder).start() as server:
+        status, _, answer = post(server, b'{"never": true}', {"Content-Length": "30"}, end_body=False)
+        assert status == 408 and "did not come within 0.5 s" in json.loads(answer)["error"]
+    assert not (folder / "labels.csv").exists()
 
 
 def test_a_mark_that_will_be_refused_writes_nothing(tmp_path):

@@ -86,10 +86,12 @@ def parse_mark(body) -> tuple[int | None, bool]:
 
 
 def _object_without_repeated_keys(pairs: list[tuple[str, object]]) -> dict:
-    keys = [key for key, _ in pairs]
-    repeated = next((key for key in keys if keys.count(key) > 1), None)
-    if repeated is not None:
-        raise DataError(f"the body gives key {reprlib.repr(repeated)} twice; give each once")
+    """A JSON object whose keys are all different: {"never": true, "never": false} is refused, not read as false."""
+    seen = set()
+    for key, _ in pairs:
+        if key in seen:
+            raise DataError(f"the body gives key {reprlib.repr(key)} twice; give each once")
+        seen.add(key)
     return dict(pairs)
 
 
@@ -224,7 +226,8 @@ def _handler(page: LabelPage, allowed_hosts: set[str]):
                     self._json(page.curve(demo_index(parts[2])))
                 elif len(parts) == 5 and parts[:2] == ["api", "demo"] and parts[3] == "frame":
                     thumbnail = parse_qs(url.query).get("thumbnail") == ["1"]
-                    self._send(HTTPStatus.OK, page.frame_jpeg(demo_index(parts[2]), int(parts[4]), thumbnail), "image/jpeg")
+                    jpeg = page.frame_jpeg(demo_index(parts[2]), int(parts[4]), thumbnail)
+                    self._send(HTTPStatus.OK, jpeg, "image/jpeg")
                 else:
                     self._json({"error": f"no page {url.path}"}, HTTPStatus.NOT_FOUND)
 
