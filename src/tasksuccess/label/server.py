@@ -157,130 +157,134 @@ class LabelPage:
             return {"label": label.as_json(), "demos": self.folder.overview()}
 
 
-def _handler(page: LabelPage, allowed_hosts: set[str]):
+class PageHandler(BaseHTTPRequestHandler):
+    """One request to the page; `handler_for` binds it to a page and the Host names it answers."""
+
+    page: LabelPage
+    allowed_hosts: frozenset[str] = frozenset()
     files = {name: resources.files("tasksuccess.label").joinpath(name).read_bytes() for name in STATIC_FILES}
+    server_version = "tasksuccess-label"
 
-    class Handler(BaseHTTPRequestHandler):
-        server_version = "tasksuccess-label"
-        timeout = REQUEST_TIMEOUT_S
+    def log_message(self, format, *args) -> None:  # the terminal shows the URL and errors, not every frame
+        pass
 
-        def log_message(self, format, *args) -> None:  # the terminal shows the URL and errors, not every frame
-            pass
+    def end_headers(self) -> None:
+        for name, value in SECURITY_HEADERS.items():
+            self.send_header(name, value)
+        super().end_headers()
 
-        def end_headers(self) -> None:
-            for name, value in SECURITY_HEADERS.items():
-                self.send_header(name, value)
-            super().end_headers()
+    def send_error(self, code: int, message: str | None = None, explain: str | None = None) -> None:
+        """The standard library's own refusals (a malformed request line, an unknown method) as JSON too."""
+        self.close_connection = True
+        self._json({"error": message or HTTPStatus(code).phrase}, code)
 
-        def send_error(self, code: int, message: str | None = None, explain: str | None = None) -> None:
-            """The standard library's own refusals (a malformed request line, an unknown method) as JSON too."""
+    def _send(self, status: int, body: bytes, content_type: str) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", content_type)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        self.wfile.write(body)
+
+    def _json(self, data, status: int = HTTPStatus.OK) -> None:
+        self._send(status, json.dumps(data).encode(), "application/json")
+
+    def _refused(self) -> bool:
+        if self.headers.get("Host") not in self.allowed_hosts:
+            self._json({"error": "this page answers only on its own address"}, HTTPStatus.FORBIDDEN)
+            return True
+        return False
+
+    def _answer(self, work) -> None:
+        try:
+            work()
+        except RequestRefused as error:
             self.close_connection = True
-            self._json({"error": message or HTTPStatus(code).phrase}, code)
+            self._json({"error": str(error)}, error.status)
+        except TaskSuccessError as error:
+            self._json({"error": str(error)}, HTTPStatus.BAD_REQUEST)
+        except (ValueError, IndexError) as error:
+            self._json({"error": f"bad request ({error})"}, HTTPStatus.BAD_REQUEST)
 
-        def _send(self, status: int, body: bytes, content_type: str) -> None:
-            self.send_response(status)
-            self.send_header("Content-Type", content_type)
-            self.send_header("Content-Length", str(len(body)))
-            self.send_header("Cache-Control", "no-store")
-            self.end_headers()
-            self.wfile.write(body)
+    def do_GET(self) -> None:  # noqa: N802 - the standard library's name
+        if self._refused():
+            return
+        url = urlparse(self.path)
+        parts = [part for part in url.path.split("/") if part]
 
-        def _json(self, data, status: int = HTTPStatus.OK) -> None:
-            self._send(status, json.dumps(data).encode(), "application/json")
+        def work():
+            if not parts:
+                self._send(HTTPStatus.OK, self.files["page.html"], STATIC_FILES["page.html"])
+            elif len(parts) == 1 and parts[0] in self.files:
+                self._send(HTTPStatus.OK, self.files[parts[0]], STATIC_FILES[parts[0]])
+            elif parts == ["favicon.ico"]:
+                self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
+            elif parts == ["api", "state"]:
+                self._json(self.page.state())
+            elif len(parts) == 3 and parts[:2] == ["api", "demo"]:
+                self._json(self.page.demo(demo_index(parts[2])))
+            elif len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "curve":
+                self._json(self.page.curve(demo_index(parts[2])))
+            elif len(parts) == 5 and parts[:2] == ["api", "demo"] and parts[3] == "frame":
+                thumbnail = parse_qs(url.query).get("thumbnail") == ["1"]
+                jpeg = self.page.frame_jpeg(demo_index(parts[2]), int(parts[4]), thumbnail)
+                self._send(HTTPStatus.OK, jpeg, "image/jpeg")
+            else:
+                self._json({"error": f"no page {url.path}"}, HTTPStatus.NOT_FOUND)
 
-        def _refused(self) -> bool:
-            if self.headers.get("Host") not in allowed_hosts:
-                self._json({"error": "this page answers only on its own address"}, HTTPStatus.FORBIDDEN)
-                return True
-            return False
+        self._answer(work)
 
-        def _answer(self, work) -> None:
-            try:
-                work()
-            except RequestRefused as error:
-                self.close_connection = True
-                self._json({"error": str(error)}, error.status)
-            except TaskSuccessError as error:
-                self._json({"error": str(error)}, HTTPStatus.BAD_REQUEST)
-            except (ValueError, IndexError) as error:
-                self._json({"error": f"bad request ({error})"}, HTTPStatus.BAD_REQUEST)
+    def do_POST(self) -> None:  # noqa: N802
+        if self._refused():
+            return
+        parts = [part for part in urlparse(self.path).path.split("/") if part]
 
-        def do_GET(self) -> None:  # noqa: N802 - the standard library's name
-            if self._refused():
-                return
-            url = urlparse(self.path)
-            parts = [part for part in url.path.split("/") if part]
+        def work():
+            if not (len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "label"):
+                raise RequestRefused(HTTPStatus.NOT_FOUND, "no such action")
+            if self.headers.get("Content-Type", "").split(";")[0].strip() != "application/json":
+                raise RequestRefused(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "marks are sent as application/json")
+            body = self._json_body()
+            self._json(self.page.mark(demo_index(parts[2]), body))
 
-            def work():
-                if not parts:
-                    self._send(HTTPStatus.OK, files["page.html"], STATIC_FILES["page.html"])
-                elif len(parts) == 1 and parts[0] in files:
-                    self._send(HTTPStatus.OK, files[parts[0]], STATIC_FILES[parts[0]])
-                elif parts == ["favicon.ico"]:
-                    self._send(HTTPStatus.NO_CONTENT, b"", "image/x-icon")
-                elif parts == ["api", "state"]:
-                    self._json(page.state())
-                elif len(parts) == 3 and parts[:2] == ["api", "demo"]:
-                    self._json(page.demo(demo_index(parts[2])))
-                elif len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "curve":
-                    self._json(page.curve(demo_index(parts[2])))
-                elif len(parts) == 5 and parts[:2] == ["api", "demo"] and parts[3] == "frame":
-                    thumbnail = parse_qs(url.query).get("thumbnail") == ["1"]
-                    jpeg = page.frame_jpeg(demo_index(parts[2]), int(parts[4]), thumbnail)
-                    self._send(HTTPStatus.OK, jpeg, "image/jpeg")
-                else:
-                    self._json({"error": f"no page {url.path}"}, HTTPStatus.NOT_FOUND)
+        self._answer(work)
 
-            self._answer(work)
+    def _json_body(self):
+        """The body as JSON, read by a Content-Length checked first (a chunked or oversized body is not read)."""
+        lengths = self.headers.get_all("Content-Length") or []
+        if "Transfer-Encoding" in self.headers and lengths:
+            raise RequestRefused(HTTPStatus.BAD_REQUEST, "a body with both Transfer-Encoding and Content-Length "
+                                                         "is ambiguous; send a Content-Length only")
+        if not lengths:
+            raise RequestRefused(HTTPStatus.LENGTH_REQUIRED, "a mark needs a Content-Length (chunked bodies are "
+                                                             "not read)")
+        text = lengths[0].strip()
+        if len(lengths) > 1 or not (text.isascii() and text.isdigit()):
+            raise RequestRefused(HTTPStatus.BAD_REQUEST, f"Content-Length must be one byte count, got "
+                                                         f"{reprlib.repr(', '.join(lengths))}")
+        length = int(text)
+        if length > MAX_BODY_BYTES:
+            raise RequestRefused(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
+                                 f"a mark's body is at most {MAX_BODY_BYTES} bytes; this one says {length}")
+        try:
+            raw = self.rfile.read(length)
+        except TimeoutError:
+            raise RequestRefused(HTTPStatus.REQUEST_TIMEOUT, f"the body did not come within "
+                                                             f"{REQUEST_TIMEOUT_S} s") from None
+        if len(raw) < length:
+            raise RequestRefused(HTTPStatus.BAD_REQUEST, f"the body is shorter than its Content-Length "
+                                                         f"({len(raw)} of {length} bytes)")
+        try:
+            return json.loads(raw, object_pairs_hook=_object_without_repeated_keys)
+        except TaskSuccessError:
+            raise
+        except (ValueError, RecursionError) as error:
+            raise DataError(f"the body is not JSON that can be read ({error})") from None
 
-        def do_POST(self) -> None:  # noqa: N802
-            if self._refused():
-                return
-            parts = [part for part in urlparse(self.path).path.split("/") if part]
 
-            def work():
-                if not (len(parts) == 4 and parts[:2] == ["api", "demo"] and parts[3] == "label"):
-                    raise RequestRefused(HTTPStatus.NOT_FOUND, "no such action")
-                if self.headers.get("Content-Type", "").split(";")[0].strip() != "application/json":
-                    raise RequestRefused(HTTPStatus.UNSUPPORTED_MEDIA_TYPE, "marks are sent as application/json")
-                body = self._json_body()
-                self._json(page.mark(demo_index(parts[2]), body))
-
-            self._answer(work)
-
-        def _json_body(self):
-            """The body as JSON, read by a Content-Length checked first (a chunked or oversized body is not read)."""
-            lengths = self.headers.get_all("Content-Length") or []
-            if "Transfer-Encoding" in self.headers and lengths:
-                raise RequestRefused(HTTPStatus.BAD_REQUEST, "a body with both Transfer-Encoding and Content-Length "
-                                                             "is ambiguous; send a Content-Length only")
-            if not lengths:
-                raise RequestRefused(HTTPStatus.LENGTH_REQUIRED, "a mark needs a Content-Length (chunked bodies are "
-                                                                 "not read)")
-            text = lengths[0].strip()
-            if len(lengths) > 1 or not (text.isascii() and text.isdigit()):
-                raise RequestRefused(HTTPStatus.BAD_REQUEST, f"Content-Length must be one byte count, got "
-                                                             f"{reprlib.repr(', '.join(lengths))}")
-            length = int(text)
-            if length > MAX_BODY_BYTES:
-                raise RequestRefused(HTTPStatus.REQUEST_ENTITY_TOO_LARGE,
-                                     f"a mark's body is at most {MAX_BODY_BYTES} bytes; this one says {length}")
-            try:
-                raw = self.rfile.read(length)
-            except TimeoutError:
-                raise RequestRefused(HTTPStatus.REQUEST_TIMEOUT, f"the body did not come within "
-                                                                 f"{REQUEST_TIMEOUT_S} s") from None
-            if len(raw) < length:
-                raise RequestRefused(HTTPStatus.BAD_REQUEST, f"the body is shorter than its Content-Length "
-                                                             f"({len(raw)} of {length} bytes)")
-            try:
-                return json.loads(raw, object_pairs_hook=_object_without_repeated_keys)
-            except TaskSuccessError:
-                raise
-            except (ValueError, RecursionError) as error:
-                raise DataError(f"the body is not JSON that can be read ({error})") from None
-
-    return Handler
+def handler_for(page: LabelPage, allowed_hosts: set[str]) -> type[PageHandler]:
+    return type("Handler", (PageHandler,), {"page": page, "allowed_hosts": frozenset(allowed_hosts),
+                                            "timeout": REQUEST_TIMEOUT_S})
 
 
 class _Server(ThreadingHTTPServer):
@@ -309,7 +313,7 @@ class LabelServer:
                             "try another --port, or leave it out for a free one") from None
         self.port = self.http.server_address[1]
         self.url = f"http://{HOST}:{self.port}/"
-        self.http.RequestHandlerClass = _handler(self.page, {f"{HOST}:{self.port}", f"localhost:{self.port}"})
+        self.http.RequestHandlerClass = handler_for(self.page, {f"{HOST}:{self.port}", f"localhost:{self.port}"})
         self._thread: threading.Thread | None = None
         try:
             self.label_folder.open(self.url)
