@@ -329,7 +329,6 @@ def write_video(path: str | Path, frames: np.ndarray, fps: float, codec: str = "
     return path
 
 
-
 def _ticks(path: Path, times, count: int) -> np.ndarray:
     """Each frame's timestamp in WRITE_CLOCK ticks from the first frame's, refused unless they increase."""
     times = np.asarray(times, dtype=np.float64)
