@@ -382,8 +382,8 @@ def label(args: argparse.Namespace) -> None:
 
 
 def relabel(args: argparse.Namespace) -> None:
-    from tasksuccess.reward import relabel_lerobot
     from tasksuccess.demos.lerobot_writer import UPLOAD_NOTE
+    from tasksuccess.reward import relabel_lerobot
 
     done = relabel_lerobot(args.model_dir, args.dataset, args.out, reward=args.reward,
                            success_reward=args.success_reward, camera=args.camera, workers=args.workers,

@@ -69,6 +69,7 @@ PRIMARY_CAMERAS = ("image", "rgb", "rgb_static", "agentview_image", "agentview_r
                    "highres_image", "static_image")
 DEFAULT_CAMERA_RULE = "a primary camera's name first, then the largest image, then the first name"
 
+
 def _example(payload: bytes, where: str) -> dict:
     try:
         return parse_example(payload)
