@@ -203,7 +203,7 @@ def policy_figures(episodes: list[dict]) -> dict:
     return {"success frames": int(truth.sum()), "failure frames": int((~truth).sum()),
             "recall": float(called[truth].mean()) if truth.any() else None,
             "false calls": float(called[~truth].mean()) if (~truth).any() else None,
-            "false episodes": false_episodes / len(episodes), "episodes": len(episodes),
+            "false episodes": false_episodes, "episodes": len(episodes),
             "delay": float(np.mean(delays)) if delays else None}
 
 
@@ -226,7 +226,7 @@ def report(splits: list[str]) -> str:
                 figures = policy_figures(episodes)
                 rows.append([policy, figures["success frames"], figures["failure frames"],
                              _text(figures["recall"]), _text(figures["false calls"], 4),
-                             f"{figures['false episodes']:.2f} of {figures['episodes']}", _text(figures["delay"], 1)])
+                             f"{figures['false episodes']} of {figures['episodes']}", _text(figures["delay"], 1)])
             tasks = ", ".join(record["task"] for record in chosen)
             lines.append(f"{split} split, {look_kind} looks: {len(chosen)} cells ({tasks})")
             lines.append(format_table(rows, ["policy", "success frames", "failure frames", "recall",
