@@ -49,6 +49,7 @@ STEPS_AFTER_SUCCESS = 5  # before `undone` and `moved-away` leave the expert
 ARM_JOINTS = 9  # Sawyer's 7 arm joints and 2 fingers come first in qpos; the task's objects follow
 PLACEMENT_SEEDS = 10_000  # reset seeds from here: placements no demo of the reliability data used
 MAX_PLACEMENTS = 20  # tried per cell for EPISODES from which the expert succeeds
+NEAR_FRAMES = 2  # a false call this close to a success frame is counted apart, as the boundary's jitter
 RECORDS = Path(__file__).parent / "behaviour-records"
 
 
@@ -194,17 +195,28 @@ def policy_figures(episodes: list[dict]) -> dict:
     """Recall on success frames, share of failure frames called success, episodes with a false call, delay."""
     truth = np.concatenate([np.array(list(entry["truth"])) == "1" for entry in episodes])
     called = np.concatenate([np.array(list(entry["called"])) == "1" for entry in episodes])
-    false_episodes, delays = 0, []
+    false_episodes, far_episodes, delays = 0, 0, []
     for entry in episodes:
         each_truth, each_call = np.array(list(entry["truth"])) == "1", np.array(list(entry["called"])) == "1"
-        false_episodes += bool((each_call & ~each_truth).any())
+        false = each_call & ~each_truth
+        false_episodes += bool(false.any())
+        far_episodes += bool((false & ~_near(each_truth, NEAR_FRAMES)).any())
         if each_truth.any() and each_call.any():
             delays.append(int(np.argmax(each_call)) - int(np.argmax(each_truth)))
     return {"success frames": int(truth.sum()), "failure frames": int((~truth).sum()),
             "recall": float(called[truth].mean()) if truth.any() else None,
             "false calls": float(called[~truth].mean()) if (~truth).any() else None,
-            "false episodes": false_episodes, "episodes": len(episodes),
+            "false episodes": false_episodes, "far episodes": far_episodes, "episodes": len(episodes),
             "delay": float(np.mean(delays)) if delays else None}
+
+
+def _near(truth: np.ndarray, frames: int) -> np.ndarray:
+    """Frames within `frames` of a success frame (a call there is the boundary's jitter, not a success invented)."""
+    near = truth.copy()
+    for shift in range(1, frames + 1):
+        near[shift:] |= truth[:-shift]
+        near[:-shift] |= truth[shift:]
+    return near
 
 
 def report(splits: list[str]) -> str:
@@ -226,11 +238,13 @@ def report(splits: list[str]) -> str:
                 figures = policy_figures(episodes)
                 rows.append([policy, figures["success frames"], figures["failure frames"],
                              _text(figures["recall"]), _text(figures["false calls"], 4),
-                             f"{figures['false episodes']} of {figures['episodes']}", _text(figures["delay"], 1)])
+                             f"{figures['false episodes']} of {figures['episodes']}",
+                             f"{figures['far episodes']} of {figures['episodes']}", _text(figures["delay"], 1)])
             tasks = ", ".join(record["task"] for record in chosen)
             lines.append(f"{split} split, {look_kind} looks: {len(chosen)} cells ({tasks})")
             lines.append(format_table(rows, ["policy", "success frames", "failure frames", "recall",
                                              "failure frames called success", "episodes with a false call",
+                                             f"... more than {NEAR_FRAMES} frames from a success frame",
                                              "delay (frames)"]))
             lines.append("")
     return "\n".join(lines)
