@@ -234,6 +234,17 @@ def open_lock_file(path: Path) -> int:
         raise DataError(f"{path}: {reason} (a lock file tasksuccess makes)") from None
 
 
+def process_alive(pid: int) -> bool:
+    """Whether process `pid` runs on this machine (the owner of a lock or a staging folder may have died)."""
+    try:
+        os.kill(pid, 0)  # signal 0 only asks whether the process exists
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, as another user's
+        pass
+    return True
+
+
 def new_file_mode(executable: bool = False) -> int:
     """The permissions the umask gives a new file (for one a library wrote with its own: safetensors' are 0600)."""
     return (0o777 if executable else 0o666) & ~_umask()

@@ -35,7 +35,7 @@ from tasksuccess.demos.formats import detect_format, find_demos
 from tasksuccess.demos.images import is_image_file
 from tasksuccess.demos.labels_file import LABELS_FILE, UNLABELLED, read_labels_table, set_first_success
 from tasksuccess.errors import DataError
-from tasksuccess.outputs import check_folder, folder_kind, output_folder, write_text_atomically
+from tasksuccess.outputs import check_folder, folder_kind, output_folder, process_alive, write_text_atomically
 
 LOCK_FILE = ".tasksuccess-label.lock"
 BACKUP_SUFFIX = ".orig"
@@ -65,16 +65,6 @@ def folder_is_writable(folder: Path) -> bool:
         return False
     os.close(handle)
     os.unlink(probe)
-    return True
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process
-        return True
     return True
 
 
@@ -174,7 +164,7 @@ class LabelFolder:
             pid, host = int(holder["pid"]), str(holder.get("host", ""))
         except (OSError, ValueError, KeyError, TypeError):
             return f"lock file {path.name} unreadable"
-        if host == socket.gethostname() and not _alive(pid):
+        if host == socket.gethostname() and not process_alive(pid):
             return None
         return f"process {pid} on {host}, {holder.get('url', '')}".rstrip(", ")
 

@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.outputs import check_folder, output_folder, write_text_atomically
+from tasksuccess.outputs import check_folder, output_folder, process_alive, write_text_atomically
 from tasksuccess.progress import progress_bar
 from tasksuccess.reward.function import REWARDS, RewardFunction, finite_number
 from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
@@ -147,20 +147,10 @@ def _remove_dead_staging(work: Path, out: Path) -> None:
         name, pid = str(record["staging"]), int(record["pid"])
     except (OSError, ValueError, KeyError, TypeError):
         return
-    if not name.startswith(f".{out.name}.partial-") or "/" in name or _running(pid):
+    if not name.startswith(f".{out.name}.partial-") or "/" in name or process_alive(pid):
         return
     shutil.rmtree(out.parent / name, ignore_errors=True)
     (work / STAGING_RECORD).unlink()
-
-
-def _running(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)  # signal 0 only asks whether the process exists
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # it exists, as another user's
-        pass
-    return True
 
 
 def _columns(networks: int, features: dict) -> tuple[list[Column], list[str]]:
