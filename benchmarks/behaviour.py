@@ -72,7 +72,9 @@ class Policy:
     """One episode's behaviour: what to do at each step, given the observation and whether success was seen."""
 
     def __init__(self, name: str, env, rng: np.random.Generator, first_success: int | None) -> None:
+        """Made right after the episode's reset: its objects' start is what `undone` puts back."""
         self.name, self.env, self.rng = name, env, rng
+        self.start = env.simulator.environment.data.qpos.copy()
         self.stop_at = None
         if name == "stopped":
             end = first_success if first_success is not None else env.max_episode_steps
@@ -104,9 +106,6 @@ class Policy:
         self.gripper = expert[3]
         return expert
 
-    def remember_start(self) -> None:
-        self.start = self.env.simulator.environment.data.qpos.copy()
-
     def _put_objects_back(self) -> None:
         environment = self.env.simulator.environment
         qpos, qvel = environment.data.qpos.copy(), environment.data.qvel.copy()
@@ -119,7 +118,6 @@ def roll_out(env, policy_name: str, placement: int, rng: np.random.Generator,
     """One episode's frames (one per step, after the step) and the simulator's success of each."""
     observation, _ = env.reset(seed=placement)
     policy = Policy(policy_name, env, rng, first_success)
-    policy.remember_start()
     frames, truth, success_since = [], [], None
     for step in range(env.max_episode_steps):
         observation, _, _, _, info = env.step(policy.act(observation, step, success_since))
