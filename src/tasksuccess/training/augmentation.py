@@ -9,6 +9,15 @@ moved). "randconv": "on" with random convolutions (Xu et al., ICLR 2021): half
 of the images pass through a random 1x1, 3x3 or 5x5 convolution, rescaled to
 their own mean and spread and blended with the original, so that textures and
 colours change while shapes stay.
+
+Two more break the shortcut of judging success by where the arm is (issue 37):
+"erase": "on" with random erasing: two rectangles per image, each present with
+probability 0.5 and 10-35% of each side of the image, filled with uniform noise,
+so that no one region (the arm's end pose) decides alone. "mix": "on" with a
+rectangle (10-50% of each side, so at most a quarter of the image) pasted from
+another frame of the same batch at the same place (a seeded permutation that
+moves every frame; with several cameras, the same camera's view), so that another
+moment's arm or object shows in the frame; each image keeps its own label.
 """
 
 from __future__ import annotations
@@ -16,13 +25,68 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches, rotation (degrees), randconv probability
-    "on": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0),
-    "strong": dict(shift=0.15, jitter=0.4, mix=0.15, blur=0.3, noise=0.03, patches=2, rotate=0.0, randconv=0.0),
-    "camera": dict(shift=0.12, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=8.0, randconv=0.0),
-    "randconv": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.5),
+NOTHING_MORE = dict(erase=0, paste=False)
+STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches, rotation (degrees), randconv probability,
+    # erased rectangles, paste from another frame
+    "on": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, **NOTHING_MORE),
+    "strong": dict(shift=0.15, jitter=0.4, mix=0.15, blur=0.3, noise=0.03, patches=2, rotate=0.0, randconv=0.0,
+                   **NOTHING_MORE),
+    "camera": dict(shift=0.12, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=8.0, randconv=0.0,
+                   **NOTHING_MORE),
+    "randconv": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.5,
+                     **NOTHING_MORE),
+    "erase": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, erase=2,
+                  paste=False),
+    "mix": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, erase=0,
+                paste=True),
 }
 RANDCONV_KERNELS = (1, 3, 5)
+ERASE_SIDES = (0.1, 0.35)  # an erased rectangle's height and width, as shares of the image's
+PASTE_SIDES = (0.1, 0.5)  # a pasted rectangle's: at most a quarter of the image
+
+
+def random_rectangles(count: int, height: int, width: int, sides: tuple[float, float], generator: torch.Generator,
+                      device: torch.device) -> torch.Tensor:
+    """B x 1 x H x W masks, one rectangle per image, its height and width each a random share in `sides`."""
+    low, high = sides
+    shares = low + (high - low) * torch.rand(count, 2, generator=generator)
+    tall, wide = (shares[:, 0] * height).long().clamp(min=1), (shares[:, 1] * width).long().clamp(min=1)
+    top = (torch.rand(count, generator=generator) * (height - tall + 1)).long()
+    left = (torch.rand(count, generator=generator) * (width - wide + 1)).long()
+    rows, columns = torch.arange(height)[None, :], torch.arange(width)[None, :]
+    inside_rows = (rows >= top[:, None]) & (rows < (top + tall)[:, None])
+    inside_columns = (columns >= left[:, None]) & (columns < (left + wide)[:, None])
+    return (inside_rows[:, :, None] & inside_columns[:, None, :])[:, None].to(device)
+
+
+def random_erasing(images: torch.Tensor, rectangles: int, generator: torch.Generator) -> torch.Tensor:
+    """Up to `rectangles` rectangles of uniform noise per image, each present with probability 0.5."""
+    count, _, height, width = images.shape
+    for _ in range(rectangles):
+        inside = random_rectangles(count, height, width, ERASE_SIDES, generator, images.device)
+        present = (torch.rand(count, 1, 1, 1, generator=generator) < 0.5).to(images.device)
+        noise = torch.rand(images.shape, generator=generator).to(images.device)
+        images = torch.where(inside & present, noise, images)
+    return images
+
+
+def paste_from_other_frames(images: torch.Tensor, views: int, generator: torch.Generator) -> torch.Tensor:
+    """Each image with a rectangle of the same view of another frame of the batch, at the same place.
+
+    The images are frames' views in order (`views` per frame); the frame each one
+    copies from follows a random cycle through the batch, so every frame gets
+    another's pixels. A batch of one frame has no other: it is left as it is.
+    """
+    frames = len(images) // views
+    if frames < 2:
+        return images
+    order = torch.randperm(frames, generator=generator)
+    source = torch.empty_like(order)
+    source[order] = order.roll(-1)
+    source = (source[:, None] * views + torch.arange(views)).flatten().to(images.device)
+    _, _, height, width = images.shape
+    inside = random_rectangles(len(images), height, width, PASTE_SIDES, generator, images.device)
+    return torch.where(inside, images[source], images)
 
 
 def random_convolution(images: torch.Tensor, chosen: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
@@ -40,10 +104,13 @@ def random_convolution(images: torch.Tensor, chosen: torch.Tensor, generator: to
     return share * convolved + (1.0 - share) * images
 
 
-def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "on") -> torch.Tensor:
-    """Images are float B x 3 x S x S (or B x V x 3 x S x S) in [0, 1]; each image gets its own crop and colours."""
+def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "on", views: int = 1) -> torch.Tensor:
+    """Images are float B x 3 x S x S (or B x V x 3 x S x S) in [0, 1]; each image gets its own crop and colours.
+
+    `views`: how many consecutive images are one frame's camera views (set here for B x V input), so that "mix"
+    pastes from another frame, never from another view of the same one."""
     if images.ndim == 5:  # several camera views: every view on its own
-        return augment(images.flatten(0, 1), generator, strength).unflatten(0, images.shape[:2])
+        return augment(images.flatten(0, 1), generator, strength, views=images.shape[1]).unflatten(0, images.shape[:2])
     settings = STRENGTHS[strength]
     count, _, height, width = images.shape
     device = images.device
@@ -90,4 +157,8 @@ def augment(images: torch.Tensor, generator: torch.Generator, strength: str = "o
                   & ((rows >= top) & (rows < top + side))[:, :, None])[:, None]
         present = uniform(0.0, 1.0, 1, 1, 1) < 0.5
         images = torch.where(inside & present, uniform(0.0, 1.0, 3, 1, 1), images)
+    if settings["erase"]:
+        images = random_erasing(images, settings["erase"], generator)
+    if settings["paste"]:
+        images = paste_from_other_frames(images, views, generator)
     return images.clamp(0.0, 1.0).contiguous(memory_format=torch.channels_last)

@@ -10,7 +10,7 @@ from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshol
 from tasksuccess.errors import ConfigError
 from tasksuccess.options import MAX_SEED, check_options, option
 
-AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv")
+AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv", "erase", "mix")
 VALIDATIONS = ("folds", "holdout")
 OPTIMIZERS = ("adam", "adamw")
 
@@ -36,7 +36,10 @@ class TrainConfig:
                                     "(K networks retrained on all demos for the chosen epochs, seeds seed..seed+K-1)")
     augment: str = option("on", "training-frame augmentation: off, on (shift/crop, colour jitter), strong "
                                  "(also hue, blur, noise, patches, larger shifts), camera (on, with small rotations "
-                                 "and larger shifts), randconv (on, with random convolutions)", AUGMENTATIONS)
+                                 "and larger shifts), randconv (on, with random convolutions), erase (on, with up to two "
+                                 "rectangles of noise per image), mix (on, with a rectangle of another frame of the "
+                                 "batch pasted in, each frame keeping its label); erase and mix break the shortcut of "
+                                 "judging by the arm's pose", AUGMENTATIONS)
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
                                 ("weight", "sample", "none"))
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
