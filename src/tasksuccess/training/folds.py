@@ -38,15 +38,23 @@ def fold_count(demos: list[Demo], folds: int) -> int:
     return min(folds, len(demos))
 
 
-def make_folds(demos: list[Demo], folds: int, seed: int) -> list[Split]:
-    """Demos shuffled by `seed` and dealt into `folds` groups; fold i holds group i out."""
+def make_folds(demos: list[Demo], folds: int, seed: int, extra: list[Demo] = ()) -> list[Split]:
+    """Demos shuffled by `seed` and dealt into `folds` groups; fold i holds group i out.
+
+    `extra` episodes (labelled rollouts, indexed after the demos) are dealt into the
+    same folds after them, the folds with fewer demos first, so that each is held out
+    once while the folds' number and the demos' groups stay what they are without them.
+    """
     count = fold_count(demos, folds)
-    demo_of_frame = np.concatenate([np.full(len(demo), index) for index, demo in enumerate(demos)])
-    order = np.random.default_rng(seed).permutation(len(demos))
+    episodes = [*demos, *extra]
+    demo_of_frame = np.concatenate([np.full(len(demo), index) for index, demo in enumerate(episodes)])
+    generator = np.random.default_rng(seed)
+    demo_groups = np.array_split(generator.permutation(len(demos)), count)
+    extra_groups = np.array_split(len(demos) + generator.permutation(len(extra)), count)[::-1]
     splits = []
-    for group in np.array_split(order, count):
+    for group in map(np.concatenate, zip(demo_groups, extra_groups)):
         group = np.sort(group)
         held = np.isin(demo_of_frame, group)
         splits.append(Split(np.flatnonzero(~held), np.flatnonzero(held),
-                            tuple(demos[index].name for index in group), tuple(int(index) for index in group)))
+                            tuple(episodes[index].name for index in group), tuple(int(index) for index in group)))
     return splits

@@ -19,27 +19,32 @@ class FrameSet:
     """Every frame of some demos, resized once and kept as uint8 to save memory.
 
     `labels` is None for unlabelled (target-domain) frames; `demo_index` and
-    `frame_index` say where each frame came from.
+    `frame_index` say where each frame came from. `timing` is NaN for the frames
+    of an episode that is no expert demo (a labelled rollout): how far into an
+    expert's demo a frame lies means nothing there, so it has no timing target.
     """
 
     images: torch.Tensor  # uint8 N x 3 x S x S, or N x V x 3 x S x S for a model that reads V named cameras
     labels: torch.Tensor | None  # int64 N
-    timing: torch.Tensor  # float32 N, t / (T - 1) within its demo
+    timing: torch.Tensor  # float32 N, t / (T - 1) within its demo, NaN where it has no timing target
     demo_index: torch.Tensor  # int64 N
     frame_index: torch.Tensor  # int64 N
 
     @classmethod
     def from_demos(cls, demos: list[Demo], preprocessing: Preprocessing, labelled: bool = True,
-                   cameras: list[str] | None = None) -> FrameSet:
+                   cameras: list[str] | None = None, has_timing: list[bool] | None = None) -> FrameSet:
+        """`has_timing` says of each demo whether its frames have a timing target (None: all do)."""
         images = torch.cat([preprocessing.resize_views(demo.frames if cameras is None else demo, cameras)
                             for demo in demos])
         labels = None
         if labelled:
             labels = torch.from_numpy(np.concatenate([demo.success for demo in demos]).astype(np.int64))
+        has_timing = [True] * len(demos) if has_timing is None else has_timing
         return cls(
             images=images,
             labels=labels,
-            timing=torch.from_numpy(np.concatenate([demo.timing for demo in demos])),
+            timing=torch.from_numpy(np.concatenate([demo.timing if timed else np.full(len(demo), np.nan, np.float32)
+                                                    for demo, timed in zip(demos, has_timing, strict=True)])),
             demo_index=torch.cat([torch.full((len(demo),), index, dtype=torch.int64) for index, demo in enumerate(demos)]),
             frame_index=torch.cat([torch.arange(len(demo), dtype=torch.int64) for demo in demos]),
         )
@@ -48,14 +53,20 @@ class FrameSet:
         return int(self.images.shape[0])
 
 
-def check_labelled(demos: list[Demo], role: str) -> None:
-    if not demos:
-        raise DataError(f"no {role} demos given")
+def check_each_labelled(demos: list[Demo], role: str) -> None:
+    """Every demo is a Demo with labels; one without is named."""
     for demo in demos:
         if not isinstance(demo, Demo):
-            raise DataError(f"{role} demos must be Demo objects, got {type(demo).__name__}")
+            raise DataError(f"{role}s must be Demo objects, got {type(demo).__name__}")
         if not demo.labelled:
-            raise DataError(f"{demo.source or demo.name}: {role} demo has no success labels")
+            raise DataError(f"{demo.source or demo.name}: {role} has no success labels")
+
+
+def check_labelled(demos: list[Demo], role: str) -> None:
+    """Labelled demos that hold both classes between them."""
+    if not demos:
+        raise DataError(f"no {role} demos given")
+    check_each_labelled(demos, f"{role} demo")
     labels = np.concatenate([demo.success for demo in demos])
     if labels.all() or not labels.any():
         which = "success" if not labels.any() else "non-success"

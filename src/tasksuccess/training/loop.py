@@ -48,7 +48,8 @@ from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decoder
 from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
-from tasksuccess.training.frames import FrameSet, check_labelled, epoch_batches, quantisation_sample, split_validation
+from tasksuccess.training.frames import (FrameSet, check_each_labelled, check_labelled, epoch_batches,
+                                         quantisation_sample, split_validation)
 from tasksuccess.training.memory import check_training_memory, describe_memory, training_memory
 from tasksuccess.training.objectives import Stage, objective_class
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
@@ -132,7 +133,8 @@ def use_stage_samplers(run: FoldRun, stage: Stage, data: Prepared, config: Train
         return
     window = run.objective.options.window
     embeddings = frame_embeddings(run.evaluated, data.frames, device)
-    run.training_sampler = WindowSampler(data.frames, embeddings, window, device, readable=run.split.train_indices)
+    run.training_sampler = WindowSampler(data.frames, embeddings, window, device, readable=run.split.train_indices,
+                                         rewind=config.rewind)
     if data.validation_frames is not data.frames:
         embeddings = frame_embeddings(run.evaluated, data.validation_frames, device)
     run.validation_sampler = WindowSampler(data.validation_frames, embeddings, window, device)
@@ -183,9 +185,13 @@ def train_one_epoch(run: FoldRun, target: TargetSampler | None, config: TrainCon
 # ---- step 1: prepare the data --------------------------------------------------------------------
 
 
-def prepare(train: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
+def prepare(train: list[Demo], extra: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
             config: TrainConfig, preprocessing: Preprocessing, cameras: list[str] | None = None) -> Prepared:
-    frames = FrameSet.from_demos(train, preprocessing, cameras=cameras)
+    """The training frames are the demos' then the extra episodes' (which have no timing target); the extra
+    episodes are held out like demos, so everything chosen on held-out frames sees them too."""
+    episodes = [*train, *extra]
+    frames = FrameSet.from_demos(episodes, preprocessing, cameras=cameras,
+                                 has_timing=[True] * len(train) + [False] * len(extra))
     validation_frames = frames
     if target_validation:
         validation_frames = FrameSet.from_demos(target_validation, preprocessing, cameras=cameras)
@@ -193,23 +199,23 @@ def prepare(train: list[Demo], target: list[Demo] | None, target_validation: lis
                         tuple(demo.name for demo in target_validation), ())]
         summary = {"mode": "labelled target-validation demos"}
     elif config.validation == "folds" and len(train) >= 2:
-        splits = make_folds(train, config.folds, config.seed)
+        splits = make_folds(train, config.folds, config.seed, extra)
         summary = {"mode": "out-of-fold over demos"}
     else:
-        train_indices, validation_indices, holdout = split_validation(train, config.validation_fraction, config.seed)
+        train_indices, validation_indices, holdout = split_validation(episodes, config.validation_fraction, config.seed)
         held = tuple(sorted({int(index) for index in frames.demo_index[validation_indices]}))
         splits = [Split(train_indices, validation_indices, tuple(holdout.get("demos", [""])), held)]
         summary = {"mode": "held-out " + holdout["mode"]}
     for split in splits:
         if len(split.validation_indices) == 0:
-            raise DataError(f"{len(frames)} training frames in {len(train)} demos leave none to validate on; "
+            raise DataError(f"{len(frames)} training frames in {len(episodes)} demos leave none to validate on; "
                             "give at least 2 frames of each class, or 2 demos")
         counts = torch.bincount(frames.labels[split.train_indices], minlength=2)
         if (counts == 0).any():
             raise DataError(f"holding out {', '.join(split.held_out) or 'validation frames'} leaves training frames "
                             "of one class only; add demos")
     summary["folds"] = [{"held_out": list(split.held_out),
-                         "trained_on": sorted({train[int(i)].name for i in frames.demo_index[split.train_indices]}),
+                         "trained_on": sorted({episodes[int(i)].name for i in frames.demo_index[split.train_indices]}),
                          "train_frames": len(split.train_indices), "validation_frames": len(split.validation_indices)}
                         for split in splits]
     target_frames = FrameSet.from_demos(target, preprocessing, labelled=False, cameras=cameras) if target else None
@@ -358,6 +364,7 @@ def fit(
     model_name: str,
     train: list[Demo],
     *,
+    extra: list[Demo] | None = None,
     target: list[Demo] | None = None,
     target_validation: list[Demo] | None = None,
     config: TrainConfig | None = None,
@@ -377,29 +384,37 @@ def fit(
     (labelled target-domain demos) is passed explicitly does it replace the
     out-of-fold validation; all source demos then train.
 
+    `extra` episodes are labelled ones that are no expert demos (a policy's rollouts,
+    which may never succeed, or succeed and fail again): they train and are held out
+    by the folds like demos, with their own labels, but teach no timing, since how far
+    into an expert's demo a frame lies means nothing in a rollout.
+
     Sequence models train their FCN embedder first, on each fold's training demos;
     `embedder` (a saved fcn / t-fcn folder or classifier) reuses a trained one instead.
     """
     spec = model_spec(model_name)
     config, model_config, embedder_state, embedder_record = resolve_options(spec, config, model_config, embedder, options)
     spec.check_target(model_config, bool(target))
+    config.check_for_model(spec)
     if config.threshold_rule in rules_needing_target() and not target:
         raise ConfigError(f"threshold_rule={config.threshold_rule} needs target demos; pass target=... (--target DIR) "
                           "or a number")
     preprocessing = Preprocessing(model_config.image_size)
-    memory = training_memory({"training": train, "target": target, "target-validation": target_validation},
+    memory = training_memory({"training": train, "extra": extra, "target": target, "target-validation": target_validation},
                              preprocessing.image_size, len(model_config.camera_names() or [None]))
     check_training_memory(memory)
     if config.progress:
         print(describe_memory(memory), file=sys.stderr)
-    train, target, target_validation = checked_demos(train, target, target_validation, preprocessing, model_config)
+    train, extra, target, target_validation = checked_demos(train, extra, target, target_validation, preprocessing,
+                                                            model_config)
 
     seed_everything(config.seed)
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
-    data = prepare(train, target, target_validation, config, preprocessing, model_config.camera_names())  # step 1
+    data = prepare(train, extra, target, target_validation, config, preprocessing, model_config.camera_names())  # step 1
     trained = train_members(spec, config, model_config, data, device, dtype, embedder_state)  # step 2
-    classifier = assemble_classifier(spec, config, model_config, preprocessing, trained, data, train, target)  # step 3
+    classifier = assemble_classifier(spec, config, model_config, preprocessing, trained, data, train, extra,
+                                     target)  # step 3
     classifier.training.update(memory=memory, **({"embedder": embedder_record} if embedder_record else {}))
     return classifier
 
@@ -440,12 +455,14 @@ def warn_if_every_camera_is_one(model_config: ModelConfig, train: list[Demo]) ->
                       f"them with camera='all' (--camera all) to learn from every camera", DataWarning, stacklevel=4)
 
 
-def checked_demos(train: list[Demo], target: list[Demo] | None, target_validation: list[Demo] | None,
-                  preprocessing: Preprocessing, model_config: ModelConfig):
+def checked_demos(train: list[Demo], extra: list[Demo] | None, target: list[Demo] | None,
+                  target_validation: list[Demo] | None, preprocessing: Preprocessing, model_config: ModelConfig):
     """The demos in memory at the training size, labels checked where they are needed and dropped where they are
-    not to be read (target demos)."""
+    not to be read (target demos). Extra episodes need labels each, not both classes (a rollout may never succeed)."""
     train = in_memory(train, preprocessing.image_size)
     check_labelled(train, "training")
+    extra = in_memory(extra or [], preprocessing.image_size)
+    check_each_labelled(extra, "extra episode")
     warn_if_every_camera_is_one(model_config, train)
     model_config.resolve_cameras(train)
     if target_validation:
@@ -454,7 +471,7 @@ def checked_demos(train: list[Demo], target: list[Demo] | None, target_validatio
     if target:
         target = [demo.without_labels() for demo in in_memory(target, preprocessing.image_size)]
         warn_if_few_target_frames(target)
-    return train, target or None, target_validation or None
+    return train, extra, target or None, target_validation or None
 
 
 @dataclass
@@ -501,14 +518,18 @@ def train_members(spec, config: TrainConfig, model_config: ModelConfig, data: Pr
 
 
 def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, preprocessing: Preprocessing,
-                        trained: Trained, data: Prepared, train: list[Demo], target: list[Demo] | None) -> SuccessClassifier:
-    """The shipped classifier: members, calibration, BatchNorm statistics, filter and thresholds, and its record."""
+                        trained: Trained, data: Prepared, train: list[Demo], extra: list[Demo],
+                        target: list[Demo] | None) -> SuccessClassifier:
+    """The shipped classifier: members, calibration, BatchNorm statistics, filter and thresholds, and its record.
+
+    The filter's switching counts come from every labelled episode, extra ones too (a rollout's success -> failure
+    switches, which expert demos never have); the target prior stays the expert demos' own."""
     runs, members = trained.runs, trained.members
     logits, labels, demo_of_frame = held_out_predictions(runs, data)
     calibration = fit_calibration(logits, labels, config.calibration)
     classifier = SuccessClassifier(members, spec.name, preprocessing, model_config=model_config,
                                    calibration=calibration,
-                                   temporal_filter=TemporalFilter.from_labels([demo.success for demo in train]),
+                                   temporal_filter=TemporalFilter.from_labels([demo.success for demo in [*train, *extra]]),
                                    decoder=auto_decoder(bool(target)) if config.decoder == "auto" else config.decoder,
                                    device=trained.device, precision=config.precision,
                                    quantisation_frames=quantisation_sample(data.frames, data.target_frames, config.seed))
@@ -541,6 +562,7 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
                                   if frozen_backbone else "running averages in training"),
         "class_counts": {"non_success": int(class_counts[0]), "success": int(class_counts[1])},
         "data": summarise_demos(train),
+        "extra_data": summarise_demos(extra) if extra else None,
         "target_data": summarise_demos(target) if target else None,
         "history": trained.history,
     }

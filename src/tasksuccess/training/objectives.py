@@ -2,7 +2,8 @@
 
 Every objective owns its optimiser(s) and exposes `supervised_loss`, the loss on
 labelled source frames that validation (early stopping) also uses: cross-entropy
-on the class logits, plus the timing MSE when the network predicts timing (T-FCN).
+on the class logits, plus the timing MSE when the network predicts timing (T-FCN),
+over the frames of expert demos (a labelled rollout's frames have no timing target).
 Domain-adaptation objectives also take a batch of unlabelled target frames, and so
 does a timing network with `target_timing` on: a target frame's timing t/(T-1)
 needs no success label, so the timing path learns the new look too; with
@@ -99,6 +100,15 @@ def domain_accuracy(logits: torch.Tensor, labels: torch.Tensor) -> float:
     return (logits.argmax(dim=1) == labels).float().mean().item()
 
 
+def timed_mse(predicted: torch.Tensor, timing: torch.Tensor) -> torch.Tensor:
+    """The timing MSE over the frames that have a timing target (NaN: a labelled rollout's frame has none); 0 when
+    no frame of the batch has one."""
+    timed = ~torch.isnan(timing)
+    if not timed.any():
+        return predicted.sum() * 0.0
+    return F.mse_loss(predicted[timed], timing[timed])
+
+
 @register_objective("supervised")
 class SupervisedObjective:
     """Class-weighted cross-entropy, plus timing MSE (the model's `timing_weight`) for networks that predict timing,
@@ -149,7 +159,7 @@ class SupervisedObjective:
         loss = F.cross_entropy(outputs["logits"].float(), batch.labels, weight=self.class_weights)
         logs = {"class_loss": loss.item()}
         if "timing" in outputs:
-            timing_loss = F.mse_loss(outputs["timing"].float(), batch.timing)
+            timing_loss = timed_mse(outputs["timing"].float(), batch.timing)
             logs["timing_loss"] = timing_loss.item()
             loss = loss + getattr(self.options, "timing_weight", 1.0) * timing_loss
         return loss, logs
