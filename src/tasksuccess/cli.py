@@ -371,7 +371,8 @@ def label(args: argparse.Namespace) -> None:
                      reorganise_into=args.reorganise) as server:
         folder = server.label_folder
         print(f"labelling {len(folder.entries)} demos in {folder.folder} ({folder.format})"
-              + (f" with {server.page.classifier.display_name}'s suggestions" if args.model else ""))
+              + (f" with {server.page.classifier.display_name}'s suggestions, the episodes it is least sure of "
+                 "first" if args.model else ""))
         if folder.read_only:
             print(f"read-only: {folder.read_only}")
         print(f"open {server.url} in a browser; Ctrl-C stops", flush=True)
@@ -593,7 +594,8 @@ def _add_label_command(commands) -> None:
                                                      "each demo; writes labels.csv as you mark")
     label_parser.add_argument("folder", help="the folder of demos: videos, or one folder of frames per demo")
     label_parser.add_argument("--model", metavar="RUN", help="a trained model whose P(success) curve and first "
-                                                            "success frame the page shows as a suggestion")
+                                                            "success frame the page shows as a suggestion; the "
+                                                            "unlabelled episodes it is least sure of are listed first")
     label_parser.add_argument("--port", type=_whole_number(0, 65535), default=0,
                               help="port on 127.0.0.1 (default: a free one, printed)")
     label_parser.add_argument("--reorganise", metavar="OUT", help="also copy each labelled folder of frames into the "

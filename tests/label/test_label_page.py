@@ -98,13 +98,15 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
     folder.mkdir()
     for index, demo in enumerate(synthesize(3, size=96, seed=50)):
         write_video(folder / f"demo_{index}.mp4", demo.frames, demo.fps)
-    last = len(read_demos(folder)[0]) - 1
+    lengths = [len(demo) for demo in read_demos(folder)]
     before = files_of(folder)
     model = fit("fcn", synthesize(5, size=64, seed=0), epochs=6, image_size=64, width=8, progress=False, seed=0)
     with LabelServer(folder, model=model).start() as server:
+        first, second, third = server.page.order  # the model's ranking by doubt
+        last = lengths[first] - 1
         page = open_page(browser, server)
         assert page.text_content("#model-name") == f"model: {model.display_name}"
-        assert page.evaluate("document.body.dataset.demo") == "0"
+        assert page.evaluate("document.body.dataset.demo") == str(first)
         page.keyboard.press("End")
         page.keyboard.press("ArrowRight")
         assert page.evaluate("document.body.dataset.frame") == str(last)  # the last frame stops it
@@ -115,15 +117,15 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
         page.keyboard.press("ArrowLeft")
         assert page.evaluate("document.body.dataset.frame") == "28"
         page.keyboard.press("s")
-        wait_saved(page, "demo_0 success from frame 28")
+        wait_saved(page, f"demo_{first} success from frame 28")
         page.keyboard.press("]")
-        page.wait_for_function("() => document.body.dataset.demo === '1'")
+        page.wait_for_function(f"() => document.body.dataset.demo === '{second}'")
         page.keyboard.press("n")
-        wait_saved(page, "demo_1 never succeeds")
+        wait_saved(page, f"demo_{second} never succeeds")
         assert page.text_content("#label-text") == "never succeeds"
         assert [item.text_content() for item in page.query_selector_all("#demos li .mark")] == ["\u2713", "\u2713", "\u2013"]
         page.keyboard.press("]")
-        page.wait_for_function("() => document.body.dataset.demo === '2' && "
+        page.wait_for_function(f"() => document.body.dataset.demo === '{third}' && "
                                "document.getElementById('curve').dataset.drawn")
         screenshot = tmp_path / "label-page.png"
         page.screenshot(path=str(screenshot))
@@ -132,23 +134,23 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
     if SCREENSHOTS:
         shutil.copy(screenshot, Path(SCREENSHOTS) / "label-page.png")
 
-    assert (folder / "labels.csv").read_text() == "demo,first_success_frame\ndemo_0,28\ndemo_1,\n"
+    assert (folder / "labels.csv").read_text() == f"demo,first_success_frame\ndemo_{first},28\ndemo_{second},\n"
     demos = read_demos(folder)
-    assert demos[0].success_index == 28 and demos[0].success.sum() == last + 1 - 28
-    assert demos[1].labelled and not demos[1].success.any()
-    assert not demos[2].labelled  # not marked: unlabelled, and the folder still reads
+    assert demos[first].success_index == 28 and demos[first].success.sum() == last + 1 - 28
+    assert demos[second].labelled and not demos[second].success.any()
+    assert not demos[third].labelled  # not marked: unlabelled, and the folder still reads
     after = files_of(folder)
     assert {name: after[name] for name in before} == before  # the videos are untouched
     assert set(after) - set(before) == {"labels.csv", label_folder.STATE_FILE}  # the lock went with the page
 
     with LabelServer(folder).start() as server:  # reopening shows what was marked
         page = open_page(browser, server)
-        assert page.evaluate("document.body.dataset.demo") == "2"  # it opens the first unlabelled demo
-        page.keyboard.press("[")
-        page.wait_for_function("() => document.body.dataset.demo === '1'")
+        assert page.evaluate("document.body.dataset.demo") == str(third)  # it opens the first unlabelled demo
+        page.click(f"#demos li[data-index='{second}']")
+        page.wait_for_function(f"() => document.body.dataset.demo === '{second}'")
         assert page.text_content("#label-text") == "never succeeds"
-        page.keyboard.press("[")
-        page.wait_for_function("() => document.body.dataset.demo === '0'")
+        page.click(f"#demos li[data-index='{first}']")
+        page.wait_for_function(f"() => document.body.dataset.demo === '{first}'")
         assert page.text_content("#label-text") == "success from frame 28"
         assert page.evaluate("document.body.dataset.frame") == "28"
         page.close()
@@ -471,3 +473,68 @@ def test_reorganise_into_a_file_or_a_folder_tasksuccess_did_not_make_is_refused_
     with LabelServer(root, reorganise_into=tmp_path / "kitchen").start() as server:
         assert call(server, "/api/demo/0/label", {"first_success_frame": 5})[0] == 200
     assert read_demos(tmp_path / "kitchen")[0].success_index == 5
+
+
+class Doubtful:
+    """A stand-in model of two members: sure of episodes named demo_*, flipping on others, split on 'split'."""
+
+    display_name, decoder, temporal_filter = "stand-in", "frame", None
+
+    def threshold_for(self, decoder):
+        return 0.5
+
+    def member_probabilities(self, demo):
+        frames = np.arange(len(demo))
+        if demo.name.startswith("demo_"):
+            return np.full((2, len(demo)), 0.05)
+        if demo.name == "split":
+            return np.stack([np.full(len(demo), 0.1), np.full(len(demo), 0.7)])  # mean 0.4: no flip, all split
+        return np.tile(np.where(frames % 4 < 2, 0.05, 0.95), (2, 1))  # the call flips every two frames
+
+    def predict_proba(self, demo, decoder=None):
+        return self.member_probabilities(demo).mean(axis=0)
+
+
+def named_videos(folder: Path, names: list[str], frames: int = 8) -> Path:
+    folder.mkdir()
+    for index, name in enumerate(names):
+        write_video(folder / f"{name}.mp4", square_demo(index, frames=frames, size=32).frames, 10.0)
+    return folder
+
+
+def test_with_a_model_the_overview_ranks_unlabelled_episodes_by_doubt_with_reasons_and_keeps_that_order(tmp_path):
+    folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", "labelled", "split"])
+    (folder / "labels.csv").write_text("demo,first_success_frame\nlabelled,3\n")
+    with LabelServer(folder, model=Doubtful()).start() as server:
+        demos = call(server, "/api/state")[1]["demos"]
+        assert [entry["name"] for entry in demos] == ["flipping", "split", "demo_0", "labelled"]
+        assert [entry["index"] for entry in demos] == [1, 3, 0, 2]
+        assert demos[0]["doubt"] == ("the call flips 2 times; the members disagree on 0% of frames; "
+                                     "0% of frames lie near the threshold")
+        assert demos[1]["doubt"].startswith("the call never flips; the members disagree on 100% of frames")
+        status, answer = call(server, "/api/demo/1/label", {"never": True})
+        assert status == 200 and [entry["index"] for entry in answer["demos"]] == [1, 3, 0, 2]  # no jump on a mark
+    with LabelServer(folder).start() as server:  # without a model: today's order, no reasons
+        demos = call(server, "/api/state")[1]["demos"]
+        assert [entry["index"] for entry in demos] == [0, 1, 2, 3] and {entry["doubt"] for entry in demos} == {None}
+
+
+def test_the_page_opens_the_most_doubtful_unlabelled_episode_shows_why_and_steps_in_that_order(tmp_path, browser):
+    folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", HOSTILE_FILE_NAME, "split"])
+    (folder / "labels.csv").write_text("demo,first_success_frame\nflipping,3\n")
+    before = files_of(folder)
+    with LabelServer(folder, model=Doubtful()).start() as server:
+        page = open_page(browser, server)
+        assert page.evaluate("document.body.dataset.demo") == "0"  # the hostile name sorts first and flips
+        assert page.text_content("#demo-name") == f"{HOSTILE_FILE_NAME} (1 of 4)"
+        reason = "the call flips 2 times; the members disagree on 0% of frames; 0% of frames lie near the threshold"
+        assert page.text_content("#doubt") == f"the model's doubt: {reason}"
+        assert page.text_content("#demos li .doubt") == reason
+        assert page.evaluate("window.pwned") is None and page.query_selector_all("img[src='x']") == []
+        page.keyboard.press("]")
+        page.wait_for_function("() => document.body.dataset.demo === '3'")  # split, the next in the ranking
+        assert page.text_content("#demo-name") == "split (2 of 4)"
+        page.keyboard.press("[")
+        page.wait_for_function("() => document.body.dataset.demo === '0'")
+        page.close()
+    assert files_of(folder) == before

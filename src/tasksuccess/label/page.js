@@ -37,20 +37,36 @@ function renderDemoList() {
     mark.className = entry.labelled ? "mark" : "mark no";
     mark.textContent = entry.labelled ? "\u2713" : entry.labelled === null ? "?" : "\u2013";
     item.append(name, mark);
+    if (entry.doubt) {
+      const doubt = document.createElement("span");
+      doubt.className = "doubt";
+      doubt.textContent = entry.doubt;
+      item.append(doubt);
+    }
     item.onclick = () => openDemo(entry.index);
     list.append(item);
   }
 }
 
+// The list's order is the page's (with a model: the ranking by doubt), so positions and demo indices differ.
+const positionOf = (index) => state.demos.findIndex((entry) => entry.index === index);
+
+function openNeighbour(step) {
+  const neighbour = state.demos[positionOf(demo.index) + step];
+  if (neighbour) openDemo(neighbour.index);
+}
+
 async function openDemo(index) {
-  if (index < 0 || index >= state.demos.length) return;
-  say(`opening ${state.demos[index].name}\u2026`);
+  const entry = state.demos[positionOf(index)];
+  if (!entry) return;
+  say(`opening ${entry.name}\u2026`);
   demo = await api(`/api/demo/${index}`);
   curve = state.model ? await api(`/api/demo/${index}/curve`) : null;
   const label = demo.label;
   frame = label.first_success_frame ?? (curve && curve.suggestion !== null ? curve.suggestion : 0);
   $("scrubber").max = demo.frames - 1;
-  $("demo-name").textContent = `${demo.name} (${index + 1} of ${state.demos.length})`;
+  $("demo-name").textContent = `${demo.name} (${positionOf(index) + 1} of ${state.demos.length})`;
+  $("doubt").textContent = entry.doubt ? `the model's doubt: ${entry.doubt}` : "";
   $("read-only").textContent = demo.not_editable || "";
   for (const id of ["mark-success", "mark-never", "clear-label", "accept-suggestion"])
     $(id).disabled = Boolean(demo.not_editable) || (id === "accept-suggestion" && !(curve && curve.suggestion !== null));
@@ -169,8 +185,8 @@ const acceptSuggestion = () => {
 
 $("previous-frame").onclick = () => showFrame(frame - 1);
 $("next-frame").onclick = () => showFrame(frame + 1);
-$("previous-demo").onclick = () => openDemo(demo.index - 1);
-$("next-demo").onclick = () => openDemo(demo.index + 1);
+$("previous-demo").onclick = () => openNeighbour(-1);
+$("next-demo").onclick = () => openNeighbour(1);
 $("mark-success").onclick = markSuccess;
 $("mark-never").onclick = markNever;
 $("clear-label").onclick = clearLabel;
@@ -192,7 +208,7 @@ document.addEventListener("keydown", (event) => {
     ArrowLeft: () => showFrame(frame - step), ArrowRight: () => showFrame(frame + step),
     Home: () => showFrame(0), End: () => showFrame(demo.frames - 1),
     s: markSuccess, n: markNever, a: acceptSuggestion, Backspace: clearLabel,
-    "]": () => openDemo(demo.index + 1), Enter: () => openDemo(demo.index + 1), "[": () => openDemo(demo.index - 1),
+    "]": () => openNeighbour(1), Enter: () => openNeighbour(1), "[": () => openNeighbour(-1),
     g: () => $("jump").focus(),
   };
   const action = actions[event.key.length === 1 ? event.key.toLowerCase() : event.key];
@@ -206,7 +222,7 @@ document.addEventListener("keydown", (event) => {
     $("model-name").textContent = state.model ? `model: ${state.model.name}` : "";
     if (state.read_only) $("read-only").textContent = state.read_only;
     const first = state.demos.find((entry) => entry.editable && entry.labelled === false);
-    await openDemo(first ? first.index : 0);
+    await openDemo((first || state.demos[0]).index);
     document.body.dataset.ready = "1";
   } catch (error) {
     say(`cannot load the demos: ${error.message}`, true);

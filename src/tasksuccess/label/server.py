@@ -5,7 +5,9 @@ standard library's HTTP server: no account, no network, nothing to install. It
 asks for one frame at a time as JPEG, so long videos scrub as fast as they
 decode once. With a model it also draws the model's P(success) under the frames
 and suggests the first frame the model calls success, so the next demos start
-from a guess.
+from a guess, and it lists first the unlabelled episodes the model is least sure
+of (label/ranking.py), each with the reason, so that labelling a few rollouts
+corrects it the most.
 
 Names on the page come from files someone else may have written (a shared
 model's model.json, a demo's file name), so the page puts them in as text, never
@@ -34,6 +36,8 @@ import numpy as np
 
 from tasksuccess.errors import DataError, TaskSuccessError
 from tasksuccess.label.label_folder import LabelFolder
+from tasksuccess.label.ranking import rank_episodes
+from tasksuccess.progress import progress_bar
 
 HOST = "127.0.0.1"
 THUMBNAIL_HEIGHT = 72
@@ -96,13 +100,35 @@ def _object_without_repeated_keys(pairs: list[tuple[str, object]]) -> dict:
 
 
 class LabelPage:
-    """The page's data: a `LabelFolder` and, optionally, a classifier whose curve it shows."""
+    """The page's data: a `LabelFolder` and, optionally, a classifier whose curve it shows.
+
+    `rank_by_doubt` orders the list once, when the page starts: the episodes unlabelled then, most doubtful first,
+    and those labelled then after them. The order stays while the page runs, so a mark does not move the list.
+    """
 
     def __init__(self, folder: LabelFolder, classifier=None) -> None:
         self.folder = folder
         self.classifier = classifier
         self.lock = threading.Lock()  # one decode or write at a time; the page asks for frames in parallel
         self.curves: dict[int, dict] = {}
+        self.order = list(range(len(folder.entries)))
+        self.doubts: dict[int, str] = {}  # demo index -> why the ranking put it where it is
+
+    def rank_by_doubt(self, progress: bool = True) -> None:
+        """Order the episodes by the model's doubt (label/ranking.py), one pass of the model over each."""
+        entries = self.folder.entries
+        episodes = progress_bar((entry.load(None) for entry in entries), total=len(entries), unit="episode",
+                                desc="Ranking the episodes by the model's doubt", enabled=progress)
+        ranked = rank_episodes(self.classifier, episodes)
+        labelled = {row["index"] for row in self.folder.overview() if row["labelled"]}
+        self.order = ([doubt.index for doubt in ranked if doubt.index not in labelled]
+                      + [doubt.index for doubt in ranked if doubt.index in labelled])
+        self.doubts = {doubt.index: doubt.reason for doubt in ranked}
+
+    def overview(self) -> list[dict]:
+        """The folder's overview in the page's order, each row with the ranking's reason (None without a model)."""
+        rows = self.folder.overview()
+        return [{**rows[index], "doubt": self.doubts.get(index)} for index in self.order]
 
     def state(self) -> dict:
         with self.lock:
@@ -111,7 +137,7 @@ class LabelPage:
                 model = {"name": self.classifier.display_name,
                          "threshold": self.classifier.threshold_for(self.classifier.decoder)}
             return {"folder": str(self.folder.folder), "format": self.folder.format, "read_only": self.folder.read_only,
-                    "demos": self.folder.overview(), "model": model}
+                    "demos": self.overview(), "model": model}
 
     def demo(self, index: int) -> dict:
         with self.lock:
@@ -154,7 +180,7 @@ class LabelPage:
         frame, never = parse_mark(body)
         with self.lock:
             label = self.folder.mark(index, frame, never=never)
-            return {"label": label.as_json(), "demos": self.folder.overview()}
+            return {"label": label.as_json(), "demos": self.overview()}
 
 
 class PageHandler(BaseHTTPRequestHandler):
@@ -300,11 +326,11 @@ class LabelServer:
     """The page served on 127.0.0.1:`port` (0: a free port); `url` says where. Use as a context manager."""
 
     def __init__(self, folder: str | Path, model=None, port: int = 0, format: str = "auto",
-                 reorganise_into: str | Path | None = None) -> None:
-        from tasksuccess.classifier import SuccessClassifier, load
+                 reorganise_into: str | Path | None = None, progress: bool = True) -> None:
+        from tasksuccess.classifier import load
 
         self.label_folder = LabelFolder(folder, format=format, reorganise_into=reorganise_into)
-        classifier = model if isinstance(model, SuccessClassifier) or model is None else load(model)
+        classifier = load(model) if isinstance(model, (str, Path)) else model  # a saved model's folder, or a model
         self.page = LabelPage(self.label_folder, classifier)
         try:
             self.http = _Server((HOST, port), None)
@@ -317,7 +343,10 @@ class LabelServer:
         self._thread: threading.Thread | None = None
         try:
             self.label_folder.open(self.url)
+            if classifier is not None:  # after the lock: a folder open in another page is refused before this work
+                self.page.rank_by_doubt(progress)
         except BaseException:
+            self.label_folder.close()
             self.http.server_close()
             raise
 
