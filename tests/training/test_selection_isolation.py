@@ -36,3 +36,10 @@ def test_adapting_a_saved_model_reads_no_labels_of_the_new_scene(square_demos):
     same_classifier(adapt_to_target(classifier, scene(False), threshold_rule="target-prior"),
                     adapt_to_target(classifier, scene(True), threshold_rule="target-prior"))
     np.testing.assert_array_equal(classifier.predict_proba(frames), before)  # the original is left as it was
+
+
+def test_with_labelled_rollouts_added_flipping_the_labels_of_the_new_scene_changes_nothing(square_demos):
+    rollouts = [square_demo(10, seed=22, success_from=24), square_demo(11, seed=22, success_from=12)]  # one never succeeds
+    options = dict(epochs=2, image_size=64, progress=False, folds=2, threshold_rule="target-prior", extra=rollouts)
+    same_classifier(fit("t-fcn", square_demos, target=scene(False), **options),
+                    fit("t-fcn", square_demos, target=scene(True), **options))
