@@ -287,7 +287,7 @@ for option, value, expect in [
     ("--image-size", "5000", "image_size=5000"), ("--image-size", "32", "image_size=32"), ("--folds", "1", "folds=1"),
     ("--validation-fraction", "1.5", "validation_fraction=1.5"), ("--threshold-rule", "abc", "threshold_rule='abc'"),
     ("--threshold-rule", "2", "threshold_rule"), ("--patience", "0", "patience=0"), ("--ema-decay", "1", "ema_decay=1"),
-    ("--ensemble", "0", "ensemble='0'"), ("--device", "tpu", "device='tpu'"),
+    ("--ensemble", "0", "ensemble='0'"), ("--device", "tpu", "device='tpu'"), ("--rewind", "1.5", "rewind=1.5"),
 ]:
     def setup(tmp, shared, monkeypatch, option=option, value=value):
         return train_option(tmp, shared, option, value)
@@ -301,6 +301,11 @@ for option, value in [("--seed", "-1"), ("--seed", str(2**40)), ("--epochs", "ab
 
     setup.__name__ = f"train_{option[2:]}_{value}"
     case("error: argument " + option, code=2)(setup)
+
+
+@case("fcn reads single frames")
+def train_a_frame_model_on_rewound_clips(tmp, shared, monkeypatch):
+    return train_option(tmp, shared, "--rewind", "0.5")
 
 
 @case("not a timm model name")

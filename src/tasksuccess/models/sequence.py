@@ -72,17 +72,23 @@ class SequenceNetwork(nn.Module):
         return {"logits": step_logits[:, -1], "step_logits": step_logits}
 
 
-def window_indices(ends: torch.Tensor, frame_index: torch.Tensor, window: int) -> tuple[torch.Tensor, torch.Tensor]:
+def window_indices(ends: torch.Tensor, frame_index: torch.Tensor, window: int,
+                   turns: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
     """The frames of the windows that end at `ends`, oldest first, and which steps are padding.
 
     `ends` index a sequence of frames in which each demo's frames are contiguous and
     in time order; `frame_index[ends]` is each end's position in its demo. Steps
     before a demo's first frame are padding (their index is 0, to be masked), so a
     window never holds a frame of another demo.
+
+    `turns` (rewound training windows, ReWiND): how many frames past its end each
+    window goes before it plays back to its end, e.g. turn 2 ends ..., e, e+1, e+2,
+    e+1, e; 0 is a forward window. The caller keeps e + turn within the demo.
     """
-    offsets = torch.arange(window - 1, -1, -1)
-    padding = frame_index[ends][:, None] - offsets < 0
-    indices = (ends[:, None] - offsets).masked_fill(padding, 0)
+    from_last = torch.arange(window - 1, -1, -1)[None, :]  # steps before the window's last
+    offsets = -from_last if turns is None else turns[:, None] - (from_last - turns[:, None]).abs()
+    padding = frame_index[ends][:, None] + offsets < 0
+    indices = (ends[:, None] + offsets).masked_fill(padding, 0)
     return indices, padding
 
 

@@ -8,6 +8,7 @@ from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshold_rule_names
 from tasksuccess.errors import ConfigError
+from tasksuccess.models.registry import ModelSpec, model_names, model_spec
 from tasksuccess.options import MAX_SEED, check_options, option
 
 AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv", "erase", "mix")
@@ -36,10 +37,15 @@ class TrainConfig:
                                     "(K networks retrained on all demos for the chosen epochs, seeds seed..seed+K-1)")
     augment: str = option("on", "training-frame augmentation: off, on (shift/crop, colour jitter), strong "
                                  "(also hue, blur, noise, patches, larger shifts), camera (on, with small rotations "
-                                 "and larger shifts), randconv (on, with random convolutions), erase (on, with up to two "
-                                 "rectangles of noise per image), mix (on, with a rectangle of another frame of the "
-                                 "batch pasted in, each frame keeping its label); erase and mix break the shortcut of "
-                                 "judging by the arm's pose", AUGMENTATIONS)
+                                 "and larger shifts), randconv (on, with random convolutions), erase (on, with up to "
+                                 "two rectangles of noise per image), mix (on, with a rectangle of another frame of "
+                                 "the batch pasted in, each frame keeping its label); erase and mix are aimed at the "
+                                 "shortcut of judging by the arm's pose", AUGMENTATIONS)
+    rewind: float = option(0.0, "models that read windows of frames (attention-rnn, transformer): the share of each "
+                                "training batch's windows rewound (ReWiND): played forward to a later frame of the "
+                                "demo and back to the window's frame, every step keeping its frame's own label, so "
+                                "that success is no function of the position in a window; validation windows stay "
+                                "forward; frame models refuse it (0: off)", minimum=0, maximum=1)
     class_balance: str = option("weight", "weight (weighted loss), sample (balanced sampling) or none",
                                 ("weight", "sample", "none"))
     calibration: str = option("temperature", "probability calibration on out-of-fold logits", CALIBRATION_METHODS)
@@ -72,6 +78,14 @@ class TrainConfig:
             raise ConfigError("invalid training option folds=1; it must be 0 or at least 2")
         if not (self.device in ("auto", "cpu", "cuda") or self.device.startswith("cuda:")):
             raise ConfigError(f"invalid training option device={self.device!r}; it must be auto, cpu, cuda or cuda:N")
+
+    def check_for_model(self, spec: ModelSpec) -> None:
+        """Refuse an option that cannot change how this kind of model trains, rather than ignore it."""
+        if self.rewind and spec.reads != "window":
+            window_models = ", ".join(name for name in model_names() if model_spec(name).reads == "window")
+            raise ConfigError(f"training option rewind={self.rewind} is for models that read windows of frames "
+                              f"({window_models}); {spec.name} reads single frames, and a rewound clip holds exactly "
+                              "the frames, labels and timing targets of a forward one")
 
     @property
     def augmentation(self) -> str | None:

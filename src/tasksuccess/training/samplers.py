@@ -104,11 +104,18 @@ class WindowSampler:
     frames): a window's other steps are still inputs, but their labels are ignored,
     so that frames held out for validation never teach the network through a
     neighbour's window.
+
+    `rewind` (ReWiND, Zhang et al., CoRL 2025) is the share of each training batch's
+    windows that play their demo forward to a later frame and back to the window's
+    own frame, every step keeping its frame's label and timing: success (near a
+    demo's end) is then no function of the position in a window. Validation
+    windows stay forward, as at inference.
     """
 
     def __init__(self, frames: FrameSet, embeddings: torch.Tensor, window: int, device: torch.device,
-                 readable: np.ndarray | None = None) -> None:
-        self.frames, self.embeddings, self.window, self.device = frames, embeddings, window, device
+                 readable: np.ndarray | None = None, rewind: float = 0.0) -> None:
+        self.frames, self.embeddings, self.window, self.device, self.rewind = frames, embeddings, window, device, rewind
+        self.frames_after = torch.bincount(frames.demo_index)[frames.demo_index] - 1 - frames.frame_index  # in its demo
         self.readable = None
         if readable is not None:
             self.readable = torch.zeros(len(frames), dtype=torch.bool)
@@ -121,10 +128,19 @@ class WindowSampler:
         return windows
 
     def training_batch(self, indices: torch.Tensor, generator: torch.Generator) -> WindowBatch:
-        return self._windows(indices)
+        return self._windows(indices, self.rewound_turns(indices, generator) if self.rewind else None)
 
-    def _windows(self, ends: torch.Tensor) -> WindowBatch:
-        indices, padding = window_indices(ends, self.frames.frame_index, self.window)
+    def rewound_turns(self, ends: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """How far past its end each window turns back: a random 1 to window - 1 frames (within its demo) for a
+        `rewind` share of the batch chosen at random, 0 (forward) for the rest and for windows ending their demo."""
+        chosen = torch.randperm(len(ends), generator=generator)[: round(self.rewind * len(ends))]
+        furthest = self.frames_after[ends[chosen]].clamp(max=self.window - 1)
+        turns = torch.zeros_like(ends)
+        turns[chosen] = torch.where(furthest > 0, (torch.rand(len(chosen), generator=generator) * furthest).long() + 1, 0)
+        return turns
+
+    def _windows(self, ends: torch.Tensor, turns: torch.Tensor | None = None) -> WindowBatch:
+        indices, padding = window_indices(ends, self.frames.frame_index, self.window, turns)
         labels = self.frames.labels[indices].masked_fill(padding, IGNORED)
         if self.readable is not None:
             labels = labels.masked_fill(~self.readable[indices], IGNORED)
