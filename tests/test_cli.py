@@ -339,3 +339,26 @@ def test_a_format_whose_reader_option_has_no_help_is_refused_when_it_registers()
     with pytest.raises(ValueError, match="reader option.s. colour have no option_help"):
         register_format("things", detect=lambda path: False, description="things")(find_things)
     assert "things" not in format_names()
+
+
+def test_train_adds_the_labelled_rollouts_of_a_folder(tmp_path, capsys, data_folder):
+    from tasksuccess import load
+    from tasksuccess.demos.images import write_image
+    from tasksuccess.demos.labels_file import set_first_success
+
+    rollouts = tmp_path / "rollouts"  # a folder of one folder of frames per episode, two of three labelled
+    for index in range(3):
+        (rollouts / f"episode_{index}").mkdir(parents=True)
+        for number, frame in enumerate(square_demo(index, seed=9).frames):
+            write_image(rollouts / f"episode_{index}" / f"{number}.png", frame)
+    set_first_success(rollouts, "episode_0", 20)
+    set_first_success(rollouts, "episode_2", None)
+    train = ["train", str(data_folder), "--model", "fcn", "--epochs", "1", "--image-size", "64", "--folds", "2",
+             "--no-progress"]
+    assert run_cli(capsys, *train, "--out", str(tmp_path / "plain"))[0] == 0
+    code, out, err = run_cli(capsys, *train, "--out", str(tmp_path / "added"), "--add", str(rollouts))
+    assert code == 0 and f"added 2 labelled episodes of 3 from {rollouts}" in out, err
+    added = load(tmp_path / "added")
+    assert added.training["extra_data"]["names"] == ["episode_0", "episode_2"]
+    frames = square_demo(7).frames
+    assert not np.array_equal(load(tmp_path / "plain").predict_proba(frames), added.predict_proba(frames))

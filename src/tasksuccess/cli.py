@@ -207,8 +207,9 @@ def train(args: argparse.Namespace) -> None:
     demos = _read(args, args.data)
     target = _read(args, args.target) if args.target else None
     target_validation = _read(args, args.target_val) if args.target_val else None
-    classifier = fit(args.model, demos, target=target, target_validation=target_validation, embedder=args.embedder,
-                     **options)
+    extra = _labelled_episodes(args, args.add) if args.add else None
+    classifier = fit(args.model, demos, extra=extra, target=target, target_validation=target_validation,
+                     embedder=args.embedder, **options)
     classifier.save(out, overwrite=args.overwrite)
     summary = classifier.training
     held_out = summary["out_of_fold"]
@@ -219,6 +220,24 @@ def train(args: argparse.Namespace) -> None:
         f"{held_out['log_loss_calibrated']:.3f} calibrated; threshold {classifier.threshold:.3f} "
         f"({summary['threshold']['rule']}, {classifier.decoder} decoder), {summary['seconds']:.0f} s; saved to {out}"
     )
+
+
+def _labelled_episodes(args: argparse.Namespace, paths: list[str]):
+    """The labelled episodes of each --add folder, decoded when training reads them: rollouts are labelled a few
+    at a time, so the unlabelled ones are left out, and a folder with none is refused."""
+    from tasksuccess.demos.lazy import LazyDemos
+    from tasksuccess.errors import DataError
+
+    entries = []
+    for path in paths:
+        episodes = _read(args, path)
+        labelled = [entry for entry, episode in zip(episodes.entries, episodes) if episode.labelled]
+        if not labelled:
+            raise DataError(f"{path}: holds no labelled episode ({len(episodes)} found); --add trains on labelled "
+                            f"rollouts (mark some with: tasksuccess label {path})")
+        print(f"added {len(labelled)} labelled episode{'s' if len(labelled) > 1 else ''} of {len(episodes)} from {path}")
+        entries += labelled
+    return LazyDemos(entries)
 
 
 def _reads_every_camera(args: argparse.Namespace) -> bool:
@@ -519,6 +538,10 @@ def _add_train_command(commands) -> None:
     train_parser.add_argument(
         "--target-val", help="labelled target-domain demos for early stopping instead of the source validation set"
     )
+    train_parser.add_argument("--add", action="append", metavar="ROLLOUTS",
+                              help="a folder of rollout episodes (in any format the demos may be) whose labelled episodes "
+                                   "(labels.csv, as `tasksuccess label` writes it) train too, with no timing target; "
+                                   "unlabelled ones are skipped; repeatable")
     train_parser.add_argument("--embedder", metavar="RUN",
                               help="sequence models: a saved fcn or t-fcn model whose network embeds the frames "
                                    "(default: train one first, on the same demos)")

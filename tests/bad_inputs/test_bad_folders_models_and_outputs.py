@@ -276,6 +276,11 @@ def train_on_two_frames(tmp, shared, monkeypatch):
     return train_argv(tmp / "data", tmp / "model"), "2 training frames"
 
 
+@case("holds no labelled episode")
+def train_adding_rollouts_none_of_them_labelled(tmp, shared, monkeypatch):
+    return train_argv(shared.data, tmp / "model", "--add", str(shared.frames)), shared.frames
+
+
 @case("diverged")
 def train_that_diverges(tmp, shared, monkeypatch):
     return train_option(tmp, shared, "--learning-rate", "1e9")[0], "lower the learning rate"
