@@ -129,6 +129,34 @@ def labels_without_a_success_column(tmp, shared, monkeypatch):
     return labelled(tmp, ["clip", "10"], header=("demo", "success"))
 
 
+ENDS_IN_FRAMES = ("demo", "first_success_frame", "success_ends_frame")
+
+
+@case("line 2, demo 'clip': success_ends_frame 40 ends a success that never starts")
+def success_end_without_a_start(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "", "40"], header=ENDS_IN_FRAMES)
+
+
+@case("line 2, demo 'clip': success_ends_frame 30 is at or before the start (first_success_frame 30)")
+def success_end_at_the_start(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "30", "30"], header=ENDS_IN_FRAMES)
+
+
+@case("line 2, demo 'clip': success_ends_frame 91 is past the demo's end (it has 90 frames: 90 at most)")
+def success_end_past_the_end(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "30", "91"], header=ENDS_IN_FRAMES)
+
+
+@case("line 2, demo 'clip': success_ends_s must be a number of seconds or empty, got 'inf'")
+def success_end_not_finite(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "1.0", "inf"], header=("demo", "first_success_s", "success_ends_s"))
+
+
+@case("line 2, demo 'clip': gives its start as first_success_s and its end as success_ends_frame")
+def success_end_in_another_unit(tmp, shared, monkeypatch):
+    return labelled(tmp, ["clip", "1.0", "60"], header=("demo", "first_success_s", "success_ends_frame"))
+
+
 # ---- <demo>.csv, one label per frame ------------------------------------------------------------
 
 

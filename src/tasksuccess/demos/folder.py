@@ -11,9 +11,10 @@ their frames differently (frame_0001.png, done_0042.png), the frame numbers
 alone give the order. A folder of plain images with no Non-success/Success
 folders is read as one unlabelled demo, and a folder of such folders (raw
 recordings, one folder of frames per demo) as one demo each, labelled by its
-`labels.csv` (`demo,first_success_frame`, the frame's place in name order; see
-demos/labels_file.py) where it has a row, else unlabelled. Hidden files and folders (a leftover
-`.name.partial-*` of an interrupted write among them) are never read.
+`labels.csv` (`demo,first_success_frame`, the frame's place in name order, and
+optionally `success_ends_frame`; see demos/labels_file.py) where it has a row,
+else unlabelled. Hidden files and folders (a leftover `.name.partial-*` of an
+interrupted write among them) are never read.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ import numpy as np
 from tasksuccess.demos.demo import MAX_FPS, Demo
 from tasksuccess.demos.formats import register_format
 from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, write_image
-from tasksuccess.demos.labels_file import LABELS_FILE, FirstSuccess, first_success_frame, read_labels_table
+from tasksuccess.demos.labels_file import (LABELS_FILE, FirstSuccess, first_success_frame, read_labels_table,
+                                           success_end_frame)
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.errors import DataError, DataWarning
 from tasksuccess.json_files import read_json
@@ -164,8 +166,11 @@ def demo_entry(folder: str | Path, first_success: FirstSuccess | None = None) ->
             raise DataError(f"{folder}: holds no images and no {NON_SUCCESS_FOLDER}/{SUCCESS_FOLDER} folders")
         labels = None
         if first_success is not None:
-            first = first_success_frame(first_success, len(paths), folder.parent / LABELS_FILE, folder.name)
-            labels = np.arange(len(paths)) >= (len(paths) if first is None else first)
+            where, count = folder.parent / LABELS_FILE, len(paths)
+            first = first_success_frame(first_success, count, where, folder.name)
+            end = count if first is None else success_end_frame(first_success, first, count, where, folder.name)
+            index = np.arange(count)
+            labels = (index >= (count if first is None else first)) & (index < end)
     elif first_success is not None:
         raise DataError(f"{folder.parent / LABELS_FILE}: has a row for demo {folder.name!r}, which is labelled by its "
                         f"{NON_SUCCESS_FOLDER}/ and {SUCCESS_FOLDER}/ folders; keep one of the two")

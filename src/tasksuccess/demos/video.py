@@ -2,7 +2,8 @@
 
 The layout is a folder of `<demo>.mp4` (or .avi, .mkv, .mov, .webm) files with,
 optionally, `labels.csv` (one row per demo: `demo` and either `first_success_s` or
-`first_success_frame`; an empty cell: the demo never succeeds; see
+`first_success_frame`; an empty cell: the demo never succeeds; optionally
+`success_ends_s` or `success_ends_frame`, the first moment after the success; see
 demos/labels_file.py) or a per-frame `<demo>.csv` (columns `frame,success`, one
 row per frame of the video) beside each video. A demo without labels is
 unlabelled (target data, frames to predict, or a folder labelled part-way with
@@ -26,8 +27,8 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import non_negative_number, register_format
-from tasksuccess.demos.labels_file import (FRAME, LABELS_FILE, SECONDS, FirstSuccess, csv_header, csv_rows,
-                                           read_labels_table, row_cells)
+from tasksuccess.demos.labels_file import (END_SECONDS, FRAME, LABELS_FILE, SECONDS, FirstSuccess, checked_end,
+                                           csv_header, csv_rows, end_number, read_labels_table, row_cells)
 from tasksuccess.demos.lazy import DemoEntry
 from tasksuccess.demos.video_files import Video, checked_fps, is_video_file, read_video, video_frame_count
 from tasksuccess.errors import DataError
@@ -45,8 +46,8 @@ def holds_videos(path: Path) -> bool:
     return is_video_file(path) or (path.is_dir() and bool(_videos_in(path)))
 
 
-def _first_success_labels(label: FirstSuccess, video: Video, where: Path, demo: str) -> np.ndarray:
-    """Every frame from the first success on, counted in the source video's frames or seconds."""
+def _success_labels(label: FirstSuccess, video: Video, where: Path, demo: str) -> np.ndarray:
+    """Every frame from the first success until its end (or the last frame), in the source video's frames or seconds."""
     if not label.value:
         return np.zeros(len(video.frames), dtype=bool)
     unit = "a frame number" if label.column == FRAME else "a number of seconds"
@@ -68,7 +69,36 @@ def _first_success_labels(label: FirstSuccess, video: Video, where: Path, demo: 
         if first is None:
             raise DataError(f"{where}: demo {demo!r}: {SECONDS} {label.value} is after the video's last frame "
                             f"(at {video.source_times[-1]:.3f} s)")
-    return video.success_from(first, f"{where}: demo {demo!r}: {label.column} {label.value}")
+    labels = video.success_from(first, f"{where}: demo {demo!r}: {label.column} {label.value}")
+    if not label.end_value:
+        return labels
+    end = checked_end(label, first, _end_frame(label, video, where, demo), count, where, demo)
+    labels &= video.source_index < end
+    if not labels.any():
+        times = video.source_times
+        ends_at = times[end] if end < count else times[-1] + video.frame_period
+        raise DataError(f"{where}: demo {demo!r}: success from frame {first} until frame {end} ({times[first]:.3f} "
+                        f"to {ends_at:.3f} s) holds no frame kept at {video.fps:g} fps; read it at a higher fps")
+    return labels
+
+
+def _end_frame(label: FirstSuccess, video: Video, where: Path, demo: str) -> int:
+    """The row's end as a source frame: a frame number, or the frame whose display interval holds its time.
+
+    The end may be the frame count itself (right after the last frame): a time in the
+    display interval a frame after the last one would have.
+    """
+    number = end_number(label, where, demo)
+    if label.end_column != END_SECONDS:
+        return int(number)
+    count, last, period = len(video.source_times), video.source_times[-1], video.frame_period
+    end = video.frame_at_time(number)
+    if end is not None:
+        return end
+    if number - period / 2 <= last + period:
+        return count
+    raise DataError(f"{where}: line {label.line}, demo {demo!r}: {END_SECONDS} {label.end_value} is past the video's "
+                    f"end (its last frame, at {last:.3f} s, is shown until {last + period:.3f} s)")
 
 
 def _per_frame_labels(path: Path, video: Video) -> np.ndarray:
@@ -103,7 +133,7 @@ def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: in
     success = None
     per_frame = path.with_suffix(".csv")
     if labels is not None and path.stem in labels:
-        success = _first_success_labels(labels[path.stem], video, path.parent / LABELS_FILE, path.stem)
+        success = _success_labels(labels[path.stem], video, path.parent / LABELS_FILE, path.stem)
     elif per_frame.is_file():
         success = _per_frame_labels(per_frame, video)
     return Demo(video.frames, success, fps=video.fps, name=path.stem, source=str(path), times=video.times,
