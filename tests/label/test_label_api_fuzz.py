@@ -15,7 +15,7 @@ from hypothesis import event, given, settings
 from hypothesis import strategies as st
 from test_label_page import post, raw_request, video_folder
 
-from tasksuccess.demos.labels_file import FRAME, read_labels_table
+from tasksuccess.demos.labels_file import END_FRAME, FRAME, read_labels_table
 from tasksuccess.label.label_folder import LOCK_FILE
 from tasksuccess.label.server import LabelServer
 
@@ -37,8 +37,10 @@ json_values = st.recursive(
     max_leaves=8)
 mark_values = st.one_of(st.none(), st.booleans(), st.integers(-2, FRAMES + 1), json_values)
 marks = st.fixed_dictionaries({}, optional={"first_success_frame": mark_values, "never": mark_values,
-                                            "note": json_values})
+                                            "success_ends_frame": mark_values, "note": json_values})
 sound_marks = st.one_of(st.fixed_dictionaries({"first_success_frame": st.none() | st.integers(0, FRAMES - 1)}),
+                        st.fixed_dictionaries({"first_success_frame": st.integers(0, FRAMES - 1),
+                                               "success_ends_frame": st.none() | st.integers(1, FRAMES - 1)}),
                         st.fixed_dictionaries({"never": st.booleans()}))
 bodies = st.one_of(
     sound_marks.map(lambda mark: json.dumps(mark).encode()),
@@ -86,16 +88,20 @@ def requests(draw) -> tuple[bytes, dict, str]:
     return body, headers, path
 
 
-def demo_row(folder) -> str | None:
-    """demo_0's first_success_frame cell in labels.csv ('': never succeeds), or None without a row or a file."""
+def demo_row(folder) -> tuple[str, str] | None:
+    """demo_0's first_success_frame and success_ends_frame cells in labels.csv ('': never succeeds, or to the end),
+    or None without a row or a file."""
     table = read_labels_table(folder) or {}
-    return table["demo_0"].value if "demo_0" in table else None
+    return (table["demo_0"].value, table["demo_0"].end_value) if "demo_0" in table else None
 
 
-def row_of(label: dict) -> str | None:
+def row_of(label: dict) -> tuple[str, str] | None:
     if label["never"]:
-        return ""
-    return None if label["first_success_frame"] is None else str(label["first_success_frame"])
+        return "", ""
+    if label["first_success_frame"] is None:
+        return None
+    end = label["success_ends_frame"]
+    return str(label["first_success_frame"]), "" if end is None else str(end)
 
 
 @settings(max_examples=100, derandomize=True, deadline=None, database=None)
@@ -120,12 +126,14 @@ def test_the_label_api_answers_every_request_with_a_json_refusal_or_the_exact_ma
         return
     assert path == LABEL_PATH and headers["Content-Type"].split(";")[0] == "application/json"
     sent = json.loads(body[:int(headers["Content-Length"])])  # what the server read, as the standard says
-    assert isinstance(sent, dict) and sent and set(sent) <= {"first_success_frame", "never"}
-    never, frame = sent.get("never", False), sent.get("first_success_frame")
+    assert isinstance(sent, dict) and sent and set(sent) <= {"first_success_frame", "success_ends_frame", "never"}
+    never, frame, end = sent.get("never", False), sent.get("first_success_frame"), sent.get("success_ends_frame")
     assert type(never) is bool and (frame is None or type(frame) is int) and not (never and frame is not None)
+    assert end is None or (type(end) is int and frame is not None and frame < end < FRAMES)
     label = data["label"]
-    assert label == {"first_success_frame": frame, "never": never, "labelled": never or frame is not None}
-    assert labels.read_text().splitlines()[0] == f"demo,{FRAME}"
+    assert label == {"first_success_frame": frame, "success_ends_frame": end, "never": never,
+                     "labelled": never or frame is not None}
+    assert labels.read_text().splitlines()[0] == f"demo,{FRAME}" + ("" if end is None else f",{END_FRAME}")
     assert demo_row(folder) == row_of(label)
 
 

@@ -1,7 +1,8 @@
 """A folder of demos as the labelling page sees it: each demo's frames and label, and where a mark is written.
 
 A mark is written in the folder's own convention, at once and atomically:
-`labels.csv` (`demo,first_success_frame`) beside a folder of videos or in a
+`labels.csv` (`demo,first_success_frame`, and `success_ends_frame` where a
+rollout's success ends before its last frame) beside a folder of videos or in a
 folder of image folders. Nothing else of the user's is touched: a `labels.csv`
 they wrote keeps its other rows and columns (and is first copied once to
 `labels.csv.orig`); demos labelled some other way (Kitchen `Success/` folders, a
@@ -33,7 +34,8 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.folder import METADATA_FILE, is_demo_folder, natural_key
 from tasksuccess.demos.formats import detect_format, find_demos
 from tasksuccess.demos.images import is_image_file
-from tasksuccess.demos.labels_file import LABELS_FILE, UNLABELLED, read_labels_table, set_first_success
+from tasksuccess.demos.labels_file import (END_FRAME, FRAME, LABELS_FILE, UNLABELLED, FirstSuccess, read_labels_table,
+                                           set_first_success)
 from tasksuccess.errors import DataError
 from tasksuccess.outputs import check_folder, folder_kind, output_folder, process_alive, write_text_atomically
 
@@ -44,17 +46,19 @@ STATE_FILE = ".tasksuccess-label.json"  # the labels.csv this page last wrote, t
 
 @dataclass
 class DemoLabel:
-    """Where one demo's success starts as the page knows it."""
+    """Where one demo's success starts and ends (None: at its last frame) as the page knows it."""
 
     first_success_frame: int | None = None
     never: bool = False  # labelled: it never succeeds
+    success_ends_frame: int | None = None  # the first frame after the success (a rollout that undoes the task)
 
     @property
     def labelled(self) -> bool:
         return self.never or self.first_success_frame is not None
 
     def as_json(self) -> dict:
-        return {"first_success_frame": self.first_success_frame, "never": self.never, "labelled": self.labelled}
+        return {"first_success_frame": self.first_success_frame, "success_ends_frame": self.success_ends_frame,
+                "never": self.never, "labelled": self.labelled}
 
 
 def folder_is_writable(folder: Path) -> bool:
@@ -193,17 +197,24 @@ class LabelFolder:
         return demo
 
     def overview(self) -> list[dict]:
-        """Every demo's name, frame count and whether it is labelled, without decoding the demos not yet opened."""
+        """Every demo's name, frame count, whether it is labelled and its label where known without decoding it.
+
+        A demo not yet opened shows the label its labels.csv row gives in frames; one given
+        in seconds (or labelled another way) is known once opened (`label` None until then).
+        """
         table = self._table()
         rows = []
         for index, entry in enumerate(self.entries):
-            if index in self.labels:
-                labelled = self.labels[index].labelled
+            label = self.labels.get(index)
+            if label is not None:
+                labelled = label.labelled
             elif self.format == "kitchen" and is_demo_folder(Path(entry.source)):
                 labelled = True
             else:
                 labelled = entry.name in table if table is not None else None
+                label = _label_in_frames(table[entry.name]) if labelled else None
             rows.append({"index": index, "name": entry.name, "frames": entry.frames, "labelled": labelled,
+                         "label": label.as_json() if label is not None else None,
                          "editable": self.why_not_editable(index) is None})
         return rows
 
@@ -212,26 +223,48 @@ class LabelFolder:
             return None
         return read_labels_table(self.folder) or {}
 
-    def mark(self, index: int, first_success_frame: int | None, never: bool = False) -> DemoLabel:
-        """Label demo `index` (a first success frame, `never`, or neither: unlabelled) and write it at once."""
+    def mark(self, index: int, first_success_frame: int | None, never: bool = False,
+             success_ends_frame: int | None = None) -> DemoLabel:
+        """Label demo `index` (a first success frame, `never`, or neither: unlabelled) and write it at once.
+
+        `success_ends_frame` (with a first success frame only) is the first frame after the success, before the
+        last frame: None lets the success last to the end.
+        """
         reason = self.why_not_editable(index)
         if reason:
             raise DataError(f"{self.entries[index].name}: cannot be labelled here: {reason}")
         demo = self.demo(index)
         if first_success_frame is not None and not 0 <= first_success_frame < len(demo):
             raise DataError(f"{demo.name}: frame {first_success_frame} is not in the demo (0 to {len(demo) - 1})")
-        label = DemoLabel(None if never else first_success_frame, never)
+        if success_ends_frame is not None:
+            self._check_end(demo, first_success_frame, never, success_ends_frame)
+        label = DemoLabel(None if never else first_success_frame, never, success_ends_frame)
         self._table()  # a labels.csv the user broke since (a demo named twice) is refused before it is written
         if self.reorganise_into is not None:
             self._reorganised_copy(index)
         self._back_up_users_labels()
         path = set_first_success(self.folder, self.entries[index].name,
-                                 None if never else UNLABELLED if first_success_frame is None else first_success_frame)
+                                 None if never else UNLABELLED if first_success_frame is None else first_success_frame,
+                                 success_ends=success_ends_frame)
         self._remember_written(path)
         self.labels[index] = label
         if self.reorganise_into is not None:
             self._reorganise(index, label)
         return label
+
+    @staticmethod
+    def _check_end(demo: Demo, first: int | None, never: bool, end: int) -> None:
+        """A mark's end of success comes after its first success frame and before the demo's last frame + 1."""
+        where = f"{demo.name}: success_ends_frame {end}"
+        if never:
+            raise DataError(f"{where} and never true contradict each other; send one")
+        if first is None:
+            raise DataError(f"{where} ends a success that has no first_success_frame; mark where it starts first")
+        if end <= first:
+            raise DataError(f"{where} is at or before first_success_frame {first}; success ends after it starts")
+        if end >= len(demo):
+            raise DataError(f"{where} is not in the demo ({first + 1} to {len(demo) - 1}; null: success lasts to "
+                            "the last frame)")
 
     def _back_up_users_labels(self) -> None:
         """Before the first change to a labels.csv this page did not write, keep the user's version beside it."""
@@ -257,21 +290,39 @@ class LabelFolder:
         if not label.labelled:
             return
         first = len(frames) if label.never else label.first_success_frame
+        end = len(frames) if label.success_ends_frame is None else label.success_ends_frame
         with output_folder(self._reorganised_copy(index), "demo", overwrite=True, option="--reorganise") as staging:
             for folder in ("Non-success", "Success"):
                 (staging / folder).mkdir()
             for number, frame in enumerate(frames):
-                shutil.copy2(frame, staging / ("Success" if number >= first else "Non-success") / frame.name)
+                shutil.copy2(frame, staging / ("Success" if first <= number < end else "Non-success") / frame.name)
             if (source / METADATA_FILE).is_file():
                 shutil.copy2(source / METADATA_FILE, staging / METADATA_FILE)
 
 
 def _label_of(demo: Demo) -> DemoLabel:
+    """A read demo's label: its first success and the first frame after it that is not success (None: none is)."""
     if demo.success is None:
         return DemoLabel()
     if not demo.success.any():
         return DemoLabel(never=True)
-    return DemoLabel(int(np.argmax(demo.success)))
+    first = int(np.argmax(demo.success))
+    over = np.flatnonzero(~demo.success[first:])
+    return DemoLabel(first, success_ends_frame=first + int(over[0]) if len(over) else None)
+
+
+def _label_in_frames(row: FirstSuccess) -> DemoLabel | None:
+    """A labels.csv row's label when it is given in frames (None otherwise: seconds need the video's times).
+
+    Only for the list: the row is checked against the demo's frames when the demo is opened.
+    """
+    if not row.value:
+        return DemoLabel(never=True)
+    cells = [row.value] + ([row.end_value] if row.end_value else [])
+    in_frames = row.column == FRAME and row.end_column in ("", END_FRAME)
+    if not in_frames or not all(cell.isascii() and cell.isdigit() for cell in cells):
+        return None
+    return DemoLabel(int(row.value), success_ends_frame=int(row.end_value) if row.end_value else None)
 
 
 def _digest(path: Path) -> str:

@@ -21,7 +21,15 @@ function say(text, isError = false) {
 
 function labelText(label) {
   if (!label.labelled) return "unlabelled";
-  return label.never ? "never succeeds" : `success from frame ${label.first_success_frame}`;
+  if (label.never) return "never succeeds";
+  const end = label.success_ends_frame === null ? "" : ` until frame ${label.success_ends_frame}`;
+  return `success from frame ${label.first_success_frame}${end}`;
+}
+
+// The list's short form of a label: "12–20" (success on frames 12 to 19), "12–" (to the last frame), "never".
+function spanText(label) {
+  if (label.never) return "never";
+  return `${label.first_success_frame}–${label.success_ends_frame ?? ""}`;
 }
 
 function renderDemoList() {
@@ -37,6 +45,12 @@ function renderDemoList() {
     mark.className = entry.labelled ? "mark" : "mark no";
     mark.textContent = entry.labelled ? "\u2713" : entry.labelled === null ? "?" : "\u2013";
     item.append(name, mark);
+    if (entry.label && entry.label.labelled) {
+      const span = document.createElement("span");
+      span.className = "span";
+      span.textContent = spanText(entry.label);
+      item.append(span);
+    }
     if (entry.doubt) {
       const doubt = document.createElement("span");
       doubt.className = "doubt";
@@ -68,8 +82,6 @@ async function openDemo(index) {
   $("demo-name").textContent = `${demo.name} (${positionOf(index) + 1} of ${state.demos.length})`;
   $("doubt").textContent = entry.doubt ? `the model's doubt: ${entry.doubt}` : "";
   $("read-only").textContent = demo.not_editable || "";
-  for (const id of ["mark-success", "mark-never", "clear-label", "accept-suggestion"])
-    $(id).disabled = Boolean(demo.not_editable) || (id === "accept-suggestion" && !(curve && curve.suggestion !== null));
   document.body.dataset.demo = index;
   renderDemoList();
   showFrame(frame);
@@ -87,13 +99,25 @@ function showFrame(target) {
   const p = curve ? ` \u00b7 P(success) ${curve.probabilities[frame].toFixed(3)}` : "";
   $("position").textContent = `frame ${frame} of ${demo.frames - 1} \u00b7 ${time.toFixed(2)} s${p}`;
   $("label-text").textContent = labelText(demo.label);
+  enableButtons();
   renderFilmstrip();
   drawCurve();
 }
 
+const hasStart = (label) => label.labelled && !label.never;
+
+function enableButtons() {
+  const locked = Boolean(demo.not_editable), suggested = Boolean(curve && curve.suggestion !== null);
+  for (const id of ["mark-success", "mark-never", "clear-label"]) $(id).disabled = locked;
+  $("accept-suggestion").disabled = locked || !suggested;
+  $("mark-end").disabled = locked || !hasStart(demo.label);
+  $("clear-end").disabled = locked || demo.label.success_ends_frame === null;
+}
+
 function isSuccess(index) {
   const label = demo.label;
-  return label.labelled && !label.never && index >= label.first_success_frame;
+  const end = label.success_ends_frame ?? demo.frames;
+  return hasStart(label) && index >= label.first_success_frame && index < end;
 }
 
 function renderFilmstrip() {
@@ -128,9 +152,10 @@ function drawCurve() {
   const y = (p) => height - pad - (height - 2 * pad) * p;
   context.clearRect(0, 0, width, height);
   const label = demo.label;
-  if (label.labelled && !label.never) {
+  if (hasStart(label)) {
+    const end = label.success_ends_frame === null ? width : x(label.success_ends_frame);
     context.fillStyle = "rgba(18, 161, 80, 0.15)";
-    context.fillRect(x(label.first_success_frame), 0, width - x(label.first_success_frame), height);
+    context.fillRect(x(label.first_success_frame), 0, end - x(label.first_success_frame), height);
   }
   const legend = [];
   if (curve) {
@@ -174,7 +199,21 @@ async function mark(body, text) {
   }
 }
 
-const markSuccess = () => mark({first_success_frame: frame}, `success from frame ${frame}`);
+// A new start keeps the end already marked when it still comes after it.
+const markSuccess = () => {
+  const end = demo.label.success_ends_frame;
+  const kept = hasStart(demo.label) && end !== null && end > frame ? end : null;
+  mark({first_success_frame: frame, success_ends_frame: kept}, labelText({labelled: true, never: false,
+       first_success_frame: frame, success_ends_frame: kept}));
+};
+const endSuccess = (end) => {
+  if (!hasStart(demo.label)) { say("mark where success starts first (S), then where it ends (E)", true); return; }
+  const label = {labelled: true, never: false, first_success_frame: demo.label.first_success_frame,
+                 success_ends_frame: end};
+  mark({first_success_frame: label.first_success_frame, success_ends_frame: end}, labelText(label));
+};
+const markEnd = () => endSuccess(frame);
+const clearEnd = () => endSuccess(null);
 const markNever = () => mark({never: true}, "never succeeds");
 const clearLabel = () => mark({first_success_frame: null}, "unlabelled");
 const acceptSuggestion = () => {
@@ -190,6 +229,8 @@ $("next-demo").onclick = () => openNeighbour(1);
 $("mark-success").onclick = markSuccess;
 $("mark-never").onclick = markNever;
 $("clear-label").onclick = clearLabel;
+$("mark-end").onclick = markEnd;
+$("clear-end").onclick = clearEnd;
 $("accept-suggestion").onclick = acceptSuggestion;
 $("scrubber").oninput = (event) => showFrame(Number(event.target.value));
 $("curve").onclick = (event) => {
@@ -207,7 +248,7 @@ document.addEventListener("keydown", (event) => {
   const actions = {
     ArrowLeft: () => showFrame(frame - step), ArrowRight: () => showFrame(frame + step),
     Home: () => showFrame(0), End: () => showFrame(demo.frames - 1),
-    s: markSuccess, n: markNever, a: acceptSuggestion, Backspace: clearLabel,
+    s: markSuccess, e: markEnd, l: clearEnd, n: markNever, a: acceptSuggestion, Backspace: clearLabel,
     "]": () => openNeighbour(1), Enter: () => openNeighbour(1), "[": () => openNeighbour(-1),
     g: () => $("jump").focus(),
   };

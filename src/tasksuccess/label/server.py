@@ -1,4 +1,4 @@
-"""`tasksuccess label DIR`: a web page on this machine for saying where success starts in each demo.
+"""`tasksuccess label DIR`: a web page on this machine for saying where success starts in each demo (and ends).
 
 The page (page.html beside this file) is served on 127.0.0.1 only, from the
 standard library's HTTP server: no account, no network, nothing to install. It
@@ -42,7 +42,7 @@ from tasksuccess.progress import progress_bar
 HOST = "127.0.0.1"
 THUMBNAIL_HEIGHT = 72
 JPEG_QUALITY = 88
-MARK_KEYS = ("first_success_frame", "never")
+MARK_KEYS = ("first_success_frame", "success_ends_frame", "never")
 MAX_BODY_BYTES = 10_000  # a mark is a few dozen bytes
 REQUEST_TIMEOUT_S = 10  # a connection that stops sending is dropped, not waited on forever
 SECURITY_HEADERS = {
@@ -69,24 +69,29 @@ def demo_index(text: str) -> int:
     return int(text)
 
 
-def parse_mark(body) -> tuple[int | None, bool]:
-    """(first_success_frame, never) of a mark's JSON body; any other shape is refused, not guessed at."""
+def parse_mark(body) -> tuple[int | None, bool, int | None]:
+    """(first_success_frame, never, success_ends_frame) of a mark's JSON body; any other shape is refused, not guessed.
+
+    Where the end lies against the start and the demo's frames is checked by LabelFolder.mark, which knows the demo.
+    """
     if not isinstance(body, dict):
         raise DataError('a mark is a JSON object, e.g. {"first_success_frame": 12} or {"never": true}; '
                         f"got {reprlib.repr(body)}")
     unknown = sorted(set(body) - set(MARK_KEYS))
     if unknown:
-        raise DataError(f"unknown key {reprlib.repr(unknown[0])} in a mark; it has first_success_frame or never")
+        raise DataError(f"unknown key {reprlib.repr(unknown[0])} in a mark; it has first_success_frame, "
+                        "success_ends_frame or never")
     if not body:
         raise DataError("a mark gives first_success_frame or never; an empty object says neither")
-    frame, never = body.get("first_success_frame"), body.get("never", False)
-    if frame is not None and (isinstance(frame, bool) or not isinstance(frame, int)):
-        raise DataError(f"first_success_frame must be a frame number or null, got {reprlib.repr(frame)}")
+    frame, never, end = body.get("first_success_frame"), body.get("never", False), body.get("success_ends_frame")
+    for key, value in (("first_success_frame", frame), ("success_ends_frame", end)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+            raise DataError(f"{key} must be a frame number or null, got {reprlib.repr(value)}")
     if not isinstance(never, bool):
         raise DataError(f"never must be true or false, got {reprlib.repr(never)}")
     if never and frame is not None:
         raise DataError(f"a mark with first_success_frame {frame} and never true contradicts itself; send one")
-    return frame, never
+    return frame, never, end
 
 
 def _object_without_repeated_keys(pairs: list[tuple[str, object]]) -> dict:
@@ -177,9 +182,9 @@ class LabelPage:
             return self.curves[index]
 
     def mark(self, index: int, body) -> dict:
-        frame, never = parse_mark(body)
+        frame, never, end = parse_mark(body)
         with self.lock:
-            label = self.folder.mark(index, frame, never=never)
+            label = self.folder.mark(index, frame, never=never, success_ends_frame=end)
             return {"label": label.as_json(), "demos": self.overview()}
 
 
