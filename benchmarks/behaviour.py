@@ -36,10 +36,11 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from reliability_data import FPS, SIZE, cells, load_cell
+from reliability_data import FPS, SIZE, cells, load_cell, load_failures
 
 from tasksuccess.evaluation.report import format_table
 
@@ -48,6 +49,9 @@ EPISODES = 5  # per policy and cell
 STEPS_AFTER_SUCCESS = 5  # before `undone` and `moved-away` leave the expert
 ARM_JOINTS = 9  # Sawyer's 7 arm joints and 2 fingers come first in qpos; the task's objects follow
 PLACEMENT_SEEDS = 10_000  # reset seeds from here: placements no demo of the reliability data used
+POOL_PLACEMENT_SEEDS = 20_000  # the labelling loop's rollouts: placements apart from the scored ones
+LABELLED_STRIDE = 10  # a labelled rollout trains on every 10th frame: 25 of 250, near a demo's length, so that
+                      # 10 of them do not make training 15 times longer
 MAX_PLACEMENTS = 20  # tried per cell for EPISODES from which the expert succeeds
 NEAR_FRAMES = 2  # a false call this close to a success frame is counted apart, as the boundary's jitter
 RECORDS = Path(__file__).parent / "behaviour-records"
@@ -128,20 +132,23 @@ def roll_out(env, policy_name: str, placement: int, rng: np.random.Generator,
     return np.stack(frames), np.array(truth)
 
 
-def record_rollouts(root: Path, task: str, seed: int, look: str) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
-    """Every policy's episodes in the cell's look, recorded once (runs/.../rollouts/<cell>.npz)."""
+def record_rollouts(root: Path, task: str, seed: int, look: str, pool: bool = False) -> dict[str, list]:
+    """Every policy's episodes in the cell's look, recorded once (runs/.../rollouts/<cell>.npz). The `pool` is
+    another set of placements and no expert: the rollouts a user labels in the loop, never scored."""
     from tasksuccess.sim import make_env
 
-    path = root / "rollouts" / f"{cell_name(task, seed, look)}.npz"
+    policies = POLICIES[1:] if pool else POLICIES
+    path = root / "rollouts" / f"{cell_name(task, seed, look)}{'-pool' if pool else ''}.npz"
     if path.exists():
         stored = np.load(path)
         count = int(stored["episodes"])
         return {policy: [(stored[f"{policy}/{index}/frames"], stored[f"{policy}/{index}/truth"])
-                         for index in range(count)] for policy in POLICIES}
+                         for index in range(count)] for policy in policies}
     rollouts = {policy: [] for policy in POLICIES}
+    first_placement = POOL_PLACEMENT_SEEDS if pool else PLACEMENT_SEEDS
     with make_env(task, condition=look, size=SIZE, fps=FPS, seed=seed + 1) as env:
         starts = []  # (placement, the expert's first success step) of placements the expert succeeds from
-        for placement in range(PLACEMENT_SEEDS, PLACEMENT_SEEDS + MAX_PLACEMENTS):
+        for placement in range(first_placement, first_placement + MAX_PLACEMENTS):
             frames, truth = roll_out(env, "expert", placement, np.random.default_rng(0))
             if truth.any():  # every policy starts where the expert can succeed; its episodes are the expert's rows
                 rollouts["expert"].append((frames, truth))
@@ -150,42 +157,166 @@ def record_rollouts(root: Path, task: str, seed: int, look: str) -> dict[str, li
                 break
         for number, policy in enumerate(POLICIES[1:], start=1):
             for index, (placement, first) in enumerate(starts):
-                rollouts[policy].append(roll_out(env, policy, placement, np.random.default_rng([seed, number, index]),
-                                                 first))
-    arrays = {f"{policy}/{index}/{part}": value for policy, episodes in rollouts.items()
-              for index, episode in enumerate(episodes) for part, value in zip(("frames", "truth"), episode)}
+                drawn = [seed, number, index, 1] if pool else [seed, number, index]  # the scored ones as first drawn
+                rollouts[policy].append(roll_out(env, policy, placement, np.random.default_rng(drawn), first))
+    arrays = {f"{policy}/{index}/{part}": value for policy in policies for index, episode in enumerate(rollouts[policy])
+              for part, value in zip(("frames", "truth"), episode)}
     arrays["episodes"] = np.array(len(starts))
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{path.name}.partial.npz")
     np.savez_compressed(partial, **arrays)
     partial.replace(path)
-    return rollouts
+    return {policy: rollouts[policy] for policy in policies}
 
 
-def trained(root: Path, data: Path, task: str, seed: int, look: str):
-    """The classifier `make demo` would train for the cell (kept in runs/.../models/<cell>)."""
+def labelled_rollouts(root: Path, data: Path, variant: str, task: str, seed: int, look: str) -> list:
+    """The pool's episodes the loop labels: the first `labelled` by the label page's ranking under the model the
+    user had (the default), or at random; the simulator's success of each frame stands in for the person (a
+    start and an end of success, as labels.csv can say)."""
+    from tasksuccess.demos.demo import Demo
+
+    chosen = VARIANTS[variant]
+    pool = record_rollouts(root, task, seed, look, pool=True)
+    episodes = [(f"{policy}-{index}", frames, truth) for policy, found in pool.items()
+                for index, (frames, truth) in enumerate(found)]
+    demos = [Demo(frames=frames, success=truth.astype(bool), fps=FPS, task=task, condition=look, name=name)
+             for name, frames, truth in episodes]
+    if chosen.picked == "ranked":
+        from tasksuccess.label.ranking import rank_episodes
+
+        order = [doubt.index for doubt in rank_episodes(trained(root, data, "default", task, seed, look),
+                                                        [demo.without_labels() for demo in demos])]
+    else:
+        order = np.random.default_rng([seed, 37]).permutation(len(demos)).tolist()
+    return [Demo(frames=demo.frames[::LABELLED_STRIDE], success=as_marked(demo.success)[::LABELLED_STRIDE],
+                 fps=FPS / LABELLED_STRIDE, task=task, condition=look, name=demo.name)
+            for demo in (demos[index] for index in order[:chosen.labelled])]
+
+
+def as_marked(truth: np.ndarray) -> np.ndarray:
+    """What a person marks on the label page: where success starts and where it ends (its first span only)."""
+    marked = np.zeros_like(truth, dtype=bool)
+    if truth.any():
+        start = int(np.argmax(truth))
+        after = np.flatnonzero(~truth[start:])
+        marked[start:start + int(after[0]) if len(after) else len(truth)] = True
+    return marked
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One way of training or deciding, measured on the same rollouts as every other."""
+
+    description: str
+    model: str = "t-fcn"
+    options: dict = field(default_factory=dict)  # fit's keyword options beyond make demo's
+    failures: int = 0  # train-look failure demos (the expert stopped part-way) added to the 5 demos
+    decided_from: str | None = None  # another variant's networks, only the decision changed (no training)
+    to_failure: float | None = None  # the temporal filter's P(success -> failure) per frame, at least this
+    decoder: str | None = None
+    labelled: int = 0  # rollout episodes of the pool labelled and added (`fit(extra=...)`), the labelling loop
+    picked: str = "ranked"  # how the loop picks them: the label page's ranking, or "random"
+
+
+VARIANTS = {
+    "default": Variant("t-fcn as make demo trains it, every default"),
+    "frame-decoder": Variant("the default's networks, each frame on its own (decoder=frame)", decided_from="default",
+                             decoder="frame"),
+    "filter-leaves-0.02": Variant("the default's networks; the filter's success -> failure rate at least 0.02 per "
+                                  "frame, thresholds chosen again", decided_from="default", to_failure=0.02),
+    "filter-leaves-0.05": Variant("the default's networks; the filter's success -> failure rate at least 0.05 per "
+                                  "frame, thresholds chosen again", decided_from="default", to_failure=0.05),
+    "filter-leaves-0.1": Variant("the default's networks; the filter's success -> failure rate at least 0.1 per "
+                                 "frame, thresholds chosen again", decided_from="default", to_failure=0.1),
+    "timing-weight-0": Variant("t-fcn without its timing loss (timing_weight=0)", options={"timing_weight": 0.0}),
+    "fcn": Variant("fcn: no timing path at all", model="fcn"),
+    "erase": Variant("augment=erase (random erasing)", options={"augment": "erase"}),
+    "mix": Variant("augment=mix (a patch of another demo's moment)", options={"augment": "mix"}),
+    "failures-1": Variant("1 failure demo (the expert stopped part-way) with the 5 demos", failures=1),
+    "failures-2": Variant("2 failure demos with the 5 demos", failures=2),
+    "failures-5": Variant("5 failure demos with the 5 demos", failures=5),
+    "loop-5-ranked": Variant("the default retrained with 5 rollouts the label page ranks first, labelled", labelled=5),
+    "loop-10-ranked": Variant("the default retrained with the 10 rollouts the label page ranks first", labelled=10),
+    "loop-5-random": Variant("the default retrained with 5 rollouts picked at random", labelled=5, picked="random"),
+    "loop-10-random": Variant("the default retrained with 10 rollouts picked at random", labelled=10,
+                              picked="random"),
+}
+
+
+def trained(root: Path, data: Path, variant: str, task: str, seed: int, look: str):
+    """The classifier of a training variant for the cell (kept in runs/.../models/<variant>/<cell>)."""
     import tasksuccess as ts
     from tasksuccess.training import fit
 
-    folder = root / "models" / cell_name(task, seed, look)
+    folder = root / "models" / variant / cell_name(task, seed, look)
     if (folder / "model.json").exists():
         return ts.load(folder)
+    chosen = VARIANTS[variant]
     train, target, _ = load_cell(data, task, seed, look)
-    classifier = fit("t-fcn", train, target=[demo.without_labels() for demo in target], image_size=SIZE, epochs=40,
-                     seed=seed, progress=False)
+    train = train + load_failures(data, task, seed, chosen.failures) if chosen.failures else train
+    extra = {"extra": labelled_rollouts(root, data, variant, task, seed, look)} if chosen.labelled else {}
+    classifier = fit(chosen.model, train, target=[demo.without_labels() for demo in target], image_size=SIZE,
+                     epochs=40, seed=seed, progress=False, **chosen.options, **extra)
     classifier.save(folder)
     return classifier
 
 
-def score(classifier, rollouts: dict) -> dict:
-    """Per policy and episode: the simulator's success per frame and the model's call per frame."""
+def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: str):
+    """The variant's classifier: its own networks, or another variant's with the decision changed."""
+    from tasksuccess.decision.temporal_filter import TemporalFilter
+    from tasksuccess.training.adapt import choose_thresholds
+
+    chosen = VARIANTS[variant]
+    if chosen.decided_from is None:
+        return trained(root, data, variant, task, seed, look)
+    classifier = trained(root, data, chosen.decided_from, task, seed, look)
+    if chosen.to_failure is not None:
+        settings = classifier.temporal_filter.to_dict()
+        settings["to_failure"] = max(settings["to_failure"], chosen.to_failure)
+        classifier.temporal_filter = TemporalFilter.from_dict(settings)
+        _, target, _ = load_cell(data, task, seed, look)
+        choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
+                          [demo.without_labels() for demo in target])
+    if chosen.decoder is not None:
+        classifier.decoder = chosen.decoder
+    return classifier
+
+
+def member_probabilities(root: Path, variant: str, cell: str, classifier, rollouts: dict) -> dict:
+    """Each episode's calibrated P(success) per member (members x T), computed once per set of networks."""
+    networks = VARIANTS[variant].decided_from or variant
+    path = root / "probabilities" / networks / f"{cell}.npz"
+    if path.exists():
+        stored = np.load(path)
+        return {policy: [stored[f"{policy}/{index}"] for index in range(len(episodes))]
+                for policy, episodes in rollouts.items()}
+    found = {policy: [classifier.member_probabilities(frames) for frames, _ in episodes]
+             for policy, episodes in rollouts.items()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.partial.npz")
+    np.savez_compressed(partial, **{f"{policy}/{index}": value for policy, episodes in found.items()
+                                    for index, value in enumerate(episodes)})
+    partial.replace(path)
+    return found
+
+
+def score(classifier, rollouts: dict, probabilities: dict, with_spread: bool) -> dict:
+    """Per policy and episode: the simulator's success per frame and the model's call per frame (its own decoder
+    and threshold, as its stream decides), and `with_spread` the members' spread of P(success) per frame."""
+    from tasksuccess.decision.decoders import registered_decoder
+
     threshold = classifier.threshold_for(classifier.decoder)
+    decoder = registered_decoder(classifier.decoder)
     record = {"threshold": threshold, "decoder": classifier.decoder, "policies": {}}
     for policy, episodes in rollouts.items():
-        record["policies"][policy] = [
-            {"truth": "".join("1" if value else "0" for value in truth),
-             "called": "".join("1" if p >= threshold else "0" for p in classifier.predict_proba(frames))}
-            for frames, truth in episodes]
+        record["policies"][policy] = []
+        for (_, truth), members in zip(episodes, probabilities[policy]):
+            decoded = decoder.episode(members.mean(axis=0), classifier.temporal_filter)
+            entry = {"truth": "".join("1" if value else "0" for value in truth),
+                     "called": "".join("1" if p >= threshold else "0" for p in decoded)}
+            if with_spread:
+                entry["spread"] = [round(float(value), 2) for value in members.std(axis=0)]
+            record["policies"][policy].append(entry)
     return record
 
 
@@ -217,23 +348,26 @@ def _near(truth: np.ndarray, frames: int) -> np.ndarray:
     return near
 
 
-def report(splits: list[str]) -> str:
-    lines = []
+AGENTS = ("random", "noisy-0.3", "noisy-1.0")  # the policies the issue's targets are about
+
+
+def records_of(variant: str, split: str) -> dict[str, dict]:
+    return {path.stem: record for path in sorted((RECORDS / variant).glob("*.json"))
+            if (record := json.loads(path.read_text()))["split"] == split}
+
+
+def report(variant: str, splits: list[str]) -> str:
+    """Per split and kind of look, every policy's figures for one variant."""
+    lines = [f"variant {variant}: {VARIANTS[variant].description}"]
     for split in splits:
-        records = [json.loads(path.read_text()) for path in sorted(RECORDS.glob("*.json"))]
-        records = [record for record in records if record["split"] == split]
-        if not records:
-            continue
+        records = list(records_of(variant, split).values())
         for look_kind in ("unseen", "random"):
             chosen = [record for record in records if record["look"].startswith(look_kind)]
             if not chosen:
                 continue
             rows = []
             for policy in POLICIES:
-                episodes = [entry for record in chosen for entry in record["policies"][policy]]
-                if not episodes:
-                    continue
-                figures = policy_figures(episodes)
+                figures = policy_figures([entry for record in chosen for entry in record["policies"][policy]])
                 rows.append([policy, figures["success frames"], figures["failure frames"],
                              _text(figures["recall"]), _text(figures["false calls"], 4),
                              f"{figures['false episodes']} of {figures['episodes']}",
@@ -248,6 +382,68 @@ def report(splits: list[str]) -> str:
     return "\n".join(lines)
 
 
+def comparison(variants: list[str], splits: list[str]) -> str:
+    """The variants side by side on the cells every one of them has, per split: the agents' policies pooled
+    (random, noisy-0.3, noisy-1.0: the issue's targets), then undone, moved-away and the expert."""
+    lines = []
+    for split in splits:
+        by_variant = {variant: records_of(variant, split) for variant in variants}
+        common = sorted(set.intersection(*(set(records) for records in by_variant.values())))
+        if not common:
+            continue
+        rows = []
+        for variant in variants:
+            records = [by_variant[variant][cell] for cell in common]
+
+            def pooled(*policies: str) -> dict:
+                return policy_figures([entry for record in records for policy in policies
+                                       for entry in record["policies"][policy]])
+            agents, undone, moved, expert = pooled(*AGENTS), pooled("undone"), pooled("moved-away"), pooled("expert")
+            rows.append([variant, _text(agents["recall"]), _text(agents["false calls"], 4),
+                         f"{agents['false episodes']} of {agents['episodes']}",
+                         f"{agents['far episodes']} of {agents['episodes']}",
+                         _text(undone["false calls"]), _text(moved["recall"]), _text(expert["recall"]),
+                         _text(expert["false calls"], 4)])
+        lines.append(f"{split} split: {len(common)} cells ({', '.join(common)})")
+        lines.append(format_table(rows, ["variant", "agents: recall", "agents: failure frames called success",
+                                         "agents: episodes with a false call", f"... more than {NEAR_FRAMES} frames away",
+                                         "undone: failure frames called", "moved-away: recall", "expert: recall",
+                                         "expert: failure frames called"]))
+        lines.append("")
+    return "\n".join(lines)
+
+
+def spread_check(variant: str, splits: list[str]) -> str:
+    """Would the members' spread catch false calls? Among the frames called success, per policy group, the
+    ROC-AUC of the spread for "this call is false" (0.5: no better than chance; the spread is of the frame's
+    members before the decoder)."""
+    from tasksuccess.metrics import roc_auc
+
+    rows = []
+    for split in splits:
+        records = list(records_of(variant, split).values())
+        if not records or "spread" not in records[0]["policies"]["expert"][0]:
+            continue
+        for name, policies in (("agents", AGENTS), ("undone, moved-away", ("undone", "moved-away")),
+                               ("every policy", POLICIES)):
+            false, spread = [], []
+            for record in records:
+                for policy in policies:
+                    for entry in record["policies"][policy]:
+                        called = np.array(list(entry["called"])) == "1"
+                        truth = np.array(list(entry["truth"])) == "1"
+                        false.append((called & ~truth)[called])
+                        spread.append(np.asarray(entry["spread"])[called])
+            false, spread = np.concatenate(false), np.concatenate(spread)
+            auc = roc_auc(false, spread) if false.any() and not false.all() else None
+            rows.append([split, name, int(len(false)), int(false.sum()), _text(auc)])
+    if not rows:
+        return ""
+    return (f"variant {variant}: does the members' spread mark the false calls?\n"
+            + format_table(rows, ["split", "policies", "frames called success", "false calls",
+                                  "ROC-AUC of spread for a false call"]) + "\n")
+
+
 def _text(value, digits: int = 3) -> str:
     return "-" if value is None else f"{value:.{digits}f}"
 
@@ -257,24 +453,37 @@ def main() -> None:
     parser.add_argument("--out", default="runs/bench-behaviour", help="rollouts, models and demos (not committed)")
     parser.add_argument("--data", default="runs/bench-reliability/data", help="reliability_data.py's demos")
     parser.add_argument("--splits", nargs="+", default=["chosen-on", "held-out"])
+    parser.add_argument("--variants", nargs="+", default=["default"], choices=list(VARIANTS))
+    parser.add_argument("--tasks", nargs="+", help="only these tasks' cells (default: every task of the splits)")
+    parser.add_argument("--looks", nargs="+", default=["unseen", "random"], choices=["unseen", "random"])
     parser.add_argument("--report-only", action="store_true")
     args = parser.parse_args()
     root = Path(args.out)
-    RECORDS.mkdir(exist_ok=True)
+    cells_to_run = [cell for cell in cell_order(args.splits) if (not args.tasks or cell[1] in args.tasks)
+                    and cell[3].split(":")[0] in args.looks]
     if not args.report_only:
-        for split, task, seed, look in cell_order(args.splits):
-            path = RECORDS / f"{cell_name(task, seed, look)}.json"
-            if path.exists():
-                continue
-            started = time.time()
-            rollouts = record_rollouts(root, task, seed, look)
-            classifier = trained(root, Path(args.data), task, seed, look)
-            record = {"split": split, "task": task, "seed": seed, "look": look, **score(classifier, rollouts)}
-            partial = path.with_name(f".{path.name}.partial")
-            partial.write_text(json.dumps(record) + "\n")
-            partial.replace(path)
-            print(f"{split} {task} {look}: {time.time() - started:.0f} s", flush=True)
-    print(report(args.splits))
+        for variant in args.variants:
+            (RECORDS / variant).mkdir(parents=True, exist_ok=True)
+            for split, task, seed, look in cells_to_run:
+                cell = cell_name(task, seed, look)
+                path = RECORDS / variant / f"{cell}.json"
+                if path.exists():
+                    continue
+                started = time.time()
+                rollouts = record_rollouts(root, task, seed, look)
+                classifier = decided(root, Path(args.data), variant, task, seed, look)
+                probabilities = member_probabilities(root, variant, cell, classifier, rollouts)
+                record = {"split": split, "task": task, "seed": seed, "look": look, "variant": variant,
+                          **score(classifier, rollouts, probabilities, VARIANTS[variant].decided_from is None)}
+                partial = path.with_name(f".{path.name}.partial")
+                partial.write_text(json.dumps(record) + "\n")
+                partial.replace(path)
+                print(f"{variant} {split} {task} {look}: {time.time() - started:.0f} s", flush=True)
+    for variant in args.variants:
+        print(report(variant, args.splits))
+        print(spread_check(variant, args.splits))
+    if len(args.variants) > 1:
+        print(comparison(args.variants, args.splits))
 
 
 if __name__ == "__main__":

@@ -76,6 +76,21 @@ def load_cell(root: Path, task: str, seed: int, look: str):
     return train, unseen[DEMOS:], unseen[:DEMOS]
 
 
+FAILURE_SEED = 100  # failure demos' placements are drawn apart from the train demos'
+
+
+def load_failures(root: Path, task: str, seed: int, count: int):
+    """`count` (<= DEMOS) train-look failure demos (the expert stopped part-way), recorded once; fewer are a prefix."""
+    from tasksuccess import sim
+
+    if count > DEMOS:
+        raise ValueError(f"at most {DEMOS} failure demos are recorded, asked for {count}")
+    failures = _recorded(_split_folder(root, task, seed, "train-failures"),
+                         lambda: sim.generate(task, 0, condition="train", seed=seed + FAILURE_SEED, size=SIZE, fps=FPS,
+                                              failures=DEMOS, progress=False))
+    return failures[:count]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/bench-reliability/data")
