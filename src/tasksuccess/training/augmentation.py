@@ -25,20 +25,16 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-NOTHING_MORE = dict(erase=0, paste=False)
+ON = dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, erase=0,
+          paste=False)
 STRENGTHS = {  # shift, jitter, colour mix, blur probability, noise, patches, rotation (degrees), randconv probability,
-    # erased rectangles, paste from another frame
-    "on": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, **NOTHING_MORE),
-    "strong": dict(shift=0.15, jitter=0.4, mix=0.15, blur=0.3, noise=0.03, patches=2, rotate=0.0, randconv=0.0,
-                   **NOTHING_MORE),
-    "camera": dict(shift=0.12, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=8.0, randconv=0.0,
-                   **NOTHING_MORE),
-    "randconv": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.5,
-                     **NOTHING_MORE),
-    "erase": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, erase=2,
-                  paste=False),
-    "mix": dict(shift=0.08, jitter=0.2, mix=0.0, blur=0.0, noise=0.0, patches=0, rotate=0.0, randconv=0.0, erase=0,
-                paste=True),
+    # erased rectangles, a rectangle pasted from another frame
+    "on": ON,
+    "strong": {**ON, "shift": 0.15, "jitter": 0.4, "mix": 0.15, "blur": 0.3, "noise": 0.03, "patches": 2},
+    "camera": {**ON, "shift": 0.12, "rotate": 8.0},
+    "randconv": {**ON, "randconv": 0.5},
+    "erase": {**ON, "erase": 2},
+    "mix": {**ON, "paste": True},
 }
 RANDCONV_KERNELS = (1, 3, 5)
 ERASE_SIDES = (0.1, 0.35)  # an erased rectangle's height and width, as shares of the image's
