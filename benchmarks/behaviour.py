@@ -214,6 +214,7 @@ class Variant:
     decided_from: str | None = None  # another variant's networks, only the decision changed (no training)
     to_failure: float | None = None  # the temporal filter's P(success -> failure) per frame, at least this
     decoder: str | None = None
+    thresholds_from_demos: bool = False  # thresholds chosen again on the demos' out-of-fold frames alone
     labelled: int = 0  # rollout episodes of the pool labelled and added (`fit(extra=...)`), the labelling loop
     picked: str = "ranked"  # how the loop picks them: the label page's ranking, or "random"
 
@@ -237,6 +238,12 @@ VARIANTS = {
     "failures-5": Variant("5 failure demos with the 5 demos", failures=5),
     "loop-5-ranked": Variant("the default retrained with 5 rollouts the label page ranks first, labelled", labelled=5),
     "loop-10-ranked": Variant("the default retrained with the 10 rollouts the label page ranks first", labelled=10),
+    "loop-10-ranked+demo-thresholds": Variant("loop-10-ranked's networks, thresholds chosen on the demos' "
+                                              "out-of-fold frames alone (not the labelled rollouts')",
+                                              decided_from="loop-10-ranked", thresholds_from_demos=True),
+    "loop-10-random+demo-thresholds": Variant("loop-10-random's networks, thresholds chosen on the demos' "
+                                              "out-of-fold frames alone", decided_from="loop-10-random",
+                                              thresholds_from_demos=True),
     "loop-5-random": Variant("the default retrained with 5 rollouts picked at random", labelled=5, picked="random"),
     "loop-10-random": Variant("the default retrained with 10 rollouts picked at random", labelled=10,
                               picked="random"),
@@ -274,6 +281,13 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
         settings = classifier.temporal_filter.to_dict()
         settings["to_failure"] = max(settings["to_failure"], chosen.to_failure)
         classifier.temporal_filter = TemporalFilter.from_dict(settings)
+    if chosen.thresholds_from_demos:
+        held_out = classifier.training["out_of_fold"]
+        demo_frames = np.asarray(held_out["demos"]) < classifier.training["data"]["demos"]  # extras come after
+        classifier.training["out_of_fold"] = {key: np.asarray(value)[demo_frames].tolist()
+                                              if key in ("logits", "labels", "demos") else value
+                                              for key, value in held_out.items()}
+    if chosen.to_failure is not None or chosen.thresholds_from_demos:
         _, target, _ = load_cell(data, task, seed, look)
         choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
                           [demo.without_labels() for demo in target])
@@ -351,16 +365,16 @@ def _near(truth: np.ndarray, frames: int) -> np.ndarray:
 AGENTS = ("random", "noisy-0.3", "noisy-1.0")  # the policies the issue's targets are about
 
 
-def records_of(variant: str, split: str) -> dict[str, dict]:
+def records_of(variant: str, split: str, tasks: list[str] | None = None) -> dict[str, dict]:
     return {path.stem: record for path in sorted((RECORDS / variant).glob("*.json"))
-            if (record := json.loads(path.read_text()))["split"] == split}
+            if (record := json.loads(path.read_text()))["split"] == split and (not tasks or record["task"] in tasks)}
 
 
-def report(variant: str, splits: list[str]) -> str:
+def report(variant: str, splits: list[str], tasks: list[str] | None = None) -> str:
     """Per split and kind of look, every policy's figures for one variant."""
     lines = [f"variant {variant}: {VARIANTS[variant].description}"]
     for split in splits:
-        records = list(records_of(variant, split).values())
+        records = list(records_of(variant, split, tasks).values())
         for look_kind in ("unseen", "random"):
             chosen = [record for record in records if record["look"].startswith(look_kind)]
             if not chosen:
@@ -382,12 +396,12 @@ def report(variant: str, splits: list[str]) -> str:
     return "\n".join(lines)
 
 
-def comparison(variants: list[str], splits: list[str]) -> str:
+def comparison(variants: list[str], splits: list[str], tasks: list[str] | None = None) -> str:
     """The variants side by side on the cells every one of them has, per split: the agents' policies pooled
     (random, noisy-0.3, noisy-1.0: the issue's targets), then undone, moved-away and the expert."""
     lines = []
     for split in splits:
-        by_variant = {variant: records_of(variant, split) for variant in variants}
+        by_variant = {variant: records_of(variant, split, tasks) for variant in variants}
         common = sorted(set.intersection(*(set(records) for records in by_variant.values())))
         if not common:
             continue
@@ -413,7 +427,7 @@ def comparison(variants: list[str], splits: list[str]) -> str:
     return "\n".join(lines)
 
 
-def spread_check(variant: str, splits: list[str]) -> str:
+def spread_check(variant: str, splits: list[str], tasks: list[str] | None = None) -> str:
     """Would the members' spread catch false calls? Among the frames called success, per policy group, the
     ROC-AUC of the spread for "this call is false" (0.5: no better than chance; the spread is of the frame's
     members before the decoder)."""
@@ -421,7 +435,7 @@ def spread_check(variant: str, splits: list[str]) -> str:
 
     rows = []
     for split in splits:
-        records = list(records_of(variant, split).values())
+        records = list(records_of(variant, split, tasks).values())
         if not records or "spread" not in records[0]["policies"]["expert"][0]:
             continue
         for name, policies in (("agents", AGENTS), ("undone, moved-away", ("undone", "moved-away")),
@@ -480,10 +494,10 @@ def main() -> None:
                 partial.replace(path)
                 print(f"{variant} {split} {task} {look}: {time.time() - started:.0f} s", flush=True)
     for variant in args.variants:
-        print(report(variant, args.splits))
-        print(spread_check(variant, args.splits))
+        print(report(variant, args.splits, args.tasks))
+        print(spread_check(variant, args.splits, args.tasks))
     if len(args.variants) > 1:
-        print(comparison(args.variants, args.splits))
+        print(comparison(args.variants, args.splits, args.tasks))
 
 
 if __name__ == "__main__":
