@@ -27,8 +27,16 @@ committed) and each cell's record (benchmarks/behaviour-records/, committed) are
 kept, so a killed run resumes at the next unfinished cell; the held-out split
 chooses nothing.
 
+Variants (`--variants`, VARIANTS below) are measured on the same rollouts: another
+decision on the default's networks (no training), another training option, failure
+demos, or the labelling loop: a pool of 30 more rollouts per cell (other placements,
+never scored), of which 10 (or 5) are labelled with the simulator's success as a
+person marks it on the label page (where success starts and first ends), picked by
+the page's ranking (label/ranking.py) or at random, and added with fit(extra=...).
+
     .venv/bin/python benchmarks/behaviour.py                    # every cell, resumable
     .venv/bin/python benchmarks/behaviour.py --report-only      # tables from the records
+    .venv/bin/python benchmarks/behaviour.py --looks unseen --variants default loop-10-ranked   # side by side
 """
 
 from __future__ import annotations
@@ -215,6 +223,8 @@ class Variant:
     to_failure: float | None = None  # the temporal filter's P(success -> failure) per frame, at least this
     decoder: str | None = None
     thresholds_from_demos: bool = False  # thresholds chosen again on the demos' out-of-fold frames alone
+    filter_at_full_rate: bool = False  # the filter counted again from the labelled rollouts' every frame (they train
+                                       # on every 10th, which makes their switches look ten times as frequent)
     labelled: int = 0  # rollout episodes of the pool labelled and added (`fit(extra=...)`), the labelling loop
     picked: str = "ranked"  # how the loop picks them: the label page's ranking, or "random"
 
@@ -244,6 +254,12 @@ VARIANTS = {
     "loop-10-random+demo-thresholds": Variant("loop-10-random's networks, thresholds chosen on the demos' "
                                               "out-of-fold frames alone", decided_from="loop-10-random",
                                               thresholds_from_demos=True),
+    "loop-10-ranked+full-rate-filter": Variant("loop-10-ranked's networks, the filter's rates counted on every "
+                                               "frame of the labelled rollouts, thresholds chosen again",
+                                               decided_from="loop-10-ranked", filter_at_full_rate=True),
+    "loop-10-random+full-rate-filter": Variant("loop-10-random's networks, the filter's rates counted on every "
+                                               "frame of the labelled rollouts, thresholds chosen again",
+                                               decided_from="loop-10-random", filter_at_full_rate=True),
     "loop-5-random": Variant("the default retrained with 5 rollouts picked at random", labelled=5, picked="random"),
     "loop-10-random": Variant("the default retrained with 10 rollouts picked at random", labelled=10,
                               picked="random"),
@@ -287,7 +303,13 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
         classifier.training["out_of_fold"] = {key: np.asarray(value)[demo_frames].tolist()
                                               if key in ("logits", "labels", "demos") else value
                                               for key, value in held_out.items()}
-    if chosen.to_failure is not None or chosen.thresholds_from_demos:
+    if chosen.filter_at_full_rate:
+        pool = record_rollouts(root, task, seed, look, pool=True)
+        marked = [as_marked(pool[policy][int(index)][1])
+                  for policy, index in (name.rsplit("-", 1) for name in classifier.training["extra_data"]["names"])]
+        train, _, _ = load_cell(data, task, seed, look)
+        classifier.temporal_filter = TemporalFilter.from_labels([demo.success for demo in train] + marked)
+    if chosen.to_failure is not None or chosen.thresholds_from_demos or chosen.filter_at_full_rate:
         _, target, _ = load_cell(data, task, seed, look)
         choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
                           [demo.without_labels() for demo in target])
