@@ -408,8 +408,8 @@ def report(variant: str, splits: list[str], tasks: list[str] | None = None) -> s
                              _text(figures["recall"]), _text(figures["false calls"], 4),
                              f"{figures['false episodes']} of {figures['episodes']}",
                              f"{figures['far episodes']} of {figures['episodes']}", _text(figures["delay"], 1)])
-            tasks = ", ".join(record["task"] for record in chosen)
-            lines.append(f"{split} split, {look_kind} looks: {len(chosen)} cells ({tasks})")
+            names = ", ".join(record["task"] for record in chosen)
+            lines.append(f"{split} split, {look_kind} looks: {len(chosen)} cells ({names})")
             lines.append(format_table(rows, ["policy", "success frames", "failure frames", "recall",
                                              "failure frames called success", "episodes with a false call",
                                              f"... more than {NEAR_FRAMES} frames from a success frame",
