@@ -293,6 +293,10 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
     if chosen.decided_from is None:
         return trained(root, data, variant, task, seed, look)
     classifier = trained(root, data, chosen.decided_from, task, seed, look)
+    if chosen.to_failure is None and not chosen.thresholds_from_demos and not chosen.filter_at_full_rate:
+        classifier.decoder = chosen.decoder or classifier.decoder
+        return classifier
+    train, target, _ = load_cell(data, task, seed, look)
     if chosen.to_failure is not None:
         settings = classifier.temporal_filter.to_dict()
         settings["to_failure"] = max(settings["to_failure"], chosen.to_failure)
@@ -307,12 +311,9 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
         pool = record_rollouts(root, task, seed, look, pool=True)
         marked = [as_marked(pool[policy][int(index)][1])
                   for policy, index in (name.rsplit("-", 1) for name in classifier.training["extra_data"]["names"])]
-        train, _, _ = load_cell(data, task, seed, look)
         classifier.temporal_filter = TemporalFilter.from_labels([demo.success for demo in train] + marked)
-    if chosen.to_failure is not None or chosen.thresholds_from_demos or chosen.filter_at_full_rate:
-        _, target, _ = load_cell(data, task, seed, look)
-        choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
-                          [demo.without_labels() for demo in target])
+    choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
+                      [demo.without_labels() for demo in target])
     if chosen.decoder is not None:
         classifier.decoder = chosen.decoder
     return classifier
