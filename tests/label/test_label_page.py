@@ -519,6 +519,23 @@ def test_with_a_model_the_overview_ranks_unlabelled_episodes_by_doubt_with_reaso
         assert [entry["index"] for entry in demos] == [0, 1, 2, 3] and {entry["doubt"] for entry in demos} == {None}
 
 
+def test_the_curve_of_a_ranked_episode_comes_from_the_ranking_pass_not_a_second_one(tmp_path):
+    class Counting(Doubtful):
+        passes = 0
+
+        def member_probabilities(self, demo):
+            Counting.passes += 1
+            return super().member_probabilities(demo)
+
+    folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", "split"])
+    with LabelServer(folder, model=Counting()).start() as server:
+        curves = [call(server, f"/api/demo/{index}/curve")[1] for index in range(3)]
+    assert Counting.passes == 3  # one pass per episode, while ranking
+    flipping = Doubtful().predict_proba(read_demos(folder)[1])
+    assert curves[1]["probabilities"] == [round(float(p), 5) for p in flipping]
+    assert curves[1]["threshold"] == 0.5 and curves[1]["suggestion"] == 2
+
+
 def test_the_page_opens_the_most_doubtful_unlabelled_episode_shows_why_and_steps_in_that_order(tmp_path, browser):
     folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", HOSTILE_FILE_NAME, "split"])
     (folder / "labels.csv").write_text("demo,first_success_frame\nflipping,3\n")

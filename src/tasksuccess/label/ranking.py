@@ -27,7 +27,7 @@ pass per frame, so a benchmark can call it with the simulator standing in for th
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,6 +48,8 @@ class EpisodeDoubt:
     disagreement: float  # share of frames on which the members' calls differ
     near_threshold: float  # share of frames whose P(success) lies near the threshold
     members: int
+    decoded: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)  # P(success) per
+    # frame as the decoder gives it, so that the page draws its curve without a second pass of the model
 
     @property
     def order_key(self) -> tuple:
@@ -75,14 +77,14 @@ def episode_doubt(classifier, demo: Demo, index: int = 0) -> EpisodeDoubt:
     """Flips, members' disagreement and nearness of one episode, from one pass of the model over its frames."""
     members = classifier.member_probabilities(demo)
     if not members.shape[1]:
-        return EpisodeDoubt(index, demo.name, 0, 0.0, 0.0, len(members))
+        return EpisodeDoubt(index, demo.name, 0, 0.0, 0.0, len(members), np.zeros(0))
     threshold = classifier.threshold_for(classifier.decoder)
     decoded = registered_decoder(classifier.decoder).episode(members.mean(axis=0), classifier.temporal_filter)
     member_calls = members >= classifier.threshold_for("frame")
     near = np.abs(probability_logit(decoded) - probability_logit(threshold)) < NEAR_LOG_ODDS
     return EpisodeDoubt(index, demo.name, flips_of(decoded >= threshold),
                         float(np.mean(member_calls.any(axis=0) & ~member_calls.all(axis=0))),
-                        float(np.mean(near)), len(members))
+                        float(np.mean(near)), len(members), decoded)
 
 
 def flips_of(calls: np.ndarray) -> int:

@@ -129,6 +129,7 @@ class LabelPage:
         self.order = ([doubt.index for doubt in ranked if doubt.index not in labelled]
                       + [doubt.index for doubt in ranked if doubt.index in labelled])
         self.doubts = {doubt.index: doubt.reason for doubt in ranked}
+        self.curves = {doubt.index: self._curve_of(doubt.decoded) for doubt in ranked}
 
     def overview(self) -> list[dict]:
         """The folder's overview in the page's order, each row with the ranking's reason (None without a model)."""
@@ -172,14 +173,16 @@ class LabelPage:
         with self.lock:
             if index not in self.curves:
                 demo = self.folder.demo(index)
-                decoder = self.classifier.decoder
-                probabilities = np.asarray(self.classifier.predict_proba(demo, decoder=decoder), dtype=float)
-                threshold = self.classifier.threshold_for(decoder)
-                called = np.flatnonzero(probabilities >= threshold)
-                self.curves[index] = {"probabilities": [round(float(p), 5) for p in probabilities],
-                                      "threshold": threshold,
-                                      "suggestion": int(called[0]) if len(called) else None}
+                self.curves[index] = self._curve_of(self.classifier.predict_proba(demo, decoder=self.classifier.decoder))
             return self.curves[index]
+
+    def _curve_of(self, probabilities) -> dict:
+        """The page's curve of decoded P(success) per frame: the values, the threshold, the first frame called."""
+        probabilities = np.asarray(probabilities, dtype=float)
+        threshold = self.classifier.threshold_for(self.classifier.decoder)
+        called = np.flatnonzero(probabilities >= threshold)
+        return {"probabilities": [round(float(p), 5) for p in probabilities], "threshold": threshold,
+                "suggestion": int(called[0]) if len(called) else None}
 
     def mark(self, index: int, body) -> dict:
         frame, never, end = parse_mark(body)
