@@ -103,3 +103,34 @@ def test_target_mixture_falls_back_to_f1_where_the_frames_form_one_group():
     one_group = 1 / (1 + np.exp(-np.random.default_rng(1).normal(0, 1, 400)))
     value, record = choose_threshold("target-mixture", VALIDATION, one_group)
     assert "fallback" in record and value == best_threshold(VALIDATION.labels, VALIDATION.probabilities, "f1")
+
+
+def logit(probability: float) -> float:
+    return float(np.log(probability / (1 - probability)))
+
+
+# Out-of-fold frames at logits about -1 and +1 around an F1 threshold of 0.5, a training success share of 25%.
+OUT_OF_FOLD = held_out([0, 0, 0, 1], [0.2, 0.25, 0.3, 0.75], 0.25)
+
+
+@pytest.mark.parametrize("kind", ["one blob", "uniform noise"])
+def test_bounded_blend_stays_near_the_out_of_fold_threshold_where_the_target_frames_do_not_separate(kind):
+    generator = np.random.default_rng(3)
+    # one blob high above the out-of-fold threshold: blend would follow its 75% quantile far up
+    target = 1 / (1 + np.exp(-generator.normal(3.0, 1.0, 300))) if kind == "one blob" else generator.uniform(0, 1, 300)
+    f1 = best_threshold(OUT_OF_FOLD.labels, OUT_OF_FOLD.probabilities, "f1")
+    blended, _ = choose_threshold("blend", OUT_OF_FOLD, target)
+    value, record = choose_threshold("bounded-blend", OUT_OF_FOLD, target)
+    assert abs(logit(value) - logit(f1)) < 0.25 < abs(logit(blended) - logit(f1))
+    assert record["f1_threshold"] == f1 and abs(record["move_logits"]) < 0.25 and record["why"]
+
+
+def test_bounded_blend_moves_with_well_separated_target_frames_and_no_further_than_its_cap():
+    target = two_groups(100)  # logits -4 and +3; 25% of the frames succeed, as in training
+    high = held_out([0, 0, 0, 1], [0.9, 0.92, 0.95, 0.99], 0.25)  # the training look's threshold near logit +3.8
+    f1 = best_threshold(high.labels, high.probabilities, "f1")
+    blended, _ = choose_threshold("blend", high, target)
+    value, record = choose_threshold("bounded-blend", high, target)
+    assert abs(logit(value) - logit(f1)) > 0.5 and np.sign(logit(value) - logit(f1)) == np.sign(logit(blended) - logit(f1))
+    assert abs(record["move_logits"]) <= record["max_move_logits"] and record["evidence"] > 0.5
+    assert record["target_success_fraction_at_threshold"] == pytest.approx(0.25, abs=0.05)

@@ -46,10 +46,14 @@ class TwoGroups:
                    tuple(map(float, np.sqrt(variances[order]))))
 
     @property
+    def separation(self) -> float:
+        """How far apart the two means are, in pooled standard deviations."""
+        return float((self.means[1] - self.means[0]) / np.sqrt(0.5 * (self.stds[0] ** 2 + self.stds[1] ** 2)))
+
+    @property
     def separated(self) -> bool:
         """Whether the frames form two groups: neither nearly empty, the means well apart."""
-        pooled = np.sqrt(0.5 * (self.stds[0] ** 2 + self.stds[1] ** 2))
-        return min(self.weights) >= MIN_WEIGHT and (self.means[1] - self.means[0]) / pooled >= MIN_SEPARATION
+        return min(self.weights) >= MIN_WEIGHT and self.separation >= MIN_SEPARATION
 
     def _log_densities(self, x: np.ndarray) -> np.ndarray:
         weights, means, stds = (np.asarray(values) for values in (self.weights, self.means, self.stds))

@@ -212,3 +212,47 @@ def target_mixture_rule(held_out: HeldOut, target) -> tuple[float, dict]:
         return value, {"mixture": mixture}
     return (best_threshold(held_out.labels, held_out.probabilities, "f1"),
             {"mixture": mixture, "fallback": "f1: the target frames do not form two groups"})
+
+
+# ---- a target-reading move bounded by the evidence of the target frames ---------------------------------
+
+MAX_MOVE_LOGITS = 2.0  # the farthest the target frames may move the f1 threshold, in logit space
+NO_SEPARATION, FULL_SEPARATION = 1.5, 3.0  # mixture means this many pooled standard deviations apart: no, full weight
+FULL_EVIDENCE_FRAMES = 100  # target frames for full weight; fewer weigh proportionally less
+
+
+def target_evidence(target_probabilities) -> dict:
+    """How far the target frames back a move of the threshold, from 0 (not at all) to 1, and its two parts.
+
+    Separation: how far apart the two groups of a two-group mixture over the target frames' logits
+    (decision/mixture.py) are, in pooled standard deviations: one blob or noise fits two overlapping
+    groups (under NO_SEPARATION), the new look's non-success and success frames two distinct ones.
+    Count: the number of target frames, full at FULL_EVIDENCE_FRAMES."""
+    probabilities = np.asarray(target_probabilities, dtype=np.float64)
+    separation = TwoGroups.fit(probabilities).separation
+    separation_weight = float(np.clip((separation - NO_SEPARATION) / (FULL_SEPARATION - NO_SEPARATION), 0.0, 1.0))
+    count_weight = min(1.0, len(probabilities) / FULL_EVIDENCE_FRAMES)
+    return {"separation": separation, "separation_weight": separation_weight, "count_weight": count_weight,
+            "evidence": separation_weight * count_weight}
+
+
+@register_threshold_rule("bounded-blend", needs_target=True)
+def bounded_blend_rule(held_out: HeldOut, target) -> tuple[float, dict]:
+    """blend's move from the f1 threshold, only as far as the target frames give evidence for it.
+
+    The move (in logit space) towards the target prior is scaled by how well the target frames separate
+    into two groups and by their number (target_evidence), and capped at MAX_MOVE_LOGITS, so that target
+    frames that form one blob or noise leave the out-of-fold threshold where it was."""
+    f1 = best_threshold(held_out.labels, held_out.probabilities, "f1")
+    prior = target_prior_threshold(target, held_out.success_fraction)
+    full_move = float(probability_logit(np.array([blend(f1, prior)]))[0] - probability_logit(np.array([f1]))[0])
+    evidence = target_evidence(target)
+    move = float(np.clip(full_move * evidence["evidence"], -MAX_MOVE_LOGITS, MAX_MOVE_LOGITS))
+    value = float(np.clip(1.0 / (1.0 + np.exp(-(probability_logit(np.array([f1]))[0] + move))),
+                          PROBABILITY_CLIP, 1.0 - PROBABILITY_CLIP))
+    why = (f"moved {move:+.2f} logits of blend's {full_move:+.2f}: the {len(target)} target frames "
+           f"form two groups {evidence['separation']:.1f} standard deviations apart (evidence {evidence['evidence']:.2f}, "
+           f"move capped at {MAX_MOVE_LOGITS:g})")
+    return value, {"training_success_fraction": held_out.success_fraction, "f1_threshold": f1,
+                   "target_prior_threshold": prior, "blend_move_logits": full_move, "move_logits": move,
+                   "max_move_logits": MAX_MOVE_LOGITS, **evidence, "why": why}
