@@ -41,7 +41,8 @@ from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.defaults import auto_decoder, auto_threshold
-from tasksuccess.decision.threshold_rules import best_threshold, blend, mixture_valley_threshold, target_prior_threshold
+from tasksuccess.decision.threshold_rules import (HeldOut, best_threshold, blend, bounded_blend_rule,
+                                                  mixture_valley_threshold, target_prior_threshold)
 
 DEFAULTS_CHOSEN_ON = ("fcn", "t-fcn", "dann", "t-fcn-adda")  # the policy ranking (training/defaults.py) reads these
 SEQUENCE_MODELS = ("attention-rnn", "transformer")  # issue 10: scored with the plain models' default policy
@@ -83,7 +84,8 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
 OLD_MODELS = ("fcn", "t-fcn-adda")
 CALIBRATIONS = ("platt", "temperature", "platt+prior", "temperature+prior",  # "+prior": shifted to the target share
                 "temperature+mixture", "temperature+entropy")  # issue 22: fitted to the target frames (no labels)
-RULES = (0.5, "f1", "balanced", "target-prior", "blend", "target-mixture")
+RULES = (0.5, "f1", "balanced", "target-prior", "blend", "target-mixture", "bounded-blend")  # issue 38: bounded-blend
+DECODERS = ("frame", "filter", "evidence")  # evidence: per model, the one better on the out-of-fold frames
 
 
 def model_of(name: str) -> tuple[str, dict]:
@@ -177,6 +179,9 @@ def run(args) -> None:
 
 def score(record: dict, calibration: str, rule, decoder: str) -> dict:
     """Test metrics of one stored run under one decision policy."""
+    if decoder == "evidence":  # as training/adapt.py's decoder_by_evidence: the tie goes to the filter
+        frame, filtered = (score(record, calibration, rule, name) for name in ("frame", "filter"))
+        return frame if frame["validation_accuracy"] > filtered["validation_accuracy"] else filtered
     labels = np.asarray(record["oof_labels"], dtype=bool)
     logits = np.asarray(record["oof_logits"])
     demos = np.asarray(record["oof_demos"])
@@ -205,6 +210,8 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
         threshold = blend(best_threshold(held_labels, held, "f1"), target_prior_threshold(target, record["success_fraction"]))
     elif rule == "target-mixture":
         threshold = mixture_valley_threshold(target)[0] or best_threshold(held_labels, held, "f1")
+    elif rule == "bounded-blend":
+        threshold = bounded_blend_rule(HeldOut(held_labels, held, record["success_fraction"]), target)[0]
     else:
         threshold = float(rule)
     truth = np.concatenate(record["test_labels"]).astype(bool)
@@ -215,7 +222,8 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
             "ece": expected_calibration_error(truth, np.concatenate([decoded(member, "frame") for member in record["test_logits"]])),
             "ece_returned": expected_calibration_error(truth, probabilities),  # what predict_proba gives: decoded
-            "threshold": threshold,
+            "threshold": threshold, "decoder": decoder,
+            "validation_accuracy": float(((held >= threshold) == held_labels).mean()),
             "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
 
 
@@ -341,7 +349,7 @@ def split_report(args, default_policy: dict) -> None:
                 continue
             batch_norm = policy_of(model, default_policy)[3]
             policy_rows = []
-            for calibration, rule, decoder in product(CALIBRATIONS, RULES, ("frame", "filter")):
+            for calibration, rule, decoder in product(CALIBRATIONS, RULES, DECODERS):
                 row = summary_row(f"{calibration}, {rule}, {decoder}",
                                   [score(record[batch_norm], calibration, rule, decoder) for record in chosen.values()])
                 if held:
@@ -376,7 +384,7 @@ def policy_ranking(results: dict) -> list[dict]:
     for adapts in (False, True):
         models = [model for model in DEFAULTS_CHOSEN_ON
                   if model_spec(model_of(model)[0]).adapts_to_target == adapts and results.get("new", {}).get(model)]
-        for calibration, rule, decoder in product(CALIBRATIONS, RULES, ("frame", "filter")):
+        for calibration, rule, decoder in product(CALIBRATIONS, RULES, DECODERS):
             per_model = [[score(record["adabn"], calibration, rule, decoder) for record in results["new"][model].values()]
                          for model in models]
             if not per_model:

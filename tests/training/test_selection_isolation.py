@@ -43,3 +43,11 @@ def test_with_labelled_rollouts_added_flipping_the_labels_of_the_new_scene_chang
     options = dict(epochs=2, image_size=64, progress=False, folds=2, threshold_rule="target-prior", extra=rollouts)
     same_classifier(fit("t-fcn", square_demos, target=scene(False), **options),
                     fit("t-fcn", square_demos, target=scene(True), **options))
+
+
+def test_the_decoder_chosen_by_evidence_reads_no_labels_of_the_new_scene(square_demos):
+    options = dict(epochs=2, image_size=64, progress=False, folds=2, decoder="evidence")
+    first, second = (fit("t-fcn", square_demos, target=scene(flip), **options) for flip in (False, True))
+    same_classifier(first, second)
+    assert first.decoder == second.decoder and first.training["decoder_choice"] == second.training["decoder_choice"]
+    assert first.training["decoder_choice"]["decoder"] == first.decoder

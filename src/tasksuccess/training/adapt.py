@@ -16,14 +16,14 @@ import torch
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
-from tasksuccess.decision.threshold_rules import HeldOut, choose_threshold
+from tasksuccess.decision.threshold_rules import HeldOut, choose_threshold, validation_scores
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.ensemble import ModelEnsemble
 from tasksuccess.errors import ConfigError, DataWarning
 from tasksuccess.hardware import autocast, resolve_precision
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
-from tasksuccess.training.defaults import auto_decoder, auto_threshold
+from tasksuccess.training.defaults import DECODER_BY_EVIDENCE, auto_decoder, auto_threshold
 from tasksuccess.training.frames import FrameSet, with_new_target
 
 
@@ -64,20 +64,39 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     # One pass of the networks over the target frames serves every decoder.
     target_frame_probabilities = ([classifier.member_probabilities(demo).mean(axis=0) for demo in target]
                                   if target else None)
-    records = {}
+    records, held_out_of = {}, {}
     for name in decoder_names():
         decoder = registered_decoder(name)
         if not decoder.usable(classifier.temporal_filter):
             continue
         episode = partial(decoder.episode, temporal_filter=classifier.temporal_filter)
-        held_out = HeldOut(labels_in_order, np.concatenate([episode(held_out_probabilities[frames])
-                                                            for frames in held_out_demos]), success_fraction)
+        held_out_of[name] = HeldOut(labels_in_order, np.concatenate([episode(held_out_probabilities[frames])
+                                                                     for frames in held_out_demos]), success_fraction)
         target_probabilities = (np.concatenate([episode(probabilities) for probabilities in target_frame_probabilities])
                                 if target else None)
-        classifier.thresholds[name], records[name] = choose_threshold(rule, held_out, target_probabilities)
+        classifier.thresholds[name], records[name] = choose_threshold(rule, held_out_of[name], target_probabilities)
+    if (classifier.training.get("config") or {}).get("decoder") == DECODER_BY_EVIDENCE:
+        classifier.decoder, classifier.training["decoder_choice"] = decoder_by_evidence(held_out_of, classifier.thresholds,
+                                                                                        auto_decoder(bool(target)))
     classifier.training["threshold"] = records[classifier.decoder]
     classifier.training["thresholds"] = records
     return records
+
+
+def decoder_by_evidence(held_out_of: dict[str, HeldOut], thresholds: dict[str, float],
+                        default: str) -> tuple[str, dict]:
+    """The decoder whose decisions at its own threshold are right on more out-of-fold frames, with its record.
+
+    The filter helps some models and hurts others; the out-of-fold frames say which, and read no
+    target or test label. A tie keeps `default` (what "auto" means), so only evidence changes it."""
+    accuracy = {name: validation_scores(held_out, thresholds[name])["validation_accuracy"]
+                for name, held_out in held_out_of.items()}
+    chosen = max(accuracy, key=lambda name: (accuracy[name], name == default))
+    others = ", ".join(f"{name} {value:.3f}" for name, value in accuracy.items() if name != chosen)
+    tie = any(value == accuracy[chosen] for name, value in accuracy.items() if name != chosen)
+    why = (f"{chosen}: out-of-fold accuracy {accuracy[chosen]:.3f} at its own threshold against {others}"
+           + ("; a tie keeps the default" if tie else ""))
+    return chosen, {"decoder": chosen, "out_of_fold_accuracy": accuracy, "why": why}
 
 
 MIN_TARGET_FRAMES = 16  # below this, target statistics and thresholds rest on almost nothing

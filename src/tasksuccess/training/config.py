@@ -10,6 +10,7 @@ from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshol
 from tasksuccess.errors import ConfigError
 from tasksuccess.models.registry import ModelSpec, model_names, model_spec
 from tasksuccess.options import MAX_SEED, check_options, option
+from tasksuccess.training.defaults import DECODER_BY_EVIDENCE
 
 AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv", "erase", "mix")
 VALIDATIONS = ("folds", "holdout")
@@ -52,8 +53,9 @@ class TrainConfig:
     threshold_rule: str | float = option("auto", f"decision threshold: {', '.join((AUTO, *threshold_rule_names()))} or a number "
                                                       "in (0, 1)")
     decoder: str = option("auto", "; ".join(f"{name}: {registered_decoder(name).description}" for name in decoder_names())
-                         + "; auto: as measured (filter when target demos are given, frame otherwise)",
-                         (AUTO, *decoder_names()))
+                         + "; auto: as measured (filter when target demos are given, frame otherwise); evidence: "
+                           "per model, the one right on more out-of-fold frames at its own threshold (a tie: auto's)",
+                         (AUTO, DECODER_BY_EVIDENCE, *decoder_names()))
     target_batch_norm: str = option("on", "BatchNorm statistics from the unlabelled target frames (AdaBN) when "
                                           "target demos are given (always on for domain-adaptation models)", ("on", "off"))
     target_calibration: str = option("on", "on: with target demos, shift the calibration so that the target frames' "

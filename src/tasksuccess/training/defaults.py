@@ -26,6 +26,10 @@ THRESHOLD_WITHOUT_TARGET = "f1"
 # look's frames well (ROC-AUC 0.99) and the errors were isolated frames near the success onset.
 DECODE_WITH_TARGET = "filter"
 DECODE_WITHOUT_TARGET = "frame"
+# decoder="evidence" (issue 38): per model, the decoder right on more out-of-fold frames at its own threshold
+# (training/adapt.py). Not what "auto" means: with blend it scored 0.966 (filter 0.980) where the defaults are
+# chosen and 0.973 (filter 0.975) on the held-out tasks, at make demo's settings.
+DECODER_BY_EVIDENCE = "evidence"
 
 
 def auto_threshold(has_target: bool) -> str:

@@ -45,7 +45,7 @@ from tasksuccess.training.backbone_features import FeatureCache, backbone_featur
 from tasksuccess.training.batch_norm import adaptable_batch_norm, recalibrate_batch_norm
 from tasksuccess.training.bf16_check import bf16_check
 from tasksuccess.training.config import TrainConfig
-from tasksuccess.training.defaults import auto_decoder
+from tasksuccess.training.defaults import DECODER_BY_EVIDENCE, auto_decoder
 from tasksuccess.training.embedder import reuse_embedder
 from tasksuccess.training.folds import Split, make_folds
 from tasksuccess.training.frames import (FrameSet, check_each_labelled, check_labelled, epoch_batches,
@@ -530,7 +530,8 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
     classifier = SuccessClassifier(members, spec.name, preprocessing, model_config=model_config,
                                    calibration=calibration,
                                    temporal_filter=TemporalFilter.from_labels([demo.success for demo in [*train, *extra]]),
-                                   decoder=auto_decoder(bool(target)) if config.decoder == "auto" else config.decoder,
+                                   decoder=(auto_decoder(bool(target)) if config.decoder in ("auto", DECODER_BY_EVIDENCE)
+                                            else config.decoder),
                                    device=trained.device, precision=config.precision,
                                    quantisation_frames=quantisation_sample(data.frames, data.target_frames, config.seed))
     target_statistics = (target is not None and (spec.adapts_to_target or config.target_batch_norm != "off")
