@@ -13,7 +13,7 @@ from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.objectives import AddaObjective, CanonicalAddaObjective, DannObjective
 from tasksuccess.training.samplers import Batch, TargetBatch
 
-FAST = dict(epochs=2, image_size=64, progress=False)
+FAST = dict(epochs=2, image_size=64, width=8, progress=False)  # no test here depends on the width; 8 trains 10x faster than 64
 QUICK_ADAPTATION = {"adda-canonical": {"adaptation_epochs": 1}}  # an option of that model alone
 
 
