@@ -260,6 +260,12 @@ VARIANTS = {
     "loop-10-random+full-rate-filter": Variant("loop-10-random's networks, the filter's rates counted on every "
                                                "frame of the labelled rollouts, thresholds chosen again",
                                                decided_from="loop-10-random", filter_at_full_rate=True),
+    "failures-2+loop-10-ranked": Variant("the best of each part together: 2 failure demos and the 10 rollouts the "
+                                         "label page ranks first, labelled", failures=2, labelled=10),
+    "failures-2+loop-10-ranked+demo-thresholds": Variant("failures-2+loop-10-ranked's networks, thresholds chosen on "
+                                                         "the demos' out-of-fold frames alone",
+                                                         decided_from="failures-2+loop-10-ranked",
+                                                         thresholds_from_demos=True),
     "loop-5-random": Variant("the default retrained with 5 rollouts picked at random", labelled=5, picked="random"),
     "loop-10-random": Variant("the default retrained with 10 rollouts picked at random", labelled=10,
                               picked="random"),
