@@ -317,7 +317,7 @@ def split_report(args, default_policy: dict) -> None:
     by_split = {split: load_results(results_root(args), split) for split in SPLITS}
     rows = []
     for variant in VARIANTS:
-        for model in MODELS:
+        for model in args.models:
             for split in SPLITS:
                 cells_of = by_split[split].get(variant, {}).get(model, {})
                 if not cells_of:
@@ -343,7 +343,7 @@ def split_report(args, default_policy: dict) -> None:
                                                   "policy, chosen-on and held-out splits"))
     print()
     for variant in VARIANTS:
-        for model in MODELS:
+        for model in args.models:
             chosen, held = (by_split[split].get(variant, {}).get(model, {}) for split in SPLITS)
             if not chosen:
                 continue
@@ -415,7 +415,7 @@ def old_policy(model: str) -> tuple:
 def report(args, default_policy: dict) -> None:
     results = load_results(results_root(args))
     rows = []
-    for model in MODELS:
+    for model in args.models:
         for variant, label in (("old", "old selection"), ("new", "new defaults")):
             cells_of = results.get(variant, {}).get(model, {})
             if not cells_of:
@@ -431,7 +431,7 @@ def report(args, default_policy: dict) -> None:
                                                  "old selection against new defaults"))
     print()
     policy_rows = []
-    for model in MODELS:
+    for model in args.models:
         cells_of = results.get("new", {}).get(model, {})
         if not cells_of:
             continue
@@ -468,7 +468,7 @@ def report(args, default_policy: dict) -> None:
                                                                      "on the cells both ran"))
         print()
     per_cell = []
-    for model in MODELS:
+    for model in args.models:
         for name, record in results.get("new", {}).get(model, {}).items():
             calibration, rule, decoder, batch_norm = default_policy[model_spec(model_of(model)[0]).adapts_to_target]
             entry = score(record[batch_norm], calibration, rule, decoder)
@@ -476,7 +476,7 @@ def report(args, default_policy: dict) -> None:
                              "ROC-AUC": entry["roc_auc"], "ECE": entry["ece"], "threshold": entry["threshold"],
                              "seconds": record[batch_norm]["seconds"]})
     backbone_rows = []
-    for name in BACKBONE_MODELS:
+    for name in (name for name in BACKBONE_MODELS if name in args.models):
         cells_of = results.get("new", {}).get(name, {})
         if cells_of:
             calibration, rule, decoder, batch_norm = default_policy[False]
