@@ -12,7 +12,7 @@ from tasksuccess.training.frames import split_validation
 from tasksuccess.training.objectives import SupervisedObjective
 from tasksuccess.training.samplers import Batch
 
-FAST = dict(epochs=2, image_size=64, progress=False)
+FAST = dict(epochs=2, image_size=64, width=8, progress=False)  # no test here depends on the width; 8 trains 10x faster than 64
 
 
 def test_validation_frames_are_never_trained_on(monkeypatch, square_demos):
@@ -43,19 +43,20 @@ def test_same_seed_gives_same_probabilities(square_demos):
 
 @pytest.mark.parametrize("validation", ["folds", "holdout"])
 def test_best_epoch_weights_are_restored(square_demos, validation):
-    classifier = fit("fcn", square_demos, epochs=4, image_size=64, progress=False, seed=0, validation=validation)
+    classifier = fit("fcn", square_demos, epochs=4, image_size=64, width=8, progress=False, seed=0, validation=validation)
     history = classifier.training["history"]
     best = min(history, key=lambda record: record["score"])
     assert classifier.training["best_epoch"] == best["epoch"]
     assert best["score"] == pytest.approx(best["val_log_loss" if validation == "folds" else "val_loss"])
-    again = fit("fcn", square_demos, epochs=best["epoch"], image_size=64, progress=False, seed=0, validation=validation)
+    again = fit("fcn", square_demos, epochs=best["epoch"], image_size=64, width=8, progress=False, seed=0,
+                validation=validation)
     frames = square_demos[0].frames
     np.testing.assert_allclose(classifier.member_logits(frames), again.member_logits(frames), atol=1e-5)
 
 
 def test_training_stops_early_when_validation_loss_stalls(monkeypatch, square_demos):
     monkeypatch.setattr(fit_module, "selection_score", lambda *args: {"score": 1.0})
-    classifier = fit("fcn", square_demos, epochs=50, patience=3, image_size=64, progress=False)
+    classifier = fit("fcn", square_demos, epochs=50, patience=3, image_size=64, width=8, progress=False)
     assert classifier.training["epochs_run"] == 4  # epoch 1 sets the best, 3 more without improvement
 
 
@@ -82,7 +83,8 @@ def test_training_records_what_it_did(square_demos):
 
 @pytest.mark.parametrize("balance, augment", [("sample", True), ("none", "strong")])
 def test_other_class_balancing_and_augmentation_train(square_demos, balance, augment):
-    classifier = fit("fcn", square_demos, class_balance=balance, augment=augment, epochs=1, image_size=64, progress=False)
+    classifier = fit("fcn", square_demos, class_balance=balance, augment=augment, epochs=1, image_size=64, width=8,
+                     progress=False)
     assert classifier.training["epochs_run"] == 1
     assert classifier.training["config"]["augment"] == ("on" if augment is True else augment)
 
@@ -130,13 +132,13 @@ def test_a_plain_model_takes_batch_norm_statistics_and_threshold_from_target_dem
 
 def test_a_diverging_run_is_an_error_not_a_saved_model(square_demos):
     with pytest.raises(ConfigError, match="diverged"):
-        fit("fcn", square_demos, learning_rate=1e12, epochs=2, folds=2, image_size=64, progress=False)
+        fit("fcn", square_demos, learning_rate=1e12, epochs=2, folds=2, image_size=64, width=8, progress=False)
 
 
 def test_a_target_of_a_few_frames_trains_and_adapts_with_a_warning(square_demos):
     one_frame = square_demo(7, frames=1, success_from=1).without_labels()
     with pytest.warns(DataWarning, match="only 1 target frame given"):
-        classifier = fit("fcn", square_demos, target=[one_frame], epochs=1, folds=2, image_size=64, progress=False)
+        classifier = fit("fcn", square_demos, target=[one_frame], epochs=1, folds=2, image_size=64, width=8, progress=False)
     with pytest.warns(DataWarning, match="only 1 target frame given"):
         adapt_to_target(classifier, [one_frame])
 
