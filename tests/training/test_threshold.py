@@ -16,9 +16,10 @@ def test_target_prior_without_target_demos_is_refused_before_training(square_dem
 def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):
     from tasksuccess.classifier import load
 
-    classifier = fit("adda", square_demos, target=[square_demo(9, seed=3)], epochs=1, image_size=64, progress=False)
+    classifier = fit("adda", square_demos, target=[square_demo(9, seed=3)], epochs=1, image_size=64, width=8,
+                     progress=False)
     assert classifier.training["threshold"]["rule"] == "blend" and classifier.decoder == "filter"  # auto, as measured
-    plain = fit("fcn", square_demos, epochs=1, image_size=64, progress=False, decoder="filter")
+    plain = fit("fcn", square_demos, epochs=1, image_size=64, width=8, progress=False, decoder="filter")
     assert plain.training["threshold"]["rule"] == "f1" and set(plain.training["thresholds"]) == {"frame", "filter"}
     for model in (classifier, plain):
         model.save(tmp_path / model.model_name)
