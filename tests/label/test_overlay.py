@@ -150,7 +150,7 @@ def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("overlay-cli")
     write_demos(synthesize(4, seed=0, size=96, min_frames=20, max_frames=30), root / "data")
     assert main(["train", str(root / "data"), "--model", "fcn", "--out", str(root / "model"), "--epochs", "1",
-                 "--image-size", "64", "--folds", "2", "--no-progress"]) == 0
+                 "--image-size", "64", "--width", "8", "--folds", "2", "--no-progress"]) == 0
     return root
 
 
@@ -199,7 +199,7 @@ def test_evaluate_writes_one_overlay_per_demo_from_the_probabilities_it_scored(t
 def test_the_experiment_report_shows_each_cells_preview_and_renders_an_older_cell_without_one(tmp_path):
     plan = plan_from_dict({"data": {"source": "synthetic", "tasks": ["push-block"], "test_demos": 1, "target_demos": 1},
                            "grid": {"models": ["fcn"], "demos": [2], "image_size": 64, "epochs": 1},
-                           "options": {"folds": 2, "precision": "fp32"}})
+                           "options": {"folds": 2, "precision": "fp32", "width": 8}})
     out = tmp_path / "out"
     run_experiment(plan, out, workers=1, progress=False)
     cell = out / "cells" / "push-block__fcn__demos-2__seed-0"
