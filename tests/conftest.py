@@ -24,6 +24,13 @@ def compiled_model_cache(tmp_path_factory):
     os.environ["TASKSUCCESS_CACHE"] = str(tmp_path_factory.mktemp("cache"))
 
 
+def pytest_collection_modifyitems(items):
+    """Files that hold a slow test run first: under `make test`'s `--dist loadfile` a long file that
+    starts last keeps one worker busy while the other has nothing left to do."""
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)  # stable: each file keeps its own order
+
+
 def square_demo(index: int, frames: int = 24, size: int = 64, success_from: int | None = None, seed: int = 0) -> Demo:
     """A noisy scene in which a bright square appears once the task has succeeded."""
     rng = np.random.default_rng([seed, index])
@@ -63,7 +70,7 @@ def offline(monkeypatch, tmp_path):
 # ---- one tiny experiment, shared by tests/experiments -------------------------------------------
 # One tiny experiment, run once for the experiment tests: killed after its first cell, then resumed.
 #
-# 2 models x 1 synthetic task x 2 demo counts at 64x64, 1 epoch, 2 folds, fp32 (no
+# 2 models x 1 synthetic task x 2 demo counts at 64x64, width 8, 1 epoch, 2 folds, fp32 (no
 # bf16 check): 4 cells. The first run is a real `tasksuccess experiment run`
 # process, killed (SIGKILL, its whole process group) once a cell has finished;
 # the second, in this process, finishes the rest.
@@ -83,6 +90,7 @@ epochs = 1
 [options]
 folds = 2
 precision = "fp32"
+width = 8
 """
 
 
