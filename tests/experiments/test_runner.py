@@ -80,12 +80,14 @@ def _assert_same_numbers(cell_records, out, baseline_out, names):
             np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_two_worker_processes_give_the_numbers_of_a_serial_run(tiny_experiment, cell_records, tmp_path):
     run = run_experiment(_fcn_only(tiny_experiment, tmp_path), tmp_path / "out", workers=2, progress=False)
     assert sorted(run.ran) == ["push-block__fcn__demos-2__seed-0", "push-block__fcn__demos-3__seed-0"]
     _assert_same_numbers(cell_records, tmp_path / "out", tiny_experiment.out, run.ran)
 
 
+@pytest.mark.slow
 def test_ray_tasks_on_a_local_ray_instance_give_the_numbers_of_a_serial_run(tiny_experiment, cell_records, tmp_path):
     ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'tasksuccess[ray]'")
     context = ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -150,7 +152,7 @@ def test_a_folder_source_reads_each_tasks_splits_where_they_lie(tmp_path, cell_r
     before = {path: path.stat().st_mtime_ns for path in data.rglob("*")}
     plan = plan_from_dict({"data": {"source": str(data)}, "grid": {"models": ["fcn"], "demos": [2], "image_size": 64,
                                                                    "epochs": 1},
-                           "options": {"folds": 2, "precision": "fp32"}})
+                           "options": {"folds": 2, "precision": "fp32", "width": 8}})
     assert plan.data.tasks == ("pour",)
     run = run_experiment(plan, tmp_path / "out", workers=1, progress=False)
     record = cell_records(tmp_path / "out")["pour__fcn__demos-2__seed-0"]
