@@ -1,5 +1,6 @@
 # make demo: install everything, then run the main job end to end.
-# make test: install everything, then run the test suite.
+# make test: install everything, then run the test suite (files with slow tests first: tests/conftest.py).
+# make test-fast: the same without the tests marked slow (the seeded accuracy checks, Ray, long trainings).
 # Both are idempotent: a second run installs nothing.
 
 PYTHON ?= python3
@@ -12,7 +13,7 @@ TEST_PACKAGES   := chromium
 SUDO   := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test install system-packages test-packages clean
+.PHONY: demo test test-fast install system-packages test-packages clean
 
 install: $(STAMP)
 
@@ -34,7 +35,10 @@ $(STAMP): pyproject.toml | system-packages
 	touch $(STAMP)
 
 test: install test-packages
-	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile --durations=25
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile --no-loadscope-reorder --durations=25
+
+test-fast: install test-packages
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"
 
 demo: install
 	$(BIN)/python -m tasksuccess.experiments.demo --out runs/demo
