@@ -32,9 +32,10 @@ def test_every_command_has_help(capsys):
         assert "usage: tasksuccess" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_folder):
     code, out, _ = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
-                           "--epochs", "1", "--image-size", "64", "--no-progress")
+                           "--epochs", "1", "--image-size", "64", "--width", "8", "--no-progress")
     assert code == 0 and "trained fcn on 5 demos" in out
     assert json.loads((tmp_path / "model" / "model.json").read_text())["training"]["config"]["epochs"] == 1
 
@@ -64,7 +65,8 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
 
     (tmp_path / "model" / "notes.txt").write_text("mine")  # --overwrite replaces what tasksuccess wrote, only that
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"),
-                           "--epochs", "1", "--image-size", "64", "--no-progress", "--seed", "3", "--overwrite")
+                           "--epochs", "1", "--image-size", "64", "--width", "8", "--no-progress", "--seed", "3",
+                           "--overwrite")
     assert code == 0, err
     assert (tmp_path / "model" / "notes.txt").read_text() == "mine"
     assert json.loads((tmp_path / "model" / "model.json").read_text())["training"]["config"]["seed"] == 3
@@ -111,6 +113,7 @@ def test_demos_show_lists_every_camera_read(tmp_path, capsys):
     assert code == 0 and "observation.images.main" in out and "observation.images.wrist" not in out
 
 
+@pytest.mark.slow
 def test_predict_into_a_closed_pipe_stops_quietly(tmp_path, data_folder):
     """`tasksuccess predict ... | head`: the reader leaves early, the writer stops without a traceback."""
     import fcntl
@@ -120,7 +123,7 @@ def test_predict_into_a_closed_pipe_stops_quietly(tmp_path, data_folder):
 
     from tasksuccess.training import fit
 
-    fit("fcn", read_demos(data_folder)[:2], epochs=1, validation="holdout", image_size=64,
+    fit("fcn", read_demos(data_folder)[:2], epochs=1, validation="holdout", image_size=64, width=8,
         progress=False).save(tmp_path / "model")
     frames = tmp_path / "many"
     frames.mkdir()
@@ -218,7 +221,7 @@ def test_train_with_target_and_target_validation_folders(tmp_path, capsys, data_
     write_demos([square_demo(index, seed=3) for index in range(2)], tmp_path / "target")
     code, out, err = run_cli(capsys, "train", str(data_folder), "--model", "adda", "--target", str(tmp_path / "target"),
                              "--target-val", str(tmp_path / "target"), "--out", str(tmp_path / "model"),
-                             "--epochs", "1", "--image-size", "64", "--no-progress")
+                             "--epochs", "1", "--image-size", "64", "--width", "8", "--no-progress")
     assert code == 0, err
     training = json.loads((tmp_path / "model" / "model.json").read_text())["training"]
     assert training["target_data"]["demos"] == 2
@@ -249,7 +252,7 @@ def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, 
 
 def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys, data_folder):
     run_cli(capsys, "train", str(data_folder), "--model", "fcn", "--out", str(tmp_path / "model"), "--epochs", "1",
-            "--image-size", "64", "--folds", "2", "--no-progress")
+            "--image-size", "64", "--width", "8", "--folds", "2", "--no-progress")
     before = {path.name: path.read_bytes() for path in (tmp_path / "model").iterdir()}
     write_demos([square_demo(index, seed=3) for index in range(2)], tmp_path / "scene")  # labels go unread
     code, out, err = run_cli(capsys, "adapt", str(tmp_path / "model"), str(tmp_path / "scene"),
@@ -289,8 +292,8 @@ def test_a_model_reads_new_data_as_it_read_its_training_data(tmp_path, capsys):
         demos.append(Demo(demo.frames, demo.success, fps=10, name=demo.name, views={"wrist": wrist}))
     write_demos(demos, tmp_path / "data", format="lerobot")
     code, _, err = run_cli(capsys, "train", str(tmp_path / "data"), "--model", "fcn", "--out", str(tmp_path / "model"),
-                           "--camera", "observation.images.wrist", "--epochs", "1", "--image-size", "64", "--folds", "2",
-                           "--no-progress")
+                           "--camera", "observation.images.wrist", "--epochs", "1", "--image-size", "64", "--width", "8",
+                           "--folds", "2", "--no-progress")
     assert code == 0, err
     data = json.loads((tmp_path / "model" / "model.json").read_text())["training"]["data"]
     assert data["reading"] == {"format": "lerobot", "options": {"camera": "observation.images.wrist"}}
@@ -353,8 +356,8 @@ def test_train_adds_the_labelled_rollouts_of_a_folder(tmp_path, capsys, data_fol
             write_image(rollouts / f"episode_{index}" / f"{number}.png", frame)
     set_first_success(rollouts, "episode_0", 20)
     set_first_success(rollouts, "episode_2", None)
-    train = ["train", str(data_folder), "--model", "fcn", "--epochs", "1", "--image-size", "64", "--folds", "2",
-             "--no-progress"]
+    train = ["train", str(data_folder), "--model", "fcn", "--epochs", "1", "--image-size", "64", "--width", "8",
+             "--folds", "2", "--no-progress"]
     assert run_cli(capsys, *train, "--out", str(tmp_path / "plain"))[0] == 0
     code, out, err = run_cli(capsys, *train, "--out", str(tmp_path / "added"), "--add", str(rollouts))
     assert code == 0 and f"added 2 labelled episodes of 3 from {rollouts}" in out, err
