@@ -70,6 +70,7 @@ def test_sequence_models_are_not_exported(tmp_path):
     assert not (tmp_path / "transformer.onnx").exists()
 
 
+@pytest.mark.slow
 def test_bf16_keeps_fp32s_decisions_and_auto_uses_it_only_where_training_measured_so(trained):
     classifier, folder, demos = trained
     check = classifier.training["bf16_check"]

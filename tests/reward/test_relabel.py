@@ -277,6 +277,7 @@ def test_local_processes_give_the_numbers_of_one(tmp_path, relabelled, source, m
     assert digests(tmp_path / "workers") == digests(out)
 
 
+@pytest.mark.slow
 def test_ray_tasks_give_the_numbers_of_one(tmp_path, relabelled, source, model):
     ray = pytest.importorskip("ray")
     out, _, _ = relabelled

@@ -25,6 +25,7 @@ def target_demos(flip: bool = False):
     return demos
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model, model_options", [("dann", {}), ("adda", {}), ("adda-canonical", {}), ("t-fcn-adda", {}),
                                                    ("t-fcn", {"target_timing": True}),
                                                    ("t-fcn", {"target_consistency": 10.0}),

@@ -32,6 +32,7 @@ def test_validation_frames_are_never_trained_on(monkeypatch, square_demos):
     assert len(classifier.networks) == 1
 
 
+@pytest.mark.slow
 def test_same_seed_gives_same_probabilities(square_demos):
     frames = square_demos[0].frames
     first = fit("t-fcn", square_demos, seed=1, **FAST).predict_proba(frames)

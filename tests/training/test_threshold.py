@@ -27,6 +27,7 @@ def test_the_chosen_thresholds_are_saved_with_the_model(square_demos, tmp_path):
         assert loaded.thresholds == model.thresholds and loaded.threshold == model.threshold
 
 
+@pytest.mark.slow
 def test_auto_with_target_demos_filters_and_matches_the_training_share_and_without_reads_each_frame(square_demos):
     target = [square_demo(index, seed=3).without_labels() for index in range(2)]
     options = dict(epochs=1, image_size=64, folds=2, width=8, progress=False)
