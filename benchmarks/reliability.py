@@ -196,6 +196,10 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
         probabilities = target_mapping(calibrator.probability(np.asarray(member_logits)).mean(axis=0))
         return temporal_filter.filter(probabilities) if decoder == "filter" else probabilities
 
+    def member_curves(member_logits):  # each member's probabilities through the same decoder
+        curves = target_mapping(calibrator.probability(np.asarray(member_logits)))
+        return np.stack([temporal_filter.filter(curve) if decoder == "filter" else curve for curve in curves])
+
     test = [decoded(member) for member in record["test_logits"]]
     order = list(dict.fromkeys(demos.tolist()))
     held = [calibrator.probability(logits[demos == index]) for index in order]
@@ -219,12 +223,26 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
     metrics = binary_metrics(truth, probabilities, threshold)
     spread = np.concatenate([calibrator.probability(np.asarray(member)).std(axis=0) for member in record["test_logits"]])
     wrong = (probabilities >= threshold) != truth
+    uncertain = np.concatenate([members_disagree(member_curves(member), threshold) for member in record["test_logits"]])
+    target_uncertain = np.concatenate([members_disagree(member_curves(member), threshold)
+                                       for member in record["target_logits"]])
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
+            "uncertain_share": float(uncertain.mean()), "target_uncertain_share": float(target_uncertain.mean()),
+            "target_separated": TwoGroups.fit(target).separated,
+            "errors_flagged": float(uncertain[wrong].mean()) if wrong.any() else None,
+            "accuracy_uncertain": float((~wrong[uncertain]).mean()) if uncertain.any() else None,
+            "accuracy_certain": float((~wrong[~uncertain]).mean()) if not uncertain.all() else None,
             "ece": expected_calibration_error(truth, np.concatenate([decoded(member, "frame") for member in record["test_logits"]])),
             "ece_returned": expected_calibration_error(truth, probabilities),  # what predict_proba gives: decoded
             "threshold": threshold, "decoder": decoder,
             "validation_accuracy": float(((held >= threshold) == held_labels).mean()),
             "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
+
+
+def members_disagree(curves: np.ndarray, threshold: float) -> np.ndarray:
+    """Frames on which the members do not all decide alike (as SuccessClassifier.predict_uncertain)."""
+    decisions = curves >= threshold
+    return decisions.any(axis=0) & ~decisions.all(axis=0)
 
 
 def binary_entropy(probabilities: np.ndarray) -> float:
@@ -373,9 +391,40 @@ def split_report(args, default_policy: dict) -> None:
                     per_cell.append({"split": split, "variant": variant, "model": model, "cell": name,
                                      "ACC": entry["accuracy"], "F1": entry["f1"], "ROC-AUC": entry["roc_auc"],
                                      "ECE": entry["ece"], "ECE returned": entry["ece_returned"],
-                                     "threshold": entry["threshold"], "seconds": record[batch_norm]["seconds"]})
+                                     "threshold": entry["threshold"], "uncertain": entry["uncertain_share"],
+                                     "target uncertain": entry["target_uncertain_share"],
+                                     "target separated": entry["target_separated"],
+                                     "seconds": record[batch_norm]["seconds"]})
     print(format_table(per_cell, list(per_cell[0]), title=f"Settings {args.settings}: every cell, default policy"))
     print()
+    print(unsure_report(by_split, args.models, default_policy))
+    print()
+
+
+def unsure_report(by_split: dict, models: list[str], default_policy: dict) -> str:
+    """Issue 38, part 5: the frames on which the members decide differently, against the test labels."""
+    rows = []
+    for model in models:
+        for split in SPLITS:
+            cells_of = by_split[split].get("new", {}).get(model, {})
+            if not cells_of:
+                continue
+            calibration, rule, decoder, batch_norm = policy_of(model, default_policy)
+            scores = [score(record[batch_norm], calibration, rule, decoder) for record in cells_of.values()]
+            def mean_of(key):
+                values = [entry[key] for entry in scores if entry[key] is not None]
+                return float(np.mean(values)) if values else None
+            accuracy = np.array([entry["accuracy"] for entry in scores])
+            target_share = np.array([entry["target_uncertain_share"] for entry in scores])
+            rows.append({"model, split": f"{model}, {split}", "cells": len(scores),
+                         "frames uncertain": mean_of("uncertain_share"), "errors flagged": mean_of("errors_flagged"),
+                         "ACC uncertain": mean_of("accuracy_uncertain"), "ACC certain": mean_of("accuracy_certain"),
+                         "target uncertain": float(target_share.mean()),
+                         "cells not separated": int(sum(not entry["target_separated"] for entry in scores)),
+                         "corr(target uncertain, ACC)": float(np.corrcoef(target_share, accuracy)[0, 1])
+                         if target_share.std() > 0 else None})
+    return format_table(rows, list(rows[0]), title="Frames on which the members decide differently (default policy; "
+                                                   "means over cells; 'target' reads no label)") if rows else ""
 
 
 def policy_ranking(results: dict) -> list[dict]:

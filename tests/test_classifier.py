@@ -306,3 +306,18 @@ def test_fit_keeps_training_frames_for_int8_and_they_survive_save_and_load(tmp_p
     (tmp_path / "model" / QUANTISATION_FILE).write_bytes(b"not an array")
     with pytest.raises(ModelFileError, match="quantisation_frames.npy: not a readable .npy file"):
         load(tmp_path / "model", backend="torch")
+
+
+def test_predict_uncertain_marks_the_frames_on_which_the_members_decide_differently(ensemble, square_demos):
+    frames = square_demos[0].frames
+    members = ensemble.member_probabilities(frames)
+    ensemble.thresholds["frame"] = float(np.median(members.min(axis=0)))  # all members above it on half the frames
+    decisions = members >= ensemble.thresholds["frame"]
+    expected = decisions.any(axis=0) & ~decisions.all(axis=0)
+    assert expected.any() and not expected.all()
+    np.testing.assert_array_equal(ensemble.predict_uncertain(frames, decoder="frame"), expected)
+    assert ensemble.predict_uncertain(frames).shape == (len(frames),)
+
+
+def test_one_network_is_never_uncertain(classifier, square_demos):
+    assert not classifier.predict_uncertain(square_demos[0].frames).any()

@@ -7,7 +7,8 @@ import pytest
 from conftest import square_demo
 
 from tasksuccess.cli import build_parser, main
-from tasksuccess.demos import read_demos, write_demos
+from tasksuccess import load
+from tasksuccess.demos import read_demo, read_demos, write_demos
 from tasksuccess.demos.demo import Demo
 
 
@@ -53,7 +54,8 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     csv_path = tmp_path / "p.csv"
     code, _, _ = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out", str(csv_path))
     rows = list(csv.DictReader(io.StringIO(csv_path.read_text())))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "decision", "uncertainty"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "decision", "uncertainty",
+                                                              "uncertain"}
     assert all(0.0 <= float(row["p_success"]) <= 1.0 for row in rows)
 
     code, out, _ = run_cli(capsys, "export", str(tmp_path / "model"), "--out", str(tmp_path / "model.onnx"))
@@ -73,7 +75,7 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     csv_path.write_text("frame,time_s,p_success,label\n0,0.000000,0.500000,1\n")  # as predict wrote before `decision`
     code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"), "--out",
                            str(csv_path), "--overwrite")
-    assert code == 0 and csv_path.read_text().startswith("frame,time_s,p_success,decision,uncertainty\n"), err
+    assert code == 0 and csv_path.read_text().startswith("frame,time_s,p_success,decision,uncertainty,uncertain\n"), err
     code, _, err = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report",
                            str(tmp_path / "eval"), "--no-progress", "--overwrite")
     assert code == 0, err
@@ -245,9 +247,13 @@ def test_decision_flags_reach_the_model_and_predict_shows_uncertainty(tmp_path, 
     code, _, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"),
                            "--out", str(tmp_path / "p.csv"), "--decoder", "frame")
     rows = list(csv.DictReader(open(tmp_path / "p.csv")))
-    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "decision", "uncertainty"}
+    assert code == 0 and len(rows) == 24 and set(rows[0]) == {"frame", "time_s", "p_success", "decision", "uncertainty",
+                                                              "uncertain"}
     threshold = description["thresholds"]["frame"]
     assert all(int(row["decision"]) == (float(row["p_success"]) >= threshold) for row in rows)
+    classifier = load(tmp_path / "model")
+    from_api = classifier.predict_uncertain(read_demo(data_folder / "demo_000", image_size=64), decoder="frame")
+    assert [int(row["uncertain"]) for row in rows] == from_api.astype(int).tolist()
 
 
 def test_adapt_writes_a_new_model_and_leaves_the_old_one_alone(tmp_path, capsys, data_folder):

@@ -13,6 +13,7 @@ from torch import nn
 
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
+from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
@@ -208,6 +209,13 @@ class SuccessClassifier:
     def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
         """The members' spread (standard deviation) of P(success) per frame; zeros for one network."""
         return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
+
+    def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        """Frames on which the members decide differently (never, with one network): the ones to label first."""
+        decoder = decoder or self.decoder
+        registered_decoder(decoder).check_usable(self.temporal_filter)
+        return members_disagree(self.member_probabilities(frames, batch_size), decoder, self.temporal_filter,
+                                self.threshold_for(decoder))
 
     def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         """Success decision per frame: P(success) >= the threshold of the decoder used."""

@@ -19,6 +19,7 @@ import numpy as np
 from tasksuccess.classifier import SuccessClassifier, SuccessStream
 from tasksuccess.decision.calibration import probability_logit, sigmoid
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
+from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.json_files import read_json
@@ -97,6 +98,12 @@ class ModelEnsemble:
 
     def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
         return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
+
+    def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        decoder = decoder or self.decoder
+        registered_decoder(decoder).check_usable(self.temporal_filter)
+        return members_disagree(self.member_probabilities(frames, batch_size), decoder, self.temporal_filter,
+                                self.threshold_for(decoder))
 
     def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         decoder = decoder or self.decoder

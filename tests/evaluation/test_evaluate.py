@@ -210,3 +210,27 @@ def test_each_decoder_reports_the_calibration_of_the_probabilities_it_returns():
     assert report.decoders["frame"]["ece"] == pytest.approx(expected_calibration_error(truth, frames))
     assert report.decoders["filter"]["ece"] == pytest.approx(expected_calibration_error(truth, filtered))
     assert report.decoders["filter"]["ece"] != report.decoders["frame"]["ece"]
+
+
+class TwoMemberClassifier(FilteringClassifier):
+    """Two members: the stored probabilities, and the same shifted by 0.15 (they straddle 0.5 on some frames)."""
+
+    decoder = "frame"
+    networks = [None, None]
+
+    def member_probabilities(self, demo, batch_size):
+        probabilities = self.predict_proba(demo.frames, batch_size).astype(np.float64)
+        return np.stack([probabilities, np.clip(probabilities + 0.15, 0, 1)])
+
+
+def test_the_report_says_how_right_the_decisions_are_on_the_frames_the_members_decide_differently_on():
+    report = evaluate(TwoMemberClassifier(), make_demos())
+    truth = np.concatenate([labels for labels, _ in PROBABILITIES.values()]).astype(bool)
+    low = np.concatenate([probabilities for _, probabilities in PROBABILITIES.values()])
+    high = low + 0.15
+    uncertain = (low < 0.5) & (high >= 0.5)  # the two frames at 0.4
+    right = ((low + high) / 2 >= 0.5) == truth
+    assert report.uncertainty["uncertain_share"] == pytest.approx(uncertain.mean())
+    assert report.uncertainty["accuracy_uncertain"] == pytest.approx(right[uncertain].mean())
+    assert report.uncertainty["accuracy_certain"] == pytest.approx(right[~uncertain].mean())
+    assert "decide differently ('uncertain')" in report.table()

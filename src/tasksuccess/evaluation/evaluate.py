@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
+from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.demos.demo import Demo
 from tasksuccess.errors import ConfigError, DataError
 from tasksuccess.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
@@ -163,6 +164,11 @@ class EvaluationReport:
             lines.append(f"Uncertainty ({self.uncertainty['members']} members): mean spread "
                          f"{self.uncertainty['mean_spread']:.3f}; ROC-AUC of the spread against the frames "
                          f"called wrong {format_value(auc)} (0.5: it does not flag errors)")
+            if self.uncertainty.get("uncertain_share") is not None:
+                lines.append(f"Frames on which the members decide differently ('uncertain'): "
+                             f"{self.uncertainty['uncertain_share']:.1%}, accuracy on them "
+                             f"{format_value(self.uncertainty['accuracy_uncertain'])}, on the others "
+                             f"{format_value(self.uncertainty['accuracy_certain'])}")
         return lines
 
     def save(self, directory: str | Path, overwrite: bool = False) -> Path:
@@ -321,7 +327,7 @@ def evaluate(
     all_labels = [demo.success.copy() for demo in demos]
     truth = np.concatenate(all_labels)
     frame_probabilities = np.concatenate(scores.by_decoder["frame"])
-    uncertainty = _uncertainty(classifier, scores.spreads, np.concatenate(all_probabilities) >= threshold, truth)
+    uncertainty = _uncertainty(classifier, scores, np.concatenate(all_probabilities) >= threshold, truth)
     report = EvaluationReport(
         model_name=model_name,
         threshold=threshold,
@@ -352,6 +358,7 @@ class _Scores:
     demos: list[_ScoredDemo]
     by_decoder: dict[str, list[np.ndarray]]  # decoder name -> per demo
     spreads: list[np.ndarray]
+    uncertain: list[np.ndarray]  # frames on which the members decide differently, with the decoder in use
     seconds: float  # in the classifier's calls
 
 
@@ -366,7 +373,7 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
     thresholds = getattr(classifier, "thresholds", None)
     decoded = ({name: [] for name in decoder_names() if registered_decoder(name).usable(temporal_filter)
                 and (thresholds is None or name in thresholds)} if has_members else {"frame": []})
-    scores = _Scores([], decoded, [], 0.0)
+    scores = _Scores([], decoded, [], [], 0.0)
     unlabelled: list[str] = []
     seen: dict[str, int] = {}
     for index, demo in enumerate(progress_bar(demos, desc=f"Evaluating {model_name}", unit="demo", enabled=progress)):
@@ -380,6 +387,9 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
             members = np.asarray(classifier.member_probabilities(demo, batch_size=batch_size), dtype=np.float64)
             probabilities = members.mean(axis=0)
             scores.spreads.append(members.std(axis=0))
+            if hasattr(classifier, "threshold_for"):
+                scores.uncertain.append(members_disagree(members, classifier.decoder, temporal_filter,
+                                                         classifier.threshold_for(classifier.decoder)))
         else:
             probabilities = classifier.predict_proba(demo.frames, batch_size=batch_size)
         scores.seconds += time.perf_counter() - start
@@ -427,13 +437,20 @@ def _by_decoder(classifier, decoded: dict[str, list[np.ndarray]], demos: list[_S
     return result
 
 
-def _uncertainty(classifier, spreads: list[np.ndarray], decisions: np.ndarray, truth: np.ndarray) -> dict:
-    """How far the members disagree, and how well that spread flags the frames decided wrongly."""
-    if not spreads or len(getattr(classifier, "networks", [])) <= 1:
+def _uncertainty(classifier, scores: _Scores, decisions: np.ndarray, truth: np.ndarray) -> dict:
+    """How far the members disagree, how well that spread flags the frames decided wrongly, and how right the
+    decisions are on the frames the members decide differently on."""
+    if not scores.spreads or len(getattr(classifier, "networks", [])) <= 1:
         return {}
-    spread, wrong = np.concatenate(spreads), decisions != truth
-    return {"members": len(classifier.networks), "mean_spread": float(spread.mean()),
-            "error_roc_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() else None}
+    spread, right = np.concatenate(scores.spreads), decisions == truth
+    result = {"members": len(classifier.networks), "mean_spread": float(spread.mean()),
+              "error_roc_auc": roc_auc(~right, spread) if not right.all() and right.any() else None}
+    if scores.uncertain:
+        uncertain = np.concatenate(scores.uncertain)
+        result.update({"uncertain_share": float(uncertain.mean()),
+                       "accuracy_uncertain": float(right[uncertain].mean()) if uncertain.any() else None,
+                       "accuracy_certain": float(right[~uncertain].mean()) if not uncertain.all() else None})
+    return result
 
 
 def _timing(predict_seconds: float, total_frames: int, batch_size: int, training: dict) -> dict:

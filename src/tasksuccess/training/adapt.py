@@ -16,6 +16,7 @@ import torch
 
 from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
+from tasksuccess.decision.disagreement import members_disagree, unsure_warning
 from tasksuccess.decision.threshold_rules import HeldOut, choose_threshold, validation_scores
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
@@ -61,9 +62,9 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     held_out_probabilities = classifier.calibration.probability(logits)
     held_out_demos = [demo_of_frame == index for index in dict.fromkeys(demo_of_frame.tolist())]
     labels_in_order = np.concatenate([labels[frames] for frames in held_out_demos])
-    # One pass of the networks over the target frames serves every decoder.
-    target_frame_probabilities = ([classifier.member_probabilities(demo).mean(axis=0) for demo in target]
-                                  if target else None)
+    # One pass of the networks over the target frames serves every decoder and the members' agreement.
+    target_members = [classifier.member_probabilities(demo) for demo in target] if target else None
+    target_frame_probabilities = [members.mean(axis=0) for members in target_members] if target else None
     records, held_out_of = {}, {}
     for name in decoder_names():
         decoder = registered_decoder(name)
@@ -80,7 +81,21 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
                                                                                         auto_decoder(bool(target)))
     classifier.training["threshold"] = records[classifier.decoder]
     classifier.training["thresholds"] = records
+    if target and len(classifier.networks) > 1:
+        record_target_agreement(classifier, target_members)
     return records
+
+
+def record_target_agreement(classifier: SuccessClassifier, target_members: list[np.ndarray]) -> None:
+    """The share of target frames the members decide differently on, kept in model.json; a warning when many."""
+    uncertain = np.concatenate([members_disagree(members, classifier.decoder, classifier.temporal_filter,
+                                                 classifier.threshold) for members in target_members])
+    message = unsure_warning(float(uncertain.mean()), len(classifier.networks), uncertain.size)
+    classifier.training["target_agreement"] = {"decoder": classifier.decoder, "frames": int(uncertain.size),
+                                               "members_disagree_on": float(uncertain.mean()),
+                                               "unsure": message is not None}
+    if message:
+        warnings.warn(message, DataWarning, stacklevel=4)
 
 
 def decoder_by_evidence(held_out_of: dict[str, HeldOut], thresholds: dict[str, float],
