@@ -1,7 +1,9 @@
 """Reliability at five demos: old selection against the new defaults, on many tasks and looks.
 
-Cells: 7 simulator tasks x 2 unseen looks (the task's `unseen` look and a random
-look) with seed 0, plus seeds 1 and 2 on three tasks: 26 cells. Per cell, 5
+Cells: 7 simulator tasks per split x 2 unseen looks (the task's `unseen` look and
+a random look) x seeds 0 and 1, plus seed 2 on three chosen-on tasks: 34 + 28
+cells (reliability_data.py `cells`; the seed-1 cells of most tasks were added for
+issue 38 and are run as time allows). Per cell, 5
 train-condition demos, 5 unlabelled target demos and 5 other test demos of the
 look (benchmarks/reliability_data.py records them once).
 
@@ -343,7 +345,8 @@ def split_report(args, default_policy: dict) -> None:
                 calibration, rule, decoder, batch_norm = policy_of(model, default_policy)
                 scores = [score(record[batch_norm], calibration, rule, decoder) for record in cells_of.values()]
                 rows.append({**summary_row(f"{model}: {variant}, {split}", scores),
-                             "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores]))})
+                             "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores])),
+                             "mean ACC 95% interval": bootstrap_interval([entry["accuracy"] for entry in scores])})
     for name, members in ENSEMBLES.items():
         for split in SPLITS:
             found = [by_split[split].get("new", {}).get(member, {}) for member in members]
@@ -354,7 +357,8 @@ def split_report(args, default_policy: dict) -> None:
                 scores = [ensemble_score([cells_of[cell][policy_of(member, default_policy)[3]]
                                           for member, cells_of in zip(members, found)], rule) for cell in shared]
                 rows.append({**summary_row(f"ensemble {name} ({rule}): new, {split}", scores),
-                             "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores]))})
+                             "share >= 0.92": float(np.mean([entry["accuracy"] >= 0.92 for entry in scores])),
+                             "mean ACC 95% interval": bootstrap_interval([entry["accuracy"] for entry in scores])})
     if not rows:
         return
     print(format_table(rows, list(rows[0]), title=f"Settings {args.settings}: each variant with the default decision "
@@ -443,6 +447,14 @@ def policy_ranking(results: dict) -> list[dict]:
             row["worst model mean"] = min(np.mean([entry["accuracy"] for entry in scores]) for scores in per_model)
             rows.append(row)
     return rows
+
+
+def bootstrap_interval(values: list[float], resamples: int = 2000, seed: int = 0) -> str:
+    """The 2.5-97.5% range of the mean over cells resampled with replacement (issue 38, part 1)."""
+    values = np.asarray(values, dtype=float)
+    means = values[np.random.default_rng(seed).integers(0, len(values), (resamples, len(values)))].mean(axis=1)
+    low, high = np.quantile(means, [0.025, 0.975])
+    return f"{low:.3f}-{high:.3f}"
 
 
 def summary_row(name: str, scores: list[dict]) -> dict:
@@ -580,9 +592,12 @@ def main() -> None:
                         help="chosen-on: the cells defaults are chosen on; held-out: tasks that never choose anything")
     parser.add_argument("--old-for-all", action="store_true", help="the old selection for every model")
     parser.add_argument("--report-only", action="store_true")
+    parser.add_argument("--no-report", action="store_true", help="train and store only")
     args = parser.parse_args()
     if not args.report_only:
         run(args)
+    if args.no_report:
+        return
     if args.settings == "quick":
         report(args, DEFAULT_POLICY)
     split_report(args, DEFAULT_POLICY)

@@ -17,10 +17,12 @@ from pathlib import Path
 from tasksuccess.demos import read_demos, write_demos
 
 TASKS = ("drawer-open", "drawer-close", "window-open", "window-close", "button-press-topdown", "bin-picking", "soccer")
-SEEDED_TASKS = ("drawer-close", "window-open", "button-press-topdown")  # also run with seeds 1 and 2
-# Issue 22: tasks that never choose a default; their cells are reported beside the others (seed 0 only).
+SEEDED_TASKS = ("drawer-close", "window-open", "button-press-topdown")  # also run with seed 2
+# Issue 22: tasks that never choose a default; their cells are reported beside the others.
 HELD_OUT_TASKS = ("button-press", "button-press-topdown-wall", "dial-turn", "assembly", "coffee-pull", "coffee-push",
                   "hammer")
+# Issue 38, part 1: every task of both splits with two seeds of demos (seed 1 on every task since 2026-12-22)
+WIDE_SEEDS = (0, 1)
 SPLITS = ("chosen-on", "held-out")
 DEMOS = 5
 SIZE = 96
@@ -35,9 +37,10 @@ def looks(seed: int) -> tuple[str, str]:
 def cells(split: str = "chosen-on") -> list[tuple[str, int, str]]:
     """(task, seed, look) of every cell of a split: "chosen-on" (defaults are chosen here) or "held-out"."""
     if split == "held-out":
-        pairs = [(task, 0) for task in HELD_OUT_TASKS]
+        pairs = [(task, seed) for seed in WIDE_SEEDS for task in HELD_OUT_TASKS]
     else:
-        pairs = [(task, 0) for task in TASKS] + [(task, seed) for seed in (1, 2) for task in SEEDED_TASKS]
+        pairs = ([(task, seed) for seed in WIDE_SEEDS for task in TASKS]
+                 + [(task, 2) for task in SEEDED_TASKS])
     return [(task, seed, look) for task, seed in pairs for look in looks(seed)]
 
 
