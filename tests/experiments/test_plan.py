@@ -133,13 +133,13 @@ def test_a_cells_fingerprint_changes_with_what_its_numbers_depend_on_only():
     assert print_of(fcn_only) == same
 
 
-def test_the_plan_in_the_readme_is_a_valid_plan():
+def test_the_plan_in_the_docs_is_a_valid_plan():
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).parents[2] / "README.md").read_text()
-    text = re.search(r"```toml\n(\[data\].*?)```", readme, re.S).group(1)
-    plan = plan_from_dict(__import__("tomllib").loads(text), "README.md", text)
+    page = (Path(__file__).parents[2] / "docs" / "experiments.md").read_text()
+    text = re.search(r"```toml\n(\[data\].*?)```", page, re.S).group(1)
+    plan = plan_from_dict(__import__("tomllib").loads(text), "docs/experiments.md", text)
     assert len(plan.cells()) == 3 * 2 * 4 * 3
     assert plan.cell_options("t-fcn-adda")["domain_weight"] == 1.0 and plan.cell_options("fcn")["augment"] == "strong"
 
