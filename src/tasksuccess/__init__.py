@@ -6,7 +6,7 @@
     p = clf.predict_proba(train[0].frames)
 """
 
-__version__ = "0.1.0"
+from tasksuccess.version import __version__  # noqa: F401 - tasksuccess.__version__
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.demos import Demo, read_demo, read_demos, write_demos

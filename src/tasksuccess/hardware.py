@@ -9,6 +9,8 @@ import torch
 
 from tasksuccess.errors import ConfigError
 
+BF16_AGREEMENT = 0.995  # share of frames whose decision bf16 must keep for precision="auto" to use it (and INT8's bar)
+
 
 def resolve_device(device: str) -> torch.device:
     if device == "auto":

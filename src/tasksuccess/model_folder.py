@@ -1,7 +1,8 @@
 """A classifier's folder: its weights (model.safetensors) and model.json, written and read back.
 
 `model_file.py` says what each file must hold; this module writes them (completely
-or not at all) and rebuilds a `SuccessClassifier` from them, with no download.
+or not at all) and rebuilds a `SuccessClassifier` from them, with no download (given the
+class by `SuccessClassifier.load`: this module sits below it and does not import it).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from tasksuccess.models.backbone import FeatureNetwork
 from tasksuccess.models.registry import model_spec
 from tasksuccess.outputs import new_file_mode, output_folder
 from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.version import __version__
 
 # 5: decoder, training.config.decoder (4 said decode); 4: training.config.threshold_rule (3 said threshold);
 # 3: model_config saved, and the network rebuilt from it
@@ -33,8 +35,6 @@ QUANTISATION_FILE = "quantisation_frames.npy"  # optional: what INT8 calibrates 
 
 
 def package_version() -> str:
-    from tasksuccess import __version__
-
     return __version__
 
 
@@ -178,26 +178,24 @@ def _networks(description: dict, spec, model_config, weights_path: Path) -> list
     return networks
 
 
-def load_classifier(directory: str | Path, device: str = "cpu", backend: str = "auto", precision: str | None = None,
-                    threads: int | None = None):
-    """The `SuccessClassifier` saved in `directory`, run by `backend` on `threads` cores (None: the backend's
-    default); `precision` overrides the saved one."""
-    from tasksuccess.classifier import SuccessClassifier
-
+def load_classifier(classifier_class, directory: str | Path, device: str = "cpu", backend: str = "auto",
+                    precision: str | None = None, threads: int | None = None):
+    """The `SuccessClassifier` (`classifier_class`) saved in `directory`, run by `backend` on `threads` cores (None:
+    the backend's default); `precision` overrides the saved one."""
     directory = Path(directory)
     config_path = directory / CONFIG_FILE
     description = read_description(directory)
     parts = _parts(description, config_path)
     networks = _networks(description, parts["spec"], parts["model_config"], directory / WEIGHTS_FILE)
     try:
-        classifier = SuccessClassifier(networks, description["model_name"], parts["preprocessing"],
-                                       thresholds=description["thresholds"], calibration=parts["calibration"],
-                                       temporal_filter=parts["temporal_filter"], decoder=description["decoder"],
-                                       training=description.get("training", {}), device=device,
-                                       model_config=parts["model_config"],
-                                       precision=description.get("precision", "auto"),
-                                       quantisation_frames=read_quantisation_frames(
-                                           directory, parts["preprocessing"], parts["model_config"].camera_names()))
+        classifier = classifier_class(networks, description["model_name"], parts["preprocessing"],
+                                      thresholds=description["thresholds"], calibration=parts["calibration"],
+                                      temporal_filter=parts["temporal_filter"], decoder=description["decoder"],
+                                      training=description.get("training", {}), device=device,
+                                      model_config=parts["model_config"],
+                                      precision=description.get("precision", "auto"),
+                                      quantisation_frames=read_quantisation_frames(
+                                          directory, parts["preprocessing"], parts["model_config"].camera_names()))
     except ConfigError as error:
         raise ModelFileError(f"{config_path}: {error}") from None
     if precision is not None:

@@ -90,7 +90,7 @@ def test_an_adapted_copy_runs_its_own_weights_in_the_original_backend():
     target = [square_demo(index, seed=5) for index in range(2)]
     eager = adapt_to_target(classifier, target)
     adapted = adapt_to_target(classifier.use_backend("onnxruntime", threads=1), target)
-    assert adapted.backend.name == "onnxruntime" and adapted.backend.classifier is adapted
+    assert adapted.backend.name == "onnxruntime" and adapted.backend.members.networks is adapted.networks
     assert adapted.backend.options == {"threads": 1}
     frames = target[0].frames
     np.testing.assert_allclose(adapted.member_probabilities(frames), eager.member_probabilities(frames), atol=1e-4)

@@ -140,6 +140,6 @@ def _now() -> str:
 
 
 def _version() -> str:
-    from tasksuccess import __version__
+    from tasksuccess.version import __version__
 
     return __version__

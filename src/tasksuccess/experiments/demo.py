@@ -18,12 +18,12 @@ import sys
 import time
 from pathlib import Path
 
-from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.demos import write_demos
 from tasksuccess.errors import DataError, TaskSuccessError
 from tasksuccess.evaluation import evaluate
 from tasksuccess.models.registry import model_spec
 from tasksuccess.outputs import write_text_atomically
+from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.training import fit
 
 MARKER = ".tasksuccess-demo"

@@ -1,25 +1,54 @@
 """The inference backend registry: what runs a classifier's members on preprocessed frames.
 
 A classifier is what it decides with (members, calibration, thresholds, decoder);
-a backend is how its members are run. To add one: a file in this folder with a
-`Backend` subclass decorated by `@register_backend("name")`, imported in
-`inference/__init__.py`. `load(..., backend=name)`, `use_backend(name)`, the CLI's
-`--backend` and tests/inference/test_backends.py (every backend against PyTorch fp32)
+a backend is how its members are run. A backend is given a `BackendInput` (the
+networks, what they read, the device, the dtype, INT8's calibration frames and the
+few things a backend asks of the decision), never the classifier itself. To add one:
+a file in this folder with a `Backend` subclass decorated by `@register_backend("name")`,
+imported in `inference/__init__.py`. `load(..., backend=name)`, `use_backend(name)`, the
+CLI's `--backend` and tests/inference/test_backends.py (every backend against PyTorch fp32)
 pick it up from the registry.
 """
 
 from __future__ import annotations
 
 import importlib.util
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy
 import torch
+from torch import nn
 
 from tasksuccess.errors import ConfigError, ModelFileError
 
 AUTO = "auto"
 _BACKENDS: dict[str, type[Backend]] = {}
+
+
+@dataclass
+class BackendInput:
+    """What a backend runs, and the little it asks of the classifier that owns the networks.
+
+    `networks` is the classifier's own list: the eager PyTorch backend runs them as they are at each call (AdaBN
+    counts at once), a backend that snapshots them (an export, a compilation) copies them when it is prepared.
+    `dtype` says the autocast dtype inference runs in now (None: fp32), so a precision changed after the backend
+    was prepared counts where the backend computes eagerly. `onnx` gives the networks' ONNX export
+    (export/onnx.py), made only when a backend reads it. `decisions` turns every member's class logits
+    (a list of N x 2 tensors) of a batch of frames into the classifier's frame decisions (N bools), which INT8
+    compares before and after quantising. `quantisation_frames` are what INT8 calibrates on (uint8, as
+    `preprocessing.resize_views` gives them), None if unknown.
+    """
+
+    networks: list[nn.Module]
+    reads: str  # "frame" or "window"
+    device: str
+    dtype: Callable[[], torch.dtype | None]
+    model_name: str  # for messages
+    onnx: Callable[[], bytes]
+    decisions: Callable[[list[torch.Tensor]], numpy.ndarray]
+    quantisation_frames: torch.Tensor | None = None
 
 
 def register_backend(name: str):
@@ -37,28 +66,28 @@ def backend_names() -> tuple[str, ...]:
     return tuple(_BACKENDS)
 
 
-def auto_backend(classifier, **options) -> Backend:
+def auto_backend(members: BackendInput, **options) -> Backend:
     """What `backend="auto"` runs: OpenVINO where it is installed and serves the model (frame models that export to
     ONNX, on the CPU): one default network streamed at 2.0-2.3x eager PyTorch's speed in fp32 and 3.4x in bf16 where
     the CPU has it (benchmarks/README.md, "Inference backends", "Inference on an AVX-512 machine"); PyTorch
     otherwise. INT8 (`openvino-int8`) is never chosen for the user: it needs NNCF and moves probabilities more."""
-    if classifier.reads == "frame" and str(classifier.device) == "cpu" and importlib.util.find_spec("openvino"):
+    if members.reads == "frame" and str(members.device) == "cpu" and importlib.util.find_spec("openvino"):
         try:
-            return make_backend("openvino", classifier, **options)
+            return make_backend("openvino", members, **options)
         except ModelFileError:  # a network the ONNX export does not take (a backbone's dynamic pooling)
             pass
-    return make_backend("torch", classifier, **options)
+    return make_backend("torch", members, **options)
 
 
-def make_backend(name: str, classifier, **options) -> Backend:
-    """The backend `name` ("auto": `auto_backend`), prepared once for `classifier` (an export or a compilation
+def make_backend(name: str, members: BackendInput, **options) -> Backend:
+    """The backend `name` ("auto": `auto_backend`), prepared once for `members` (an export or a compilation
     happens here)."""
     check_threads(options.get("threads"))
     if name == AUTO:
-        return auto_backend(classifier, **options)
+        return auto_backend(members, **options)
     if name not in _BACKENDS:
         raise ConfigError(f"backend must be {AUTO} or one of {', '.join(_BACKENDS)}, got {name!r}")
-    backend = _BACKENDS[name](classifier, **options)
+    backend = _BACKENDS[name](members, **options)
     backend.options = dict(options)  # what it was prepared with, for a copy run the same way (adapt)
     return backend
 
@@ -72,7 +101,8 @@ def check_threads(threads) -> None:
 
 
 class Backend:
-    """Runs the members of one classifier: prepared once, then called per batch of preprocessed frames.
+    """Runs the members of one classifier (`members`, a `BackendInput`): prepared once, then called per batch of
+    preprocessed frames.
 
     Every backend takes `threads` (None: the library's default), how many cores it computes on: 1 beside other
     busy processes (a simulator, a learner) keeps it from collapsing (benchmarks/README.md, "Inference backends").
@@ -84,10 +114,10 @@ class Backend:
     name: ClassVar[str]
     serves_windows: ClassVar[bool] = False  # runs models that read windows of frame embeddings
 
-    def __init__(self, classifier) -> None:
-        if classifier.reads == "window" and not self.serves_windows:
-            raise ConfigError(f"the {self.name} backend runs frame models; {classifier.model_name} reads windows")
-        self.classifier = classifier
+    def __init__(self, members: BackendInput) -> None:
+        if members.reads == "window" and not self.serves_windows:
+            raise ConfigError(f"the {self.name} backend runs frame models; {members.model_name} reads windows")
+        self.members = members
         self.options: dict = {}
 
     @property

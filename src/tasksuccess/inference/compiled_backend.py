@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from tasksuccess.inference.backends import Backend, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 from tasksuccess.inference.rewrites import inference_copy
 
 
@@ -14,19 +14,19 @@ class CompiledBackend(Backend):
     prepared (bf16 copies hold bf16 weights, so no cast per call), compiled at the first call of each batch shape
     (tens of seconds). Frame models."""
 
-    def __init__(self, classifier, threads: int | None = None) -> None:
-        super().__init__(classifier)
+    def __init__(self, members: BackendInput, threads: int | None = None) -> None:
+        super().__init__(members)
         if threads is not None:
             torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
-        self.dtype = classifier.inference_dtype or torch.float32
+        self.dtype = members.dtype() or torch.float32
         self.networks = [torch.compile(inference_copy(network).to(self.dtype), dynamic=False)
-                         for network in classifier.networks]
+                         for network in members.networks]
 
     @property
     def precision(self) -> str:
         return "bf16" if self.dtype == torch.bfloat16 else "fp32"
 
     def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
-        images = images.to(self.classifier.device, self.dtype)
+        images = images.to(self.members.device, self.dtype)
         with torch.inference_mode():
             return [network(images)["logits"].float().cpu() for network in self.networks]

@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from tasksuccess.errors import ConfigError, ModelFileError
-from tasksuccess.inference.backends import Backend, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 
 
 def onnx_session(model: bytes, threads: int | None = None):
@@ -28,11 +28,9 @@ def onnx_session(model: bytes, threads: int | None = None):
 class OnnxRuntimeBackend(Backend):
     """Every member in one session of the exported graph (a snapshot of the networks when prepared)."""
 
-    def __init__(self, classifier, threads: int | None = None) -> None:
-        super().__init__(classifier)
-        from tasksuccess.export.onnx import onnx_bytes
-
-        self.session = onnx_session(onnx_bytes(classifier), threads)
+    def __init__(self, members: BackendInput, threads: int | None = None) -> None:
+        super().__init__(members)
+        self.session = onnx_session(members.onnx(), threads)
 
     @property
     def precision(self) -> str:

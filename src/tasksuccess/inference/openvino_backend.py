@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from tasksuccess.errors import ConfigError, ModelFileError
-from tasksuccess.inference.backends import Backend, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 
 
 def cache_folder() -> Path:
@@ -53,13 +53,11 @@ def native_bf16(core) -> bool:
 class OpenVinoBackend(Backend):
     """Every member in one compiled graph (a snapshot of the networks when prepared), for batch 1 latency."""
 
-    def __init__(self, classifier, threads: int | None = None) -> None:
-        super().__init__(classifier)
-        from tasksuccess.export.onnx import onnx_bytes
-
+    def __init__(self, members: BackendInput, threads: int | None = None) -> None:
+        super().__init__(members)
         openvino = import_openvino()
         core = openvino.Core()
-        self._precision = "bf16" if classifier.inference_dtype is not None and native_bf16(core) else "fp32"
+        self._precision = "bf16" if members.dtype() is not None and native_bf16(core) else "fp32"
         config = {"INFERENCE_PRECISION_HINT": "bf16" if self._precision == "bf16" else "f32",
                   "PERFORMANCE_HINT": "LATENCY"}
         try:
@@ -70,7 +68,7 @@ class OpenVinoBackend(Backend):
         if threads:
             config["INFERENCE_NUM_THREADS"] = int(threads)
         try:
-            model = self.prepared_model(core, onnx_bytes(classifier))
+            model = self.prepared_model(core, members.onnx())
             self.compiled = core.compile_model(model, "CPU", config)
         except RuntimeError as error:
             raise ModelFileError(f"OpenVINO cannot run the exported model ({error})") from None

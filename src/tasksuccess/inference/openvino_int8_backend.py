@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tasksuccess.decision.calibration import success_logits
 from tasksuccess.errors import ConfigError
-from tasksuccess.inference.backends import register_backend
+from tasksuccess.hardware import BF16_AGREEMENT
+from tasksuccess.inference.backends import BackendInput, register_backend
 from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder, import_openvino, opt_out_of_telemetry
 from tasksuccess.preprocessing import Preprocessing
 
@@ -80,19 +80,17 @@ class OpenVinoInt8Backend(OpenVinoBackend):
     """Every member in one INT8 graph; `decision_agreement` is the share of the quantisation frames whose decision
     INT8 keeps against PyTorch fp32."""
 
-    def __init__(self, classifier, threads: int | None = None) -> None:
-        from tasksuccess.classifier import BF16_AGREEMENT
-
-        if classifier.quantisation_frames is None:
-            raise ConfigError(f"{classifier.model_name}: INT8 calibrates on the training frames that fit keeps with "
+    def __init__(self, members: BackendInput, threads: int | None = None) -> None:
+        if members.quantisation_frames is None:
+            raise ConfigError(f"{members.model_name}: INT8 calibrates on the training frames that fit keeps with "
                               "the model, and this one has none (saved before they were kept); fit it again, or set "
                               "classifier.quantisation_frames to some of its training frames (uint8, as "
                               "preprocessing.resize_views gives them)")
-        self.calibration_inputs = Preprocessing.scale(torch.as_tensor(classifier.quantisation_frames))
-        super().__init__(classifier, threads)
+        self.calibration_inputs = Preprocessing.scale(torch.as_tensor(members.quantisation_frames))
+        super().__init__(members, threads)
         self.decision_agreement = self._decision_agreement()
         if self.decision_agreement < BF16_AGREEMENT:
-            warnings.warn(f"{classifier.model_name} in INT8 keeps the decision of only {self.decision_agreement:.1%} "
+            warnings.warn(f"{members.model_name} in INT8 keeps the decision of only {self.decision_agreement:.1%} "
                           f"of its quantisation frames (bf16 must keep {BF16_AGREEMENT:.1%}); prefer "
                           "backend='openvino'", RuntimeWarning, stacklevel=2)
 
@@ -102,7 +100,7 @@ class OpenVinoInt8Backend(OpenVinoBackend):
 
     def prepared_model(self, core, model_bytes: bytes):
         nncf = _nncf()
-        inputs, encoder = np.ascontiguousarray(self.calibration_inputs.numpy()), encoder_name(self.classifier.networks[0])
+        inputs, encoder = np.ascontiguousarray(self.calibration_inputs.numpy()), encoder_name(self.members.networks[0])
         recipe = f"{QUANTISATION_RECIPE} {encoder} nncf {nncf.__version__}".encode()
         digest = hashlib.sha256(model_bytes + inputs.tobytes() + recipe).hexdigest()
         cached = cache_folder() / f"int8-{digest[:32]}.xml"
@@ -117,12 +115,9 @@ class OpenVinoInt8Backend(OpenVinoBackend):
 
     def _decision_agreement(self) -> float:
         """Share of the quantisation frames decided alike in INT8 and by the networks in fp32, at the frame threshold."""
-        classifier = self.classifier
+        members = self.members
         with torch.inference_mode():
-            reference = [network.eval()(self.calibration_inputs.to(classifier.device))["logits"].float().cpu()
-                         for network in classifier.networks]
-        decisions = []
-        for outputs in (reference, self.frame_outputs(self.calibration_inputs)):
-            logits = np.stack([success_logits(member.numpy()) for member in outputs])
-            decisions.append(classifier.calibration.probability(logits).mean(axis=0) >= classifier.threshold_for("frame"))
+            reference = [network.eval()(self.calibration_inputs.to(members.device))["logits"].float().cpu()
+                         for network in members.networks]
+        decisions = [members.decisions(outputs) for outputs in (reference, self.frame_outputs(self.calibration_inputs))]
         return float((decisions[0] == decisions[1]).mean())

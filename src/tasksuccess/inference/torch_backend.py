@@ -5,39 +5,40 @@ from __future__ import annotations
 import torch
 
 from tasksuccess.hardware import autocast
-from tasksuccess.inference.backends import Backend, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 from tasksuccess.models.backbone import FeatureNetwork
 
 
 @register_backend("torch")
 class TorchBackend(Backend):
-    """Reads the classifier's networks as they are at each call, so changes to them (AdaBN) count at once.
+    """Reads the classifier's networks (and its precision) as they are at each call, so changes to them (AdaBN)
+    count at once.
 
     Members that share a frozen backbone compute its features of a batch once.
     """
 
     serves_windows = True
 
-    def __init__(self, classifier, threads: int | None = None) -> None:
-        super().__init__(classifier)
+    def __init__(self, members: BackendInput, threads: int | None = None) -> None:
+        super().__init__(members)
         if threads is not None:
             torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
 
     @property
     def precision(self) -> str:
-        return "fp32" if self.classifier.inference_dtype is None else "bf16"
+        return "fp32" if self.members.dtype() is None else "bf16"
 
     def _autocast(self):
-        return autocast(torch.device(self.classifier.device), self.classifier.inference_dtype)
+        return autocast(torch.device(self.members.device), self.members.dtype())
 
     def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
-        classifier = self.classifier
-        images = images.to(classifier.device)
+        members = self.members
+        images = images.to(members.device)
         shared, outputs = {}, []
         with torch.inference_mode(), self._autocast():
-            for network in classifier.networks:
+            for network in members.networks:
                 network.eval()
-                if classifier.reads == "window":
+                if members.reads == "window":
                     output = network.embed(images)
                 elif isinstance(network, FeatureNetwork) and network.frozen:
                     key = id(network.backbone)
@@ -50,7 +51,7 @@ class TorchBackend(Backend):
         return outputs
 
     def window_logits(self, member: int, windows: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
-        network, device = self.classifier.networks[member], self.classifier.device
+        network, device = self.members.networks[member], self.members.device
         with torch.inference_mode(), self._autocast():
             network.eval()
             return network(windows.to(device), padding.to(device))["logits"].float().cpu()

@@ -335,7 +335,7 @@ class LabelServer:
 
     def __init__(self, folder: str | Path, model=None, port: int = 0, format: str = "auto",
                  reorganise_into: str | Path | None = None, progress: bool = True) -> None:
-        from tasksuccess.classifier import load
+        from tasksuccess.scoring.loading import load
 
         self.label_folder = LabelFolder(folder, format=format, reorganise_into=reorganise_into)
         classifier = load(model) if isinstance(model, (str, Path)) else model  # a saved model's folder, or a model

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.errors import ConfigError
 from tasksuccess.models.sequence import EMBEDDERS
+from tasksuccess.scoring.classifier import SuccessClassifier
+from tasksuccess.scoring.loading import load
 
 FIXED_OPTIONS = ("embedder_model", "width", "image_size", "trunk")  # what the embedder's weights decide
 

@@ -21,7 +21,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from tasksuccess.classifier import SuccessClassifier
 from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.decision.threshold_rules import rules_needing_target
@@ -29,8 +28,8 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import demo_format
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.metrics import roc_auc
 from tasksuccess.hardware import autocast, resolve_device, resolve_precision
+from tasksuccess.metrics import roc_auc
 from tasksuccess.model_file import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig
 from tasksuccess.models.cameras import ALL_CAMERAS
@@ -39,6 +38,7 @@ from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.preprocessing import Preprocessing
 from tasksuccess.progress import progress_bar
+from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.training.adapt import (choose_thresholds, set_target_batch_norm, shift_calibration_to_target,
                                         warn_if_few_target_frames)
 from tasksuccess.training.backbone_features import FeatureCache, backbone_features

@@ -1,0 +1,182 @@
+"""`ModelEnsemble`: classifiers of different models judging together (say a `t-fcn` and a pretrained head).
+
+Each classifier keeps its own preprocessing, calibration and BatchNorm statistics;
+the ensemble's P(success) of a frame is the mean of every network's calibrated
+P(success), and their spread is its uncertainty, as for the members of one
+classifier. Models that err in different ways on a new look then correct each
+other. It offers what a `SuccessClassifier` offers to evaluation, streaming and
+the reward wrappers, and it saves as one folder: `ensemble.json` and each
+classifier's own saved folder under `members/`.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tasksuccess.decision.calibration import probability_logit, sigmoid
+from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
+from tasksuccess.decision.disagreement import members_disagree
+from tasksuccess.decision.stream import DecodedStream
+from tasksuccess.demos.demo import MAIN_CAMERA
+from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.json_files import read_json
+from tasksuccess.outputs import output_folder
+from tasksuccess.scoring.classifier import SuccessClassifier
+
+ENSEMBLE_FILE = "ensemble.json"
+ENSEMBLE_FORMAT = 2  # 2: "decoder"; format 1 said "decode", and still loads
+
+
+class ModelEnsemble:
+    """Several trained classifiers averaged after calibration; `threshold` defaults to the logit-space mean of
+    theirs (of the frame decoder), and `decoder="filter"` uses the first classifier's temporal filter."""
+
+    model_name = "ensemble"
+
+    def __init__(self, classifiers: list[SuccessClassifier], threshold: float | None = None, decoder: str = "frame") -> None:
+        self.classifiers = list(classifiers)
+        if len(self.classifiers) < 2:
+            raise ConfigError("an ensemble of models needs at least two classifiers")
+        cameras = {tuple(classifier.model_config.camera_names() or [MAIN_CAMERA]) for classifier in self.classifiers}
+        if len(cameras) > 1:
+            raise ConfigError("the classifiers of an ensemble must read the same cameras; they read "
+                              + " / ".join(", ".join(names) for names in sorted(cameras)))
+        self.temporal_filter = self.classifiers[0].temporal_filter
+        registered_decoder(decoder).check_usable(self.temporal_filter)
+        self.decoder = decoder
+        if threshold is None:  # the logit-space mean of the classifiers' own
+            own = [classifier.threshold_for("frame") for classifier in self.classifiers]
+            threshold = float(sigmoid(probability_logit(own).mean()))
+        if not 0.0 < float(threshold) < 1.0:
+            raise ConfigError(f"the ensemble's threshold must be in (0, 1), got {threshold!r}")
+        self.thresholds = {name: float(threshold) for name in decoder_names()}
+
+    @property
+    def networks(self) -> list:
+        return [network for classifier in self.classifiers for network in classifier.networks]
+
+    @property
+    def model_config(self):
+        """A member's config, for callers that ask which cameras to pass (every member reads the same ones; one that
+        names none takes plain frames, which a member that names the main camera alone also takes)."""
+        return min((classifier.model_config for classifier in self.classifiers),
+                   key=lambda config: len(config.camera_names() or []))
+
+    @property
+    def preprocessing(self):
+        """The largest input size of the members: frames read at it serve every member, which resizes them itself."""
+        return max((classifier.preprocessing for classifier in self.classifiers), key=lambda item: item.image_size)
+
+    @property
+    def display_name(self) -> str:
+        return "ensemble of " + " + ".join(classifier.display_name for classifier in self.classifiers)
+
+    @property
+    def training(self) -> dict:
+        return {"seconds": sum(classifier.training.get("seconds", 0.0) for classifier in self.classifiers),
+                "image_passes": sum(classifier.training.get("image_passes", 0) for classifier in self.classifiers),
+                "members": [classifier.display_name for classifier in self.classifiers],
+                "data": self.classifiers[0].training.get("data")}  # what the first member learned from
+
+    @property
+    def threshold(self) -> float:
+        return self.thresholds[self.decoder]
+
+    def threshold_for(self, decoder: str) -> float:
+        return threshold_of(self.thresholds, decoder)
+
+    def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
+        """Calibrated P(success) of every network of every classifier, networks x T."""
+        return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
+
+    def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        found = registered_decoder(decoder or self.decoder)
+        found.check_usable(self.temporal_filter)
+        return found.episode(self.member_probabilities(frames, batch_size).mean(axis=0), self.temporal_filter).astype(np.float32)
+
+    def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
+        return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
+
+    def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        decoder = decoder or self.decoder
+        registered_decoder(decoder).check_usable(self.temporal_filter)
+        return members_disagree(self.member_probabilities(frames, batch_size), decoder, self.temporal_filter,
+                                self.threshold_for(decoder))
+
+    def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        decoder = decoder or self.decoder
+        return self.predict_proba(frames, batch_size, decoder) >= self.threshold_for(decoder)
+
+    def export_onnx(self, path, overwrite: bool = False):
+        raise ConfigError("an ensemble of models is exported member by member: export each saved model under "
+                          "its members/ folder")
+
+    def stream(self) -> EnsembleStream:
+        return EnsembleStream(self)
+
+    def save(self, directory: str | Path, overwrite: bool = False) -> Path:
+        """One folder: ensemble.json and each classifier saved under members/<index>/, written completely or not at all."""
+        directory = Path(directory)
+        with output_folder(directory, "model", overwrite) as staging:
+            names = []
+            for index, classifier in enumerate(self.classifiers):
+                names.append(f"members/{index}")
+                classifier.save(staging / names[-1])
+            description = {"format": ENSEMBLE_FORMAT, "kind": "ensemble", "members": names,
+                           "member_models": [classifier.display_name for classifier in self.classifiers],
+                           "decoder": self.decoder, "thresholds": self.thresholds}
+            (staging / ENSEMBLE_FILE).write_text(json.dumps(description, indent=2) + "\n", encoding="utf-8")
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
+             precision: str | None = None, threads: int | None = None) -> ModelEnsemble:
+        path = Path(directory) / ENSEMBLE_FILE
+        description = read_json(path, ModelFileError, want_object=True)
+        if "format" not in description:
+            raise ModelFileError(f"{path}: not an ensemble description (it has no format)")
+        if description["format"] not in (1, ENSEMBLE_FORMAT):
+            raise ModelFileError(f"{path}: ensemble format {description['format']!r}; this version reads "
+                                 f"1 to {ENSEMBLE_FORMAT}")
+        try:
+            members, thresholds = description["members"], description["thresholds"]
+            decoder = description["decoder" if description["format"] == ENSEMBLE_FORMAT else "decode"]
+        except KeyError as error:
+            raise ModelFileError(f"{path}: not an ensemble description ({type(error).__name__}: {error})") from None
+        for name in members:
+            if not isinstance(name, str) or Path(name).is_absolute() or ".." in Path(name).parts:
+                raise ModelFileError(f"{path}: member {name!r} is not a folder inside the ensemble")
+        classifiers = [SuccessClassifier.load(Path(directory) / name, device=device, backend=backend, precision=precision,
+                                              threads=threads)
+                       for name in members]
+        try:
+            ensemble = cls(classifiers, threshold=thresholds["frame"], decoder=decoder)
+        except ConfigError as error:
+            raise ModelFileError(f"{path}: {error}") from None
+        ensemble.thresholds = {name: float(value) for name, value in thresholds.items() if name in decoder_names()}
+        return ensemble
+
+
+class EnsembleStream(DecodedStream):
+    """Each classifier's own stream (a sequence model keeps its window), their networks pooled frame by frame and
+    decoded as `SuccessStream` decodes (decision/stream.py, with the ensemble's decoder, filter and threshold)."""
+
+    def __init__(self, ensemble: ModelEnsemble) -> None:
+        self.ensemble = ensemble
+        self.streams = [classifier.stream() for classifier in ensemble.classifiers]
+        super().__init__(ensemble)
+
+    def reset(self) -> None:
+        self.clear()
+        for stream in self.streams:
+            stream.reset()
+
+    def member_probabilities(self, frame) -> np.ndarray:
+        return np.concatenate([stream.member_probabilities(frame) for stream in self.streams])
+
+    def batch_member_probabilities(self, streams: list[EnsembleStream], frames: list) -> np.ndarray:
+        return np.concatenate([own.batch_member_probabilities([stream.streams[index] for stream in streams], frames)
+                               for index, own in enumerate(self.streams)])

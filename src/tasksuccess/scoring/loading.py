@@ -1,0 +1,23 @@
+"""`load`: a saved classifier's folder or an ensemble's, whichever `directory` holds.
+
+It sits above both kinds (scoring/classifier.py, scoring/ensemble.py), so that
+neither has to know of the other to be opened from a path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tasksuccess.scoring.classifier import SuccessClassifier
+from tasksuccess.scoring.ensemble import ENSEMBLE_FILE, ModelEnsemble
+
+
+def load(directory: str | Path, device: str = "cpu", backend: str = "auto", precision: str | None = None,
+         threads: int | None = None) -> SuccessClassifier | ModelEnsemble:
+    """Load a classifier saved by `SuccessClassifier.save` (or a `ModelEnsemble`); `backend` names the inference
+    backend that runs it (inference/; "auto": OpenVINO where installed for frame models, else PyTorch),
+    `precision` overrides the saved inference precision ("auto", "fp32", "bf16"), `threads` caps the cores it
+    computes on (1 beside a simulator or a learner that keeps the other cores busy)."""
+    if (Path(directory) / ENSEMBLE_FILE).is_file():
+        return ModelEnsemble.load(directory, device=device, backend=backend, precision=precision, threads=threads)
+    return SuccessClassifier.load(directory, device=device, backend=backend, precision=precision, threads=threads)
