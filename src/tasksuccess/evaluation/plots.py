@@ -1,14 +1,17 @@
 """Figures of an evaluation report, drawn on matplotlib Figures without pyplot.
 
 No pyplot means no global figure registry and no GUI backend: these work on a
-headless machine, from threads, and leak no open figures.
+headless machine, from threads, and leak no open figures. The figures read what
+`PlottedReport` names (an `EvaluationReport` has it): evaluate.py draws them, and this
+module does not import it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -17,10 +20,19 @@ from matplotlib.ticker import MaxNLocator
 
 from tasksuccess.metrics import precision_recall_curve, roc_curve
 
-if TYPE_CHECKING:
-    from tasksuccess.evaluation.evaluate import EvaluationReport
-
 MAX_DEMOS_PLOTTED = 48
+
+
+class PlottedReport(Protocol):
+    """What the figures read of a report (evaluation/evaluate.py's `EvaluationReport`)."""
+
+    model_name: str
+    threshold: float
+    demo_names: Sequence[str]
+    labels: Sequence[np.ndarray]  # per demo, the success label of each frame
+    probabilities: Sequence[np.ndarray]  # per demo, P(success) of each frame
+    pooled: dict  # pooled metrics over every frame (roc_auc, average_precision ...)
+    calibration: dict  # ECE and reliability bins
 
 
 def save_figure(figure: Figure, path: str | Path) -> Path:
@@ -38,7 +50,7 @@ def _grid(count: int) -> tuple[int, int]:
     return math.ceil(count / columns), columns
 
 
-def plot_probabilities_over_time(report: EvaluationReport, path: str | Path) -> Path:
+def plot_probabilities_over_time(report: PlottedReport, path: str | Path) -> Path:
     """P(success) per frame against the labelled success, one panel per demo, as the paper's figures.
 
     Shows the first MAX_DEMOS_PLOTTED demos; the title says when there were more.
@@ -84,7 +96,7 @@ def _undefined(axes, message: str) -> None:
     axes.text(0.5, 0.5, message, ha="center", va="center", transform=axes.transAxes, fontsize=9, wrap=True)
 
 
-def plot_roc_pr(report: EvaluationReport, path: str | Path) -> Path:
+def plot_roc_pr(report: PlottedReport, path: str | Path) -> Path:
     """ROC and precision-recall curves over all frames, side by side, their areas in the legends."""
     labels = np.concatenate(report.labels)
     probabilities = np.concatenate(report.probabilities)
@@ -119,7 +131,7 @@ def plot_roc_pr(report: EvaluationReport, path: str | Path) -> Path:
     return save_figure(figure, path)
 
 
-def plot_reliability(report: EvaluationReport, path: str | Path) -> Path:
+def plot_reliability(report: PlottedReport, path: str | Path) -> Path:
     """Reliability diagram: success share against mean P(success) per bin, with how many frames each holds."""
     bins = [row for row in report.calibration["bins"] if row["frames"]]
     figure = Figure(figsize=(5.5, 5.0), layout="constrained")
