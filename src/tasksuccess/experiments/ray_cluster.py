@@ -10,52 +10,34 @@ cell, so Ray packs the cells onto the cluster's cores without oversubscribing.
 
 from __future__ import annotations
 
-import io
 import os
-import shutil
-import tarfile
 import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.compute.archives import pack, unpack, unpack_into
+from tasksuccess.compute.pools import as_finished
+from tasksuccess.compute.ray_session import ray_module, ray_session
 from tasksuccess.experiments.cell import RECORD_FILE, CellJob
-
-INSTALL = "pip install 'tasksuccess[ray]'"
-
-
-def ray_module():
-    """Ray, or one line saying how to install it."""
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError(f"--ray needs Ray, an optional extra: {INSTALL}") from None
-    return ray
 
 
 class RayCluster:
+    """The runner's executor on Ray: `map` as the local pools' (compute/pools.py), each job a Ray task."""
+
     def __init__(self, address: str, threads: int) -> None:
         self.address, self.threads = address, threads
 
     def __enter__(self):
-        ray = ray_module()
-        self.connected_here = not ray.is_initialized()  # a caller's own Ray session stays theirs
-        try:
-            ray.init(address=self.address, log_to_driver=False, ignore_reinit_error=True,
-                     runtime_env={"env_vars": {"OMP_NUM_THREADS": str(self.threads),
-                                               "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
-        except (ConnectionError, RuntimeError, ValueError) as error:
-            raise ConfigError(f"--ray {self.address}: cannot connect to a Ray cluster there ({error})") from None
+        self.session = ray_session(self.address, runtime_env={"env_vars": {
+            "OMP_NUM_THREADS": str(self.threads), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}})
+        ray = self.session.__enter__()
         self.remote = ray.remote(num_cpus=self.threads)(_run_remotely)
         return self
 
     def __exit__(self, *exc_info) -> None:
-        if self.connected_here:
-            ray_module().shutdown()
+        self.session.__exit__(*exc_info)
 
     def map(self, function, jobs):
-        from tasksuccess.experiments.runner import as_finished
-
         ray = ray_module()
         archives: dict[str, object] = {}  # one copy of each data folder in the object store
         futures = {}
@@ -69,7 +51,7 @@ class RayCluster:
         for job, result, error in as_finished(futures):
             if error is None:
                 record, archive = result
-                _unpack_into(archive, Path(job.folder))
+                unpack_into(archive, Path(job.folder))
                 if isinstance(job, CellJob):  # the record names this machine's data folder, not the node's scratch
                     record["data"]["folder"] = job.data_folder
                     _rewrite_record(Path(job.folder), record)
@@ -88,32 +70,6 @@ def _run_remotely(function, job, data_archive: bytes | None):
             job = replace(job, folder=str(scratch / "data"))
         result = function(job)
         return result, pack(Path(job.folder))
-
-
-def pack(folder: Path) -> bytes:
-    buffer = io.BytesIO()
-    with tarfile.open(fileobj=buffer, mode="w") as archive:
-        archive.add(folder, arcname=".")
-    return buffer.getvalue()
-
-
-def unpack(data: bytes, folder: Path) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    with tarfile.open(fileobj=io.BytesIO(data), mode="r") as archive:
-        archive.extractall(folder, filter="data")
-
-
-def _unpack_into(data: bytes, folder: Path) -> None:
-    """Unpack beside `folder`, then swap it in, so an interrupted unpack leaves no half folder."""
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.partial-"))
-    try:
-        unpack(data, staging)
-        if folder.exists():
-            shutil.rmtree(folder)
-        os.replace(staging, folder)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
 
 
 def _rewrite_record(folder: Path, record: dict) -> None:

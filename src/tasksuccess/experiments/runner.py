@@ -21,12 +21,11 @@ import shutil
 import sys
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
+from tasksuccess.compute.pools import Inline, Processes, cores
 from tasksuccess.errors import ConfigError, DataError, TaskSuccessError, TaskSuccessWarning
 from tasksuccess.experiments.cell import CellJob, read_record, run_cell, set_threads
 from tasksuccess.experiments.data import DataJob, data_folder, data_jobs, is_ready, record_data
@@ -57,13 +56,6 @@ class ExperimentRun:
     records: list[dict]
     ran: list[str] = field(default_factory=list)  # names of the cells computed in this run
     skipped: list[str] = field(default_factory=list)  # finished before, still valid
-
-
-def cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 def default_workers(plan: Plan) -> int:
@@ -263,58 +255,14 @@ def _warn_oversubscribed(workers: int, threads: int, ray_address: str | None) ->
 # ---- running -----------------------------------------------------------------------------------------
 
 
-class _Inline:
-    """Cells one after another in this process (workers=1), each with the plan's threads (run_cell sets them)."""
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        pass
-
-    def map(self, function, jobs) -> Iterator[tuple[object, object, BaseException | None]]:
-        for job in jobs:
-            try:
-                yield job, function(job), None
-            except Exception as error:  # noqa: BLE001 - one failed cell does not stop the others
-                yield job, None, error
-
-
-class _Processes:
-    """Cells in local worker processes, each with the plan's threads."""
-
-    def __init__(self, workers: int, threads: int) -> None:
-        self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"),
-                                        initializer=set_threads, initargs=(threads,))
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        self.pool.shutdown(wait=exc_info[0] is None, cancel_futures=True)
-
-    def map(self, function, jobs):
-        futures: dict[Future, object] = {self.pool.submit(function, job): job for job in jobs}
-        yield from as_finished(futures)
-
-
-def as_finished(futures: dict[Future, object]):
-    pending = set(futures)
-    while pending:
-        done, pending = wait(pending, return_when=FIRST_COMPLETED)
-        for future in done:
-            error = future.exception()
-            if error is not None and not isinstance(error, Exception):
-                raise error
-            yield futures[future], None if error else future.result(), error
-
-
 def _executor(workers: int, threads: int, ray_address: str | None):
+    """Where the cells run (compute/): in this process (each cell sets the plan's threads, run_cell), in local
+    worker processes started with the plan's threads, or as Ray tasks."""
     if ray_address:
         from tasksuccess.experiments.ray_cluster import RayCluster
 
         return RayCluster(ray_address, threads)
-    return _Inline() if workers == 1 else _Processes(workers, threads)
+    return Inline() if workers == 1 else Processes(workers, initializer=set_threads, initargs=(threads,))
 
 
 def _record_data(executor, jobs: list[DataJob], progress: bool, log) -> None:

@@ -81,7 +81,7 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
     `ray_address`: score as Ray tasks on that cluster instead. `threads`: cores each scorer computes on (default:
     the backend's own in this process, the cores shared out between local processes, 1 per Ray task).
     """
-    from tasksuccess.classifier import load
+    from tasksuccess.scoring.loading import load
     from tasksuccess.demos.formats import find_demos
 
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
@@ -185,7 +185,7 @@ def _check_paths(dataset: Path, out: Path, overwrite: bool) -> None:
 
 
 def _default_threads(workers: int, ray_address: str | None) -> int | None:
-    from tasksuccess.experiments.runner import cores
+    from tasksuccess.compute.pools import cores
 
     if ray_address:
         return 1

@@ -23,13 +23,15 @@ import socket
 import tempfile
 from collections import Counter, deque
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from multiprocessing import get_context
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from tasksuccess.compute.archives import pack, unpack
+from tasksuccess.compute.pools import Processes
+from tasksuccess.compute.ray_session import ray_module, ray_session
 from tasksuccess.decision.decoders import registered_decoder
 from tasksuccess.errors import ConfigError
 from tasksuccess.reward.relabel_copy import Layout
@@ -104,17 +106,15 @@ _LOADED: dict[str, object] = {}  # model key -> classifier, kept by a worker pro
 
 def _model_here(job: ScoringJob, archive: list | None = None):
     """The job's classifier, loaded in this process once: from its folder, or (Ray) from the archive's object."""
-    from tasksuccess.classifier import load
+    from tasksuccess.scoring.loading import load
 
     if job.model_key not in _LOADED:
         _LOADED.clear()
         if archive is None:
             _LOADED[job.model_key] = load(job.model, backend=job.backend, precision=job.precision, threads=job.threads)
         else:
-            from tasksuccess.experiments.ray_cluster import unpack
-
             with tempfile.TemporaryDirectory(prefix="tasksuccess-model-") as folder:
-                unpack(_ray().get(archive[0]), Path(folder))
+                unpack(ray_module().get(archive[0]), Path(folder))
                 _LOADED[job.model_key] = load(folder, backend=job.backend, precision=job.precision, threads=job.threads)
     return _LOADED[job.model_key]
 
@@ -127,27 +127,14 @@ def _score_in_process(job: ScoringJob, episodes: list[int]) -> list[Scored]:
 
 
 def _in_processes(job: ScoringJob, groups: list[list[int]], workers: int) -> Iterator[Scored]:
-    from tasksuccess.experiments.runner import as_finished
-
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"), initializer=_model_here,
-                               initargs=(job,))
-    try:
-        futures = {pool.submit(_score_in_process, job, group): group for group in groups}
-        for _, results, error in as_finished(futures):
+    with Processes(workers, initializer=_model_here, initargs=(job,), wait_on_error=True) as pool:
+        for _, results, error in pool.map(partial(_score_in_process, job), groups):
             if error is not None:
                 raise error
             yield from results
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 # ---- Ray ---------------------------------------------------------------------------------------------
-
-
-def _ray():
-    from tasksuccess.experiments.ray_cluster import ray_module
-
-    return ray_module()
 
 
 def _score_on_ray(job: ScoringJob, model: list, meta: dict[str, bytes], paths: list[str], episodes: list[int],
@@ -175,22 +162,11 @@ def check_ray_address(address: str) -> None:
 
 
 def _on_ray(job: ScoringJob, layout: Layout, episodes: list[int], address: str) -> Iterator[Scored]:
-    ray = _ray()
-    connected_here = not ray.is_initialized()  # a caller's own Ray session stays theirs
-    try:
-        ray.init(address=address, log_to_driver=False, ignore_reinit_error=True)
-    except (ConnectionError, RuntimeError, ValueError) as error:
-        raise ConfigError(f"--ray {address}: cannot connect to a Ray cluster there ({error})") from None
-    try:
+    with ray_session(address) as ray:  # a caller's own Ray session stays theirs
         yield from _ray_tasks(ray, job, layout, episodes)
-    finally:
-        if connected_here:
-            ray.shutdown()
 
 
 def _ray_tasks(ray, job: ScoringJob, layout: Layout, episodes: list[int]) -> Iterator[Scored]:
-    from tasksuccess.experiments.ray_cluster import pack
-
     root, threads = layout.root, job.threads or 1
     cores = max(1, int(ray.cluster_resources().get("CPU", 1)))
     videos = [key for key in layout.cameras(job.reading["camera"]) if layout.info["features"][key]["dtype"] == "video"]
