@@ -30,7 +30,7 @@ def test_a_decoder_that_needs_the_filter_says_so_and_auto_names_registered_ones(
     with pytest.raises(ConfigError, match="decoder='filter' needs a temporal filter"):
         registered_decoder("filter").check_usable(None)
     registered_decoder("frame").check_usable(None)
-    with pytest.raises(ConfigError, match="decoder must be one of frame, filter"):
+    with pytest.raises(ConfigError, match="unknown decoder 'smooth'; known: frame, filter"):
         registered_decoder("smooth")
     assert {auto_decoder(True), auto_decoder(False)} <= set(decoder_names())
 

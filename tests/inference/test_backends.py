@@ -76,7 +76,7 @@ def test_a_backend_that_runs_frame_models_refuses_a_window_model_by_name(name):
 
 
 def test_an_unknown_backend_and_a_second_registration_are_refused():
-    with pytest.raises(ConfigError, match="backend must be auto or one of .*torch.*, got .tensorrt."):
+    with pytest.raises(ConfigError, match="unknown backend 'tensorrt'; known: auto, .*torch"):
         random_classifier().use_backend("tensorrt")
     with pytest.raises(ConfigError, match="registered twice"):
         register_backend("torch")(type("Again", (Backend,), {}))

@@ -20,6 +20,7 @@ import numpy as np
 
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.errors import ConfigError
+from tasksuccess.registry import Registry
 
 
 class Decoder:
@@ -43,28 +44,27 @@ class Decoder:
         raise NotImplementedError
 
 
-_DECODERS: dict[str, Decoder] = {}
+DECODERS = Registry[Decoder]("decoder")  # one instance of each registered class
 
 
 def register_decoder(name: str) -> Callable[[type[Decoder]], type[Decoder]]:
+    """Decorator for a `Decoder` subclass: one instance of it is registered as `name` (which the class carries)."""
+
     def register(kind: type[Decoder]) -> type[Decoder]:
-        if name in _DECODERS:
-            raise ValueError(f"decoder {name!r} is registered twice")
+        DECODERS.register(name, kind())  # a name registered twice is refused here, before the class is touched
         kind.name = name
-        _DECODERS[name] = kind()
         return kind
 
     return register
 
 
 def decoder_names() -> tuple[str, ...]:
-    return tuple(_DECODERS)
+    return tuple(DECODERS.names())
 
 
 def registered_decoder(name: str) -> Decoder:
-    if name not in _DECODERS:
-        raise ConfigError(f"decoder must be one of {', '.join(_DECODERS)}, got {name!r}")
-    return _DECODERS[name]
+    """The decoder `name` (an unknown one: `ConfigError` naming the registered decoders)."""
+    return DECODERS.get(name)
 
 
 def threshold_of(thresholds: dict[str, float], name: str) -> float:

@@ -28,6 +28,7 @@ import numpy as np
 from tasksuccess.decision.calibration import PROBABILITY_CLIP, probability_logit
 from tasksuccess.decision.mixture import TwoGroups
 from tasksuccess.errors import ConfigError
+from tasksuccess.registry import Registry
 
 AUTO = "auto"  # the rule training/defaults.py names
 
@@ -49,47 +50,48 @@ class ThresholdRule:
     description: str
 
 
-_RULES: dict[str, ThresholdRule] = {}
+RULES = Registry[ThresholdRule]("threshold rule", reserved=(AUTO,))
 
 
 def register_threshold_rule(name: str, *, needs_target: bool):
+    """Decorator for a rule `(held_out, target) -> (value, record)`; the first line of its docstring describes it."""
+
     def register(choose):
-        if name in _RULES or name == AUTO:
-            raise ValueError(f"threshold rule {name!r} is registered twice")
-        _RULES[name] = ThresholdRule(name, choose, needs_target, (choose.__doc__ or "").strip().splitlines()[0])
+        description = ((choose.__doc__ or "").strip().splitlines() or [""])[0]
+        RULES.register(name, ThresholdRule(name, choose, needs_target, description))
         return choose
 
     return register
 
 
 def threshold_rule_names() -> tuple[str, ...]:
-    return tuple(_RULES)
+    return tuple(RULES.names())
 
 
 def rules_needing_target() -> tuple[str, ...]:
-    return tuple(name for name, rule in _RULES.items() if rule.needs_target)
+    return tuple(name for name, rule in RULES.items() if rule.needs_target)
 
 
 def parse_threshold(rule: str | float) -> str | float:
     """"auto", a registered rule name, or a number strictly between 0 and 1 (also written as text)."""
-    if isinstance(rule, str) and (rule in _RULES or rule == AUTO):
+    if isinstance(rule, str) and (rule in RULES or rule == AUTO):
         return rule
     try:
         value = float(rule)
     except (TypeError, ValueError):
         value = None
     if isinstance(rule, bool) or value is None or not 0.0 < value < 1.0:
-        raise ConfigError(f"invalid training option threshold_rule={rule!r}; use {', '.join((AUTO, *_RULES))} or a "
+        raise ConfigError(f"invalid training option threshold_rule={rule!r}; use {RULES.known()} or a "
                           "number in (0, 1)")
     return value
 
 
 def choose_threshold(rule: str | float, held_out: HeldOut | None, target: np.ndarray | None = None) -> tuple[float, dict]:
     """The threshold of a resolved rule (a registered name or a number, not "auto") and its record for model.json."""
-    if rule not in _RULES:
+    if rule not in RULES:
         value = float(parse_threshold(rule))
         return value, {"rule": "fixed", "value": value}
-    found = _RULES[rule]
+    found = RULES.get(rule)
     if found.needs_target and target is None:
         raise ConfigError(f"threshold_rule={rule} needs target demos; pass target=... (--target DIR) or another rule")
     value, record = found.choose(held_out, target)

@@ -301,5 +301,6 @@ def write_demos(demos: list[Demo], root: str | Path, image_format: str = "png", 
     return [root / name for name in names]
 
 
-register_format("kitchen", detect=lambda path: path.is_dir(), write=write_demos,
+# Detected last (priority 100): it accepts any folder, so every more specific layout is asked first.
+register_format("kitchen", detect=lambda path: path.is_dir(), write=write_demos, priority=100,
                 description="the paper's Kitchen layout: <demo>/Non-success/ and <demo>/Success/ image folders")(find_demos)

@@ -1,13 +1,16 @@
 """One entry point for every on-disk format: `read_demos(path, format="auto", **options)`.
 
 Each format is a reader in its own file under `demos/`, registered by name with
-`@register_format(name, detect=...)`, as models register themselves: a new
-format is one new file, imported in `demos/__init__.py`. `format="auto"` asks
-each format, in registration order, whether the path is one of its own; the
-Kitchen folder layout answers last, for any folder. A reader's options are its
-keyword parameters with defaults; each needs a line in `option_help=` when it
-registers (an undocumented one fails there), and the CLI's reader flags come from
-them. tests/demos/test_formats.py loops over every registered format.
+`@register_format(name, detect=..., priority=...)` in the `FORMATS` registry, as
+models register themselves: a new format is one new file, imported in
+`demos/__init__.py`. `format="auto"` asks each format, lowest `priority` first,
+whether the path is one of its own: the more specific layouts first (a MIME demo
+folder also holds videos), the Kitchen folder layout (priority 100) last, since it
+accepts any folder; the order files are imported in plays no part. A reader's
+options are its keyword parameters with defaults; each needs a line in
+`option_help=` when it registers (an undocumented one fails there), and the CLI's
+reader flags come from them. tests/demos/test_formats.py loops over every
+registered format.
 
 A reader scans its layout and returns one `DemoEntry` per demo, decoded only when
 loaded: `read_demos(..., lazy=True)` hands them back as `LazyDemos` (one demo in
@@ -27,8 +30,10 @@ from typing import Callable
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import DemoEntry, LazyDemos
 from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.registry import Registry
 
 AUTO = "auto"
+DEFAULT_PRIORITY = 50  # a format that gives none: after the built-in specific layouts, before the Kitchen folder (100)
 CARRIED_OPTIONS = ("fps", "camera", "labels", "success_rule")  # how frames and labels are read, not which demos
 
 
@@ -49,24 +54,25 @@ class DemoFormat:
                 if parameter.default is not parameter.empty]
 
 
-_FORMATS: dict[str, DemoFormat] = {}
+FORMATS = Registry[DemoFormat]("format", reserved=(AUTO,))
 
 
 def register_format(name: str, *, detect: Callable[[Path], bool], description: str, write: Callable | None = None,
-                    reads_every_camera: bool = False, option_help: dict[str, str] | None = None):
+                    reads_every_camera: bool = False, option_help: dict[str, str] | None = None,
+                    priority: float = DEFAULT_PRIORITY):
     """Decorator for a format file's reader: `read(path, option=default, ...) -> list[DemoEntry]`.
 
     `option_help` says what each reader option does in this format; the CLI's flags are made from it.
+    `priority` says when `format="auto"` asks this format's `detect` (lower first): a layout that another
+    format's detector would also accept needs a lower number than that format.
     """
 
     def register(read: Callable[..., list[DemoEntry]]):
-        if name in _FORMATS:
-            raise ValueError(f"format {name!r} is registered twice")
         entry = DemoFormat(name, read, detect, description, write, reads_every_camera, dict(option_help or {}))
         undocumented = sorted(set(entry.options(read)) - set(entry.option_help))
         if undocumented:
             raise ValueError(f"format {name!r}: reader option(s) {', '.join(undocumented)} have no option_help")
-        _FORMATS[name] = entry
+        FORMATS.register(name, entry, priority=priority)
         return read
 
     return register
@@ -85,7 +91,7 @@ def reader_options() -> list[ReaderOption]:
     """Every option of every registered reader; formats that say the same about an option share one sentence."""
     found: dict[str, dict[str, list[str]]] = {}
     types: dict[str, type] = {}
-    for entry in _FORMATS.values():
+    for _, entry in FORMATS.items():
         hints = typing.get_type_hints(entry.read)
         for option in entry.options(entry.read):
             found.setdefault(option, {}).setdefault(entry.option_help[option], []).append(entry.name)
@@ -96,26 +102,25 @@ def reader_options() -> list[ReaderOption]:
 
 
 def writer_names() -> list[str]:
-    return [name for name, entry in _FORMATS.items() if entry.write is not None]
+    return [name for name, entry in FORMATS.items() if entry.write is not None]
 
 
 def format_names() -> list[str]:
-    return list(_FORMATS)
+    """The registered formats in the order `format="auto"` tries them."""
+    return FORMATS.names()
 
 
 def demo_format(name: str) -> DemoFormat:
-    try:
-        return _FORMATS[name]
-    except KeyError:
-        raise ConfigError(f"unknown format {name!r}; known: {AUTO}, {', '.join(format_names())}") from None
+    """The format `name` (an unknown one: `ConfigError` naming auto and the registered formats)."""
+    return FORMATS.get(name)
 
 
 def detect_format(path: str | Path) -> str:
-    """The name of the first format that recognises `path` (a folder, or a file such as a video)."""
+    """The name of the first format, by priority, that recognises `path` (a folder, or a file such as a video)."""
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: no such folder or file")
-    for entry in _FORMATS.values():
+    for _, entry in FORMATS.items():
         if entry.detect(path):
             return entry.name
     if path.is_file():

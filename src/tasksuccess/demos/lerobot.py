@@ -439,7 +439,8 @@ def _labels(rows: dict, labels: str, path: Path, index: int) -> np.ndarray | Non
     return _label_column(rows[labels], labels, True, path, index)
 
 
-@register_format("lerobot", detect=holds_lerobot, write=write_lerobot, reads_every_camera=True,
+# Detected first (priority 10): meta/info.json is its own, and a dataset folder also holds mp4 videos.
+@register_format("lerobot", detect=holds_lerobot, write=write_lerobot, reads_every_camera=True, priority=10,
                  description="LeRobotDataset v2.1 / v3.0: meta/info.json, parquet data, mp4 videos or image features",
                  option_help={"camera": "camera feature key(s), comma-separated, or all (default: the first; all for a "
                                         "model that reads every camera)",

@@ -175,7 +175,8 @@ def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | 
                                               if success is not None and success.any() else None)})
 
 
-@register_format("mime", detect=holds_mime,
+# Priority 30: before the video format (40), since a MIME demo folder also holds mp4s.
+@register_format("mime", detect=holds_mime, priority=30,
                  description="MIME: <task>/<demo>/ with Kinect and hand-camera mp4s, joint_angles.txt, grippers",
                  option_help={"camera": "rd_kinect (default), hd_kinect, sk_left or sk_right",
                               "success_rule": "where success starts: last-fraction:F, frame:N, time:S, gripper-release "

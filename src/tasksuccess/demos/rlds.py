@@ -344,7 +344,8 @@ def _task(example: dict, where: str) -> str:
     return ""
 
 
-@register_format("rlds", detect=holds_rlds,
+# Priority 20: after LeRobot, before the layouts that hold videos or any folder.
+@register_format("rlds", detect=holds_rlds, priority=20,
                  description="RLDS / Open X-Embodiment TFDS folder (dataset_info.json, features.json and "
                              "*.tfrecord-* shards), or one shard file",
                  option_help={"camera": "an image feature, e.g. image or wrist_image (default: a primary camera's "

@@ -140,7 +140,8 @@ def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: in
                 metadata={"video": path.name, **video.timing_metadata()})
 
 
-@register_format("video", detect=holds_videos,
+# Priority 40: after the layouts that also hold videos (LeRobot, MIME), before the Kitchen folder (any folder).
+@register_format("video", detect=holds_videos, priority=40,
                  description="a video file, or a folder of <demo>.mp4 with labels.csv or <demo>.csv (or no labels)",
                  option_help={"fps": "resample to this frame rate (default: the video's own)"})
 def find_video_demos(path: Path, fps: float | None = None) -> list[DemoEntry]:

@@ -22,9 +22,10 @@ import torch
 from torch import nn
 
 from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.registry import Registry
 
 AUTO = "auto"
-_BACKENDS: dict[str, type[Backend]] = {}
+BACKENDS: Registry[type[Backend]] = Registry("backend", reserved=(AUTO,))
 
 
 @dataclass
@@ -52,18 +53,18 @@ class BackendInput:
 
 
 def register_backend(name: str):
+    """Decorator for a `Backend` subclass, registered as `name` (which it then carries as `name`)."""
+
     def register(cls: type[Backend]) -> type[Backend]:
-        if name in _BACKENDS or name == AUTO:
-            raise ConfigError(f"inference backend {name!r} is registered twice")
+        BACKENDS.register(name, cls)
         cls.name = name
-        _BACKENDS[name] = cls
         return cls
 
     return register
 
 
 def backend_names() -> tuple[str, ...]:
-    return tuple(_BACKENDS)
+    return tuple(BACKENDS.names())
 
 
 def auto_backend(members: BackendInput, **options) -> Backend:
@@ -85,9 +86,7 @@ def make_backend(name: str, members: BackendInput, **options) -> Backend:
     check_threads(options.get("threads"))
     if name == AUTO:
         return auto_backend(members, **options)
-    if name not in _BACKENDS:
-        raise ConfigError(f"backend must be {AUTO} or one of {', '.join(_BACKENDS)}, got {name!r}")
-    backend = _BACKENDS[name](members, **options)
+    backend = BACKENDS.get(name)(members, **options)
     backend.options = dict(options)  # what it was prepared with, for a copy run the same way (adapt)
     return backend
 

@@ -1,4 +1,5 @@
-"""One registry from model name to how to build and train it; models register themselves.
+"""The model registry (`MODELS`, a `tasksuccess.registry.Registry`): model name to how to build and train it;
+models register themselves.
 
 A model is one file under `models/`: its network, a config dataclass with its own
 hyper-parameters (a `ModelConfig` subclass: input size, widths, loss weights, ...)
@@ -17,6 +18,7 @@ from torch import nn
 from tasksuccess.errors import ConfigError
 from tasksuccess.options import check_options, option
 from tasksuccess.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
+from tasksuccess.registry import Registry
 
 
 @dataclass
@@ -85,7 +87,7 @@ class ModelSpec:
         return self.config(**options)
 
 
-_REGISTRY: dict[str, ModelSpec] = {}
+MODELS = Registry[ModelSpec]("model")
 _objective_exists: Callable[[str], bool] | None = None  # set by training/objectives.py, which models may not import
 
 
@@ -94,7 +96,7 @@ def check_objectives_with(exists: Callable[[str], bool]) -> None:
     ones when they register (a typo fails on import, not deep in training)."""
     global _objective_exists
     _objective_exists = exists
-    for spec in _REGISTRY.values():
+    for _, spec in MODELS.items():
         _check_objective(spec)
 
 
@@ -108,31 +110,27 @@ def register_model(name: str, *, config: type[ModelConfig], objective: str, adap
     """Decorator for a model file's build function: `config -> network`."""
 
     def register(build: Callable[[ModelConfig], nn.Module]):
-        if name in _REGISTRY:
-            raise ValueError(f"model {name!r} is registered twice")
         spec = ModelSpec(name, build, config, objective, adapts_to_target, description, dict(training_defaults or {}))
         _check_objective(spec)
-        _REGISTRY[name] = spec
+        MODELS.register(name, spec)
         return build
 
     return register
 
 
 def model_spec(name: str) -> ModelSpec:
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise ConfigError(f"unknown model {name!r}; available: {', '.join(model_names())}") from None
+    """The registered model `name` (an unknown one: `ConfigError` naming the known models)."""
+    return MODELS.get(name)
 
 
 def model_names() -> list[str]:
-    return list(_REGISTRY)
+    return MODELS.names()
 
 
 def model_option_fields() -> dict[str, object]:
     """Every model option of every registered model, by name (the first model's field wins the help)."""
     found: dict[str, object] = {}
-    for spec in _REGISTRY.values():
+    for _, spec in MODELS.items():
         for item in fields(spec.config):
             found.setdefault(item.name, item)
     return found

@@ -30,35 +30,29 @@ import torch.nn.functional as F
 from torch import nn
 
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
-from tasksuccess.errors import ConfigError
 from tasksuccess.models.registry import ModelConfig, check_objectives_with
+from tasksuccess.registry import Registry
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, TargetBatch, WindowBatch
 
 PSEUDO_LABEL_CONFIDENCE = 0.95  # softmax probability of its class a target frame needs to be learned as that class
 
 
-_OBJECTIVES: dict[str, type] = {}
+OBJECTIVES = Registry[type]("objective")
 
 
 def register_objective(name: str):
     """Decorator for an objective class; a model names its objective when it registers (models/registry.py)."""
-
-    def register(cls: type) -> type:
-        if name in _OBJECTIVES:
-            raise ConfigError(f"objective {name!r} is registered twice")
-        _OBJECTIVES[name] = cls
-        return cls
-
-    return register
+    return OBJECTIVES.register(name)
 
 
 def objective_class(name: str) -> type:
-    return _OBJECTIVES[name]
+    """The objective registered as `name` (an unknown one: `ConfigError` naming the known objectives)."""
+    return OBJECTIVES.get(name)
 
 
 def objective_names() -> list[str]:
-    return list(_OBJECTIVES)
+    return OBJECTIVES.names()
 
 
 @dataclass(frozen=True)
@@ -425,4 +419,4 @@ class BackboneObjective(SupervisedObjective):
         return network.classify(batch.features) if isinstance(batch, FeatureBatch) else network(batch.images)
 
 
-check_objectives_with(lambda name: name in _OBJECTIVES)  # every model, registered before or after, names one of these
+check_objectives_with(OBJECTIVES.__contains__)  # every model, registered before or after, names one of these
