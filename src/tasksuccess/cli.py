@@ -634,7 +634,7 @@ def _add_label_command(commands) -> None:
 
 
 def _add_relabel_command(commands) -> None:
-    from tasksuccess.reward.function import REWARDS
+    from tasksuccess.reward.function import reward_description, reward_names
 
     relabel_parser = commands.add_parser("relabel", help="copy a LeRobotDataset with a trained model's reward, "
                                                          "success and P(success) per frame")
@@ -642,10 +642,9 @@ def _add_relabel_command(commands) -> None:
     relabel_parser.add_argument("dataset", metavar="DATASET", help="a LeRobotDataset v3.0 or v2.1 folder (only read)")
     relabel_parser.add_argument("--out", required=True, help="folder for the copy, in the dataset's own layout "
                                 "(v3.0 or v2.1); rerunning a killed relabel with the same --out resumes it")
-    relabel_parser.add_argument("--reward", choices=REWARDS, default="binary",
-                                help="next.reward: binary (1 on the frames called success at the model's "
-                                     "threshold, else 0), probability (P(success)) or log-probability "
-                                     "(log P(success)), times --success-reward (default: binary)")
+    shapes = "; ".join(f"{name}: {reward_description(name)}" for name in reward_names())
+    relabel_parser.add_argument("--reward", choices=reward_names(), default="binary",
+                                help=f"next.reward, with success_reward = --success-reward: {shapes} (default: binary)")
     relabel_parser.add_argument("--success-reward", type=float, default=1.0, help="the reward's scale (default: 1)")
     relabel_parser.add_argument("--camera", help="camera feature(s) to score (default: the one the model learned from)")
     relabel_parser.add_argument("--workers", type=POSITIVE, default=1,

@@ -12,7 +12,8 @@ from tasksuccess.classifier import SuccessClassifier  # noqa: E402
 from tasksuccess.errors import ConfigError, DataError  # noqa: E402
 from tasksuccess.models import model_spec  # noqa: E402
 from tasksuccess.preprocessing import Preprocessing  # noqa: E402
-from tasksuccess.reward import RewardFunction, SuccessReward  # noqa: E402
+from tasksuccess.reward import RewardFunction, SuccessReward, reward_names  # noqa: E402
+from tasksuccess.reward.function import reward_description  # noqa: E402
 from tasksuccess.sim import generate, make_env  # noqa: E402
 from tasksuccess.training import fit  # noqa: E402
 
@@ -201,3 +202,15 @@ def test_an_rgba_observation_is_scored_as_its_rgb(untrained):
     rgba = np.concatenate([rgb, np.full((SIZE, SIZE, 1), 255, np.uint8)], axis=-1)
     _, info = SuccessReward(Still(rgba), untrained, reward="probability").reset()
     assert info["success_probability"] == pytest.approx(untrained.predict_proba(rgb)[0], abs=1e-6)
+
+
+def test_every_registered_reward_shape_gives_a_finite_reward_and_the_built_in_ones_their_numbers(untrained):
+    probabilities = (0.0, 0.39, 0.4, 1.0)
+    for name in reward_names():
+        function = RewardFunction(untrained, reward=name, success_reward=2.0, threshold=0.4)
+        assert all(math.isfinite(function.reward_of(p)) for p in probabilities) and reward_description(name)
+    numbers = {name: [RewardFunction(untrained, reward=name, success_reward=2.0, threshold=0.4).reward_of(p)
+                      for p in probabilities] for name in ("binary", "probability", "log-probability")}
+    assert numbers["binary"] == [0.0, 0.0, 2.0, 2.0] and numbers["probability"] == [0.0, 0.78, 0.8, 2.0]
+    assert numbers["log-probability"] == [2.0 * math.log(1e-6), 2.0 * math.log(0.39), 2.0 * math.log(0.4), 0.0]
+    assert reward_names()[:3] == ["binary", "probability", "log-probability"]

@@ -1,11 +1,12 @@
 """Every cell's demos, made once per task and seed and kept on disk beside the results.
 
-Simulator and synthetic demos are recorded into `<out>/data/<task>/seed-<seed>/`
-as Kitchen folders (`train`, `test`, `target`) with a `data.json` written last,
-so a folder without it is an interrupted recording and is made again. The train
-folder holds the largest number of training demos the grid asks for; a cell with
-fewer takes the first ones (demo i is the same whatever the number recorded), so
-the demo-count sweep nests. A folder source is read where it lies and never copied.
+Demos of a registered source (experiments/sources.py: the simulator, synthetic
+demos) are recorded into `<out>/data/<task>/seed-<seed>/` as Kitchen folders
+(`train`, `test`, `target`) with a `data.json` written last, so a folder without
+it is an interrupted recording and is made again. The train folder holds the
+largest number of training demos the grid asks for; a cell with fewer takes the
+first ones (demo i is the same whatever the number recorded), so the demo-count
+sweep nests. A folder source is read where it lies and never copied.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tasksuccess.errors import DataError
-from tasksuccess.experiments.plan import SOURCES, Plan, fingerprint
+from tasksuccess.experiments.plan import Plan, fingerprint
+from tasksuccess.experiments.sources import data_source, is_recorded
 from tasksuccess.outputs import write_text_atomically
 
 DATA_FILE = "data.json"
@@ -35,7 +37,7 @@ class DataJob:
 
     @property
     def needs_recording(self) -> bool:
-        return self.settings["source"] in SOURCES
+        return is_recorded(self.settings["source"])
 
 
 def data_jobs(plan: Plan, out: Path) -> list[DataJob]:
@@ -68,21 +70,11 @@ def record_data(job: DataJob, progress: bool = False) -> dict:
     from tasksuccess.demos import write_demos
 
     settings, folder = job.settings, Path(job.folder)
-    train_look, test_look = settings["train"], settings["unseen"]
-    size, fps = settings["image_size"], settings["fps"]
-    unseen_count = job.test_demos + job.target_demos
-    if settings["source"] == "sim":
-        from tasksuccess import sim
-
-        train = sim.generate(job.task, job.train_demos, condition=train_look, seed=job.seed, size=size, fps=fps,
-                             progress=progress)
-        unseen = sim.generate(job.task, unseen_count, condition=test_look, seed=job.seed + 1, size=size, fps=fps,
-                              progress=progress)
-    else:
-        from tasksuccess.demos.synthetic import synthesize
-
-        train = synthesize(job.train_demos, condition=train_look, seed=job.seed, size=size, fps=fps, task=job.task)
-        unseen = synthesize(unseen_count, condition=test_look, seed=job.seed + 1000, size=size, fps=fps, task=job.task)
+    source = data_source(settings["source"])
+    shared = {"size": settings["image_size"], "fps": settings["fps"], "progress": progress}
+    train = source.record(job.task, job.train_demos, look=settings["train"], seed=job.seed, **shared)
+    unseen = source.record(job.task, job.test_demos + job.target_demos, look=settings["unseen"],
+                           seed=job.seed + source.unseen_seed, **shared)
     (folder / DATA_FILE).unlink(missing_ok=True)  # not ready until every split is written again
     splits = {"train": train, "test": unseen[:job.test_demos], "target": unseen[job.test_demos:]}
     for split, demos in splits.items():
@@ -100,7 +92,7 @@ def cell_demos(folder: Path, settings: dict, train_demos: int, target_demos: int
     them for None; labels dropped), decoded at the model's size; test demos stay lazy (decoded while scored)."""
     from tasksuccess.demos import read_demos
 
-    options = {} if settings["source"] in SOURCES else {"format": settings["format"]}
+    options = {} if is_recorded(settings["source"]) else {"format": settings["format"]}
     train = read_demos(folder / "train", lazy=True, image_size=image_size, **options)
     if len(train) < train_demos:
         raise DataError(f"{folder / 'train'}: holds {len(train)} demos; the grid asks for {train_demos}")

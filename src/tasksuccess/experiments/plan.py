@@ -32,8 +32,8 @@ from pathlib import Path
 import tomllib
 
 from tasksuccess.errors import ConfigError
+from tasksuccess.experiments.sources import data_source, is_recorded, source_names
 
-SOURCES = ("sim", "synthetic")
 PRESETS = ("quick", "paper")
 SECTIONS = {
     "data": {"source", "tasks", "train", "unseen", "test_demos", "target_demos", "fps", "format"},
@@ -66,7 +66,8 @@ class DataPlan:
 
     @property
     def generated(self) -> bool:
-        return self.source in SOURCES
+        """Whether the demos are recorded by a registered source (experiments/sources.py), not read from a folder."""
+        return is_recorded(self.source)
 
 
 @dataclass(frozen=True)
@@ -257,20 +258,16 @@ def plan_from_dict(raw: dict, where: str = "plan", text: str = "", syntax: str =
 def _data_plan(raw: dict, where: str) -> DataPlan:
     source = raw.get("source", "sim")
     if not isinstance(source, str) or not source:
-        raise ConfigError(f"{where}: data.source must be \"sim\", \"synthetic\" or a folder")
-    if source in SOURCES:
+        named = ", ".join(f'"{name}"' for name in source_names())
+        raise ConfigError(f"{where}: data.source must be {named} or a folder")
+    if is_recorded(source):
         tasks = _names(raw.get("tasks"), "data.tasks", where)
-        if source == "sim":
-            from tasksuccess.sim.tasks import list_tasks
-
-            unknown = [task for task in tasks if task not in list_tasks()]
-            if unknown:
-                raise ConfigError(f"{where}: data.tasks: no simulator task {', '.join(map(repr, unknown))}; "
-                                  f"tasks: {', '.join(list_tasks())}")
+        if data_source(source).check_tasks is not None:
+            data_source(source).check_tasks(tasks, where)
     else:
         folder = Path(source).expanduser()
         if not folder.is_dir():
-            raise ConfigError(f"{where}: data.source {source!r} is neither sim, synthetic nor a folder")
+            raise ConfigError(f"{where}: data.source {source!r} is neither {', '.join(source_names())} nor a folder")
         found = sorted(path.name for path in folder.iterdir() if (path / "train").is_dir() and (path / "test").is_dir())
         tasks = _names(raw["tasks"], "data.tasks", where) if "tasks" in raw else tuple(found)
         if not tasks:

@@ -1,21 +1,69 @@
-"""`RewardFunction`: a classifier's P(success) as a reward, one frame per control step, for any RL loop."""
+"""`RewardFunction`: a classifier's P(success) as a reward, one frame per control step, for any RL loop.
+
+What a frame's P(success) is worth is a reward shape, registered by name in `REWARDS`: a function
+`(probability, threshold, success_reward) -> reward` decorated with `@register_reward("name")`, whose
+docstring's first line is its help (`--reward` in `tasksuccess relabel`). Adding one is one such function, in
+this file or a module imported by `reward/__init__.py`; `SuccessReward`, `SuccessRewardVector`, `relabel` and the
+CLI read the registry, and tests/reward/test_reward.py checks every registered shape.
+"""
 
 from __future__ import annotations
 
 import math
 from numbers import Real
+from typing import Callable
 
 from tasksuccess.errors import ConfigError
+from tasksuccess.registry import Registry
 
-REWARDS = ("binary", "probability", "log-probability")
 LOG_FLOOR = 1e-6  # log-probability rewards stay finite
+
+RewardShape = Callable[[float, float, float], float]  # (P(success), threshold, success_reward) -> reward
+REWARDS = Registry[RewardShape]("reward")
+
+
+def register_reward(name: str):
+    """Decorator for a reward shape `(probability, threshold, success_reward) -> reward`."""
+    return REWARDS.register(name)
+
+
+def reward_names() -> list[str]:
+    return REWARDS.names()
+
+
+def reward_shape(name: str) -> RewardShape:
+    """The reward shape `name` (an unknown one: `ConfigError` naming the registered shapes)."""
+    return REWARDS.get(name)
+
+
+def reward_description(name: str) -> str:
+    """The first line of a shape's docstring: what it gives."""
+    return (reward_shape(name).__doc__ or name).strip().splitlines()[0]
+
+
+@register_reward("binary")
+def binary_reward(probability: float, threshold: float, success_reward: float) -> float:
+    """success_reward on the frames called success at the threshold, else 0"""
+    return success_reward if probability >= threshold else 0.0
+
+
+@register_reward("probability")
+def probability_reward(probability: float, threshold: float, success_reward: float) -> float:
+    """success_reward x P(success)"""
+    return success_reward * probability
+
+
+@register_reward("log-probability")
+def log_probability_reward(probability: float, threshold: float, success_reward: float) -> float:
+    """success_reward x log P(success), P floored at 1e-6"""
+    return success_reward * math.log(max(probability, LOG_FLOOR))
 
 
 class RewardFunction:
     """Call it with each frame of an episode (a dict of camera -> frame for a multi-camera model); `reset()` between.
 
-    `reward`: `binary` (success_reward when the frame is called success, else 0),
-    `probability` (success_reward x P(success)) or `log-probability`
+    `reward`: a registered shape (`REWARDS`): `binary` (success_reward when the frame is called
+    success, else 0), `probability` (success_reward x P(success)) or `log-probability`
     (success_reward x log P(success)). The call is decided at `threshold`
     (default: the classifier's own for its decoder). The classifier's stream keeps
     the episode's history (sequence models) and the temporal filter's belief.
@@ -23,8 +71,7 @@ class RewardFunction:
 
     def __init__(self, classifier, reward: str = "binary", success_reward: float = 1.0,
                  threshold: float | None = None) -> None:
-        if reward not in REWARDS:
-            raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
+        self.shape = reward_shape(reward)
         if threshold is not None and not 0.0 <= finite_number("threshold", threshold) <= 1.0:
             raise ConfigError(f"threshold must be within [0, 1], got {threshold!r}")
         self.classifier = classifier
@@ -47,11 +94,7 @@ class RewardFunction:
         return self.reward_of(self.probability)
 
     def reward_of(self, probability: float) -> float:
-        if self.reward == "binary":
-            return self.success_reward if probability >= self.threshold else 0.0
-        if self.reward == "probability":
-            return self.success_reward * probability
-        return self.success_reward * math.log(max(probability, LOG_FLOOR))
+        return self.shape(probability, self.threshold, self.success_reward)
 
     @property
     def success(self) -> bool | None:

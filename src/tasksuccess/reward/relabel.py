@@ -45,7 +45,7 @@ import numpy as np
 from tasksuccess.errors import ConfigError, DataError, DataWarning
 from tasksuccess.outputs import check_folder, output_folder, process_alive, write_text_atomically
 from tasksuccess.progress import progress_bar
-from tasksuccess.reward.function import REWARDS, RewardFunction, finite_number
+from tasksuccess.reward.function import RewardFunction, finite_number, reward_shape
 from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
 from tasksuccess.reward.relabel_copy import INFO, Column, Layout, read_layout, write_copy
 from tasksuccess.reward.relabel_scoring import ScoringJob, check_ray_address, scored
@@ -86,8 +86,7 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
 
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     dataset, out = Path(dataset), Path(out).absolute()
-    if reward not in REWARDS:
-        raise ConfigError(f"unknown reward {reward!r}; choose one of: {', '.join(REWARDS)}")
+    reward_shape(reward)  # an unknown one refused before anything is read
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers must be a whole number of at least 1, got {workers!r}")
     finite_number("success_reward (--success-reward)", success_reward)
