@@ -107,7 +107,8 @@ class TinyExperiment:
 def records(out: Path) -> dict[str, dict]:
     found = {}
     for path in sorted((out / "cells").glob("*/record.json")):
-        found[path.parent.name] = json.loads(path.read_text())
+        if not path.parent.name.startswith("."):  # a cell still being written (.NAME.partial-*) has not finished
+            found[path.parent.name] = json.loads(path.read_text())
     return found
 
 
