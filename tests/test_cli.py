@@ -371,3 +371,9 @@ def test_train_adds_the_labelled_rollouts_of_a_folder(tmp_path, capsys, data_fol
     assert added.training["extra_data"]["names"] == ["episode_0", "episode_2"]
     frames = square_demo(7).frames
     assert not np.array_equal(load(tmp_path / "plain").predict_proba(frames), added.predict_proba(frames))
+
+
+def test_threads_takes_a_number_of_cores_or_auto():
+    parser = build_parser()
+    assert parser.parse_args(["predict", "model", "demo", "--threads", "auto"]).threads == "auto"
+    assert parser.parse_args(["predict", "model", "demo", "--threads", "2"]).threads == 2

@@ -39,6 +39,10 @@ def _whole_number(minimum: int, maximum: int | None = None):
     return parse
 
 
+def _threads(text: str) -> int | str:
+    return text if text == "auto" else POSITIVE(text)
+
+
 def _is_predictions_csv(path: Path) -> bool:
     """Only a CSV that `predict` wrote may be replaced with --overwrite."""
     try:
@@ -316,8 +320,9 @@ def _add_inference_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--precision", choices=PRECISIONS,
                         help="inference precision (default: the model's own, saved at training)")
-    parser.add_argument("--threads", type=POSITIVE,
-                        help="cores inference computes on (default: the backend's; 1 beside other busy processes)")
+    parser.add_argument("--threads", type=_threads,
+                        help="cores inference computes on: a number, or auto (the cores other processes leave free, "
+                             "read when the model loads); default: the backend's")
 
 
 def _load(args: argparse.Namespace):

@@ -154,8 +154,21 @@ def test_threads_reach_the_backend_through_load(tmp_path):
 @pytest.mark.parametrize("name", ["auto", *backend_names()])
 @pytest.mark.parametrize("threads", [0, -1, 2.5, True, "two"])
 def test_threads_that_are_not_a_whole_number_of_cores_are_refused_by_every_backend(name, threads):
-    with pytest.raises(ConfigError, match=f"threads must be a whole number of cores, at least 1, got {threads!r}"):
+    with pytest.raises(ConfigError, match=f"threads must be a whole number of cores, at least 1, or 'auto', got "
+                                          f"{threads!r}"):
         random_classifier().use_backend(name, threads=threads)
+
+
+def test_threads_auto_runs_on_the_cores_other_processes_leave_free(monkeypatch):
+    from tasksuccess.inference import backends
+
+    monkeypatch.setattr(backends, "free_cores", lambda: 1)
+    before = torch.get_num_threads()
+    try:
+        classifier = random_classifier().use_backend("torch", threads="auto")
+        assert torch.get_num_threads() == 1 and classifier.backend.options["threads"] == 1
+    finally:
+        torch.set_num_threads(before)
 
 
 def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tmp_path, monkeypatch):

@@ -22,6 +22,7 @@ import torch
 from torch import nn
 
 from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.hardware import free_cores
 from tasksuccess.registry import Registry
 
 AUTO = "auto"
@@ -84,6 +85,8 @@ def make_backend(name: str, members: BackendInput, **options) -> Backend:
     """The backend `name` ("auto": `auto_backend`), prepared once for `members` (an export or a compilation
     happens here)."""
     check_threads(options.get("threads"))
+    if options.get("threads") == AUTO:
+        options = {**options, "threads": free_cores()}
     if name == AUTO:
         return auto_backend(members, **options)
     backend = BACKENDS.get(name)(members, **options)
@@ -92,11 +95,11 @@ def make_backend(name: str, members: BackendInput, **options) -> Backend:
 
 
 def check_threads(threads) -> None:
-    """Refuse `threads` unless it is None or a whole number of cores, before a backend quietly drops it (0, True)
-    or fails deep inside a runtime (-1, "two")."""
+    """Refuse `threads` unless it is None, "auto" or a whole number of cores, before a backend quietly drops it
+    (0, True) or fails deep inside a runtime (-1, "two")."""
     whole = isinstance(threads, (int, numpy.integer)) and not isinstance(threads, bool)
-    if threads is not None and not (whole and threads >= 1):
-        raise ConfigError(f"threads must be a whole number of cores, at least 1, got {threads!r}")
+    if threads is not None and threads != AUTO and not (whole and threads >= 1):
+        raise ConfigError(f"threads must be a whole number of cores, at least 1, or 'auto', got {threads!r}")
 
 
 class Backend:
