@@ -6,7 +6,7 @@ network and for ensembles (`--members 1 3`: fit's default is 3), at batch 1 (one
 `predict_proba` call per frame), batch 32, and "stream" (one
 `classifier.stream().update(frame)` per frame, what `SuccessReward` calls each
 step); `--busy N` also times the stream beside N processes that each keep a core
-busy, with the backend on every core and on one (`threads=1`). Each figure is the
+busy, with the backend on every core, on one (`threads=1`) and on the free ones (`threads="auto"`, prepared beside them). Each figure is the
 median of `--rounds` rounds that visit every variant in turn. Frames are already at
 the model's input size (as `make_env(size=160)` gives); a sequence model's time
 includes embedding the frame and reading its window. Each row's ratio is to quiet
@@ -113,35 +113,41 @@ def speed_rows(models: list[str], image_size: int, frame_count: int, members_lis
     network at the same batch. With `busy`, also the stream beside busy processes, on every core and on one."""
     rows = []
     for name in models:
-        variants, rates = [], {}
+        variants, rates, auto_threads = [], {}, {}
         for members in members_list:
             classifier = build_classifier(name, image_size, members)
             for precision, backend in backend_variants(compiled, classifier.reads):
-                for threads in (None, 1) if busy else (None,):
+                for threads in (None, 1, "auto") if busy else (None,):
                     prepared = copy.deepcopy(classifier)
                     prepared.precision = precision
-                    prepared.use_backend(backend, threads=threads)
+                    if threads != "auto":  # "auto" is prepared beside the busy processes, as a user's load would be
+                        prepared.use_backend(backend, threads=threads)
                     variants.append((members, backend, threads, prepared))
         size = variants[0][3].preprocessing.image_size
         frames = np.random.default_rng(0).integers(0, 256, (frame_count, size, size, 3), dtype=np.uint8)
         for _ in range(rounds):
             for members, backend, threads, classifier in variants:
-                torch.set_num_threads(threads or DEFAULT_THREADS)
+                torch.set_num_threads(DEFAULT_THREADS if threads in (None, "auto") else threads)
                 batches = ["stream, busy"] if threads else [1, 32, "stream"] + (["stream, busy"] if busy else [])
                 for batch in batches:
                     if batch == "stream, busy":
                         with busy_cpu(busy):
+                            if threads == "auto":
+                                classifier.use_backend(backend, threads="auto")
                             rate = images_per_second(classifier, frames[: max(32, frame_count // 4)], "stream")
                     else:
                         rate = images_per_second(classifier, frames, batch)
                     rates.setdefault((members, backend, classifier.backend.precision, threads, batch), []).append(rate)
+                    if threads == "auto":
+                        auto_threads[(members, backend)] = classifier.backend.options["threads"]
         torch.set_num_threads(DEFAULT_THREADS)
         baseline = {batch: float(np.median(rates[(1, "torch", "fp32", None, batch)])) for batch in (1, 32, "stream")}
         baseline["stream, busy"] = baseline["stream"]
         for (members, backend, precision, threads, batch), measured in rates.items():
             rate = float(np.median(measured))
             rows.append({"model": name, "input": size, "members": members, "precision": precision, "backend": backend,
-                         "threads": threads or DEFAULT_THREADS, "batch": batch, "ms / image": 1000 / rate,
+                         "threads": (f"auto ({auto_threads[(members, backend)]})" if threads == "auto"
+                                     else threads or DEFAULT_THREADS), "batch": batch, "ms / image": 1000 / rate,
                          "images / s": rate, "x eager fp32, 1 net, quiet": rate / baseline[batch]})
     return rows
 

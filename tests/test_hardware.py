@@ -25,3 +25,11 @@ def test_a_cgroup_quota_caps_the_usable_cores(tmp_path, monkeypatch):
     assert hardware.cgroup_cpu_quota(tmp_path) == 1.0
     monkeypatch.setattr(hardware, "cgroup_cpu_quota", lambda: 1.0)
     assert hardware.usable_cores() == 1
+
+
+def test_the_busy_threads_are_the_median_runnable_count_less_this_one(tmp_path):
+    loadavg = tmp_path / "loadavg"
+    loadavg.write_text("0.50 0.40 0.30 3/412 12345\n")
+    assert hardware.busy_elsewhere(samples=3, interval=0, loadavg=loadavg) == 2.0
+    loadavg.write_text("garbage")
+    assert hardware.busy_elsewhere(samples=3, interval=0, loadavg=loadavg) >= 0.0  # the load average instead

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from functools import lru_cache
 from pathlib import Path
 
@@ -69,13 +70,29 @@ def cgroup_cpu_quota(root: Path = Path("/sys/fs/cgroup")) -> float | None:
 
 
 def free_cores(load: float | None = None) -> int:
-    """What threads="auto" uses: the usable cores less those other processes keep busy (the one-minute load
-    average), at least one. Threads beyond the free cores spin against the busy ones and slow every frame
-    (benchmarks/README.md, "Inference backends": 27 -> 0.3 frames/s beside two busy loops)."""
-    if load is None:
-        try:
-            load = os.getloadavg()[0]
-        except OSError:
-            load = 0.0
+    """What threads="auto" uses: the usable cores less those other processes keep busy now, at least one.
+    Threads beyond the free cores spin against the busy ones and slow every frame (benchmarks/README.md,
+    "Inference backends": 27 -> 0.3 frames/s beside two busy loops)."""
     cores = usable_cores()
-    return max(1, min(cores, round(cores - load)))
+    return max(1, min(cores, round(cores - (busy_elsewhere() if load is None else load))))
+
+
+def busy_elsewhere(samples: int = 5, interval: float = 0.01, loadavg: Path = Path("/proc/loadavg")) -> float:
+    """Threads of other processes running now: the median of a few readings of the kernel's runnable count (this
+    process's reading thread less), so that a job started a second ago counts; the one-minute load average where
+    the kernel does not say."""
+    readings = []
+    for index in range(samples):
+        try:
+            running = int(loadavg.read_text().split()[3].split("/")[0])
+        except (OSError, ValueError, IndexError):
+            break
+        readings.append(max(0, running - 1))
+        if index + 1 < samples:
+            time.sleep(interval)
+    if readings:
+        return float(sorted(readings)[len(readings) // 2])
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return 0.0
