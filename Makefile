@@ -1,6 +1,6 @@
 # make demo: install everything, then run the main job end to end.
 # make test: install everything, then run the test suite (files with slow tests first: tests/conftest.py).
-# make test-fast: the same without the tests marked slow (the seeded accuracy checks, Ray, long trainings).
+# make test-fast: the same without the tests marked slow (seeded accuracy checks, long trainings), browser or ray.
 # Both are idempotent: a second run installs nothing.
 
 PYTHON ?= python3
@@ -38,7 +38,7 @@ test: install test-packages
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile --no-loadscope-reorder --durations=25
 
 test-fast: install test-packages
-	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow"
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow and not browser and not ray"
 
 demo: install
 	$(BIN)/python -m tasksuccess.experiments.demo --out runs/demo

@@ -27,6 +27,9 @@ def compiled_model_cache(tmp_path_factory):
 def pytest_collection_modifyitems(items):
     """Files that hold a slow test run first: under `make test`'s `--dist loadfile` a long file that
     starts last keeps one worker busy while the other has nothing left to do."""
+    for item in items:  # every test on the label page's browser fixture opens Chromium
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)
     slow_files = {item.path for item in items if item.get_closest_marker("slow")}
     items.sort(key=lambda item: item.path not in slow_files)  # stable: each file keeps its own order
 

@@ -68,6 +68,7 @@ class Page(HTMLParser):
 
 
 @pytest.mark.slow
+@pytest.mark.browser
 def test_the_report_in_a_browser_holds_the_cells_numbers_and_decoded_figures(tiny_experiment, tmp_path):
     report = tiny_experiment.out / "report"
     page = Page(browser("--dump-dom", (report / "report.html").as_uri()))

@@ -88,6 +88,7 @@ def test_two_worker_processes_give_the_numbers_of_a_serial_run(tiny_experiment, 
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_ray_tasks_on_a_local_ray_instance_give_the_numbers_of_a_serial_run(tiny_experiment, cell_records, tmp_path):
     ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install 'tasksuccess[ray]'")
     context = ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

@@ -278,6 +278,7 @@ def test_local_processes_give_the_numbers_of_one(tmp_path, relabelled, source, m
 
 
 @pytest.mark.slow
+@pytest.mark.ray
 def test_ray_tasks_give_the_numbers_of_one(tmp_path, relabelled, source, model):
     ray = pytest.importorskip("ray")
     out, _, _ = relabelled
