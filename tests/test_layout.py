@@ -50,7 +50,7 @@ def test_no_function_over_80_lines_and_no_class_over_250():
 LAYERS = [
     ("core", ["tasksuccess.errors", "tasksuccess.options", "tasksuccess.json_files", "tasksuccess.outputs",
               "tasksuccess.progress", "tasksuccess.hardware", "tasksuccess.metrics", "tasksuccess.preprocessing",
-              "tasksuccess.version", "tasksuccess.registry", "tasksuccess.demos.demo"]),
+              "tasksuccess.version", "tasksuccess.registry", "tasksuccess.training_record", "tasksuccess.demos.demo"]),
     ("data", ["tasksuccess.demos.*", "tasksuccess.sim.*"]),
     ("models", ["tasksuccess.models.*"]),
     ("decision", ["tasksuccess.decision.*"]),

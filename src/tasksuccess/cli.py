@@ -77,7 +77,7 @@ def _reader_options(args: argparse.Namespace, path: str | None = None, like=None
     given = {option.name: getattr(args, option.name) for option in reader_options()}
     if like is None:
         return given
-    return options_like((like.training.get("data") or {}).get("reading"), path, args.format, **given)
+    return options_like(like.training.data.reading, path, args.format, **given)
 
 
 def _add_format_options(parser: argparse.ArgumentParser) -> None:
@@ -216,14 +216,14 @@ def train(args: argparse.Namespace) -> None:
     classifier = fit(args.model, demos, extra=extra, target=target, target_validation=target_validation,
                      embedder=args.embedder, **options)
     classifier.save(out, overwrite=args.overwrite)
-    summary = classifier.training
-    held_out = summary["out_of_fold"]
+    record, members = classifier.training, len(classifier.networks)
+    held_out = record.out_of_fold
     print(
-        f"trained {classifier.display_name} on {len(demos)} demos ({summary['validation']['mode']}, {summary['members']} "
-        f"network{'s' if summary['members'] > 1 else ''}): epoch {summary['best_epoch']} chosen, held-out ROC-AUC "
-        f"{format_value(held_out['roc_auc'])}, log-loss {held_out['log_loss_raw']:.3f} raw / "
-        f"{held_out['log_loss_calibrated']:.3f} calibrated; threshold {classifier.threshold:.3f} "
-        f"({summary['threshold']['rule']}, {classifier.decoder} decoder), {summary['seconds']:.0f} s; saved to {out}"
+        f"trained {classifier.display_name} on {len(demos)} demos ({record.validation.mode}, {members} "
+        f"network{'s' if members > 1 else ''}): epoch {record.best_epoch} chosen, held-out ROC-AUC "
+        f"{format_value(held_out.roc_auc)}, log-loss {held_out.log_loss_raw:.3f} raw / "
+        f"{held_out.log_loss_calibrated:.3f} calibrated; threshold {classifier.threshold:.3f} "
+        f"({record.threshold.rule}, {classifier.decoder} decoder), {record.seconds:.0f} s; saved to {out}"
     )
 
 
@@ -271,8 +271,10 @@ def adapt(args: argparse.Namespace) -> None:
     target = _read(args, args.target, classifier.preprocessing.image_size, like=classifier)
     adapted = adapt_to_target(classifier, target, batch_norm=not args.keep_batch_norm, threshold_rule=args.threshold_rule)
     adapted.save(out, overwrite=args.overwrite)
+    chosen = adapted.training.threshold
+    rule = chosen.rule if chosen is not None else "the mean of its models' own"  # an ensemble's
     print(f"adapted {args.model_dir} to {len(target)} unlabelled demos of {args.target}: threshold "
-          f"{adapted.threshold:.3f} ({adapted.training['threshold']['rule']}), BatchNorm statistics from "
+          f"{adapted.threshold:.3f} ({rule}), BatchNorm statistics from "
           f"{'the model' if args.keep_batch_norm else 'the target frames'}; saved to {out}")
 
 

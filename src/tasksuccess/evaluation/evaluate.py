@@ -19,6 +19,7 @@ from tasksuccess.evaluation.report import format_table, format_value, write_json
 from tasksuccess.json_files import read_json
 from tasksuccess.outputs import check_folder, output_folder
 from tasksuccess.progress import progress_bar
+from tasksuccess.training_record import TrainingRecord
 
 METRICS_FILE = "metrics.json"
 PROBABILITIES_FILE = "probabilities.csv"
@@ -277,13 +278,12 @@ def _first_call(demo: Demo, probabilities: np.ndarray, threshold: float) -> tupl
     return predicted_index, delay
 
 
-def _training_seconds_per_image(training: dict) -> tuple[float | None, int | None, float | None]:
+def _training_seconds_per_image(training: TrainingRecord) -> tuple[float | None, int | None, float | None]:
     """Training wall time per image passed through the network, when training recorded it."""
-    seconds = training.get("seconds")
-    image_passes = training.get("image_passes")
+    seconds, image_passes = training.seconds, training.image_passes
     if seconds is not None and image_passes:
         return float(seconds) / int(image_passes), int(image_passes), float(seconds)
-    per_image = training.get("time_per_image")
+    per_image = training.time_per_image
     return (
         float(per_image) if per_image is not None else None,
         int(image_passes) if image_passes else None,
@@ -302,12 +302,12 @@ def evaluate(
     """Score `classifier` on labelled `demos`, pooled over all frames and per demo.
 
     The classifier needs `predict_proba(frames, batch_size) -> (T,) probabilities`,
-    `threshold` and `model_name` (and optionally a `training` dict with "seconds"
-    and "image_passes"). predict_proba is called once per demo, from its first
-    frame, so sequence models see each demo as they would live. Test time per
-    image is the wall time of those calls over the number of frames. When
-    `report_dir` is given the report is saved there as well (checked before the
-    work: a folder holding anything but a report of ours is refused).
+    `threshold` and `model_name` (and optionally a `training` record, or a dict of
+    its shape, with `seconds` and `image_passes`). predict_proba is called once per
+    demo, from its first frame, so sequence models see each demo as they would
+    live. Test time per image is the wall time of those calls over the number of
+    frames. When `report_dir` is given the report is saved there as well (checked
+    before the work: a folder holding anything but a report of ours is refused).
     """
     if report_dir is not None:
         check_folder(report_dir, "report", overwrite, option="--report")
@@ -334,7 +334,7 @@ def evaluate(
         pooled=binary_metrics(truth, np.concatenate(all_probabilities), threshold),
         per_demo=[_demo_row(demo, probabilities, threshold) for demo, probabilities in zip(demos, all_probabilities)],
         timing=_timing(scores.seconds, int(sum(len(demo) for demo in demos)), batch_size,
-                       getattr(classifier, "training", None) or {}),
+                       TrainingRecord.coerce(getattr(classifier, "training", None))),
         probabilities=all_probabilities,
         labels=all_labels,
         demo_names=names,
@@ -453,7 +453,7 @@ def _uncertainty(classifier, scores: _Scores, decisions: np.ndarray, truth: np.n
     return result
 
 
-def _timing(predict_seconds: float, total_frames: int, batch_size: int, training: dict) -> dict:
+def _timing(predict_seconds: float, total_frames: int, batch_size: int, training: TrainingRecord) -> dict:
     train_per_image, train_image_passes, train_seconds = _training_seconds_per_image(training)
     return {
         "test_seconds_per_image": predict_seconds / total_frames,

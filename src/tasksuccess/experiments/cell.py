@@ -99,7 +99,7 @@ def _run_cell(job: CellJob) -> dict:
             "metrics": {key: report.pooled[key] for key in METRICS},
             "test_frames": report.pooled["n_frames"],
             "calibration": {key: report.calibration[key] for key in ("ece", "brier")},
-            "threshold": {"value": float(classifier.threshold), "rule": classifier.training["threshold"]["rule"],
+            "threshold": {"value": float(classifier.threshold), "rule": classifier.training.threshold.rule,
                           "decoder": classifier.decoder},
             "timing": {**{key: report.timing[key] for key in ("train_seconds", "train_seconds_per_image",
                                                               "test_seconds_per_image", "train_image_passes")},
@@ -109,7 +109,7 @@ def _run_cell(job: CellJob) -> dict:
             "model_folder": "model",
             "report_folder": "report",
             "preview": PREVIEW_FILE,  # records from before previews have none
-            "best_epoch": classifier.training.get("best_epoch"),
+            "best_epoch": classifier.training.best_epoch,
             "started_at": started_at,
             "finished_at": _now(),
             "host": platform.node(),

@@ -21,7 +21,7 @@ class ObservationFrame:
         self.observation_key = observation_key
         self.camera = camera
         self.multi_camera = classifier.model_config.camera_names() is not None
-        self.trained_cameras = (classifier.training.get("data") or {}).get("cameras") or []
+        self.trained_cameras = classifier.training.data.cameras or []
 
     def __call__(self, observation, render: Callable[[], object]):
         """The frame of `observation`; `render()` gives the environment's own frame when the observation has none."""

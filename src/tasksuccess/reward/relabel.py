@@ -197,9 +197,8 @@ def reading_options(classifier, layout: Layout, camera: str | None) -> dict:
     replaces. One warning, not one per episode, when a single-camera model scores a camera it did not learn from."""
     from tasksuccess.demos.formats import options_like
 
-    reading = options_like((classifier.training.get("data") or {}).get("reading"), layout.root, "lerobot",
-                           camera=camera, labels="none")
-    trained = (classifier.training.get("data") or {}).get("cameras") or []
+    reading = options_like(classifier.training.data.reading, layout.root, "lerobot", camera=camera, labels="none")
+    trained = classifier.training.data.cameras or []
     if classifier.model_config.camera_names() is not None:
         reading.setdefault("camera", "all")  # a model of several views picks its own among every camera
         return reading

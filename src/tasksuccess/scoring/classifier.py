@@ -32,6 +32,7 @@ from tasksuccess.models.backbone import weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch, as_one_frame
+from tasksuccess.training_record import TrainingRecord
 
 PRECISIONS = ("auto", "fp32", "bf16")
 
@@ -44,7 +45,8 @@ class SuccessClassifier:
     that turns them into what the classifier returns; `decoder="filter"` passes them
     through a causal two-state filter over the episode. `thresholds` holds the
     decision threshold of each decoder; `threshold` is the one in use.
-    `training` is a JSON-safe summary of how it was trained (options, data, time).
+    `training` is how it was trained (options, data, time, the thresholds' choice): a `TrainingRecord`, kept in
+    model.json under "training" (a dict of that shape given here is read into one).
     `backend` runs the members (inference/: "torch" as trained, `load`'s "auto" or what `use_backend` names).
     `quantisation_frames` (uint8, as `preprocessing.resize_views` gives them) are a few of its training frames that
     INT8 quantisation calibrates on (inference/openvino_int8_backend.py); `fit` keeps them, None if unknown.
@@ -61,7 +63,7 @@ class SuccessClassifier:
         calibration: Calibration | None = None,
         temporal_filter: TemporalFilter | None = None,
         decoder: str = "frame",
-        training: dict | None = None,
+        training: TrainingRecord | dict | None = None,
         device: str = "cpu",
         model_config: ModelConfig | None = None,
         precision: str = "auto",
@@ -81,7 +83,7 @@ class SuccessClassifier:
         self.temporal_filter = temporal_filter
         self.decoder = decoder
         self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in decoder_names()}
-        self.training = training or {}
+        self.training = TrainingRecord.coerce(training)
         self.device = device
         self.precision = precision
         self.quantisation_frames = quantisation_frames
@@ -135,8 +137,8 @@ class SuccessClassifier:
     def inference_dtype(self) -> torch.dtype | None:
         """The autocast dtype inference runs in (None: fp32)."""
         if self.precision == "auto":
-            check = self.training.get("bf16_check") or {}
-            if not check.get("decision_agreement", 0.0) >= BF16_AGREEMENT:
+            agreement = self.training.bf16_decision_agreement
+            if agreement is None or not agreement >= BF16_AGREEMENT:
                 return None
         return resolve_precision(self.precision, torch.device(self.device))
 
@@ -169,10 +171,10 @@ class SuccessClassifier:
     @property
     def display_name(self) -> str:
         """The model name, and for a backbone model its backbone and where its weights came from."""
-        backbone = self.training.get("backbone")
-        if not isinstance(backbone, dict) or not isinstance(backbone.get("weights"), dict):
+        backbone = self.training.backbone
+        if backbone is None or not isinstance(backbone.weights, dict):
             return self.model_name
-        return f"{self.model_name} ({backbone.get('name')}, {weights_record_text(backbone['weights'])})"
+        return f"{self.model_name} ({backbone.name}, {weights_record_text(backbone.weights)})"
 
     @property
     def reads(self) -> str:
@@ -270,7 +272,7 @@ class SuccessClassifier:
             "temporal_filter": self.temporal_filter.to_dict() if self.temporal_filter else None,
             "precision": self.precision,
             "parameters": int(sum(parameter.numel() for parameter in self.network.parameters())),
-            "training": self.training,
+            "training": self.training.to_dict(),
         }
 
     def save(self, directory: str | Path, overwrite: bool = False) -> Path:
@@ -291,7 +293,7 @@ def frame_decisions(classifier: SuccessClassifier, member_outputs: list[torch.Te
 
 def warn_if_another_camera(classifier, demo: Demo) -> None:
     """A single-camera model scoring a demo read from another camera than it learned from gets a warning."""
-    trained = (classifier.training.get("data") or {}).get("cameras")
+    trained = classifier.training.data.cameras
     if trained and demo.camera not in trained and classifier.model_config.camera_names() is None:
         warnings.warn(f"{demo.source or demo.name}: read from camera {demo.camera!r}, but {classifier.display_name} "
                       f"learned from {', '.join(map(repr, trained))}; pass --camera (camera=...) to read that one",

@@ -25,6 +25,7 @@ from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.json_files import read_json
 from tasksuccess.outputs import output_folder
 from tasksuccess.scoring.classifier import SuccessClassifier
+from tasksuccess.training_record import TrainingRecord
 
 ENSEMBLE_FILE = "ensemble.json"
 ENSEMBLE_FORMAT = 2  # 2: "decoder"; format 1 said "decode", and still loads
@@ -75,11 +76,14 @@ class ModelEnsemble:
         return "ensemble of " + " + ".join(classifier.display_name for classifier in self.classifiers)
 
     @property
-    def training(self) -> dict:
-        return {"seconds": sum(classifier.training.get("seconds", 0.0) for classifier in self.classifiers),
-                "image_passes": sum(classifier.training.get("image_passes", 0) for classifier in self.classifiers),
-                "members": [classifier.display_name for classifier in self.classifiers],
-                "data": self.classifiers[0].training.get("data")}  # what the first member learned from
+    def training(self) -> TrainingRecord:
+        """The classifiers' trainings together: their time and image passes summed, the models (`extra["members"]`),
+        and what the first one learned from (its data is read again as theirs: every member reads the same cameras)."""
+        records = [classifier.training for classifier in self.classifiers]
+        return TrainingRecord(seconds=sum(record.seconds or 0.0 for record in records),
+                              image_passes=sum(record.image_passes or 0 for record in records),
+                              data=records[0].data,
+                              extra={"members": [classifier.display_name for classifier in self.classifiers]})
 
     @property
     def threshold(self) -> float:

@@ -26,6 +26,7 @@ from tasksuccess.scoring.ensemble import ModelEnsemble
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.defaults import DECODER_BY_EVIDENCE, auto_decoder, auto_threshold
 from tasksuccess.training.frames import FrameSet, with_new_target
+from tasksuccess.training_record import DataSummary, ThresholdChoice
 
 
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:
@@ -50,13 +51,13 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
 
     Returns the record of each choice, as model.json keeps it.
     """
-    held_out = classifier.training.get("out_of_fold") or {}
-    if "logits" not in held_out:
+    record, held_out = classifier.training, classifier.training.out_of_fold
+    if held_out is None or held_out.logits is None:
         raise ConfigError(f"{classifier.model_name}: this classifier keeps no out-of-fold predictions to choose a "
                           "threshold from")
-    logits, labels = np.asarray(held_out["logits"]), np.asarray(held_out["labels"], dtype=bool)
-    demo_of_frame = np.asarray(held_out["demos"])
-    success_fraction = classifier.training["data"]["success_fraction"]
+    logits, labels = np.asarray(held_out.logits), np.asarray(held_out.labels, dtype=bool)
+    demo_of_frame = np.asarray(held_out.demos)
+    success_fraction = record.data.success_fraction
     if rule == "auto":
         rule = auto_threshold(bool(target))
     held_out_probabilities = classifier.calibration.probability(logits)
@@ -76,11 +77,12 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
         target_probabilities = (np.concatenate([episode(probabilities) for probabilities in target_frame_probabilities])
                                 if target else None)
         classifier.thresholds[name], records[name] = choose_threshold(rule, held_out_of[name], target_probabilities)
-    if (classifier.training.get("config") or {}).get("decoder") == DECODER_BY_EVIDENCE:
-        classifier.decoder, classifier.training["decoder_choice"] = decoder_by_evidence(held_out_of, classifier.thresholds,
-                                                                                        auto_decoder(bool(target)))
-    classifier.training["threshold"] = records[classifier.decoder]
-    classifier.training["thresholds"] = records
+    if record.config.get("decoder") == DECODER_BY_EVIDENCE:
+        classifier.decoder, record.decoder_choice = decoder_by_evidence(held_out_of, classifier.thresholds,
+                                                                        auto_decoder(bool(target)))
+    chosen = {name: ThresholdChoice.from_dict(choice) for name, choice in records.items()}
+    record.threshold = chosen[classifier.decoder]  # before `thresholds`: model.json has always had them in this order
+    record.thresholds = chosen
     if target and len(classifier.networks) > 1:
         record_target_agreement(classifier, target_members)
     return records
@@ -91,9 +93,9 @@ def record_target_agreement(classifier: SuccessClassifier, target_members: list[
     uncertain = np.concatenate([members_disagree(members, classifier.decoder, classifier.temporal_filter,
                                                  classifier.threshold) for members in target_members])
     message = unsure_warning(float(uncertain.mean()), len(classifier.networks), uncertain.size)
-    classifier.training["target_agreement"] = {"decoder": classifier.decoder, "frames": int(uncertain.size),
-                                               "members_disagree_on": float(uncertain.mean()),
-                                               "unsure": message is not None}
+    classifier.training.target_agreement = {"decoder": classifier.decoder, "frames": int(uncertain.size),
+                                            "members_disagree_on": float(uncertain.mean()),
+                                            "unsure": message is not None}
     if message:
         warnings.warn(message, DataWarning, stacklevel=4)
 
@@ -137,25 +139,28 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
         return ModelEnsemble([adapt_to_target(member, target, batch_norm=batch_norm, calibration=calibration,
                                               threshold_rule=threshold_rule) for member in classifier.classifiers],
                              decoder=classifier.decoder)
+    trained = classifier.training
+    if calibration and trained.data.success_fraction is None:
+        raise ConfigError(f"{classifier.model_name}: this classifier keeps no training success share to shift its "
+                          "calibration to; adapt it with calibration=False")
     target = [demo.without_labels() for demo in in_memory(target, classifier.preprocessing.image_size)]
     warn_if_few_target_frames(target)
     adapted = copy.deepcopy(classifier)
     if batch_norm:
         set_target_batch_norm(adapted, target)
     if calibration:
-        shift_calibration_to_target(adapted, target, classifier.training["data"]["success_fraction"])
-    if (classifier.training.get("config") or {}).get("decoder") == "auto" and adapted.temporal_filter is not None:
+        shift_calibration_to_target(adapted, target, trained.data.success_fraction)
+    if trained.config.get("decoder") == "auto" and adapted.temporal_filter is not None:
         adapted.decoder = auto_decoder(True)  # what fit would have chosen with these target demos
-    adapted.training["calibration"] = adapted.calibration.to_dict()
+    adapted.training.calibration = adapted.calibration.to_dict()
     choose_thresholds(adapted, threshold_rule, target)
-    adapted.training["batch_norm_statistics"] = ("target frames (AdaBN)" if batch_norm
-                                                 else classifier.training.get("batch_norm_statistics"))
-    adapted.training["target_data"] = {"demos": len(target), "frames": int(sum(len(demo) for demo in target)),
-                                       "names": [demo.name for demo in target]}
+    adapted.training.batch_norm_statistics = "target frames (AdaBN)" if batch_norm else trained.batch_norm_statistics
+    adapted.training.target_data = DataSummary(demos=len(target), frames=int(sum(len(demo) for demo in target)),
+                                               names=[demo.name for demo in target])
     if adapted.quantisation_frames is not None:  # INT8 calibrates on the new scene's frames too
         new_scene = FrameSet.from_demos(target, adapted.preprocessing, labelled=False,
                                         cameras=adapted.model_config.camera_names())
         adapted.quantisation_frames = with_new_target(adapted.quantisation_frames, new_scene,
-                                                      (classifier.training.get("config") or {}).get("seed", 0))
+                                                      trained.config.get("seed", 0))
     # the copy ran in PyTorch; now it runs as the original does (its backend and that backend's options)
     return adapted.use_backend(classifier.backend.name, **classifier.backend.options)

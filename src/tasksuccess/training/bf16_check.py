@@ -10,13 +10,14 @@ from __future__ import annotations
 import numpy as np
 
 from tasksuccess.hardware import cpu_has_fast_bf16
+from tasksuccess.training_record import Bf16Check
 
 DEMOS_CHECKED = 4
 
 
-def bf16_check(classifier, demos) -> dict:
+def bf16_check(classifier, demos) -> Bf16Check:
     if classifier.device != "cpu" or not cpu_has_fast_bf16():
-        return {"checked": False, "reason": "this CPU has no fast bf16 (AMX or AVX-512-BF16); inference runs in fp32"}
+        return Bf16Check(checked=False, reason="this CPU has no fast bf16 (AMX or AVX-512-BF16); inference runs in fp32")
     step = max(1, len(demos) // DEMOS_CHECKED)
     sample = list(demos)[::step][:DEMOS_CHECKED]
     saved = classifier.precision
@@ -28,6 +29,6 @@ def bf16_check(classifier, demos) -> dict:
     finally:
         classifier.precision = saved
     threshold = classifier.threshold
-    return {"checked": True, "frames": int(len(full)),
-            "decision_agreement": float(np.mean((full >= threshold) == (half >= threshold))),
-            "max_probability_difference": float(np.abs(full - half).max())}
+    return Bf16Check(checked=True, frames=int(len(full)),
+                     decision_agreement=float(np.mean((full >= threshold) == (half >= threshold))),
+                     max_probability_difference=float(np.abs(full - half).max()))

@@ -38,6 +38,6 @@ def reuse_embedder(embedder: str | Path | SuccessClassifier, explicit: dict) -> 
             raise ConfigError(f"{key}={explicit[key]!r} differs from the embedder's {fixed[key]!r} ({source}); "
                               f"leave it out, and the embedder's is used")
     record = {"source": source, "model_name": embedder.model_name, "members_used": "member 0 of "
-              f"{len(embedder.networks)}", "trained_on": (embedder.training.get("data") or {}).get("names")}
+              f"{len(embedder.networks)}", "trained_on": embedder.training.data.names}
     state = {key: value.detach().clone() for key, value in embedder.network.state_dict().items()}
     return state, fixed, record

@@ -54,6 +54,7 @@ from tasksuccess.training.memory import check_training_memory, describe_memory, 
 from tasksuccess.training.objectives import Stage, objective_class
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
 from tasksuccess.training.weight_average import WeightAverage
+from tasksuccess.training_record import TrainingRecord
 
 VALIDATION_BATCH_SIZE = 64
 
@@ -542,7 +543,7 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
         shift_calibration_to_target(classifier, target, float(np.concatenate([demo.success for demo in train]).mean()))
     class_counts = torch.bincount(data.frames.labels, minlength=2)
     frozen_backbone = trained.backbone is not None and model_config.frozen
-    classifier.training = {
+    classifier.training = TrainingRecord.from_dict({  # in the order model.json has always had its keys
         "config": config.to_dict(),
         "device": trained.device,
         "precision": trained.precision,
@@ -566,9 +567,9 @@ def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, pr
         "extra_data": summarise_demos(extra) if extra else None,
         "target_data": summarise_demos(target) if target else None,
         "history": trained.history,
-    }
+    })
     choose_thresholds(classifier, config.threshold_rule, target)
-    classifier.training["bf16_check"] = bf16_check(classifier, train)
+    classifier.training.bf16_check = bf16_check(classifier, train)
     return classifier
 
 
