@@ -19,7 +19,6 @@ from torch import nn
 
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
-from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.decision.stream import DecodedStream
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
@@ -32,12 +31,13 @@ from tasksuccess.models.backbone import weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
 from tasksuccess.preprocessing import Preprocessing, as_frame_batch, as_one_frame
+from tasksuccess.scoring.member_predictions import MemberPredictions
 from tasksuccess.training_record import TrainingRecord
 
 PRECISIONS = ("auto", "fp32", "bf16")
 
 
-class SuccessClassifier:
+class SuccessClassifier(MemberPredictions):
     """Trained networks (one, or the members of an ensemble) with everything needed to decide.
 
     P(success) of a frame is the members' mean of their calibrated probabilities;
@@ -227,31 +227,6 @@ class SuccessClassifier:
     def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
         """Calibrated P(success) of every member, float64 members x T."""
         return self.calibration.probability(self.member_logits(frames, batch_size))
-
-    def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
-        """P(success) per frame, as float32 (T,); frames are one episode in time order when filtering."""
-        return self._decoded(self.member_probabilities(frames, batch_size).mean(axis=0), decoder).astype(np.float32)
-
-    def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
-        """The members' spread (standard deviation) of P(success) per frame; zeros for one network."""
-        return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
-
-    def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
-        """Frames on which the members decide differently (never, with one network): the ones to label first."""
-        decoder = decoder or self.decoder
-        registered_decoder(decoder).check_usable(self.temporal_filter)
-        return members_disagree(self.member_probabilities(frames, batch_size), decoder, self.temporal_filter,
-                                self.threshold_for(decoder))
-
-    def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
-        """Success decision per frame: P(success) >= the threshold of the decoder used."""
-        decoder = decoder or self.decoder
-        return self.predict_proba(frames, batch_size, decoder) >= self.threshold_for(decoder)
-
-    def _decoded(self, probabilities: np.ndarray, decoder: str | None) -> np.ndarray:
-        found = registered_decoder(decoder or self.decoder)
-        found.check_usable(self.temporal_filter)
-        return found.episode(probabilities, self.temporal_filter)
 
     def stream(self) -> SuccessStream:
         """A live view, one frame at a time, giving the same numbers as predict_proba on the episode."""

@@ -18,12 +18,12 @@ import numpy as np
 
 from tasksuccess.decision.calibration import probability_logit, sigmoid
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
-from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.decision.stream import DecodedStream
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.errors import ConfigError, ModelFileError
 from tasksuccess.json_files import read_json
 from tasksuccess.outputs import output_folder
+from tasksuccess.scoring.member_predictions import MemberPredictions
 from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.training_record import TrainingRecord
 
@@ -31,7 +31,7 @@ ENSEMBLE_FILE = "ensemble.json"
 ENSEMBLE_FORMAT = 2  # 2: "decoder"; format 1 said "decode", and still loads
 
 
-class ModelEnsemble:
+class ModelEnsemble(MemberPredictions):
     """Several trained classifiers averaged after calibration; `threshold` defaults to the logit-space mean of
     theirs (of the frame decoder), and `decoder="filter"` uses the first classifier's temporal filter."""
 
@@ -95,24 +95,6 @@ class ModelEnsemble:
     def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
         """Calibrated P(success) of every network of every classifier, networks x T."""
         return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
-
-    def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
-        found = registered_decoder(decoder or self.decoder)
-        found.check_usable(self.temporal_filter)
-        return found.episode(self.member_probabilities(frames, batch_size).mean(axis=0), self.temporal_filter).astype(np.float32)
-
-    def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
-        return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
-
-    def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
-        decoder = decoder or self.decoder
-        registered_decoder(decoder).check_usable(self.temporal_filter)
-        return members_disagree(self.member_probabilities(frames, batch_size), decoder, self.temporal_filter,
-                                self.threshold_for(decoder))
-
-    def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
-        decoder = decoder or self.decoder
-        return self.predict_proba(frames, batch_size, decoder) >= self.threshold_for(decoder)
 
     def export_onnx(self, path, overwrite: bool = False):
         raise ConfigError("an ensemble of models is exported member by member: export each saved model under "

@@ -1,0 +1,45 @@
+"""What a classifier and an ensemble of classifiers predict from their members' calibrated probabilities.
+
+Both keep members (networks, or every network of every classifier), a decoder, a
+temporal filter and a threshold per decoder; from `member_probabilities` alone the
+answers are the same for both, so they are written once here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tasksuccess.decision.decoders import registered_decoder
+from tasksuccess.decision.disagreement import members_disagree
+
+
+class MemberPredictions:
+    """Mixed into `SuccessClassifier` and `ModelEnsemble`, which give `member_probabilities`, `decoder`,
+    `temporal_filter` and `threshold_for`."""
+
+    def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        """P(success) per frame, as float32 (T,): the members' mean, decoded; frames are one episode in time order
+        when filtering."""
+        found = self._usable_decoder(decoder)
+        return found.episode(self.member_probabilities(frames, batch_size).mean(axis=0),
+                             self.temporal_filter).astype(np.float32)
+
+    def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
+        """The members' spread (standard deviation) of P(success) per frame; zeros for one network."""
+        return self.member_probabilities(frames, batch_size).std(axis=0).astype(np.float32)
+
+    def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        """Frames on which the members decide differently (never, with one network): the ones to label first."""
+        found = self._usable_decoder(decoder)
+        return members_disagree(self.member_probabilities(frames, batch_size), found.name, self.temporal_filter,
+                                self.threshold_for(found.name))
+
+    def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
+        """Success decision per frame: P(success) >= the threshold of the decoder used."""
+        decoder = decoder or self.decoder
+        return self.predict_proba(frames, batch_size, decoder) >= self.threshold_for(decoder)
+
+    def _usable_decoder(self, decoder: str | None):
+        found = registered_decoder(decoder or self.decoder)
+        found.check_usable(self.temporal_filter)
+        return found
