@@ -35,6 +35,7 @@ import numpy as np
 from reliability_data import SPLITS, cells, load_cell, split_of
 
 from tasksuccess.decision import TemporalFilter, fit_calibration
+from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.decision.mixture import TwoGroups
 from tasksuccess.metrics import binary_metrics, expected_calibration_error, roc_auc
 from tasksuccess.evaluation.report import format_table
@@ -198,9 +199,9 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
         probabilities = target_mapping(calibrator.probability(np.asarray(member_logits)).mean(axis=0))
         return temporal_filter.filter(probabilities) if decoder == "filter" else probabilities
 
-    def member_curves(member_logits):  # each member's probabilities through the same decoder
-        curves = target_mapping(calibrator.probability(np.asarray(member_logits)))
-        return np.stack([temporal_filter.filter(curve) if decoder == "filter" else curve for curve in curves])
+    def uncertain_frames(episodes):  # as SuccessClassifier.predict_uncertain: each member decoded as the model decodes
+        return np.concatenate([members_disagree(target_mapping(calibrator.probability(np.asarray(member_logits))),
+                                                decoder, temporal_filter, threshold) for member_logits in episodes])
 
     test = [decoded(member) for member in record["test_logits"]]
     order = list(dict.fromkeys(demos.tolist()))
@@ -225,9 +226,7 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
     metrics = binary_metrics(truth, probabilities, threshold)
     spread = np.concatenate([calibrator.probability(np.asarray(member)).std(axis=0) for member in record["test_logits"]])
     wrong = (probabilities >= threshold) != truth
-    uncertain = np.concatenate([members_disagree(member_curves(member), threshold) for member in record["test_logits"]])
-    target_uncertain = np.concatenate([members_disagree(member_curves(member), threshold)
-                                       for member in record["target_logits"]])
+    uncertain, target_uncertain = uncertain_frames(record["test_logits"]), uncertain_frames(record["target_logits"])
     return {"accuracy": metrics["accuracy"], "f1": metrics["f1"], "roc_auc": metrics["roc_auc"],
             "uncertain_share": float(uncertain.mean()), "target_uncertain_share": float(target_uncertain.mean()),
             "target_separated": TwoGroups.fit(target).separated,
@@ -239,12 +238,6 @@ def score(record: dict, calibration: str, rule, decoder: str) -> dict:
             "threshold": threshold, "decoder": decoder,
             "validation_accuracy": float(((held >= threshold) == held_labels).mean()),
             "uncertainty_auc": roc_auc(wrong, spread) if wrong.any() and not wrong.all() and record["members"] > 1 else None}
-
-
-def members_disagree(curves: np.ndarray, threshold: float) -> np.ndarray:
-    """Frames on which the members do not all decide alike (as SuccessClassifier.predict_uncertain)."""
-    decisions = curves >= threshold
-    return decisions.any(axis=0) & ~decisions.all(axis=0)
 
 
 def binary_entropy(probabilities: np.ndarray) -> float:
