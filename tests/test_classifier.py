@@ -317,6 +317,10 @@ def test_predict_uncertain_marks_the_frames_on_which_the_members_decide_differen
     assert expected.any() and not expected.all()
     np.testing.assert_array_equal(ensemble.predict_uncertain(frames, decoder="frame"), expected)
     assert ensemble.predict_uncertain(frames).shape == (len(frames),)
+    scored = ensemble.predict_episode(frames, decoder="frame")  # one pass gives what the three calls give
+    np.testing.assert_array_equal(scored.uncertain, expected)
+    np.testing.assert_array_equal(scored.probability, ensemble.predict_proba(frames, decoder="frame"))
+    np.testing.assert_array_equal(scored.spread, ensemble.predict_uncertainty(frames))
 
 
 def test_one_network_is_never_uncertain(classifier, square_demos):

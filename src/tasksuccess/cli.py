@@ -11,7 +11,6 @@ from dataclasses import fields
 from pathlib import Path
 
 from tasksuccess.decision import decoder_names, threshold_rule_names
-from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.errors import ConfigError, TaskSuccessError, TaskSuccessWarning
 from tasksuccess.evaluation.report import format_table, format_value
 from tasksuccess.options import MAX_SEED
@@ -358,14 +357,11 @@ def predict(args: argparse.Namespace) -> None:
     classifier = _load(args)
     decoder = args.decoder or classifier.decoder
     demo = _one_demo(args, _read(args, args.path, classifier.preprocessing.image_size, like=classifier))
-    probabilities = classifier.predict_proba(demo, batch_size=args.batch_size, decoder=decoder)
-    threshold = classifier.threshold_for(decoder)
-    members = classifier.member_probabilities(demo, batch_size=args.batch_size) if len(classifier.networks) > 1 else None
-    extra = ([] if members is None else
-             [[f"{spread:.6f}", int(uncertain)] for spread, uncertain in
-              zip(members.std(axis=0), members_disagree(members, decoder, classifier.temporal_filter, threshold))])
-    rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty", "uncertain"] if members is not None else [])]
-    rows += [[index, f"{time:.6f}", f"{probability:.6f}", int(probability >= threshold)] + (extra[index] if extra else [])
+    scored = classifier.predict_episode(demo, batch_size=args.batch_size, decoder=decoder)
+    probabilities, threshold, members = scored.probability, classifier.threshold_for(decoder), len(classifier.networks)
+    rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty", "uncertain"] if members > 1 else [])]
+    rows += [[index, f"{time:.6f}", f"{probability:.6f}", int(probability >= threshold)]
+             + ([f"{scored.spread[index]:.6f}", int(scored.uncertain[index])] if members > 1 else [])
              for index, (time, probability) in enumerate(zip(demo.frame_times, probabilities))]
     if not args.out:
         csv.writer(sys.stdout).writerows(rows)

@@ -7,10 +7,22 @@ answers are the same for both, so they are written once here.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from tasksuccess.decision.decoders import registered_decoder
 from tasksuccess.decision.disagreement import members_disagree
+
+
+@dataclass(frozen=True)
+class EpisodePrediction:
+    """One episode's frames as `predict_episode` scores them: what predict_proba, predict_uncertainty and
+    predict_uncertain give one by one."""
+
+    probability: np.ndarray  # float32 (T,), decoded
+    spread: np.ndarray  # float32 (T,), the members' standard deviation
+    uncertain: np.ndarray  # bool (T,), the members decide differently
 
 
 class MemberPredictions:
@@ -33,6 +45,15 @@ class MemberPredictions:
         found = self._usable_decoder(decoder)
         return members_disagree(self.member_probabilities(frames, batch_size), found.name, self.temporal_filter,
                                 self.threshold_for(found.name))
+
+    def predict_episode(self, frames, batch_size: int = 64, decoder: str | None = None) -> EpisodePrediction:
+        """P(success), the members' spread and the uncertain flag of every frame from one pass of the members."""
+        found = self._usable_decoder(decoder)
+        members = self.member_probabilities(frames, batch_size)
+        return EpisodePrediction(found.episode(members.mean(axis=0), self.temporal_filter).astype(np.float32),
+                                 members.std(axis=0).astype(np.float32),
+                                 members_disagree(members, found.name, self.temporal_filter,
+                                                  self.threshold_for(found.name)))
 
     def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         """Success decision per frame: P(success) >= the threshold of the decoder used."""
