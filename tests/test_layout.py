@@ -48,15 +48,13 @@ def test_no_function_over_80_lines_and_no_class_over_250():
 # entry ("x.*" is the package x and everything under it, a plain name that module alone), and imports only from its
 # own layer and the ones below; within a layer, no import cycle either.
 LAYERS = [
-    ("core", ["tasksuccess.errors", "tasksuccess.options", "tasksuccess.json_files", "tasksuccess.outputs",
-              "tasksuccess.progress", "tasksuccess.hardware", "tasksuccess.metrics", "tasksuccess.preprocessing",
-              "tasksuccess.version", "tasksuccess.registry", "tasksuccess.training_record", "tasksuccess.demos.demo"]),
+    ("core", ["tasksuccess.core.*", "tasksuccess.demos.demo"]),
     ("data", ["tasksuccess.demos.*", "tasksuccess.sim.*"]),
     ("models", ["tasksuccess.models.*"]),
     ("decision", ["tasksuccess.decision.*"]),
     ("inference", ["tasksuccess.inference.*"]),
     ("export", ["tasksuccess.export.*"]),
-    ("model files", ["tasksuccess.model_file", "tasksuccess.model_folder"]),
+    ("persistence", ["tasksuccess.persistence.*"]),
     ("scoring", ["tasksuccess.scoring.*"]),
     ("training", ["tasksuccess.training.*"]),
     ("evaluation", ["tasksuccess.evaluation.*"]),

@@ -6,12 +6,12 @@
     p = clf.predict_proba(train[0].frames)
 """
 
-from tasksuccess.version import __version__  # noqa: F401 - tasksuccess.__version__
+from tasksuccess.core.version import __version__  # noqa: F401 - tasksuccess.__version__
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.demos import Demo, read_demo, read_demos, write_demos
 from tasksuccess.ensemble import ModelEnsemble
-from tasksuccess.errors import ConfigError, DataError, ModelFileError, TaskSuccessError
+from tasksuccess.core.errors import ConfigError, DataError, ModelFileError, TaskSuccessError
 from tasksuccess.models.registry import model_names
 from tasksuccess.training import TrainConfig, adapt_to_target, fit
 

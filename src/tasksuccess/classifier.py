@@ -4,7 +4,7 @@
 package import from `tasksuccess.scoring` instead, below this module (tests/test_layout.py).
 """
 
-from tasksuccess.hardware import BF16_AGREEMENT
+from tasksuccess.core.hardware import BF16_AGREEMENT
 from tasksuccess.scoring.classifier import PRECISIONS, SuccessClassifier, SuccessStream, warn_if_another_camera
 from tasksuccess.scoring.loading import load
 

@@ -11,10 +11,10 @@ from dataclasses import fields
 from pathlib import Path
 
 from tasksuccess.decision import decoder_names, threshold_rule_names
-from tasksuccess.errors import ConfigError, TaskSuccessError, TaskSuccessWarning
-from tasksuccess.evaluation.report import format_table, format_value
-from tasksuccess.options import MAX_SEED
-from tasksuccess.outputs import check_file, check_folder, output_file
+from tasksuccess.core.errors import ConfigError, TaskSuccessError, TaskSuccessWarning
+from tasksuccess.evaluation.text_tables import format_table, format_value
+from tasksuccess.core.option_fields import MAX_SEED
+from tasksuccess.core.safe_outputs import check_file, check_folder, output_file
 
 
 class _Parser(argparse.ArgumentParser):
@@ -230,7 +230,7 @@ def _labelled_episodes(args: argparse.Namespace, paths: list[str]):
     """The labelled episodes of each --add folder, decoded when training reads them: rollouts are labelled a few
     at a time, so the unlabelled ones are left out, and a folder with none is refused."""
     from tasksuccess.demos.lazy import LazyDemos
-    from tasksuccess.errors import DataError
+    from tasksuccess.core.errors import DataError
 
     entries = []
     for path in paths:
@@ -475,7 +475,7 @@ def _option_fields() -> tuple[list, list]:
 
 
 def _add_train_options(parser: argparse.ArgumentParser) -> None:
-    from tasksuccess.options import help_text
+    from tasksuccess.core.option_fields import help_text
 
     training, model = _option_fields()
     models = parser.add_argument_group("model options (each applies to the models whose config has it; "

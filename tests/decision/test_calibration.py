@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from tasksuccess.decision.calibration import Calibration, fit_calibration, log_loss, sigmoid, success_logits
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 
 def overconfident_case(seed: int, frames: int = 400):

@@ -5,7 +5,7 @@ import pytest
 
 from tasksuccess.decision import TemporalFilter, decoder_names, register_decoder, registered_decoder
 from tasksuccess.decision.decoders import Decoder
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.training import TrainConfig
 from tasksuccess.training.defaults import auto_decoder
 

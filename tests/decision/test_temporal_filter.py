@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from tasksuccess.decision.temporal_filter import FLOOR, TemporalFilter
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 
 def test_switching_rates_come_from_the_labels():

@@ -5,7 +5,7 @@ import pytest
 
 from tasksuccess.decision import HeldOut, choose_threshold, parse_threshold, register_threshold_rule, threshold_rule_names
 from tasksuccess.decision.threshold_rules import best_threshold, rules_needing_target, target_prior_threshold
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.training import TrainConfig
 from tasksuccess.training.defaults import auto_threshold
 

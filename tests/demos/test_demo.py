@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 
 def test_progress_runs_from_zero_at_first_frame_to_one_at_last():

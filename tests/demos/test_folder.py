@@ -5,8 +5,8 @@ import pytest
 from PIL import Image
 
 from tasksuccess.demos import read_demos
-from tasksuccess.demos.folder import natural_key, read_demo, write_demos
-from tasksuccess.errors import DataError, DataWarning
+from tasksuccess.demos.kitchen import natural_key, read_demo, write_demos
+from tasksuccess.core.errors import DataError, DataWarning
 
 
 def save_frame(path, value, size=(12, 10), mode="RGB"):
@@ -46,7 +46,7 @@ def test_folders_that_name_frames_differently_are_ordered_by_frame_number(tmp_pa
 
 
 def test_an_interrupted_write_leaves_no_folder_and_hidden_leftovers_are_not_read(tmp_path, square_demos, monkeypatch):
-    import tasksuccess.demos.folder as folder_module
+    import tasksuccess.demos.kitchen as folder_module
 
     written = []
 

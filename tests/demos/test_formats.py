@@ -6,7 +6,7 @@ import pytest
 
 from tasksuccess.demos import format_names, read_demos, synthesize, write_demos
 from tasksuccess.demos.formats import demo_format, detect_format, writer_names
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 
 @pytest.mark.parametrize("name", format_names())

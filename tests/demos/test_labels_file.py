@@ -9,7 +9,7 @@ from tasksuccess.demos import read_demos, write_demos
 from tasksuccess.demos.images import write_image
 from tasksuccess.demos.labels_file import UNLABELLED, set_first_success
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 
 def test_set_first_success_adds_changes_and_removes_one_row(tmp_path):

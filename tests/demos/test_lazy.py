@@ -8,8 +8,8 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import find_demos
 from tasksuccess.demos.lazy import RESIZE_CHUNK, LazyDemos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.errors import ConfigError, DataError
+from tasksuccess.core.preprocessing import Preprocessing
 
 
 def striped_demo(index: int, frames: int, height: int = 72, width: int = 96) -> Demo:

@@ -12,7 +12,7 @@ from test_video import smooth_frames
 
 from tasksuccess.demos import detect_format, read_demos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 
 TOP, WRIST = "observation.images.top", "observation.images.wrist"
 FPS = 10

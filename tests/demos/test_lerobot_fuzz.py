@@ -29,7 +29,7 @@ from test_video import smooth_frames
 
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import TaskSuccessError
+from tasksuccess.core.errors import TaskSuccessError
 
 TOP, WRIST = "observation.images.top", "observation.images.wrist"
 LENGTHS = (4, 3)

@@ -4,7 +4,7 @@ from test_video import smooth_frames
 
 from tasksuccess.demos import detect_format, read_demos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 
 JOINTS = ["left_s0", "left_s1", "right_s0", "right_s1"]
 

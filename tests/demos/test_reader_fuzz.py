@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from tasksuccess.demos import read_demos
-from tasksuccess.errors import TaskSuccessError
+from tasksuccess.core.errors import TaskSuccessError
 
 
 def _encoded(format: str, value: int) -> bytes:

@@ -11,7 +11,7 @@ from test_video import smooth_frames
 from tasksuccess.cli import main
 from tasksuccess.demos import detect_format, read_demos
 from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc, parse_example
-from tasksuccess.errors import ConfigError, DataError, DataWarning
+from tasksuccess.core.errors import ConfigError, DataError, DataWarning
 
 PKG = "tensorflow_datasets.core.features."
 

@@ -25,7 +25,7 @@ from test_reader_fuzz import mutated
 
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.tfrecord import encode_field, encode_record, encode_varint, parse_example
-from tasksuccess.errors import TaskSuccessError
+from tasksuccess.core.errors import TaskSuccessError
 
 SHARD = "toy-train.tfrecord-00000-of-00001"
 STEPS = 3
@@ -128,7 +128,7 @@ def damaged_folder(draw) -> tuple[str, int | None, str | None, dict[str, bytes]]
     return kind, number, key, files
 
 
-@pytest.mark.filterwarnings("ignore:.*cameras image, wrist_image; reading:tasksuccess.errors.DataWarning")
+@pytest.mark.filterwarnings("ignore:.*cameras image, wrist_image; reading:tasksuccess.core.errors.DataWarning")
 def test_the_fuzzed_folder_reads_as_built():
     assert [parse_example(payload) for payload in PAYLOADS] == [_episode(number) for number in range(2)]
     demos = _read(VALID)
@@ -144,7 +144,7 @@ def _read(files: dict[str, bytes]):
         return read_demos(root)
 
 
-@pytest.mark.filterwarnings("ignore:.*cameras image, wrist_image; reading:tasksuccess.errors.DataWarning")
+@pytest.mark.filterwarnings("ignore:.*cameras image, wrist_image; reading:tasksuccess.core.errors.DataWarning")
 @settings(max_examples=200, derandomize=True, deadline=None, database=None)
 @given(damaged_folder())
 def test_the_rlds_reader_survives_random_and_mutated_bytes(damage):

@@ -9,7 +9,7 @@ from tasksuccess.demos import read_demo, read_demos
 from tasksuccess.demos.images import write_image
 from tasksuccess.demos.labels_file import UNLABELLED, set_first_success
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 
 def takes(root, frames: int = 10):

@@ -17,7 +17,7 @@ from tasksuccess.demos.synthetic import (
     plan_trajectory,
     synthesize,
 )
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 DEMO_COUNT = 6
 SIZE = 64

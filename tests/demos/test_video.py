@@ -9,7 +9,7 @@ from tasksuccess.cli import main
 from tasksuccess.demos import detect_format, read_demo, read_demos, video_files, write_demos
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.video_files import read_video, write_video
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 
 
 def smooth_frames(count: int, size: int = 64) -> np.ndarray:

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import TaskSuccessError
+from tasksuccess.core.errors import TaskSuccessError
 
 LENGTHS = {"demo_0": 20, "demo_1": 24}  # frames at 10 fps: frame i is at i / 10 s
 NAMES = (*LENGTHS, "demo_9", "Demo_0", "")

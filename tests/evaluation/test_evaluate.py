@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 from tasksuccess.evaluation import EvaluationReport, binary_metrics, evaluate
 
 PROBABILITIES = {
@@ -199,7 +199,7 @@ class FilteringClassifier(FixedClassifier):
 
 
 def test_each_decoder_reports_the_calibration_of_the_probabilities_it_returns():
-    from tasksuccess.metrics import expected_calibration_error
+    from tasksuccess.core.metrics import expected_calibration_error
 
     classifier = FilteringClassifier()
     report = evaluate(classifier, make_demos())

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from tasksuccess.evaluation.report import format_table, format_value, json_safe, write_json
+from tasksuccess.evaluation.text_tables import format_table, format_value, json_safe, write_json
 
 
 def test_table_aligns_numbers_right_and_text_left():

@@ -2,8 +2,8 @@ import json
 
 import pytest
 
-from tasksuccess.errors import DataError
-from tasksuccess.experiments.demo import MARKER, run
+from tasksuccess.core.errors import DataError
+from tasksuccess.experiments.make_demo import MARKER, run
 
 
 def test_demo_job_writes_data_model_and_report_and_can_rerun(tmp_path, capsys):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.experiments import load_plan
 from tasksuccess.experiments.estimate import estimate_seconds
 from tasksuccess.experiments.plan import fingerprint, plan_from_dict

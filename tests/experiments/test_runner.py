@@ -11,7 +11,7 @@ import pytest
 import tomllib
 import torch
 
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.evaluation.evaluate import EvaluationReport
 from tasksuccess.experiments import load_plan, run_experiment
 from tasksuccess.experiments.cell import run_cell

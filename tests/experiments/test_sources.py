@@ -8,7 +8,7 @@ import pytest
 
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.synthetic import synthesize
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.experiments.data import DataJob, record_data
 from tasksuccess.experiments.plan import plan_from_dict
 from tasksuccess.experiments.sources import data_source, source_names

@@ -7,10 +7,10 @@ from conftest import square_demo
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.inference import Backend, backend_names, register_backend
 from tasksuccess.models import model_spec
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 

@@ -20,7 +20,7 @@ from conftest import square_demo
 from tasksuccess.demos import read_demos, write_demos
 from tasksuccess.demos.images import write_image
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 from tasksuccess.label import label_folder
 from tasksuccess.label.label_folder import LOCK_FILE, LabelFolder
 from tasksuccess.label.server import LabelServer

@@ -18,7 +18,7 @@ from tasksuccess.demos import write_demos
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.synthetic import synthesize
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.experiments import run_experiment, write_experiment_report
 from tasksuccess.experiments.plan import plan_from_dict
 from tasksuccess.label.overlay import (

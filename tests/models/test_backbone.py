@@ -6,7 +6,7 @@ import timm
 import torch
 from safetensors.torch import save_file
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import build_network, model_spec
 from tasksuccess.models.backbone import Backbone, pretrained_backbone
 

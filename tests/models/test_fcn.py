@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import FCN, TimingFCN, Trunk, build_network, model_names
 
 

@@ -6,9 +6,9 @@ import pytest
 from conftest import square_demo
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.models.fcn import MultiViewTrunk
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.reward import SuccessReward
 from tasksuccess.training import fit
 
@@ -91,7 +91,7 @@ def test_cameras_all_on_demos_read_with_one_camera_of_several_says_so(tmp_path):
     import warnings
 
     from tasksuccess.demos import read_demos, write_demos
-    from tasksuccess.errors import DataWarning
+    from tasksuccess.core.errors import DataWarning
 
     demos = [square_demo(index, frames=12) for index in range(3)]
     write_demos([Demo(demo.frames, demo.success, fps=10, name=demo.name, views={"wrist": demo.frames[:, ::-1].copy()})

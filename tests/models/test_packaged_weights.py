@@ -7,7 +7,7 @@ import timm
 import torch
 from PIL import Image
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import model_spec
 from tasksuccess.models.backbone import pretrained_backbone
 from tasksuccess.models.packaged_weights import PACKAGED_WEIGHTS, PackagedWeights, map_by_position

@@ -6,7 +6,7 @@ import torch
 from conftest import square_demo
 
 from tasksuccess import load
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import build_network, model_spec
 from tasksuccess.models.packaged_weights import PACKAGED_WEIGHTS, PackagedWeights, map_by_position
 from tasksuccess.models.pretrained_trunk import PretrainedTrunk, load_pretrained_trunks

@@ -27,7 +27,7 @@ from tasksuccess.cli import main
 from tasksuccess.demos import Demo, read_demos, write_demos
 from tasksuccess.demos.lerobot_writer import QUANTILES, aggregate_statistics, feature_statistics
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import ConfigError, DataError, DataWarning
+from tasksuccess.core.errors import ConfigError, DataError, DataWarning
 from tasksuccess.reward import relabel_lerobot
 from tasksuccess.reward.relabel_cache import ScoreCache
 from tasksuccess.training import fit

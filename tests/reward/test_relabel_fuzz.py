@@ -27,7 +27,7 @@ from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
 from tasksuccess.demos import read_demos, write_demos
-from tasksuccess.errors import TaskSuccessError
+from tasksuccess.core.errors import TaskSuccessError
 from tasksuccess.reward import relabel_lerobot
 from tasksuccess.training import fit
 

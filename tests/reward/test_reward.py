@@ -9,9 +9,9 @@ import pytest
 pytest.importorskip("metaworld")
 
 from tasksuccess.classifier import SuccessClassifier  # noqa: E402
-from tasksuccess.errors import ConfigError, DataError  # noqa: E402
+from tasksuccess.core.errors import ConfigError, DataError  # noqa: E402
 from tasksuccess.models import model_spec  # noqa: E402
-from tasksuccess.preprocessing import Preprocessing  # noqa: E402
+from tasksuccess.core.preprocessing import Preprocessing  # noqa: E402
 from tasksuccess.reward import RewardFunction, SuccessReward, reward_names  # noqa: E402
 from tasksuccess.reward.function import reward_description  # noqa: E402
 from tasksuccess.sim import generate, make_env  # noqa: E402

@@ -8,7 +8,7 @@ import pytest
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 
 from conftest import square_demo
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.reward import SuccessReward, SuccessRewardVector
 from tasksuccess.training import fit
 
@@ -152,7 +152,7 @@ def test_a_masked_reset_restarts_only_the_streams_it_resets(classifiers):
 def test_the_batched_call_gives_each_streams_own_numbers_for_a_sequence_model():
     from tasksuccess.classifier import SuccessClassifier
     from tasksuccess.models.registry import model_spec
-    from tasksuccess.preprocessing import Preprocessing
+    from tasksuccess.core.preprocessing import Preprocessing
 
     spec = model_spec("attention-rnn")
     config = spec.make_config(image_size=SIZE, window=4)

@@ -17,7 +17,7 @@ SCRIPTS = {
     "wrapped": ("from tasksuccess.reward import SuccessReward\n"
                 "from tasksuccess.models.registry import model_spec\n"
                 "from tasksuccess.classifier import SuccessClassifier\n"
-                "from tasksuccess.preprocessing import Preprocessing\n"
+                "from tasksuccess.core.preprocessing import Preprocessing\n"
                 "spec = model_spec('fcn'); config = spec.make_config(image_size=64, width=4)\n"
                 "env = SuccessReward(make_env('drawer-open', size=32), "
                 "SuccessClassifier([spec.build(config)], 'fcn', Preprocessing(64), model_config=config))\n"

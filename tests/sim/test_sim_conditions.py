@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.sim.conditions import PRESETS, Look, look_for, visible_spots
 from tasksuccess.sim.tasks import TASKS, task_named
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tasksuccess.demos import read_demo, write_demos
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.sim import generate, list_conditions, list_tasks  # sets MUJOCO_GL before mujoco loads
 
 pytest.importorskip("metaworld")

@@ -9,9 +9,9 @@ from safetensors import safe_open
 from safetensors.torch import save_file
 
 from tasksuccess.classifier import load
-from tasksuccess.model_folder import WEIGHTS_FILE
+from tasksuccess.persistence.model_folder import WEIGHTS_FILE
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 from tasksuccess.training import fit
 
 SMALL = dict(backbone="resnet10t", image_size=64, epochs=2, progress=False)

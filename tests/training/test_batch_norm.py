@@ -5,7 +5,7 @@ import torch
 from conftest import square_demo
 from torch import nn
 
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training import fit
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 

@@ -6,7 +6,7 @@ import torch
 
 import tasksuccess.training.loop as loop_module
 from tasksuccess.classifier import load
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.training import fit
 
 FAST = dict(epochs=2, image_size=64, width=8, progress=False, folds=2)

@@ -7,9 +7,9 @@ import torch
 from conftest import square_demo
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 from tasksuccess.models import TimingFCNConfig
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.folds import make_folds
 from tasksuccess.training.frames import FrameSet

@@ -4,7 +4,7 @@ import torch
 from conftest import square_demo
 
 import tasksuccess.training.loop as fit_module
-from tasksuccess.errors import ConfigError, DataError, DataWarning
+from tasksuccess.core.errors import ConfigError, DataError, DataWarning
 from tasksuccess.models import TimingFCNConfig
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
@@ -150,7 +150,7 @@ def test_training_too_few_frames_to_validate_is_refused():
 
 
 def test_adapting_to_a_new_scene_calibrates_int8_on_its_frames_too(square_demos):
-    from tasksuccess.preprocessing import Preprocessing
+    from tasksuccess.core.preprocessing import Preprocessing
     from tasksuccess.training.frames import QUANTISATION_FRAMES
 
     classifier = fit("fcn", square_demos[:3], image_size=64, width=4, epochs=1, folds=2, seed=0, progress=False)

@@ -4,7 +4,7 @@ import torch
 from conftest import square_demo
 
 import tasksuccess.training.loop as loop
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.training import fit
 from tasksuccess.training.folds import make_folds
 

@@ -2,7 +2,7 @@ import numpy as np
 import torch
 from conftest import square_demo
 
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training.frames import FrameSet, epoch_batches, split_validation
 
 

@@ -7,7 +7,7 @@ import pytest
 
 from tasksuccess.demos import read_demos, write_demos
 from tasksuccess.demos.lazy import LazyDemos
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 from tasksuccess.evaluation import evaluate
 from tasksuccess.training import fit, memory
 from tasksuccess.training.memory import check_training_memory, training_memory

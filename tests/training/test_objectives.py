@@ -2,7 +2,7 @@
 
 import pytest
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import model_names, model_spec
 from tasksuccess.models.registry import ModelConfig, register_model
 from tasksuccess.training.objectives import objective_names, register_objective

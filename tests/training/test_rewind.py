@@ -4,8 +4,8 @@ import pytest
 import torch
 from conftest import square_demo
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training import fit, samplers
 from tasksuccess.training.frames import FrameSet
 from tasksuccess.training.samplers import IGNORED, WindowSampler

@@ -4,7 +4,7 @@ import numpy as np
 import torch
 from conftest import square_demo
 
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training.frames import FrameSet
 from tasksuccess.training.samplers import IGNORED, FrameSampler, WindowSampler
 

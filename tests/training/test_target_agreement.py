@@ -7,7 +7,7 @@ import pytest
 from conftest import square_demo
 
 from tasksuccess.decision import disagreement
-from tasksuccess.errors import DataWarning
+from tasksuccess.core.errors import DataWarning
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target
 

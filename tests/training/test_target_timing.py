@@ -4,7 +4,7 @@ import pytest
 import torch
 from conftest import square_demo
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import build_network, model_spec
 from tasksuccess.training import TrainConfig, fit
 from tasksuccess.training.objectives import SupervisedObjective, domain_ramp

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import square_demo
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.training import fit
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 INSTALL = "pip install 'tasksuccess[ray]'"
 

@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 METHODS = ("platt", "temperature", "none")
 

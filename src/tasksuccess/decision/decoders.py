@@ -19,8 +19,8 @@ from typing import Callable
 import numpy as np
 
 from tasksuccess.decision.temporal_filter import TemporalFilter
-from tasksuccess.errors import ConfigError
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.registry import Registry
 
 
 class Decoder:

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 FLOOR = 1e-3  # no switch is impossible: an unseen 1 -> 0 switch may still happen
 PROBABILITY_CLIP = 1e-4

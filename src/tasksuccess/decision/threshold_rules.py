@@ -27,8 +27,8 @@ import numpy as np
 
 from tasksuccess.decision.calibration import PROBABILITY_CLIP, probability_logit
 from tasksuccess.decision.mixture import TwoGroups
-from tasksuccess.errors import ConfigError
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.registry import Registry
 
 AUTO = "auto"  # the rule training/defaults.py names
 

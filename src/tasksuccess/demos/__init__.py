@@ -7,9 +7,9 @@ folder layout last, since it accepts any folder. The order of the imports below
 plays no part.
 """
 
-from tasksuccess.demos import folder, lerobot, mime, rlds, video  # noqa: F401  (each registers its format)
+from tasksuccess.demos import kitchen, lerobot, mime, rlds, video  # noqa: F401  (each registers its format)
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.folder import write_demo
+from tasksuccess.demos.kitchen import write_demo
 from tasksuccess.demos.formats import detect_format, format_names, read_demo, read_demos, write_demos
 from tasksuccess.demos.synthetic import synthesize
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 MAIN_CAMERA = "main"  # the name of a demo's own frames among its camera views
 

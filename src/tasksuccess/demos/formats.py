@@ -29,8 +29,8 @@ from typing import Callable
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import DemoEntry, LazyDemos
-from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError, DataError
+from tasksuccess.core.registry import Registry
 
 AUTO = "auto"
 DEFAULT_PRIORITY = 50  # a format that gives none: after the built-in specific layouts, before the Kitchen folder (100)

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tasksuccess.demos.formats import non_negative_number
-from tasksuccess.errors import DataError
-from tasksuccess.outputs import write_text_atomically
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.safe_outputs import write_text_atomically
 
 LABELS_FILE = "labels.csv"
 SECONDS, FRAME = "first_success_s", "first_success_frame"

@@ -17,7 +17,7 @@ from typing import Callable
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 RESIZE_CHUNK = 64  # frames decoded at full size before they are resized
 

@@ -39,8 +39,8 @@ from tasksuccess.demos.images import to_rgb
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.lerobot_writer import write_lerobot
 from tasksuccess.demos.video_files import read_video
-from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.json_files import read_json
+from tasksuccess.core.errors import ConfigError, DataError
+from tasksuccess.core.json_files import read_json
 
 INFO_FILE = Path("meta") / "info.json"
 VERSIONS = ("v2.1", "v3.0")

@@ -29,8 +29,8 @@ import numpy as np
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import DataError
-from tasksuccess.outputs import MANIFEST, output_folder
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.safe_outputs import MANIFEST, output_folder
 
 CODEBASE_VERSION = "v3.0"
 IMAGE_PREFIX = "observation.images."

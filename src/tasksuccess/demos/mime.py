@@ -30,7 +30,7 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import non_negative_number, register_format
 from tasksuccess.demos.lazy import DemoEntry
 from tasksuccess.demos.video_files import Video, checked_fps, read_video, video_frame_count
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 
 JOINTS_FILE = "joint_angles.txt"
 CAMERAS = {"rd_kinect": "rd_kinect_rgb.mp4", "hd_kinect": "hd_kinect_rgb.mp4", "sk_left": "RD_sk_left_rgb.mp4",
@@ -185,7 +185,7 @@ def read_mime_demo(folder: Path, camera: str = "rd_kinect", success_rule: str | 
 def find_mime(path: Path, camera: str = "rd_kinect", success_rule: str | None = None,
               fps: float | None = None) -> list[DemoEntry]:
     """A MIME demo folder, or a task folder of them, read from `camera`; labelled by `success_rule` when given."""
-    from tasksuccess.demos.folder import natural_key
+    from tasksuccess.demos.kitchen import natural_key
 
     fps = checked_fps(fps)
     folders = [path] if is_mime_demo(path) else sorted((child for child in path.iterdir() if is_mime_demo(child)),

@@ -49,8 +49,8 @@ from tasksuccess.demos.formats import episode_indices, register_format
 from tasksuccess.demos.images import decode_like_tensorflow
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
 from tasksuccess.demos.tfrecord import parse_example, record_at, tfrecords
-from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.json_files import read_json
+from tasksuccess.core.errors import ConfigError, DataError, DataWarning
+from tasksuccess.core.json_files import read_json
 
 INFO_FILE = "dataset_info.json"
 FEATURES_FILE = "features.json"
@@ -102,7 +102,7 @@ def is_shard(path: Path) -> bool:
 
 
 def _children(path: Path) -> list[Path]:
-    from tasksuccess.demos.folder import natural_key
+    from tasksuccess.demos.kitchen import natural_key
 
     try:
         return sorted(path.iterdir(), key=lambda child: natural_key(child.name))

@@ -27,7 +27,7 @@ import numpy as np
 from PIL import Image
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 CONDITIONS = ("train", "unseen")
 RANDOM_PREFIX = "random:"

@@ -13,7 +13,7 @@ import os
 import struct
 from pathlib import Path
 
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 # ---- TFRecord framing --------------------------------------------------------------------------
 

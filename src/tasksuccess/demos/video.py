@@ -31,13 +31,13 @@ from tasksuccess.demos.labels_file import (END_SECONDS, FRAME, LABELS_FILE, SECO
                                            csv_header, csv_rows, end_number, read_labels_table, row_cells)
 from tasksuccess.demos.lazy import DemoEntry
 from tasksuccess.demos.video_files import Video, checked_fps, is_video_file, read_video, video_frame_count
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 TRUE_WORDS, FALSE_WORDS = ("1", "true", "yes"), ("0", "false", "no")
 
 
 def _videos_in(folder: Path) -> list[Path]:
-    from tasksuccess.demos.folder import natural_key
+    from tasksuccess.demos.kitchen import natural_key
 
     return sorted((path for path in folder.iterdir() if is_video_file(path)), key=lambda path: natural_key(path.name))
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.lazy import FrameCollector
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mkv", ".mov", ".webm")
 WRITE_CLOCK = Fraction(1, 90000)  # s: the tick of written timestamps (MPEG's clock), far finer than any frame rate

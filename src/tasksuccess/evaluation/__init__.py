@@ -1,14 +1,14 @@
 """Evaluation: frame-level metrics, reports (tables, JSON) and plots of a trained classifier."""
 
 from tasksuccess.evaluation.evaluate import EvaluationReport, evaluate
-from tasksuccess.metrics import (
+from tasksuccess.core.metrics import (
     average_precision,
     binary_metrics,
     precision_recall_curve,
     roc_auc,
     roc_curve,
 )
-from tasksuccess.evaluation.report import format_table, write_json
+from tasksuccess.evaluation.text_tables import format_table, write_json
 
 __all__ = [
     "EvaluationReport",

@@ -13,13 +13,13 @@ import numpy as np
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
-from tasksuccess.evaluation.report import format_table, format_value, write_json
-from tasksuccess.json_files import read_json
-from tasksuccess.outputs import check_folder, output_folder
-from tasksuccess.progress import progress_bar
-from tasksuccess.training_record import TrainingRecord
+from tasksuccess.core.errors import ConfigError, DataError
+from tasksuccess.core.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
+from tasksuccess.evaluation.text_tables import format_table, format_value, write_json
+from tasksuccess.core.json_files import read_json
+from tasksuccess.core.safe_outputs import check_folder, output_folder
+from tasksuccess.core.progress import progress_bar
+from tasksuccess.core.training_record import TrainingRecord
 
 METRICS_FILE = "metrics.json"
 PROBABILITIES_FILE = "probabilities.csv"

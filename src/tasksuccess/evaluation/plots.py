@@ -18,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from tasksuccess.metrics import precision_recall_curve, roc_curve
+from tasksuccess.core.metrics import precision_recall_curve, roc_curve
 
 MAX_DEMOS_PLOTTED = 48
 

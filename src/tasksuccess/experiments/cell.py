@@ -76,10 +76,10 @@ def run_cell(job: CellJob) -> dict:
 
 def _run_cell(job: CellJob) -> dict:
     from tasksuccess.evaluation import evaluate
-    from tasksuccess.evaluation.report import json_safe, write_json
+    from tasksuccess.evaluation.text_tables import json_safe, write_json
     from tasksuccess.experiments.data import cell_demos
     from tasksuccess.label.overlay import write_preview
-    from tasksuccess.outputs import output_folder
+    from tasksuccess.core.safe_outputs import output_folder
     from tasksuccess.training import fit
 
     started_at, started = _now(), time.perf_counter()
@@ -140,6 +140,6 @@ def _now() -> str:
 
 
 def _version() -> str:
-    from tasksuccess.version import __version__
+    from tasksuccess.core.version import __version__
 
     return __version__

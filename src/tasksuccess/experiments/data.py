@@ -15,10 +15,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 from tasksuccess.experiments.plan import Plan, fingerprint
 from tasksuccess.experiments.sources import data_source, is_recorded
-from tasksuccess.outputs import write_text_atomically
+from tasksuccess.core.safe_outputs import write_text_atomically
 
 DATA_FILE = "data.json"
 

@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from tasksuccess.evaluation.evaluate import EvaluationReport
-from tasksuccess.metrics import average_precision, precision_recall_curve, roc_auc, roc_curve
+from tasksuccess.core.metrics import average_precision, precision_recall_curve, roc_auc, roc_curve
 from tasksuccess.evaluation.plots import save_figure
 from tasksuccess.experiments.plan import Plan
 from tasksuccess.experiments.tables import records_by_cell, task_mean_per_seed

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import tomllib
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.experiments.sources import data_source, is_recorded, source_names
 
 PRESETS = ("quick", "paper")

@@ -73,6 +73,6 @@ def _run_remotely(function, job, data_archive: bytes | None):
 
 
 def _rewrite_record(folder: Path, record: dict) -> None:
-    from tasksuccess.evaluation.report import write_json
+    from tasksuccess.evaluation.text_tables import write_json
 
     write_json(record, folder / RECORD_FILE)

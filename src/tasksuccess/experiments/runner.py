@@ -26,13 +26,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tasksuccess.compute.pools import Inline, Processes, cores
-from tasksuccess.errors import ConfigError, DataError, TaskSuccessError, TaskSuccessWarning
+from tasksuccess.core.errors import ConfigError, DataError, TaskSuccessError, TaskSuccessWarning
 from tasksuccess.experiments.cell import CellJob, read_record, run_cell, set_threads
 from tasksuccess.experiments.data import DataJob, data_folder, data_jobs, is_ready, record_data
 from tasksuccess.experiments.estimate import estimate_seconds, format_duration
 from tasksuccess.experiments.plan import Plan, fingerprint
-from tasksuccess.outputs import folder_kind, open_lock_file, write_text_atomically
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.safe_outputs import folder_kind, open_lock_file, write_text_atomically
+from tasksuccess.core.progress import progress_bar
 
 EXPERIMENT_FILE = "experiment.json"  # says this folder is an experiment of ours
 PLAN_SYNTAXES = ("toml", "yaml")  # the plan as written: plan.toml or plan.yaml
@@ -115,7 +115,7 @@ def run_experiment(plan: Plan, out: str | Path, *, workers: int | None = None, r
 
 def write_experiment_report(out: str | Path, plan: Plan | None = None) -> list[dict]:
     """(Re)write <out>/report/ from the finished cells of the plan (by default the one the run used)."""
-    from tasksuccess.experiments.report import write_report
+    from tasksuccess.experiments.html_report import write_report
 
     out = Path(out).absolute()
     plan = plan or read_plan(out)

@@ -15,8 +15,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.registry import Registry
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tasksuccess.evaluation.report import format_value
+from tasksuccess.evaluation.text_tables import format_value
 from tasksuccess.experiments.plan import Plan
 
 # REFERENCE.md section 3: averages over the paper's tasks, 5 training demos, unseen-condition test demos;

@@ -20,7 +20,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 OPSET = 18
 
@@ -90,7 +90,7 @@ def _written_here(path: Path) -> bool:
 
 def export_onnx(classifier, path: str | Path, overwrite: bool = False) -> Path:
     """Write `onnx_bytes(classifier)` to `path`, completely or not at all; never over a file of someone else's."""
-    from tasksuccess.outputs import output_file
+    from tasksuccess.core.safe_outputs import output_file
 
     path = Path(path)
     if path.suffix != ".onnx":

@@ -21,9 +21,9 @@ import numpy
 import torch
 from torch import nn
 
-from tasksuccess.errors import ConfigError, ModelFileError
-from tasksuccess.hardware import free_cores
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError, ModelFileError
+from tasksuccess.core.hardware import free_cores
+from tasksuccess.core.registry import Registry
 
 AUTO = "auto"
 BACKENDS: Registry[type[Backend]] = Registry("backend", reserved=(AUTO,))

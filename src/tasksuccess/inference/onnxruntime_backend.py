@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.core.errors import ConfigError, ModelFileError
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 
 

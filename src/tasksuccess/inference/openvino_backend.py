@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.core.errors import ConfigError, ModelFileError
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 
 

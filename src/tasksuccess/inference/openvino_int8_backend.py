@@ -27,11 +27,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.hardware import BF16_AGREEMENT
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.hardware import BF16_AGREEMENT
 from tasksuccess.inference.backends import BackendInput, register_backend
 from tasksuccess.inference.openvino_backend import OpenVinoBackend, cache_folder, import_openvino, opt_out_of_telemetry
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 
 QUANTISATION_RECIPE = "encoder-int8-heads-fp32 v1"  # part of the cache key: a new recipe never reads an old graph

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from tasksuccess.hardware import autocast
+from tasksuccess.core.hardware import autocast
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 from tasksuccess.models.backbone import FeatureNetwork
 

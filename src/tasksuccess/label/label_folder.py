@@ -31,13 +31,13 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.demos.folder import METADATA_FILE, is_demo_folder, natural_key
+from tasksuccess.demos.kitchen import METADATA_FILE, is_demo_folder, natural_key
 from tasksuccess.demos.formats import detect_format, find_demos
 from tasksuccess.demos.images import is_image_file
 from tasksuccess.demos.labels_file import (END_FRAME, FRAME, LABELS_FILE, UNLABELLED, FirstSuccess, read_labels_table,
                                            set_first_success)
-from tasksuccess.errors import DataError
-from tasksuccess.outputs import check_folder, folder_kind, output_folder, process_alive, write_text_atomically
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.safe_outputs import check_folder, folder_kind, output_folder, process_alive, write_text_atomically
 
 LOCK_FILE = ".tasksuccess-label.lock"
 BACKUP_SUFFIX = ".orig"

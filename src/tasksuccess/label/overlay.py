@@ -25,9 +25,9 @@ from PIL import Image, ImageDraw, ImageFont
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.errors import ConfigError, DataError
-from tasksuccess.outputs import check_file, output_file, output_folder
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.errors import ConfigError, DataError
+from tasksuccess.core.safe_outputs import check_file, output_file, output_folder
+from tasksuccess.core.progress import progress_bar
 
 if TYPE_CHECKING:
     from tasksuccess.evaluation.evaluate import EvaluationReport

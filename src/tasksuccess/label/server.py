@@ -34,10 +34,10 @@ from urllib.parse import parse_qs, urlparse
 
 import numpy as np
 
-from tasksuccess.errors import DataError, TaskSuccessError
+from tasksuccess.core.errors import DataError, TaskSuccessError
 from tasksuccess.label.label_folder import LabelFolder
 from tasksuccess.label.ranking import rank_episodes
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.progress import progress_bar
 
 HOST = "127.0.0.1"
 THUMBNAIL_HEIGHT = 72

@@ -22,7 +22,7 @@ from torch import nn
 
 from tasksuccess.models.registry import register_model
 from tasksuccess.models.sequence import SequenceConfig, SequenceNetwork, build_embedder, causal_mask
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 
 @dataclass

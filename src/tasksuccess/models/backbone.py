@@ -26,11 +26,11 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.packaged_weights import PACKAGED_WEIGHTS, map_by_position, packaged_weights
 from tasksuccess.models.registry import ModelConfig
-from tasksuccess.options import option
-from tasksuccess.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
+from tasksuccess.core.option_fields import option
+from tasksuccess.core.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
 
 FINETUNE = ("none", "last-stage", "all")
 HUB_HOST = "huggingface.co"

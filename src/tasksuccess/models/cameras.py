@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 ALL_CAMERAS = "all"
 

@@ -16,7 +16,7 @@ from torch import nn
 
 from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN, TimingFCNConfig, make_trunk
 from tasksuccess.models.registry import register_model
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 SOURCE_DOMAIN, TARGET_DOMAIN = 0, 1
 SCHEDULES = ("ramp", "constant")

@@ -16,11 +16,11 @@ from typing import ClassVar
 import torch
 from torch import nn
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.cameras import camera_list, resolve_all_cameras
 from tasksuccess.models.pretrained_trunk import PRETRAINED_TRUNKS, PretrainedTrunk
 from tasksuccess.models.registry import ModelConfig, register_model
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 PAPER_WIDTH = 64
 TRUNK_MULTIPLIERS = (1, 2, 4, 4)

@@ -16,7 +16,7 @@ from torch import nn
 
 from tasksuccess.models.backbone import BackboneConfig, FeatureNetwork, single_logit
 from tasksuccess.models.registry import register_model
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 HEAD_WIDTHS = (2048, 512, 128, 32, 8)
 DROPOUT_AFTER = 512  # the paper's single dropout layer follows the 512-unit layer

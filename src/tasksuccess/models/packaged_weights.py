@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The model registry (`MODELS`, a `tasksuccess.registry.Registry`): model name to how to build and train it;
+"""The model registry (`MODELS`, a `tasksuccess.core.registry.Registry`): model name to how to build and train it;
 models register themselves.
 
 A model is one file under `models/`: its network, a config dataclass with its own
@@ -15,10 +15,10 @@ from typing import Callable, ClassVar
 
 from torch import nn
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.options import check_options, option
-from tasksuccess.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.option_fields import check_options, option
+from tasksuccess.core.preprocessing import MAX_IMAGE_SIZE, MIN_IMAGE_SIZE
+from tasksuccess.core.registry import Registry
 
 
 @dataclass

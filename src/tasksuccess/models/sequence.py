@@ -17,9 +17,9 @@ from typing import ClassVar
 import torch
 from torch import nn
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.fcn import FCN, FCNConfig, TimingFCN, make_trunk
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 EMBEDDERS = {"fcn": FCN, "t-fcn": TimingFCN}
 MAX_WINDOW = 64

@@ -16,11 +16,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.backbone import BackboneConfig, FeatureNetwork, single_logit
 from tasksuccess.models.cameras import ALL_CAMERAS, camera_list, resolve_all_cameras
 from tasksuccess.models.registry import register_model
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 
 @dataclass

@@ -17,10 +17,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.registry import register_model
 from tasksuccess.models.sequence import MAX_WINDOW, SequenceConfig, SequenceNetwork, build_embedder, causal_mask
-from tasksuccess.options import option
+from tasksuccess.core.option_fields import option
 
 
 @dataclass

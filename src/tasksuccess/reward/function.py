@@ -13,8 +13,8 @@ import math
 from numbers import Real
 from typing import Callable
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.registry import Registry
 
 LOG_FLOOR = 1e-6  # log-probability rewards stay finite
 

@@ -6,7 +6,7 @@ from typing import Callable
 
 import numpy as np
 
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 
 class ObservationFrame:

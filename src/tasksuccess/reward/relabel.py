@@ -42,9 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.outputs import check_folder, output_folder, process_alive, write_text_atomically
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.errors import ConfigError, DataError, DataWarning
+from tasksuccess.core.safe_outputs import check_folder, output_folder, process_alive, write_text_atomically
+from tasksuccess.core.progress import progress_bar
 from tasksuccess.reward.function import RewardFunction, finite_number, reward_shape
 from tasksuccess.reward.relabel_cache import ScoreCache, files_digest
 from tasksuccess.reward.relabel_copy import INFO, Column, Layout, read_layout, write_copy

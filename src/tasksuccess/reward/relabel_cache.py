@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.errors import DataError
-from tasksuccess.outputs import open_lock_file, replaced_file, write_text_atomically
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.safe_outputs import open_lock_file, replaced_file, write_text_atomically
 
 KEY_FILE = "key.json"
 LOCK_FILE = ".lock"

@@ -38,8 +38,8 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.demos.lerobot_writer import QUANTILE, aggregate_statistics, feature_statistics
-from tasksuccess.errors import DataError
-from tasksuccess.outputs import MANIFEST, new_file_mode
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.safe_outputs import MANIFEST, new_file_mode
 
 INFO = Path("meta") / "info.json"
 STATS = Path("meta") / "stats.json"

@@ -33,7 +33,7 @@ from tasksuccess.compute.archives import pack, unpack
 from tasksuccess.compute.pools import Processes
 from tasksuccess.compute.ray_session import ray_module, ray_session
 from tasksuccess.decision.decoders import registered_decoder
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.reward.relabel_copy import Layout
 
 MAX_EPISODES_PER_TASK = 16

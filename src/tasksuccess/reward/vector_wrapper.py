@@ -31,7 +31,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import iterate
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.reward.function import RewardFunction
 from tasksuccess.reward.observation_frame import ObservationFrame
 

@@ -1,7 +1,7 @@
 """`SuccessClassifier`: what training returns and what users keep and ship (+ its stream).
 
 It runs its members through an inference backend (inference/), given only what a
-backend needs (`backend_input`); its folder is written and read by model_folder.py.
+backend needs (`backend_input`); its folder is written and read by persistence/model_folder.py.
 `load`, which also opens an ensemble's folder, is in scoring/loading.py.
 """
 
@@ -22,17 +22,17 @@ from tasksuccess.decision.decoders import decoder_names, registered_decoder, thr
 from tasksuccess.decision.stream import DecodedStream
 from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError, DataWarning, ModelFileError
+from tasksuccess.core.errors import ConfigError, DataWarning, ModelFileError
 from tasksuccess.export.onnx import export_onnx, onnx_bytes
-from tasksuccess.hardware import BF16_AGREEMENT, resolve_precision
+from tasksuccess.core.hardware import BF16_AGREEMENT, resolve_precision
 from tasksuccess.inference import BackendInput, make_backend
-from tasksuccess.model_folder import FORMAT_VERSION, load_classifier, package_version, save_classifier
+from tasksuccess.persistence.model_folder import FORMAT_VERSION, load_classifier, package_version, save_classifier
 from tasksuccess.models.backbone import weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
-from tasksuccess.preprocessing import Preprocessing, as_frame_batch, as_one_frame
+from tasksuccess.core.preprocessing import Preprocessing, as_frame_batch, as_one_frame
 from tasksuccess.scoring.member_predictions import MemberPredictions
-from tasksuccess.training_record import TrainingRecord
+from tasksuccess.core.training_record import TrainingRecord
 
 PRECISIONS = ("auto", "fp32", "bf16")
 
@@ -251,7 +251,7 @@ class SuccessClassifier(MemberPredictions):
         }
 
     def save(self, directory: str | Path, overwrite: bool = False) -> Path:
-        """Weights in one safetensors file plus model.json, which a person can read (model_folder.py)."""
+        """Weights in one safetensors file plus model.json, which a person can read (persistence/model_folder.py)."""
         return save_classifier(self, directory, overwrite)
 
     @classmethod

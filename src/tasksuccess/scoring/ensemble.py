@@ -20,12 +20,12 @@ from tasksuccess.decision.calibration import probability_logit, sigmoid
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
 from tasksuccess.decision.stream import DecodedStream
 from tasksuccess.demos.demo import MAIN_CAMERA
-from tasksuccess.errors import ConfigError, ModelFileError
-from tasksuccess.json_files import read_json
-from tasksuccess.outputs import output_folder
+from tasksuccess.core.errors import ConfigError, ModelFileError
+from tasksuccess.core.json_files import read_json
+from tasksuccess.core.safe_outputs import output_folder
 from tasksuccess.scoring.member_predictions import MemberPredictions
 from tasksuccess.scoring.classifier import SuccessClassifier
-from tasksuccess.training_record import TrainingRecord
+from tasksuccess.core.training_record import TrainingRecord
 
 ENSEMBLE_FILE = "ensemble.json"
 ENSEMBLE_FORMAT = 2  # 2: "decoder"; format 1 said "decode", and still loads

@@ -85,7 +85,7 @@ VIEWS: dict[str, CameraShift] = {
 
 def view_names(cameras) -> list[str]:
     """Validated camera names, the main camera first: 'main,top' or ['main', 'top']."""
-    from tasksuccess.errors import ConfigError
+    from tasksuccess.core.errors import ConfigError
 
     names = [name.strip() for name in (cameras.split(",") if isinstance(cameras, str) else cameras) if name.strip()]
     unknown = [name for name in names if name not in VIEWS]

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.sim.camera import CameraPose, CameraShift
 
 Colour = tuple[float, float, float]

@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from tasksuccess.errors import SimulatorUnavailableError
+from tasksuccess.core.errors import SimulatorUnavailableError
 from tasksuccess.sim.render import settle_backend
 
 MAX_STEPS = 1000  # 12.5 simulated seconds: three times what the slowest allowed expert needs

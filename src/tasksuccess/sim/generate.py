@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.progress import progress_bar
 from tasksuccess.sim.camera import VIEWS, view_names
 from tasksuccess.sim.conditions import Look, list_conditions, look_for
 from tasksuccess.sim.environment import (

@@ -17,7 +17,7 @@ import weakref
 
 import numpy as np
 
-from tasksuccess.errors import SimulatorUnavailableError
+from tasksuccess.core.errors import SimulatorUnavailableError
 
 BACKENDS = ("egl", "osmesa")
 SYSTEM_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6"

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.sim.camera import CameraPose
 
 

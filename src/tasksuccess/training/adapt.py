@@ -19,14 +19,14 @@ from tasksuccess.decision.disagreement import members_disagree, unsure_warning
 from tasksuccess.decision.threshold_rules import HeldOut, choose_threshold, validation_scores
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.lazy import in_memory
-from tasksuccess.errors import ConfigError, DataWarning
-from tasksuccess.hardware import autocast, resolve_precision
+from tasksuccess.core.errors import ConfigError, DataWarning
+from tasksuccess.core.hardware import autocast, resolve_precision
 from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.scoring.ensemble import ModelEnsemble
 from tasksuccess.training.batch_norm import recalibrate_batch_norm
 from tasksuccess.training.defaults import DECODER_BY_EVIDENCE, auto_decoder, auto_threshold
 from tasksuccess.training.frames import FrameSet, with_new_target
-from tasksuccess.training_record import DataSummary, ThresholdChoice
+from tasksuccess.core.training_record import DataSummary, ThresholdChoice
 
 
 def set_target_batch_norm(classifier: SuccessClassifier, target: list[Demo], precision: str = "auto") -> None:

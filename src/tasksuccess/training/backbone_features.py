@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.outputs import replaced_file
-from tasksuccess.preprocessing import Preprocessing
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.safe_outputs import replaced_file
+from tasksuccess.core.preprocessing import Preprocessing
+from tasksuccess.core.progress import progress_bar
 
 CHUNK = 32
 

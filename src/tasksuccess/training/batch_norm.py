@@ -19,7 +19,7 @@ import torch
 from torch import nn
 
 from tasksuccess.models.network import image_network
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 CHUNK = 64
 

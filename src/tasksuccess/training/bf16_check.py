@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tasksuccess.hardware import cpu_has_fast_bf16
-from tasksuccess.training_record import Bf16Check
+from tasksuccess.core.hardware import cpu_has_fast_bf16
+from tasksuccess.core.training_record import Bf16Check
 
 DEMOS_CHECKED = 4
 

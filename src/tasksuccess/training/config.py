@@ -7,9 +7,9 @@ from dataclasses import asdict, dataclass, fields
 from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshold_rule_names
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.registry import ModelSpec, model_names, model_spec
-from tasksuccess.options import MAX_SEED, check_options, option
+from tasksuccess.core.option_fields import MAX_SEED, check_options, option
 from tasksuccess.training.defaults import DECODER_BY_EVIDENCE
 
 AUGMENTATIONS = ("off", "on", "strong", "camera", "randconv", "erase", "mix")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.sequence import EMBEDDERS
 from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.scoring.loading import load

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 DEFAULT_MAXIMUM_FOLDS = 10
 

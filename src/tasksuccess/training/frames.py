@@ -8,8 +8,8 @@ import numpy as np
 import torch
 
 from tasksuccess.demos.demo import Demo
-from tasksuccess.errors import DataError
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.preprocessing import Preprocessing
 
 WHOLE_DEMO_VALIDATION_MINIMUM = 5  # with fewer demos, hold out stratified frames instead
 

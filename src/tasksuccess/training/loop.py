@@ -27,17 +27,17 @@ from tasksuccess.decision.threshold_rules import rules_needing_target
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import demo_format
 from tasksuccess.demos.lazy import in_memory
-from tasksuccess.errors import ConfigError, DataError, DataWarning
-from tasksuccess.hardware import autocast, resolve_device, resolve_precision
-from tasksuccess.metrics import roc_auc
-from tasksuccess.model_file import non_finite_weight
+from tasksuccess.core.errors import ConfigError, DataError, DataWarning
+from tasksuccess.core.hardware import autocast, resolve_device, resolve_precision
+from tasksuccess.core.metrics import roc_auc
+from tasksuccess.persistence.model_checks import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig
 from tasksuccess.models.cameras import ALL_CAMERAS
 from tasksuccess.models.network import image_network
 from tasksuccess.models.pretrained_trunk import load_pretrained_trunks
 from tasksuccess.models.registry import ModelConfig, model_spec
-from tasksuccess.preprocessing import Preprocessing
-from tasksuccess.progress import progress_bar
+from tasksuccess.core.preprocessing import Preprocessing
+from tasksuccess.core.progress import progress_bar
 from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.training.adapt import (choose_thresholds, set_target_batch_norm, shift_calibration_to_target,
                                         warn_if_few_target_frames)
@@ -54,7 +54,7 @@ from tasksuccess.training.memory import check_training_memory, describe_memory, 
 from tasksuccess.training.objectives import Stage, objective_class
 from tasksuccess.training.samplers import FeatureSampler, FrameSampler, TargetSampler, WindowSampler, frame_embeddings
 from tasksuccess.training.weight_average import WeightAverage
-from tasksuccess.training_record import TrainingRecord
+from tasksuccess.core.training_record import TrainingRecord
 
 VALIDATION_BATCH_SIZE = 64
 

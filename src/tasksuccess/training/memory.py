@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 
 from tasksuccess.demos.lazy import LazyDemos
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 GIB = 1024**3
 HEADROOM_BYTES = 2 * GIB  # networks, optimiser state, batches, Python itself

@@ -31,7 +31,7 @@ from torch import nn
 
 from tasksuccess.models.domain import SOURCE_DOMAIN, TARGET_DOMAIN, reverse_gradient
 from tasksuccess.models.registry import ModelConfig, check_objectives_with
-from tasksuccess.registry import Registry
+from tasksuccess.core.registry import Registry
 from tasksuccess.training.config import TrainConfig
 from tasksuccess.training.samplers import IGNORED, Batch, FeatureBatch, TargetBatch, WindowBatch
 

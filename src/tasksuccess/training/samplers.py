@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from tasksuccess.models.sequence import gather_windows, window_indices
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training.augmentation import augment
 from tasksuccess.training.frames import FrameSet
 

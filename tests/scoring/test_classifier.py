@@ -6,12 +6,12 @@ import torch
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.decision import TemporalFilter
-from tasksuccess.errors import ConfigError, DataError, ModelFileError
+from tasksuccess.core.errors import ConfigError, DataError, ModelFileError
 from tasksuccess.evaluation import evaluate
-from tasksuccess.model_folder import CONFIG_FILE, WEIGHTS_FILE
+from tasksuccess.persistence.model_folder import CONFIG_FILE, WEIGHTS_FILE
 from tasksuccess.models import build_network, model_names, model_spec
-from tasksuccess.outputs import MANIFEST
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.safe_outputs import MANIFEST
+from tasksuccess.core.preprocessing import Preprocessing
 
 
 @pytest.fixture
@@ -290,7 +290,7 @@ def test_a_model_saved_in_format_3_before_the_trunk_option_loads_in_todays_words
 
 
 def test_fit_keeps_training_frames_for_int8_and_they_survive_save_and_load(tmp_path, square_demos):
-    from tasksuccess.model_folder import QUANTISATION_FILE
+    from tasksuccess.persistence.model_folder import QUANTISATION_FILE
     from tasksuccess.training import fit
 
     trained = fit("fcn", square_demos[:3], image_size=64, width=4, epochs=1, folds=2, seed=0, progress=False)

@@ -19,10 +19,10 @@ import time
 from pathlib import Path
 
 from tasksuccess.demos import write_demos
-from tasksuccess.errors import DataError, TaskSuccessError
+from tasksuccess.core.errors import DataError, TaskSuccessError
 from tasksuccess.evaluation import evaluate
 from tasksuccess.models.registry import model_spec
-from tasksuccess.outputs import write_text_atomically
+from tasksuccess.core.safe_outputs import write_text_atomically
 from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.training import fit
 
@@ -41,7 +41,7 @@ def prepare_output(out: Path) -> None:
         for part in PARTS:
             shutil.rmtree(out / part, ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomically(out / MARKER, "made by tasksuccess.experiments.demo; rerunning replaces this folder\n")
+    write_text_atomically(out / MARKER, "made by tasksuccess.experiments.make_demo; rerunning replaces this folder\n")
 
 
 def run(out: Path, task: str, model: str, demos: int, size: int, fps: float, epochs: int, seed: int) -> SuccessClassifier:

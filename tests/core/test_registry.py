@@ -3,8 +3,8 @@ an explicit order."""
 
 import pytest
 
-from tasksuccess.errors import ConfigError
-from tasksuccess.registry import Registry
+from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.registry import Registry
 
 
 def test_a_registered_entry_is_found_by_name_and_returned_by_register():
@@ -97,9 +97,9 @@ def test_the_registry_type_knows_nothing_but_the_errors():
     import ast
     from pathlib import Path
 
-    import tasksuccess.registry
+    import tasksuccess.core.registry
 
-    tree = ast.parse(Path(tasksuccess.registry.__file__).read_text(encoding="utf-8"))
+    tree = ast.parse(Path(tasksuccess.core.registry.__file__).read_text(encoding="utf-8"))
     imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
     imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
-    assert {name for name in imported if name.startswith("tasksuccess")} == {"tasksuccess.errors"}
+    assert {name for name in imported if name.startswith("tasksuccess")} == {"tasksuccess.core.errors"}

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import torch
 
-from tasksuccess.errors import ModelFileError, TaskSuccessWarning
+from tasksuccess.core.errors import ModelFileError, TaskSuccessWarning
 
 MAX_MEMBERS = 100
 

@@ -30,7 +30,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
-from tasksuccess.errors import DataError
+from tasksuccess.core.errors import DataError
 
 MANIFEST = ".tasksuccess.json"
 KINDS = ("demos", "demo", "model", "report", "cell", "overlays")

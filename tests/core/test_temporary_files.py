@@ -20,11 +20,11 @@ import pytest
 import torch
 from conftest import square_demo
 
-from tasksuccess.errors import DataError
-from tasksuccess.experiments.demo import MARKER, prepare_output
+from tasksuccess.core.errors import DataError
+from tasksuccess.experiments.make_demo import MARKER, prepare_output
 from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.openvino_int8_backend import save_to_cache
-from tasksuccess.outputs import MANIFEST, open_lock_file, output_file, output_folder, write_text_atomically
+from tasksuccess.core.safe_outputs import MANIFEST, open_lock_file, output_file, output_folder, write_text_atomically
 from tasksuccess.reward.relabel_cache import ScoreCache, work_folder
 from tasksuccess.training import fit
 from tasksuccess.training.backbone_features import FeatureCache

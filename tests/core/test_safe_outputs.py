@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from tasksuccess.errors import DataError
-from tasksuccess.outputs import MANIFEST, check_folder, folder_kind, output_file, output_folder, write_text_atomically
+from tasksuccess.core.errors import DataError
+from tasksuccess.core.safe_outputs import MANIFEST, check_folder, folder_kind, output_file, output_folder, write_text_atomically
 
 
 def test_a_folder_appears_whole_or_not_at_all(tmp_path):

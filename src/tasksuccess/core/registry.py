@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Generic, TypeVar, overload
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 T = TypeVar("T")
 _ABSENT = object()

@@ -2,7 +2,7 @@ import io
 
 from tqdm.auto import tqdm
 
-from tasksuccess.progress import PlainProgress, progress_bar
+from tasksuccess.core.progress import PlainProgress, progress_bar
 
 
 class Terminal(io.StringIO):

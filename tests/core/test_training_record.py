@@ -20,12 +20,12 @@ from conftest import square_demo
 from tasksuccess import adapt_to_target, fit
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.ensemble import ModelEnsemble
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import build_network
-from tasksuccess.preprocessing import Preprocessing
-from tasksuccess.training_record import Bf16Check, DataSummary, OutOfFold, ThresholdChoice, TrainingRecord
+from tasksuccess.core.preprocessing import Preprocessing
+from tasksuccess.core.training_record import Bf16Check, DataSummary, OutOfFold, ThresholdChoice, TrainingRecord
 
-SAVED = Path(__file__).parent / "saved_models"
+SAVED = Path(__file__).parent.parent / "saved_models"
 MODEL_JSONS = sorted(SAVED.glob("*.json")) + sorted(SAVED.glob("*/model.json"))
 
 

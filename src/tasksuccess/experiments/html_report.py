@@ -17,11 +17,11 @@ import json
 from datetime import datetime, timezone
 from pathlib import Path
 
-from tasksuccess.evaluation.report import write_json
+from tasksuccess.evaluation.text_tables import write_json
 from tasksuccess.experiments.figures import plot_over_time, plot_roc_pr, plot_sweep, shown_cells
 from tasksuccess.experiments.plan import Plan
 from tasksuccess.experiments.tables import Table, all_tables
-from tasksuccess.outputs import output_folder
+from tasksuccess.core.safe_outputs import output_folder
 
 REPORT_FOLDER = "report"
 HTML_FILE = "report.html"

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from tasksuccess.errors import ConfigError, DataError
+from tasksuccess.core.errors import ConfigError, DataError
 
 MIN_IMAGE_SIZE, MAX_IMAGE_SIZE = 64, 1024
 

@@ -1,6 +1,6 @@
 """A classifier's folder: its weights (model.safetensors) and model.json, written and read back.
 
-`model_file.py` says what each file must hold; this module writes them (completely
+`model_checks.py` says what each file must hold; this module writes them (completely
 or not at all) and rebuilds a `SuccessClassifier` from them, with no download (given the
 class by `SuccessClassifier.load`: this module sits below it and does not import it).
 """
@@ -16,14 +16,14 @@ import numpy as np
 from tasksuccess.decision.calibration import Calibration
 from tasksuccess.decision.decoders import decoder_names
 from tasksuccess.decision.temporal_filter import TemporalFilter
-from tasksuccess.errors import ConfigError, ModelFileError
-from tasksuccess.json_files import read_json
-from tasksuccess.model_file import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
+from tasksuccess.core.errors import ConfigError, ModelFileError
+from tasksuccess.core.json_files import read_json
+from tasksuccess.persistence.model_checks import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
 from tasksuccess.models.backbone import FeatureNetwork
 from tasksuccess.models.registry import model_spec
-from tasksuccess.outputs import new_file_mode, output_folder
-from tasksuccess.preprocessing import Preprocessing
-from tasksuccess.version import __version__
+from tasksuccess.core.safe_outputs import new_file_mode, output_folder
+from tasksuccess.core.preprocessing import Preprocessing
+from tasksuccess.core.version import __version__
 
 # 5: decoder, training.config.decoder (4 said decode); 4: training.config.threshold_rule (3 said threshold);
 # 3: model_config saved, and the network rebuilt from it

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import torch
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 BF16_AGREEMENT = 0.995  # share of frames whose decision bf16 must keep for precision="auto" to use it (and INT8's bar)
 

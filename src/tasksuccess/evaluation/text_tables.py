@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.outputs import write_text_atomically
+from tasksuccess.core.safe_outputs import write_text_atomically
 
 MISSING = "n/a"
 

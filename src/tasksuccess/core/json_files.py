@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from tasksuccess.errors import DataError, TaskSuccessError
+from tasksuccess.core.errors import DataError, TaskSuccessError
 
 
 def read_json(path: Path, error: type[TaskSuccessError] = DataError, *, want_object: bool = False):

@@ -2,7 +2,7 @@
 
 import pytest
 
-from tasksuccess import hardware
+from tasksuccess.core import hardware
 
 
 @pytest.mark.parametrize("cores, load, free", [(4, 0.0, 4), (4, 1.2, 3), (4, 2.6, 1), (2, 5.0, 1), (2, 0.4, 2)])

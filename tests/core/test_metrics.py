@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from sklearn import metrics as sk
 
-from tasksuccess.metrics import (
+from tasksuccess.core.metrics import (
     average_precision,
     binary_metrics,
     precision_recall_curve,

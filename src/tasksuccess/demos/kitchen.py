@@ -32,9 +32,9 @@ from tasksuccess.demos.images import IMAGE_SUFFIXES, is_image_file, read_image, 
 from tasksuccess.demos.labels_file import (LABELS_FILE, FirstSuccess, first_success_frame, read_labels_table,
                                            success_end_frame)
 from tasksuccess.demos.lazy import DemoEntry, FrameCollector
-from tasksuccess.errors import DataError, DataWarning
-from tasksuccess.json_files import read_json
-from tasksuccess.outputs import output_folder
+from tasksuccess.core.errors import DataError, DataWarning
+from tasksuccess.core.json_files import read_json
+from tasksuccess.core.safe_outputs import output_folder
 
 NON_SUCCESS_FOLDER = "Non-success"
 SUCCESS_FOLDER = "Success"

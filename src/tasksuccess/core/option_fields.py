@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import field, fields
 
-from tasksuccess.errors import ConfigError
+from tasksuccess.core.errors import ConfigError
 
 MAX_SEED = 2**32 - 1  # numpy's legacy seeding and most simulators take 32-bit seeds
 

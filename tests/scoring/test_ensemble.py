@@ -5,7 +5,7 @@ import pytest
 
 import tasksuccess as ts
 from tasksuccess.ensemble import ENSEMBLE_FILE, ModelEnsemble
-from tasksuccess.errors import ConfigError, ModelFileError
+from tasksuccess.core.errors import ConfigError, ModelFileError
 
 
 @pytest.fixture(scope="module")
