@@ -41,7 +41,7 @@ test-fast: install test-packages
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile -m "not slow and not browser and not ray"
 
 demo: install
-	$(BIN)/python -m tasksuccess.experiments.demo --out runs/demo
+	$(BIN)/python -m tasksuccess.experiments.make_demo --out runs/demo
 
 clean:
 	rm -rf runs

@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 from reliability_data import FPS, SIZE, cells, load_cell, load_failures
 
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 
 POLICIES = ("expert", "random", "noisy-0.3", "noisy-1.0", "stopped", "undone", "moved-away")
 EPISODES = 5  # per policy and cell
@@ -460,7 +460,7 @@ def spread_check(variant: str, splits: list[str], tasks: list[str] | None = None
     """Would the members' spread catch false calls? Among the frames called success, per policy group, the
     ROC-AUC of the spread for "this call is false" (0.5: no better than chance; the spread is of the frame's
     members before the decoder)."""
-    from tasksuccess.metrics import roc_auc
+    from tasksuccess.core.metrics import roc_auc
 
     rows = []
     for split in splits:

@@ -45,10 +45,10 @@ from behaviour import AGENTS, POLICIES, RECORDS, _text, cell_name, cell_order, p
 from reliability_data import load_cell
 
 import tasksuccess as ts
-from tasksuccess.evaluation.report import format_table
-from tasksuccess.metrics import roc_auc
-from tasksuccess.outputs import write_text_atomically
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.evaluation.text_tables import format_table
+from tasksuccess.core.metrics import roc_auc
+from tasksuccess.core.safe_outputs import write_text_atomically
+from tasksuccess.core.preprocessing import Preprocessing
 
 SPACES = ("head", "trunk")
 NEIGHBOURS = (1, 5)

@@ -29,7 +29,7 @@ import numpy as np
 
 from tasksuccess.demos.synthetic import synthesize
 from tasksuccess.evaluation import evaluate
-from tasksuccess.evaluation.report import format_table, write_json
+from tasksuccess.evaluation.text_tables import format_table, write_json
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
 

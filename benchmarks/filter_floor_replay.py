@@ -19,7 +19,7 @@ import numpy as np
 from reliability import score
 from reliability_data import split_of
 
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 
 RUNS = Path(__file__).parent / "reliability-results" / "results-demo" / "new" / "t-fcn"
 FLOORS = (None, 0.01, 0.02, 0.05, 0.1)

@@ -23,7 +23,7 @@ import torch
 from rewrite_speed import rate
 from torch.func import functional_call, stack_module_state
 
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.rewrites import inference_copy
 from tasksuccess.models import model_spec

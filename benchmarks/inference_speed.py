@@ -41,11 +41,11 @@ import numpy as np
 import torch
 
 from tasksuccess.classifier import SuccessClassifier
-from tasksuccess.evaluation.report import format_table
-from tasksuccess.hardware import cpu_has_fast_bf16
+from tasksuccess.evaluation.text_tables import format_table
+from tasksuccess.core.hardware import cpu_has_fast_bf16
 from tasksuccess.models import model_spec
 from tasksuccess.models.backbone import BackboneConfig
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 FRAME_MODELS = ["fcn", "t-fcn", "dann", "adda", "t-fcn-adda"]
 DEFAULT_THREADS = torch.get_num_threads()

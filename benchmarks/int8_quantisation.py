@@ -35,12 +35,12 @@ import numpy as np
 import torch
 
 from tasksuccess.classifier import SuccessClassifier
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 from tasksuccess.export.onnx import onnx_bytes
-from tasksuccess.hardware import cpu_has_fast_bf16
+from tasksuccess.core.hardware import cpu_has_fast_bf16
 from tasksuccess.inference.openvino_int8_backend import encoder_name, quantised
 from tasksuccess.models import model_spec
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 CELLS = {"chosen-on": ("drawer-open", "window-close", "button-press-topdown"), "held-out": ("dial-turn", "coffee-push")}
 CALIBRATION_FRAMES = 64

@@ -28,7 +28,7 @@ from PIL import Image
 
 from tasksuccess.demos import Demo, write_demos
 from tasksuccess.demos.synthetic import synthesize
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 
 COMPUTE = """
 import json, sys

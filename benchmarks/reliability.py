@@ -37,8 +37,8 @@ from reliability_data import SPLITS, cells, load_cell, split_of
 from tasksuccess.decision import TemporalFilter, fit_calibration
 from tasksuccess.decision.disagreement import members_disagree
 from tasksuccess.decision.mixture import TwoGroups
-from tasksuccess.metrics import binary_metrics, expected_calibration_error, roc_auc
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.core.metrics import binary_metrics, expected_calibration_error, roc_auc
+from tasksuccess.evaluation.text_tables import format_table
 from tasksuccess.models.registry import model_spec
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target

@@ -16,12 +16,12 @@ import numpy as np
 import torch
 
 from tasksuccess.classifier import SuccessClassifier
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 from tasksuccess.export.onnx import onnx_bytes
 from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.rewrites import inference_copy
 from tasksuccess.models import model_spec
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 openvino = import_openvino()  # telemetry off, as the library imports it
 

@@ -181,7 +181,7 @@ def run_and_save(reward: str, seed: int, steps: int, eval_every: int, eval_episo
 
 
 def summarise(out: Path, steps: int) -> str:
-    from tasksuccess.evaluation.report import format_table
+    from tasksuccess.evaluation.text_tables import format_table
 
     records = [json.loads(path.read_text()) for path in sorted((out / "records").glob("*.json"))]
     records = [record for record in records if record["steps"] == steps]

@@ -29,7 +29,7 @@ from PIL import Image
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.synthetic import synthesize
 from tasksuccess.demos.tfrecord import encode_example, encode_record
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 
 DECODE = """
 import sys, numpy as np, tensorflow as tf

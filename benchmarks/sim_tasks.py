@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tasksuccess.evaluation.report import format_table
+from tasksuccess.evaluation.text_tables import format_table
 from tasksuccess.sim.environment import MAX_STEPS, expert_action, make_environment, make_expert, reset_to_placement
 from tasksuccess.sim.generate import SUCCESS_SHARE
 from tasksuccess.sim.tasks import TASKS

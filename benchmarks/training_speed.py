@@ -27,8 +27,8 @@ from reliability_data import load_cell
 
 import tasksuccess.training.loop as loop
 import tasksuccess.training.objectives as objectives
-from tasksuccess.evaluation.report import format_table
-from tasksuccess.hardware import cpu_has_fast_bf16
+from tasksuccess.evaluation.text_tables import format_table
+from tasksuccess.core.hardware import cpu_has_fast_bf16
 
 
 def adam(fused: bool):

@@ -16,10 +16,10 @@ import torch
 from inference_speed import images_per_second
 
 from tasksuccess.classifier import SuccessClassifier
-from tasksuccess.evaluation.report import format_table
-from tasksuccess.hardware import cpu_has_fast_bf16
+from tasksuccess.evaluation.text_tables import format_table
+from tasksuccess.core.hardware import cpu_has_fast_bf16
 from tasksuccess.models import model_spec
-from tasksuccess.preprocessing import Preprocessing
+from tasksuccess.core.preprocessing import Preprocessing
 
 
 def main() -> None:
