@@ -4,13 +4,13 @@ Speed (`--speed`): untrained `t-fcn` (EfficientNet-Lite0 trunk, the default) and
 `t-fcn-adda` (the paper's trunk), one network and three, at 160x160 on this machine's
 cores: OpenVINO fp32 on the classifier's ONNX export against bf16 (where the CPU has it)
 and the same graph quantised to INT8 by NNCF as the `openvino-int8` backend does (the encoder in INT8, the heads in
-fp32; calibrated on 64 random frames; speed does not depend on the data),
+fp32; quantised on 64 random frames; speed does not depend on the data),
 images per second at batch 1 and 32, the median of `--rounds` interleaved rounds.
 
 Decisions (`--decisions`): at `make demo`'s settings (96 px, 40 epochs, 3 members, 5
 train-look demos and 5 unlabelled demos of the `unseen` look; the reliability
 benchmark's recorded demos) on chosen-on and held-out cells, through the library's
-`openvino` and `openvino-int8` backends: NNCF calibrates on the 64 training frames that
+`openvino` and `openvino-int8` backends: NNCF quantises on the 64 quantisation frames that
 `fit` keeps (half labelled train-look frames, half unlabelled target frames), never on
 test frames; both then decide the 5 unseen-look test demos at the model's own frame
 threshold. Reported: the share of test frames whose decision INT8 keeps (the bar
@@ -43,20 +43,20 @@ from tasksuccess.models import model_spec
 from tasksuccess.core.preprocessing import Preprocessing
 
 CELLS = {"chosen-on": ("drawer-open", "window-close", "button-press-topdown"), "held-out": ("dial-turn", "coffee-push")}
-CALIBRATION_FRAMES = 64
+QUANTISATION_FRAMES = 64
 
 
-def compiled_model(classifier, calibration: np.ndarray | None, hint: str = "f32"):
+def compiled_model(classifier, quantisation_frames: np.ndarray | None, hint: str = "f32"):
     """The classifier's ONNX export compiled by OpenVINO (`hint`: its INFERENCE_PRECISION_HINT), quantised to INT8
-    first when calibration frames (float N x 3 x S x S in [0, 1]) are given."""
+    first when quantisation frames (float N x 3 x S x S in [0, 1]) are given."""
     from tasksuccess.inference.openvino_backend import import_openvino
 
     openvino = import_openvino()
 
     core = openvino.Core()
     model = core.read_model(io.BytesIO(onnx_bytes(classifier)))
-    if calibration is not None:  # as the openvino-int8 backend quantises: the encoder in INT8, the heads in fp32
-        model = quantised(model, calibration, encoder_name(classifier.networks[0]))
+    if quantisation_frames is not None:  # as the openvino-int8 backend quantises: the encoder in INT8, the heads in fp32
+        model = quantised(model, quantisation_frames, encoder_name(classifier.networks[0]))
     return core.compile_model(model, "CPU", {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_PRECISION_HINT": hint})
 
 
@@ -71,7 +71,7 @@ def rate(request, images: np.ndarray, batch: int) -> float:
 def speed_rows(rounds: int, frame_count: int) -> list[dict]:
     torch.manual_seed(0)
     images = np.random.default_rng(0).random((frame_count, 3, 160, 160), dtype=np.float32)
-    calibration = np.random.default_rng(1).random((CALIBRATION_FRAMES, 3, 160, 160), dtype=np.float32)
+    quantisation_frames = np.random.default_rng(1).random((QUANTISATION_FRAMES, 3, 160, 160), dtype=np.float32)
     requests, bf16 = {}, [("bf16", None, "bf16")] if cpu_has_fast_bf16() else []
     for model in ("t-fcn", "t-fcn-adda"):
         spec = model_spec(model)
@@ -79,7 +79,7 @@ def speed_rows(rounds: int, frame_count: int) -> list[dict]:
         for members in (1, 3):
             classifier = SuccessClassifier([spec.build(config) for _ in range(members)], model, Preprocessing(160),
                                            model_config=config, precision="fp32")
-            for precision, frames, hint in (("fp32", None, "f32"), ("int8", calibration, "f32"), *bf16):
+            for precision, frames, hint in (("fp32", None, "f32"), ("int8", quantisation_frames, "f32"), *bf16):
                 requests[(model, members, precision)] = compiled_model(classifier, frames, hint).create_infer_request()
     rates: dict[tuple, list[float]] = {}
     for _ in range(rounds):

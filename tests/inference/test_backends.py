@@ -20,14 +20,14 @@ PRECISION = {"openvino-int8": "int8"}  # what a backend computes in when asked f
 
 
 def random_classifier(name: str = "fcn", **options) -> SuccessClassifier:
-    """Two untrained networks, with frames of other demos than the tests' to calibrate INT8 on (as fit keeps)."""
+    """Two untrained networks, with frames of other demos than the tests' as quantisation frames (as fit keeps)."""
     spec = model_spec(name)
     config = spec.make_config(image_size=64, **({"width": 4} if name == "fcn" else {}), **options)
     torch.manual_seed(0)
     preprocessing = Preprocessing(64)
-    calibration_demos = [two_camera_demo(seed=seed) for seed in (7, 8)]
+    quantisation_demos = [two_camera_demo(seed=seed) for seed in (7, 8)]
     quantisation_frames = torch.cat([preprocessing.resize_views(demo if config.camera_names() else demo.frames,
-                                                                config.camera_names()) for demo in calibration_demos])
+                                                                config.camera_names()) for demo in quantisation_demos])
     return SuccessClassifier([spec.build(config) for _ in range(2)], name, preprocessing, model_config=config,
                              precision="fp32", quantisation_frames=quantisation_frames)
 
@@ -176,12 +176,12 @@ def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tm
 
     monkeypatch.setenv("TASKSUCCESS_CACHE", str(tmp_path))
     classifier = random_classifier()
-    calibration_frames = classifier.quantisation_frames.permute(0, 2, 3, 1).numpy()  # at the input size already
-    fp32_probabilities = classifier.member_probabilities(calibration_frames).mean(axis=0)
+    quantisation_frames = classifier.quantisation_frames.permute(0, 2, 3, 1).numpy()  # at the input size already
+    fp32_probabilities = classifier.member_probabilities(quantisation_frames).mean(axis=0)
     threshold = classifier.thresholds["frame"] = float(np.median(fp32_probabilities))  # decisions INT8 can flip
     fp32_decisions = fp32_probabilities >= threshold
     classifier.use_backend("openvino-int8")
-    int8_decisions = classifier.member_probabilities(calibration_frames).mean(axis=0) >= threshold
+    int8_decisions = classifier.member_probabilities(quantisation_frames).mean(axis=0) >= threshold
     assert classifier.backend.decision_agreement == pytest.approx(float((fp32_decisions == int8_decisions).mean()))
     quantised = sorted(path.name for path in cache_folder().glob("int8-*"))
     assert quantised, "the quantised graph is kept in the cache"
@@ -204,8 +204,8 @@ def test_int8_warns_when_it_changes_too_many_decisions(monkeypatch):
         random_classifier().use_backend("openvino-int8")
 
 
-def test_int8_without_training_frames_to_calibrate_on_says_so():
+def test_int8_without_quantisation_frames_says_so():
     classifier = random_classifier()
     classifier.quantisation_frames = None
-    with pytest.raises(ConfigError, match="INT8 calibrates on the training frames that fit keeps"):
+    with pytest.raises(ConfigError, match="INT8 quantises on the quantisation frames"):
         classifier.use_backend("openvino-int8")

@@ -2,7 +2,7 @@
 
 A classifier is what it decides with (members, calibration, thresholds, decoder);
 a backend is how its members are run. A backend is given a `BackendInput` (the
-networks, what they read, the device, the dtype, INT8's calibration frames and the
+networks, what they read, the device, the dtype, INT8's quantisation frames and the
 few things a backend asks of the decision), never the classifier itself. To add one:
 a file in this folder with a `Backend` subclass decorated by `@register_backend("name")`,
 imported in `inference/__init__.py`. `load(..., backend=name)`, `use_backend(name)`, the
@@ -39,8 +39,8 @@ class BackendInput:
     was prepared counts where the backend computes eagerly. `onnx` gives the networks' ONNX export
     (export/onnx.py), made only when a backend reads it. `decisions` turns every member's class logits
     (a list of N x 2 tensors) of a batch of frames into the classifier's frame decisions (N bools), which INT8
-    compares before and after quantising. `quantisation_frames` are what INT8 calibrates on (uint8, as
-    `preprocessing.resize_views` gives them), None if unknown.
+    compares before and after quantising. `quantisation_frames` are the frames INT8 measures activation ranges on
+    (uint8, as `preprocessing.resize_views` gives them), None if unknown.
     """
 
     networks: list[nn.Module]

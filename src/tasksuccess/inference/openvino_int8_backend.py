@@ -1,14 +1,15 @@
-"""OpenVINO in INT8: the classifier's ONNX export quantised after training by NNCF, calibrated on its training frames.
+"""OpenVINO in INT8: the classifier's ONNX export quantised after training by NNCF on its quantisation frames.
 
 On a CPU with VNNI, INT8 ran the paper's trunk 2.6x and the default Lite0 trunk 1.2-1.4x
 faster than fp32; where the CPU has bf16, `openvino` in bf16 is faster still on Lite0
 (benchmarks/README.md, "Inference on an AVX-512 machine"). Only the encoder is quantised;
-the small heads stay in fp32 (see `quantised`). NNCF calibrates the activations' ranges
-on the frames that `fit` keeps with the model (`quantisation_frames`: a few of its
-training and unlabelled target frames, never a test frame). Quantising changes the
-probabilities a little, so the backend measures how many of those frames keep their
-decision at the model's frame threshold (`decision_agreement`) and warns below the bar
-bf16 must meet. The quantised graph is cached beside OpenVINO's compiled models, keyed by
+the small heads stay in fp32 (see `quantised`). NNCF measures the activations' ranges
+on the quantisation frames that `fit` keeps with the model (`quantisation_frames`: a few
+of its training and unlabelled target frames, never a test frame; NNCF's own word for
+them is a calibration dataset, which is not `decision/`'s calibration). Quantising
+changes the probabilities a little, so the backend measures how many of those frames
+keep their decision at the model's frame threshold (`decision_agreement`) and warns
+below the bar bf16 must meet. The quantised graph is cached beside OpenVINO's compiled models, keyed by
 the export, the frames, the recipe and NNCF's version, so a second load does not
 quantise again.
 """
@@ -53,9 +54,10 @@ def encoder_name(network: torch.nn.Module) -> str:
 
 
 def quantised(model, inputs: np.ndarray, encoder: str):
-    """`model` (an OpenVINO model of the ONNX export) with its members' encoders in INT8, calibrated on `inputs`
-    (float N x ... in [0, 1]); the heads stay in fp32: on the demo model, quantising the small head too moved
-    P(success) by up to 0.56 and changed 11% of the decisions, the encoder alone by 0.04 and none."""
+    """`model` (an OpenVINO model of the ONNX export) with its members' encoders in INT8, their activation ranges
+    measured on `inputs`, the quantisation frames (float N x ... in [0, 1]); the heads stay in fp32: on the demo
+    model, quantising the small head too moved P(success) by up to 0.56 and changed 11% of the decisions, the
+    encoder alone by 0.04 and none."""
     nncf = _nncf()
     heads = nncf.IgnoredScope(patterns=[rf"^(?!/members\.\d+/{re.escape(encoder)}/).*"], validate=False)
     samples = [inputs[index : index + 1] for index in range(len(inputs))]
@@ -82,11 +84,11 @@ class OpenVinoInt8Backend(OpenVinoBackend):
 
     def __init__(self, members: BackendInput, threads: int | None = None) -> None:
         if members.quantisation_frames is None:
-            raise ConfigError(f"{members.model_name}: INT8 calibrates on the training frames that fit keeps with "
-                              "the model, and this one has none (saved before they were kept); fit it again, or set "
-                              "classifier.quantisation_frames to some of its training frames (uint8, as "
-                              "preprocessing.resize_views gives them)")
-        self.calibration_inputs = Preprocessing.scale(torch.as_tensor(members.quantisation_frames))
+            raise ConfigError(f"{members.model_name}: INT8 quantises on the quantisation frames (training frames) "
+                              "that fit keeps with the model, and this one has none (saved before they were kept); "
+                              "fit it again, or set classifier.quantisation_frames to some of its training frames "
+                              "(uint8, as preprocessing.resize_views gives them)")
+        self.quantisation_inputs = Preprocessing.scale(torch.as_tensor(members.quantisation_frames))
         super().__init__(members, threads)
         self.decision_agreement = self._decision_agreement()
         if self.decision_agreement < BF16_AGREEMENT:
@@ -100,7 +102,7 @@ class OpenVinoInt8Backend(OpenVinoBackend):
 
     def prepared_model(self, core, model_bytes: bytes):
         nncf = _nncf()
-        inputs, encoder = np.ascontiguousarray(self.calibration_inputs.numpy()), encoder_name(self.members.networks[0])
+        inputs, encoder = np.ascontiguousarray(self.quantisation_inputs.numpy()), encoder_name(self.members.networks[0])
         recipe = f"{QUANTISATION_RECIPE} {encoder} nncf {nncf.__version__}".encode()
         digest = hashlib.sha256(model_bytes + inputs.tobytes() + recipe).hexdigest()
         cached = cache_folder() / f"int8-{digest[:32]}.xml"
@@ -117,7 +119,7 @@ class OpenVinoInt8Backend(OpenVinoBackend):
         """Share of the quantisation frames decided alike in INT8 and by the networks in fp32, at the frame threshold."""
         members = self.members
         with torch.inference_mode():
-            reference = [network.eval()(self.calibration_inputs.to(members.device))["logits"].float().cpu()
+            reference = [network.eval()(self.quantisation_inputs.to(members.device))["logits"].float().cpu()
                          for network in members.networks]
-        decisions = [members.decisions(outputs) for outputs in (reference, self.frame_outputs(self.calibration_inputs))]
+        decisions = [members.decisions(outputs) for outputs in (reference, self.frame_outputs(self.quantisation_inputs))]
         return float((decisions[0] == decisions[1]).mean())
