@@ -37,7 +37,7 @@ def test_the_onnx_file_gives_pytorchs_probabilities_at_any_batch_size(trained, t
         assert member_logits.shape == (len(classifier.networks), len(frames), 2)
         np.testing.assert_allclose(probability, classifier.predict_proba(frames, decoder="frame"), atol=1e-4)
     metadata = {entry.key: json.loads(entry.value) for entry in onnx.load(str(path)).metadata_props}
-    assert metadata["tasksuccess.core.preprocessing"] == {"image_size": 64}
+    assert metadata["tasksuccess.preprocessing"] == {"image_size": 64}
     assert metadata["tasksuccess.thresholds"] == classifier.thresholds
 
 
