@@ -1,4 +1,4 @@
-"""Evaluation: frame-level metrics, reports (tables, JSON) and plots of a trained classifier."""
+"""Evaluation: frame-level metrics, the evaluation report (text tables, JSON) and plots of a trained classifier."""
 
 from tasksuccess.evaluation.evaluate import EvaluationReport, evaluate
 from tasksuccess.core.metrics import (

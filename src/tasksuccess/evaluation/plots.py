@@ -24,7 +24,7 @@ MAX_DEMOS_PLOTTED = 48
 
 
 class PlottedReport(Protocol):
-    """What the figures read of a report (evaluation/evaluate.py's `EvaluationReport`)."""
+    """What the figures read of an evaluation report (evaluation/evaluate.py's `EvaluationReport`)."""
 
     model_name: str
     threshold: float

@@ -1,4 +1,4 @@
-"""The paper's protocol: plans, the grid runner and its report; `make demo`'s job (experiments.make_demo)."""
+"""The paper's protocol: plans, the grid runner and the experiment report; `make demo`'s job (experiments.make_demo)."""
 
 from tasksuccess.experiments.plan import Cell, Plan, load_plan
 from tasksuccess.experiments.runner import ExperimentRun, run_experiment, write_experiment_report

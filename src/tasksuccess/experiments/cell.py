@@ -6,7 +6,7 @@ data (a `CellJob`), writes the cell's folder completely or not at all
 returns the record. The record holds the cell's settings and their fingerprint,
 so a later run knows whether the cell is still valid for its plan. The cell also
 draws its first test demo as an animated overlay preview (preview.webp) for the
-report, since only here is the model at hand.
+experiment report, since only here is the model at hand.
 """
 
 from __future__ import annotations
@@ -89,23 +89,25 @@ def _run_cell(job: CellJob) -> dict:
     classifier = fit(cell.model, train, target=target, seed=cell.seed, progress=False, **job.options)
     with output_folder(job.folder, "cell", overwrite=True) as staging:
         classifier.save(staging / "model")
-        report = evaluate(classifier, test, report_dir=staging / "report", progress=False)
-        write_preview(staging / PREVIEW_FILE, test.at_size(None)[0], report.probabilities[0], report.threshold)
+        evaluation_report = evaluate(classifier, test, report_dir=staging / "report", progress=False)
+        write_preview(staging / PREVIEW_FILE, test.at_size(None)[0], evaluation_report.probabilities[0],
+                      evaluation_report.threshold)
         record = {
             "cell": asdict(cell),
             "name": cell.name,
             "fingerprint": job.fingerprint,
             "settings": job.settings,
-            "metrics": {key: report.pooled[key] for key in METRICS},
-            "test_frames": report.pooled["n_frames"],
-            "calibration": {key: report.calibration[key] for key in ("ece", "brier")},
+            "metrics": {key: evaluation_report.pooled[key] for key in METRICS},
+            "test_frames": evaluation_report.pooled["n_frames"],
+            "calibration": {key: evaluation_report.calibration[key] for key in ("ece", "brier")},
             "threshold": {"value": float(classifier.threshold), "rule": classifier.training.threshold.rule,
                           "decoder": classifier.decoder},
-            "timing": {**{key: report.timing[key] for key in ("train_seconds", "train_seconds_per_image",
-                                                              "test_seconds_per_image", "train_image_passes")},
+            "timing": {**{key: evaluation_report.timing[key]
+                          for key in ("train_seconds", "train_seconds_per_image", "test_seconds_per_image",
+                                      "train_image_passes")},
                        "cell_seconds": time.perf_counter() - started},
             "data": {"folder": job.data_folder, "train": [demo.name for demo in train],
-                     "target": [demo.name for demo in target or []], "test": list(report.demo_names)},
+                     "target": [demo.name for demo in target or []], "test": list(evaluation_report.demo_names)},
             "model_folder": "model",
             "report_folder": "report",
             "preview": PREVIEW_FILE,  # records from before previews have none

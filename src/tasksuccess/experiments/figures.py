@@ -1,4 +1,4 @@
-"""The report's figures: the demo-count sweep, P(success) over time per model, ROC and PR curves per model.
+"""The experiment report's figures: the demo-count sweep, P(success) over time per model, ROC and PR curves per model.
 
 Drawn from the cells' records and their saved evaluation reports (per-frame
 probabilities), on matplotlib Figures without pyplot, as evaluation/plots.py.
@@ -57,7 +57,7 @@ def plot_sweep(plan: Plan, records: list[dict], path: Path) -> Path:
     return save_figure(figure, path)
 
 
-def _cell_report(out: Path, record: dict) -> EvaluationReport:
+def _evaluation_report_of(out: Path, record: dict) -> EvaluationReport:
     return EvaluationReport.load(out / "cells" / record["name"] / record["report_folder"])
 
 
@@ -79,10 +79,10 @@ def plot_over_time(plan: Plan, out: Path, records: list[dict], path: Path, demo_
     for axes, task in zip(panels, tasks):
         name = None
         for record in shown_cells(plan, records, task):
-            report = _cell_report(out, record)
-            index = min(demo_index, len(report.probabilities) - 1)
-            name, labels = report.demo_names[index], report.labels[index]
-            probabilities = report.probabilities[index]
+            evaluation_report = _evaluation_report_of(out, record)
+            index = min(demo_index, len(evaluation_report.probabilities) - 1)
+            name, labels = evaluation_report.demo_names[index], evaluation_report.labels[index]
+            probabilities = evaluation_report.probabilities[index]
             axes.plot(np.arange(len(probabilities)), probabilities, color=_colour(plan, record["cell"]["model"]),
                       linewidth=1.4, label=record["cell"]["model"])
         edges = np.arange(len(labels) + 1) - 0.5
@@ -106,9 +106,9 @@ def plot_roc_pr(plan: Plan, out: Path, records: list[dict], path: Path) -> Path:
         for task in plan.data.tasks:
             for record in shown_cells(plan, records, task):
                 if record["cell"]["model"] == model:
-                    report = _cell_report(out, record)
-                    labels += report.labels
-                    probabilities += report.probabilities
+                    evaluation_report = _evaluation_report_of(out, record)
+                    labels += evaluation_report.labels
+                    probabilities += evaluation_report.probabilities
         if not labels:
             continue
         labels, probabilities = np.concatenate(labels), np.concatenate(probabilities)

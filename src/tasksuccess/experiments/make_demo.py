@@ -6,7 +6,7 @@ distractors) split into test demos and different unlabelled target episodes of
 the same scene, which every model reads (BatchNorm statistics and threshold;
 domain-adaptation models also train on them). Train with the library's defaults
 on the train demos, evaluate on the unseen test demos, print the results table
-(with calibration and uncertainty figures) and write the report next to the data
+(with calibration and uncertainty figures) and write the evaluation report next to the data
 and the model, so a newcomer can open every step's output.
 """
 
@@ -62,9 +62,9 @@ def run(out: Path, task: str, model: str, demos: int, size: int, fps: float, epo
     target = [demo.without_labels() for demo in target]
     classifier = fit(model, train, target=target, image_size=size, epochs=epochs, seed=seed)
     classifier.save(out / "model")
-    report = evaluate(classifier, test, report_dir=out / "report")
+    evaluation_report = evaluate(classifier, test, report_dir=out / "report")
     print()
-    print(report.table())
+    print(evaluation_report.table())
     print(f"\nmodel: {out / 'model'}   report: {out / 'report'}   ({time.perf_counter() - started:.0f} s in all)")
     return classifier
 

@@ -2,7 +2,7 @@
 
 The output folder holds the plan (`plan.toml` or `plan.yaml` as written, `plan.json` as read),
 the demos (`data/`), one folder per finished cell (`cells/<name>/`, written
-completely or not at all) and the report. A rerun skips every cell whose record
+completely or not at all) and the experiment report. A rerun skips every cell whose record
 matches its settings and runs the rest, so a killed run loses at most the cells
 that were running. A plan that changed under finished cells stops the run with
 the list of what changed, unless `overwrite` says to recompute them.

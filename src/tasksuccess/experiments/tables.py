@@ -1,4 +1,4 @@
-"""The report's tables, computed from the cells' records: the paper's layout, the sweep, timings, settings.
+"""The experiment report's tables, computed from the cells' records: the paper's layout, the sweep, timings, settings.
 
 Each table is plain data (`Table`: a title, columns, rows of values), so the
 HTML page, the Markdown file and the tests read the same numbers. A value over
