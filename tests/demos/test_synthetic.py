@@ -5,14 +5,14 @@ import time
 import numpy as np
 import pytest
 
+from tasksuccess.demos.conditions import PRESETS
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.synthetic import (
-    CONDITIONS,
     DISTRACTOR_REACH,
+    PRESET_LOOKS,
+    TRAIN_LOOK,
     UNSEEN_LOOK,
-    ParsedCondition,
     object_inside_goal,
-    parse_condition,
     place_distractors,
     plan_trajectory,
     synthesize,
@@ -138,12 +138,29 @@ def test_a_bare_seed_is_the_same_random_look_as_its_prefixed_form():
     assert bare.condition == "7"
 
 
-def test_parse_condition_reads_every_documented_form():
-    assert CONDITIONS == ("train", "unseen")
-    assert parse_condition("train") == ParsedCondition("train", None)
-    assert parse_condition("unseen") == ParsedCondition("unseen", None)
-    assert parse_condition("random:7") == ParsedCondition("random", 7)
-    assert parse_condition("7") == ParsedCondition("random", 7)
+PRESET_FACTORS = {  # the look's fields each preset may change
+    "textures": {"texture_colour", "texture", "texture_scale", "texture_angle"},
+    "colours": {"table_colour", "texture_colour"},
+    "lighting": {"brightness", "colour_cast", "gradient_strength", "gradient_angle"},
+    "camera": {"camera_shift", "camera_distance"},
+    "distractors": {"distractors"},
+}
+
+
+def test_there_is_a_synthetic_look_for_every_preset_and_each_changes_one_factor():
+    assert tuple(PRESET_LOOKS) == PRESETS == tuple(PRESET_FACTORS)
+    for name, look in PRESET_LOOKS.items():
+        changed = {field for field, value in vars(look).items() if value != getattr(TRAIN_LOOK, field)}
+        assert changed and changed <= PRESET_FACTORS[name], name
+
+
+@pytest.mark.parametrize("condition", PRESETS)
+def test_a_preset_keeps_motion_and_labels_but_changes_the_look(train_demos, condition):
+    preset = synthesize(2, condition, seed=3, size=SIZE)
+    for train, changed in zip(train_demos, preset):
+        assert np.array_equal(train.success, changed.success) and train.metadata == changed.metadata
+        difference = np.abs(train.frames.astype(np.int16) - changed.frames.astype(np.int16)).mean()
+        assert difference > 1, f"{condition}: mean absolute difference {difference:.1f} of 255"
 
 
 def test_distractors_never_enter_the_goal():

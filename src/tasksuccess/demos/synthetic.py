@@ -7,10 +7,12 @@ success from the first frame at which the block lies wholly inside the goal; the
 block stays there and the demo runs on, so 15-30% of each demo's frames are
 success frames, as in the paper's Kitchen data.
 
-The condition changes only the look, never the motion or the labels. `unseen`
-is the paper's unseen split: another table, light and distractors around the
-same block, goal and gripper. `random:N` looks recolour those too, a harder
-shift than any of the paper's. Demos made with one seed are the same episodes
+The condition (demos/conditions.py) changes only the look, never the motion or
+the labels. `unseen` is the paper's unseen split: another table, light and
+distractors around the same block, goal and gripper. Each preset changes one of
+those (the table's texture or colour, the light, the camera, the distractors).
+`random:N` looks recolour the block, goal and gripper too, a harder shift than
+any of the paper's. Demos made with one seed are the same episodes
 seen in every condition, which is the setting domain adaptation is meant for.
 Every random choice is seeded, and the motion is drawn from its own stream, so
 it does not depend on the condition.
@@ -20,17 +22,15 @@ from __future__ import annotations
 
 import colorsys
 import math
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, replace
 
 import numpy as np
 from PIL import Image
 
+from tasksuccess.demos.conditions import RANDOM, parse_condition
 from tasksuccess.demos.demo import Demo
 from tasksuccess.core.errors import ConfigError
 
-CONDITIONS = ("train", "unseen")
-RANDOM_PREFIX = "random:"
 SOURCE = "synthetic"
 SMALLEST_SIZE = 32
 FEWEST_FRAMES = 20
@@ -44,6 +44,7 @@ EDGE_MARGIN = 0.04
 GOAL_JITTER = 0.08  # the goal sits near the table's centre, as a task's goal does in its workspace
 SENSOR_NOISE = 3.0  # standard deviation, 0-255 scale
 DISTRACTOR_REACH = 1.2  # every distractor shape fits in a circle of this many radii (a triangle's tip: 1.155)
+FLOOR_COLOUR = (92.0, 88.0, 84.0)  # what a camera moved back sees beyond the table's edge
 
 SUCCESS_FRACTION_RANGE = (0.18, 0.27)
 APPROACH_FRACTION_RANGE = (0.10, 0.50)
@@ -56,36 +57,6 @@ _LOOK_STREAM = 2
 _DISTRACTOR_STREAM = 3
 
 Colour = tuple[float, float, float]
-
-
-class ParsedCondition(NamedTuple):
-    """`kind` is "train", "unseen" or "random"; `look_seed` is set for random looks only."""
-
-    kind: str
-    look_seed: int | None
-
-
-def parse_condition(condition: str | int) -> ParsedCondition:
-    """'train', 'unseen', or a seed for a random look written 'random:7' or '7'."""
-    if isinstance(condition, (int, np.integer)) and not isinstance(condition, bool):
-        text = str(int(condition))
-    elif isinstance(condition, str):
-        text = condition.strip().lower()
-    else:
-        raise ConfigError(f"synthetic condition must be a string, got {type(condition).__name__}")
-    if text in CONDITIONS:
-        return ParsedCondition(text, None)
-    seed_text = text[len(RANDOM_PREFIX):] if text.startswith(RANDOM_PREFIX) else text
-    try:
-        look_seed = int(seed_text)
-    except ValueError:
-        look_seed = None
-    if look_seed is None or look_seed < 0:
-        raise ConfigError(
-            f"unknown synthetic condition {condition!r}; use 'train', 'unseen', "
-            f"'random:<seed>' or a seed such as '7' (seeds are non-negative integers)"
-        )
-    return ParsedCondition("random", look_seed)
 
 
 @dataclass(frozen=True)
@@ -116,6 +87,12 @@ class SyntheticLook:
     gradient_strength: float  # how much brighter the lit side is than the middle
     gradient_angle: float  # direction the light comes from, radians
     distractors: tuple[DistractorStyle, ...]
+    camera_shift: tuple[float, float] = (0.0, 0.0)  # the camera moved across and down, fractions of the image side
+    camera_distance: float = 1.0  # how much wider the camera sees than the train camera, moved back
+
+    @property
+    def camera_moved(self) -> bool:
+        return self.camera_shift != (0.0, 0.0) or self.camera_distance != 1.0
 
 
 TRAIN_LOOK = SyntheticLook(
@@ -155,6 +132,19 @@ UNSEEN_LOOK = SyntheticLook(  # the Kitchen data's unseen split: new table, ligh
         DistractorStyle("ring", (232.0, 232.0, 232.0), 0.06, moving=True),
     ),
 )
+
+
+# Each preset changes one factor of the train look, as the simulator's presets do (sim/conditions.py).
+PRESET_LOOKS = {
+    "textures": replace(TRAIN_LOOK, texture_colour=(150.0, 118.0, 82.0), texture="stripes", texture_scale=10.0,
+                        texture_angle=0.4),  # dark stripes on the train table's colour
+    "colours": replace(TRAIN_LOOK, table_colour=(140.0, 170.0, 215.0), texture_colour=(140.0, 170.0, 215.0)),
+    "lighting": replace(TRAIN_LOOK, brightness=0.75, colour_cast=(1.1, 0.95, 0.8), gradient_strength=0.35,
+                        gradient_angle=math.pi),  # dim, warm and from the left
+    "camera": replace(TRAIN_LOOK, camera_shift=(0.03, -0.03), camera_distance=1.1),  # the whole table still in view
+    "distractors": replace(TRAIN_LOOK, distractors=UNSEEN_LOOK.distractors),
+}
+NAMED_LOOKS = {"train": TRAIN_LOOK, "unseen": UNSEEN_LOOK, **PRESET_LOOKS}
 
 
 def _colour_distance(first: Colour, second: Colour) -> float:
@@ -225,11 +215,7 @@ def random_look(look_seed: int) -> SyntheticLook:
 
 def synthetic_look_for(condition: str | int) -> SyntheticLook:
     parsed = parse_condition(condition)
-    if parsed.kind == "train":
-        return TRAIN_LOOK
-    if parsed.kind == "unseen":
-        return UNSEEN_LOOK
-    return random_look(parsed.look_seed)
+    return random_look(parsed.look_seed) if parsed.kind == RANDOM else NAMED_LOOKS[parsed.kind]
 
 
 @dataclass(frozen=True)
@@ -450,6 +436,26 @@ def _paint(frames: np.ndarray, centres: np.ndarray, reach: float, alpha_of, colo
     frames[where] = window
 
 
+def _seen_from_moved_camera(frames: np.ndarray, look: SyntheticLook) -> np.ndarray:
+    """The frames as the look's camera sees them, moved across, down and back from the train camera: resampled
+    bilinearly, with the floor beyond the table's edge."""
+    size = frames.shape[1]
+
+    def sampled(shift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Along one axis: the first of the two source pixels, its neighbour's weight, and what lies off the table."""
+        source = (np.arange(size) + 0.5 - size / 2) * look.camera_distance + size / 2 + shift * size - 0.5
+        first = np.clip(np.floor(source), 0, size - 2).astype(np.int64)
+        weight = np.clip(source - first, 0, 1).astype(np.float32)
+        return first, weight, (source < -0.5) | (source > size - 0.5)
+
+    (column, across, off_x), (row, down, off_y) = sampled(look.camera_shift[0]), sampled(look.camera_shift[1])
+    rows = frames[:, row] * (1 - down)[:, None, None] + frames[:, row + 1] * down[:, None, None]
+    seen = rows[:, :, column] * (1 - across)[:, None] + rows[:, :, column + 1] * across[:, None]
+    seen[:, off_y] = FLOOR_COLOUR
+    seen[:, :, off_x] = FLOOR_COLOUR
+    return seen
+
+
 def _render(
     stage: _Stage,
     trajectory: Trajectory,
@@ -497,6 +503,8 @@ def _render(
             colour,
         )
 
+    if look.camera_moved:
+        frames = _seen_from_moved_camera(frames, look)
     frames *= stage.lighting
     frames += noise_rng.standard_normal(frames.shape, dtype=np.float32) * np.float32(SENSOR_NOISE)
     np.clip(frames, 0, 255, out=frames)
@@ -521,8 +529,8 @@ def synthesize(
 ) -> list[Demo]:
     """`num_demos` labelled push-block demos seen in `condition`.
 
-    `condition` is "train", "unseen", or a seed for a random look ("random:7" or "7");
-    it changes the look only, so demos of one seed share motion and labels across
+    `condition` is "train", "unseen", a preset or a seed for a random look ("random:7"
+    or "7"; demos/conditions.py); it changes the look only, so demos of one seed share motion and labels across
     conditions. `task` is the name written into each Demo; the scene is always a
     block pushed into a goal. The same arguments give byte-identical frames.
     """
@@ -537,7 +545,8 @@ def synthesize(
         raise ConfigError(f"task must be a non-empty name, got {task!r}")
     parsed = parse_condition(condition)
     stage = _stage(synthetic_look_for(condition), size)
-    # Distractor placement depends on the look as well as the demo; 0 marks "unseen", n + 1 "random:n".
+    # Distractor placement depends on the look as well as the demo; 0 marks a named look ("unseen", the
+    # "distractors" preset: the same objects in the same places), n + 1 "random:n".
     look_key = 0 if parsed.look_seed is None else parsed.look_seed + 1
 
     demos = []

@@ -1,7 +1,7 @@
 """Scene conditions: how a scene looks, never how it behaves.
 
-A condition name ("train", "unseen", a preset, "random:SEED") and a seed give a
-`Look`. A look only holds visual choices (textures, colours, lights, camera
+A condition name ("train", "unseen", a preset, "random:SEED"; read by
+demos/conditions.py, which the synthetic demos share) and a seed give a `Look`. A look only holds visual choices (textures, colours, lights, camera
 offset, visual-only distractor objects), so a condition cannot change the
 physics or the labels; `scene.py` applies it to a render-only copy of the model.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from tasksuccess.core.errors import ConfigError
+from tasksuccess.demos.conditions import PRESETS, RANDOM, TRAIN, UNSEEN, parse_condition
 from tasksuccess.sim.camera import CameraPose, CameraShift
 
 Colour = tuple[float, float, float]
@@ -122,7 +122,7 @@ def _fixed_distractors(camera: CameraPose) -> tuple[Distractor, ...]:
     )
 
 
-PRESETS: dict[str, tuple[str, Look]] = {
+PRESET_LOOKS: dict[str, tuple[str, Look]] = {
     "textures": (
         "only the table and floor textures change (granite table, dark wood floor)",
         Look("textures", table_texture="granite", floor_texture="darkwood"),
@@ -147,17 +147,17 @@ PRESETS: dict[str, tuple[str, Look]] = {
     ),
 }
 
-CONDITIONS = {
-    "train": "Meta-World's own look, the same for every demo (goal markers hidden)",
-    "unseen": "for each task and seed a clearly different look: textures, colours, lights, "
-              "camera moved a few degrees and centimetres, 1-4 distractor objects",
-    **{name: description for name, (description, _) in PRESETS.items()},
+DESCRIPTIONS = {
+    TRAIN: "Meta-World's own look, the same for every demo (goal markers hidden)",
+    UNSEEN: "for each task and seed a clearly different look: textures, colours, lights, "
+            "camera moved a few degrees and centimetres, 1-4 distractor objects",
+    **{name: PRESET_LOOKS[name][0] for name in PRESETS},
     "random:SEED": "a look drawn at random like 'unseen', from SEED alone (the same whatever the generation seed)",
 }
 
 
 def list_conditions() -> dict[str, str]:
-    return dict(CONDITIONS)
+    return dict(DESCRIPTIONS)
 
 
 def _colour(rng: np.random.Generator, low: float, high: float) -> Colour:
@@ -234,26 +234,15 @@ def _stable_hash(text: str) -> int:
 _LOOK_STREAM = 7  # keeps look draws apart from placement draws that use the same seed
 
 
-def look_for(condition: str, task: str, seed: int, camera: CameraPose) -> Look:
+def look_for(condition: str | int, task: str, seed: int, camera: CameraPose) -> Look:
     """The look of `condition` for a task seen by `camera`; only 'unseen' also depends on the seed."""
-    name = condition.strip().lower()
-    if name == "train":
-        return Look("train")
-    if name == "unseen":
+    parsed = parse_condition(condition)
+    if parsed.kind == TRAIN:
+        return Look(TRAIN)
+    if parsed.kind == UNSEEN:
         rng = np.random.default_rng([_LOOK_STREAM, _stable_hash(task), int(seed)])
-        return random_look("unseen", rng, camera)
-    if name == "distractors":
-        return replace(PRESETS[name][1], distractors=_fixed_distractors(camera))
-    if name in PRESETS:
-        return PRESETS[name][1]
-    if name.startswith("random:"):
-        text = name.split(":", 1)[1]
-        try:
-            look_seed = int(text)
-        except ValueError:
-            raise ConfigError(f"condition {condition!r}: the part after 'random:' must be an integer seed") from None
-        if look_seed < 0:
-            raise ConfigError(f"condition {condition!r}: the seed must not be negative")
-        return random_look(f"random:{look_seed}", np.random.default_rng([_LOOK_STREAM, look_seed]), camera)
-    options = ", ".join(CONDITIONS)
-    raise ConfigError(f"unknown condition {condition!r}; choose one of: {options}")
+        return random_look(UNSEEN, rng, camera)
+    if parsed.kind == RANDOM:
+        return random_look(parsed.name, np.random.default_rng([_LOOK_STREAM, parsed.look_seed]), camera)
+    look = PRESET_LOOKS[parsed.kind][1]
+    return replace(look, distractors=_fixed_distractors(camera)) if parsed.kind == "distractors" else look
