@@ -304,9 +304,9 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
         return classifier
     train, target, _ = load_cell(data, task, seed, look)
     if chosen.to_failure is not None:
-        settings = classifier.temporal_filter.to_dict()
+        settings = classifier.decoder_states["filter"].to_dict()
         settings["to_failure"] = max(settings["to_failure"], chosen.to_failure)
-        classifier.temporal_filter = TemporalFilter.from_dict(settings)
+        classifier.decoder_states["filter"] = TemporalFilter.from_dict(settings)
     if chosen.thresholds_from_demos:
         held_out = classifier.training["out_of_fold"]
         demo_frames = np.asarray(held_out["demos"]) < classifier.training["data"]["demos"]  # extras come after
@@ -317,7 +317,7 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
         pool = record_rollouts(root, task, seed, look, pool=True)
         marked = [as_marked(pool[policy][int(index)][1])
                   for policy, index in (name.rsplit("-", 1) for name in classifier.training["extra_data"]["names"])]
-        classifier.temporal_filter = TemporalFilter.from_labels([demo.success for demo in train] + marked)
+        classifier.decoder_states["filter"] = TemporalFilter.from_labels([demo.success for demo in train] + marked)
     choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
                       [demo.without_labels() for demo in target])
     if chosen.decoder is not None:
@@ -354,7 +354,7 @@ def score(classifier, rollouts: dict, probabilities: dict, with_spread: bool) ->
     for policy, episodes in rollouts.items():
         record["policies"][policy] = []
         for (_, truth), members in zip(episodes, probabilities[policy]):
-            decoded = decoder.episode(members.mean(axis=0), classifier.temporal_filter)
+            decoded = decoder.episode(members.mean(axis=0), classifier.decoder_states.get(decoder.name))
             entry = {"truth": "".join("1" if value else "0" for value in truth),
                      "called": "".join("1" if p >= threshold else "0" for p in decoded)}
             if with_spread:

@@ -107,7 +107,7 @@ def record_of(classifier, target, test, seconds: float) -> dict:
         "oof_labels": np.asarray(held_out["labels"]).astype(int).tolist(),
         "oof_demos": np.asarray(held_out["demos"]).tolist(),
         "success_fraction": classifier.training["data"]["success_fraction"],
-        "filter": classifier.temporal_filter.to_dict(),
+        "filter": classifier.decoder_states["filter"].to_dict(),
         "target_logits": [classifier.member_logits(demo.frames).tolist() for demo in target],
         "test_logits": test_logits,
         "test_seconds_per_image": test_seconds_per_image,

@@ -484,9 +484,14 @@ for name, edit, expect in [
     ("calibration_negative_scale", edited("calibration", "scale", -1.0), "calibration: calibration scale must be positive"),
     ("calibration_text_scale", edited("calibration", "scale", "abc"), "calibration:"),
     ("calibration_missing", edited("calibration", ...), "calibration must be a JSON object"),
-    ("temporal_filter_text", edited("temporal_filter", "on"), "temporal_filter must be null or a JSON object"),
-    ("temporal_filter_bad_rate", edited("temporal_filter", {"to_success": 2, "to_failure": 0.1, "initial_success": 0.1,
-                                                            "prior": 0.2}), "temporal_filter: temporal filter to_success"),
+    ("decoder_states_text", edited("decoder_states", "on"), "decoder_states must be a JSON object"),
+    ("decoder_states_filter_text", edited("decoder_states", "filter", "on"),
+     "decoder_states.filter must be a JSON object, got 'on'"),
+    ("decoder_states_filter_bad_rate", edited("decoder_states", "filter", {"to_success": 2, "to_failure": 0.1,
+                                                                           "initial_success": 0.1, "prior": 0.2}),
+     "decoder_states.filter: temporal filter to_success"),
+    ("decoder_states_unknown", edited("decoder_states", "smooth", {}),
+     "decoder_states.smooth: unknown decoder 'smooth'"),
 ]:
     def setup(tmp, shared, monkeypatch, edit=edit):
         model = model_copy(tmp, shared, edit)

@@ -188,7 +188,7 @@ class FilteringClassifier(FixedClassifier):
 
     from tasksuccess.decision import TemporalFilter
 
-    temporal_filter = TemporalFilter(0.2, 0.01, 0.01, 0.4)
+    decoder_states = {"filter": TemporalFilter(0.2, 0.01, 0.01, 0.4)}
     decoder = "filter"
 
     def member_probabilities(self, demo, batch_size):
@@ -206,7 +206,7 @@ def test_each_decoder_reports_the_calibration_of_the_probabilities_it_returns():
     truth = np.concatenate([labels for labels, _ in PROBABILITIES.values()]).astype(bool)
     returned = [np.float32(probabilities).astype(np.float64) for _, probabilities in PROBABILITIES.values()]
     frames = np.concatenate(returned)
-    filtered = np.concatenate([classifier.temporal_filter.filter(probabilities) for probabilities in returned])
+    filtered = np.concatenate([classifier.decoder_states["filter"].filter(probabilities) for probabilities in returned])
     assert report.decoders["frame"]["ece"] == pytest.approx(expected_calibration_error(truth, frames))
     assert report.decoders["filter"]["ece"] == pytest.approx(expected_calibration_error(truth, filtered))
     assert report.decoders["filter"]["ece"] != report.decoders["frame"]["ece"]

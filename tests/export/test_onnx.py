@@ -39,6 +39,7 @@ def test_the_onnx_file_gives_pytorchs_probabilities_at_any_batch_size(trained, t
     metadata = {entry.key: json.loads(entry.value) for entry in onnx.load(str(path)).metadata_props}
     assert metadata["tasksuccess.preprocessing"] == {"image_size": 64}
     assert metadata["tasksuccess.thresholds"] == classifier.thresholds
+    assert metadata["tasksuccess.decoder_states"] == {"filter": classifier.decoder_states["filter"].to_dict()}
 
 
 def test_the_onnx_runtime_backend_predicts_and_streams_as_pytorch(trained):

@@ -478,7 +478,7 @@ def test_reorganise_into_a_file_or_a_folder_tasksuccess_did_not_make_is_refused_
 class Doubtful:
     """A stand-in model of two members: sure of episodes named demo_*, flipping on others, split on 'split'."""
 
-    display_name, decoder, temporal_filter = "stand-in", "frame", None
+    display_name, decoder, decoder_states = "stand-in", "frame", {}
 
     def threshold_for(self, decoder):
         return 0.5

@@ -11,7 +11,7 @@ from tasksuccess.label.ranking import flips_of, rank_episodes
 class StandIn:
     """A model whose members' calibrated P(success) of each episode is given, at threshold 0.5."""
 
-    decoder, temporal_filter = "frame", None
+    decoder, decoder_states = "frame", {}
 
     def __init__(self, members_of: dict[str, list[list[float]]]) -> None:
         self.members_of = members_of

@@ -1,4 +1,5 @@
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,6 +34,21 @@ def test_model_json_is_readable_and_complete(tmp_path, classifier):
     description = json.loads((tmp_path / "model" / CONFIG_FILE).read_text())
     for key in ("format_version", "package_version", "model_name", "preprocessing", "threshold", "training", "parameters"):
         assert key in description
+
+
+@pytest.mark.parametrize("folder", ["fcn-today", "fcn-format-3"])
+def test_a_saved_temporal_filter_of_an_older_format_loads_as_the_filter_decoders_state_and_saves_back(tmp_path, folder,
+                                                                                                     square_demos):
+    saved = Path(__file__).parents[1] / "saved_models" / folder
+    written = json.loads((saved / CONFIG_FILE).read_text())["temporal_filter"]
+    loaded = load(saved, backend="torch")
+    assert loaded.decoder_states == {"filter": TemporalFilter.from_dict(written)}
+    loaded.save(tmp_path / "again")
+    again = json.loads((tmp_path / "again" / CONFIG_FILE).read_text())
+    assert again["decoder_states"] == {"filter": written} and "temporal_filter" not in again
+    frames = square_demos[0].frames
+    np.testing.assert_array_equal(load(tmp_path / "again", backend="torch").predict_proba(frames, decoder="filter"),
+                                  loaded.predict_proba(frames, decoder="filter"))
 
 
 def test_predict_applies_the_threshold(classifier, square_demos):
@@ -125,7 +141,7 @@ def ensemble():
         networks.append(build_network("fcn"))
     return SuccessClassifier(networks, "fcn", Preprocessing(64), thresholds={"frame": 0.45, "filter": 0.6},
                              calibration=Calibration("platt", 0.8, -0.3),
-                             temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25), decoder="filter")
+                             decoder_states={"filter": TemporalFilter(0.05, 0.001, 0.001, 0.25)}, decoder="filter")
 
 
 def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_demos):
@@ -133,7 +149,7 @@ def test_an_ensemble_saves_and_loads_as_one_folder(tmp_path, ensemble, square_de
     ensemble.save(tmp_path / "model")
     loaded = load(tmp_path / "model", backend="torch")
     assert len(loaded.networks) == 3 and loaded.decoder == "filter" and loaded.thresholds == ensemble.thresholds
-    assert loaded.calibration == ensemble.calibration and loaded.temporal_filter == ensemble.temporal_filter
+    assert loaded.calibration == ensemble.calibration and loaded.decoder_states == ensemble.decoder_states
     np.testing.assert_array_equal(loaded.predict_proba(frames), ensemble.predict_proba(frames))
     np.testing.assert_array_equal(loaded.predict_uncertainty(frames), ensemble.predict_uncertainty(frames))
     assert ensemble.predict_uncertainty(frames).max() > 0
@@ -145,7 +161,7 @@ def test_ensemble_probability_is_the_members_mean_of_calibrated_probabilities(en
     members = ensemble.member_probabilities(frames)
     np.testing.assert_allclose(ensemble.predict_proba(frames, decoder="frame"), members.mean(axis=0), rtol=1e-6)
     np.testing.assert_allclose(ensemble.predict_uncertainty(frames), members.std(axis=0), rtol=1e-5)
-    filtered = ensemble.temporal_filter.filter(members.mean(axis=0))
+    filtered = ensemble.decoder_states["filter"].filter(members.mean(axis=0))
     np.testing.assert_allclose(ensemble.predict_proba(frames), filtered, rtol=1e-6)
     np.testing.assert_array_equal(ensemble.predict(frames), ensemble.predict_proba(frames) >= 0.6)
 
@@ -236,7 +252,7 @@ def test_a_sequence_model_reads_the_window_it_was_saved_with(tmp_path, square_de
 
 def test_a_model_saved_before_a_decoder_existed_loads_and_says_it_has_no_threshold_for_it(tmp_path, square_demos):
     classifier = SuccessClassifier(build_network("t-fcn"), "t-fcn", Preprocessing(64), threshold=0.4,
-                                   temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25))
+                                   decoder_states={"filter": TemporalFilter(0.05, 0.001, 0.001, 0.25)})
     classifier.save(tmp_path / "model")
     path = tmp_path / "model" / CONFIG_FILE
     description = json.loads(path.read_text())
@@ -252,13 +268,14 @@ def test_a_model_saved_before_a_decoder_existed_loads_and_says_it_has_no_thresho
 
 
 def test_a_model_saved_in_format_4_loads_with_its_decode_read_as_decoder(tmp_path, square_demos):
-    classifier = SuccessClassifier(build_network("t-fcn"), "t-fcn", Preprocessing(64), threshold=0.4,
-                                   temporal_filter=TemporalFilter(0.05, 0.001, 0.001, 0.25), decoder="filter",
+    classifier = SuccessClassifier(build_network("t-fcn"), "t-fcn", Preprocessing(64), threshold=0.4, decoder="filter",
+                                   decoder_states={"filter": TemporalFilter(0.05, 0.001, 0.001, 0.25)},
                                    training={"config": {"threshold_rule": "auto", "decoder": "auto"}})
     classifier.save(tmp_path / "model")
     path = tmp_path / "model" / CONFIG_FILE
     description = json.loads(path.read_text())
     description["format_version"], description["decode"] = 4, description.pop("decoder")
+    description["temporal_filter"] = description.pop("decoder_states")["filter"]  # formats 3 to 5 kept it so
     description["training"]["config"] = {"threshold_rule": "auto", "decode": "auto"}
     path.write_text(json.dumps(description))
     loaded = load(tmp_path / "model", backend="torch")

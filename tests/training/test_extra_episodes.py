@@ -43,7 +43,8 @@ def test_a_labelled_rollout_reaches_training_and_the_same_seed_reproduces_the_mo
     assert training["members"] == 2 and len(training["out_of_fold"]["labels"]) == 7 * 24  # rollouts held out too
     held_out = sorted(name for fold in training["validation"]["folds"] for name in fold["held_out"])
     assert held_out == sorted([demo.name for demo in square_demos] + ["rollout_000", "rollout_001"])
-    assert added.temporal_filter.to_failure > plain.temporal_filter.to_failure  # expert demos never undo success
+    # expert demos never undo success
+    assert added.decoder_states["filter"].to_failure > plain.decoder_states["filter"].to_failure
 
 
 def test_an_extra_episode_without_labels_is_refused_by_name(square_demos):

@@ -12,19 +12,17 @@ from __future__ import annotations
 import numpy as np
 
 from tasksuccess.decision.decoders import registered_decoder
-from tasksuccess.decision.temporal_filter import TemporalFilter
 
 # A share of target frames above this, with the members deciding differently, makes fit and adapt warn: on the
 # chosen-on split it marked the two cells below 0.955 accuracy of 14 (benchmarks/README.md).
 UNSURE_TARGET_SHARE = 0.10
 
 
-def members_disagree(member_probabilities: np.ndarray, decoder: str, temporal_filter: TemporalFilter | None,
-                     threshold: float) -> np.ndarray:
-    """Boolean per frame: the members, each decoded as the model decodes one episode, fall on both sides of
-    `threshold`. Never true for one network."""
+def members_disagree(member_probabilities: np.ndarray, decoder: str, state, threshold: float) -> np.ndarray:
+    """Boolean per frame: the members, each decoded as the model decodes one episode (by `decoder` with its fitted
+    `state`), fall on both sides of `threshold`. Never true for one network."""
     found = registered_decoder(decoder)
-    decisions = np.stack([found.episode(np.asarray(member, dtype=np.float64), temporal_filter)
+    decisions = np.stack([found.episode(np.asarray(member, dtype=np.float64), state)
                           for member in np.atleast_2d(member_probabilities)]) >= threshold
     return decisions.any(axis=0) & ~decisions.all(axis=0)
 

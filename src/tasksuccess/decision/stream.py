@@ -3,7 +3,7 @@
 A stream of one classifier (`SuccessStream`) and one of an ensemble of models
 (`EnsembleStream`) compute a frame's members' calibrated P(success) each in its own
 way; both hand them to `advance`, which decodes them as `predict_proba` does over the
-whole episode, with the decoder, temporal filter and threshold of what they stream.
+whole episode, with the decoder, its fitted state and the threshold of what they stream.
 """
 
 from __future__ import annotations
@@ -13,14 +13,13 @@ from typing import Protocol
 import numpy as np
 
 from tasksuccess.decision.decoders import registered_decoder
-from tasksuccess.decision.temporal_filter import TemporalFilter
 
 
 class Decides(Protocol):
     """What a stream's decision reads of the classifier or ensemble it streams."""
 
     decoder: str
-    temporal_filter: TemporalFilter | None
+    decoder_states: dict[str, object]  # decoder name -> its fitted state
 
     @property
     def threshold(self) -> float: ...
@@ -54,7 +53,8 @@ class DecodedStream:
         """The episode's next frame, given its members' calibrated P(success) (computed here or in a batch)."""
         decides = self.decides
         decoder = registered_decoder(decides.decoder)
-        self.decoder_state, probability = decoder.step(self.decoder_state, float(members.mean()), decides.temporal_filter)
+        self.decoder_state, probability = decoder.step(self.decoder_state, float(members.mean()),
+                                                       decides.decoder_states.get(decoder.name))
         self.probability, self.uncertainty = probability, float(members.std())
         self.frames_seen += 1
         return probability

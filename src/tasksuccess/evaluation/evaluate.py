@@ -369,9 +369,9 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
     predict_proba returns).
     """
     has_members = hasattr(classifier, "member_probabilities")
-    temporal_filter = getattr(classifier, "temporal_filter", None)
+    states = getattr(classifier, "decoder_states", {})
     thresholds = getattr(classifier, "thresholds", None)
-    decoded = ({name: [] for name in decoder_names() if registered_decoder(name).usable(temporal_filter)
+    decoded = ({name: [] for name in decoder_names() if registered_decoder(name).usable(states.get(name))
                 and (thresholds is None or name in thresholds)} if has_members else {"frame": []})
     scores = _Scores([], decoded, [], [], 0.0)
     unlabelled: list[str] = []
@@ -388,7 +388,7 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
             probabilities = members.mean(axis=0)
             scores.spreads.append(members.std(axis=0))
             if hasattr(classifier, "threshold_for"):
-                scores.uncertain.append(members_disagree(members, classifier.decoder, temporal_filter,
+                scores.uncertain.append(members_disagree(members, classifier.decoder, states.get(classifier.decoder),
                                                          classifier.threshold_for(classifier.decoder)))
         else:
             probabilities = classifier.predict_proba(demo.frames, batch_size=batch_size)
@@ -400,7 +400,7 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
         if not np.isfinite(probabilities).all():
             raise ValueError(f"{model_name}.predict_proba returned NaN or infinity for demo {name}")
         for decoder_name, sequences in decoded.items():
-            sequences.append(registered_decoder(decoder_name).episode(probabilities, temporal_filter))
+            sequences.append(registered_decoder(decoder_name).episode(probabilities, states.get(decoder_name)))
         scores.demos.append(_ScoredDemo(name, demo.task, demo.condition, demo.success.copy(), float(demo.fps)))
     if unlabelled:
         raise DataError(f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "

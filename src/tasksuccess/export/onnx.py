@@ -71,7 +71,7 @@ def _with_metadata(model_bytes: bytes, classifier) -> bytes:
 
     model = onnx.load_from_string(model_bytes)
     description = classifier.describe()
-    for key in ("model_name", "preprocessing", "model_config", "calibration", "thresholds", "decoder", "temporal_filter",
+    for key in ("model_name", "preprocessing", "model_config", "calibration", "thresholds", "decoder", "decoder_states",
                 "package_version"):
         entry = model.metadata_props.add()
         entry.key, entry.value = f"tasksuccess.{key}", json.dumps(description[key])

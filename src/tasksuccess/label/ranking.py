@@ -79,7 +79,8 @@ def episode_doubt(classifier, demo: Demo, index: int = 0) -> EpisodeDoubt:
     if not members.shape[1]:
         return EpisodeDoubt(index, demo.name, 0, 0.0, 0.0, len(members), np.zeros(0))
     threshold = classifier.threshold_for(classifier.decoder)
-    decoded = registered_decoder(classifier.decoder).episode(members.mean(axis=0), classifier.temporal_filter)
+    decoded = registered_decoder(classifier.decoder).episode(members.mean(axis=0),
+                                                             classifier.decoder_states.get(classifier.decoder))
     member_calls = members >= classifier.threshold_for("frame")
     near = np.abs(probability_logit(decoded) - probability_logit(threshold)) < NEAR_LOG_ODDS
     return EpisodeDoubt(index, demo.name, flips_of(decoded >= threshold),

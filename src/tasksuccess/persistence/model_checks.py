@@ -69,8 +69,12 @@ def check_description(description, path: Path, format_version: int, decoders: tu
             fail("threshold", "a number from 0 to 1")
         if value != thresholds[decoder]:
             fail("threshold", f"thresholds.{decoder} ({thresholds[decoder]}), the threshold in use; edit both")
-    if description.get("temporal_filter") is not None and not isinstance(description["temporal_filter"], dict):
-        fail("temporal_filter", "null or a JSON object")
+    states = description.get("decoder_states", {})
+    if not isinstance(states, dict):
+        fail("decoder_states", "a JSON object")
+    for decoder, state in states.items():
+        if not isinstance(state, dict):
+            raise ModelFileError(f"{path}: decoder_states.{decoder} must be a JSON object, got {state!r}")
     if not isinstance(description.get("training", {}), dict):
         fail("training", "a JSON object")
 

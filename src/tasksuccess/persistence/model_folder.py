@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from tasksuccess.decision.calibration import Calibration
-from tasksuccess.decision.decoders import decoder_names
-from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.core.errors import ConfigError, ModelFileError
 from tasksuccess.core.json_files import read_json
 from tasksuccess.persistence.model_checks import check_description, check_weights, non_finite_weight, weights_metadata, with_aliases
@@ -25,9 +24,10 @@ from tasksuccess.core.safe_outputs import new_file_mode, output_folder
 from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.core.version import __version__
 
+# 6: decoder_states, each fitted decoder's state by name (5 kept the filter's alone, as temporal_filter);
 # 5: decoder, training.config.decoder (4 said decode); 4: training.config.threshold_rule (3 said threshold);
 # 3: model_config saved, and the network rebuilt from it
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
 OLDEST_READ = 3  # formats from this one on load; `upgraded` puts an older one in today's words
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
@@ -124,11 +124,14 @@ def upgraded(description):
         description["decoder"] = description.pop("decode")
     if isinstance(config, dict) and "decode" in config:
         config["decoder"] = config.pop("decode")
+    if "temporal_filter" in description:  # formats 3 to 5: the filter decoder's state, or null
+        temporal_filter = description.pop("temporal_filter")
+        description["decoder_states"] = {} if temporal_filter is None else {"filter": temporal_filter}
     return description
 
 
 def _parts(description: dict, config_path: Path) -> dict:
-    """The model config, preprocessing, calibration and filter that model.json describes."""
+    """The model config, preprocessing, calibration and fitted decoder states that model.json describes."""
     try:
         spec = model_spec(description["model_name"])
     except ConfigError as error:
@@ -136,12 +139,17 @@ def _parts(description: dict, config_path: Path) -> dict:
     parts = {"spec": spec}
     for field, build in (("model_config", lambda data: spec.make_config(**{**spec.config.absent_in_older_files, **data})),
                          ("preprocessing", lambda data: Preprocessing(**data)),
-                         ("calibration", Calibration.from_dict),
-                         ("temporal_filter", lambda data: TemporalFilter.from_dict(data) if data else None)):
+                         ("calibration", Calibration.from_dict)):
         try:
             parts[field] = build(description.get(field))
         except (TypeError, ValueError, ConfigError) as error:
             raise ModelFileError(f"{config_path}: {field}: {error}") from None
+    parts["decoder_states"] = {}
+    for name, data in description.get("decoder_states", {}).items():
+        try:
+            parts["decoder_states"][name] = registered_decoder(name).state_from_dict(data)
+        except (TypeError, ValueError, ConfigError) as error:
+            raise ModelFileError(f"{config_path}: decoder_states.{name}: {error}") from None
     return parts
 
 
@@ -190,7 +198,7 @@ def load_classifier(classifier_class, directory: str | Path, device: str = "cpu"
     try:
         classifier = classifier_class(networks, description["model_name"], parts["preprocessing"],
                                       thresholds=description["thresholds"], calibration=parts["calibration"],
-                                      temporal_filter=parts["temporal_filter"], decoder=description["decoder"],
+                                      decoder_states=parts["decoder_states"], decoder=description["decoder"],
                                       training=description.get("training", {}), device=device,
                                       model_config=parts["model_config"],
                                       precision=description.get("precision", "auto"),

@@ -62,9 +62,9 @@ def episode_scores(classifier, demo) -> tuple[np.ndarray, np.ndarray | None]:
     for one network), from one pass of the networks where calling both would run them twice."""
     single_camera = classifier.model_config.camera_names() is None  # its camera was settled once, for every episode
     members = classifier.member_probabilities(demo.frames if single_camera else demo)
-    decoder = registered_decoder(classifier.decoder)
-    decoder.check_usable(classifier.temporal_filter)
-    probability = decoder.episode(members.mean(axis=0), classifier.temporal_filter).astype(np.float32)
+    decoder, state = registered_decoder(classifier.decoder), classifier.decoder_states.get(classifier.decoder)
+    decoder.check_usable(state)
+    probability = decoder.episode(members.mean(axis=0), state).astype(np.float32)
     return probability, members.std(axis=0).astype(np.float32) if len(members) > 1 else None
 
 

@@ -20,7 +20,6 @@ from torch import nn
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
 from tasksuccess.decision.stream import DecodedStream
-from tasksuccess.decision.temporal_filter import TemporalFilter
 from tasksuccess.demos.demo import Demo
 from tasksuccess.core.errors import ConfigError, DataWarning, ModelFileError
 from tasksuccess.export.onnx import export_onnx, onnx_bytes
@@ -43,8 +42,10 @@ class SuccessClassifier(MemberPredictions):
     P(success) of a frame is the members' mean of their calibrated probabilities;
     their spread is the uncertainty. `decoder` names the decoder (decision/decoders.py)
     that turns them into what the classifier returns; `decoder="filter"` passes them
-    through a causal two-state filter over the episode. `thresholds` holds the
-    decision threshold of each decoder; `threshold` is the one in use.
+    through a causal two-state filter over the episode. `decoder_states` holds the state
+    each decoder that has one fitted from the training labels (decoder name -> state:
+    "filter" -> its `TemporalFilter`); `thresholds` holds the decision threshold of each
+    decoder; `threshold` is the one in use.
     `training` is how it was trained (options, data, time, the thresholds' choice): a `TrainingRecord`, kept in
     model.json under "training" (a dict of that shape given here is read into one).
     `backend` runs the members (inference/: "torch" as trained, `load`'s "auto" or what `use_backend` names).
@@ -61,7 +62,7 @@ class SuccessClassifier(MemberPredictions):
         *,
         thresholds: dict[str, float] | None = None,
         calibration: Calibration | None = None,
-        temporal_filter: TemporalFilter | None = None,
+        decoder_states: dict[str, object] | None = None,
         decoder: str = "frame",
         training: TrainingRecord | dict | None = None,
         device: str = "cpu",
@@ -72,7 +73,8 @@ class SuccessClassifier(MemberPredictions):
         self.networks = list(networks) if isinstance(networks, (list, tuple)) else [networks]
         if not self.networks:
             raise ConfigError("a classifier needs at least one network")
-        registered_decoder(decoder).check_usable(temporal_filter)
+        self.decoder_states = dict(decoder_states or {})
+        registered_decoder(decoder).check_usable(self.decoder_states.get(decoder))
         self.model_name = model_name
         self.preprocessing = preprocessing or Preprocessing()
         self.model_config = model_config or model_spec(model_name).make_config(image_size=self.preprocessing.image_size)
@@ -80,7 +82,6 @@ class SuccessClassifier(MemberPredictions):
             raise ConfigError(f"the model config's image_size {self.model_config.image_size} differs from the "
                               f"preprocessing's {self.preprocessing.image_size}")
         self.calibration = calibration or Calibration()
-        self.temporal_filter = temporal_filter
         self.decoder = decoder
         self.thresholds = dict(thresholds) if thresholds else {name: float(threshold) for name in decoder_names()}
         self.training = TrainingRecord.coerce(training)
@@ -244,7 +245,8 @@ class SuccessClassifier(MemberPredictions):
             "threshold": float(self.threshold),
             "thresholds": {name: float(value) for name, value in self.thresholds.items()},
             "calibration": self.calibration.to_dict(),
-            "temporal_filter": self.temporal_filter.to_dict() if self.temporal_filter else None,
+            "decoder_states": {name: registered_decoder(name).state_to_dict(state)
+                               for name, state in self.decoder_states.items()},
             "precision": self.precision,
             "parameters": int(sum(parameter.numel() for parameter in self.network.parameters())),
             "training": self.training.to_dict(),
@@ -279,8 +281,8 @@ class SuccessStream(DecodedStream):
     """P(success) of a live episode, frame by frame; `reset()` at the start of each episode.
 
     It keeps what the model needs of the episode so far (the embeddings of the last
-    `window` frames for a sequence model, the filter's belief with the filter
-    decoder), so its numbers equal `predict_proba` over the whole episode.
+    `window` frames for a sequence model, the decoder's stream state: the filter's
+    belief with the filter decoder), so its numbers equal `predict_proba` over the whole episode.
     """
 
     def __init__(self, classifier: SuccessClassifier) -> None:

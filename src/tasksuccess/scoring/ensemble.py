@@ -33,7 +33,8 @@ ENSEMBLE_FORMAT = 2  # 2: "decoder"; format 1 said "decode", and still loads
 
 class ModelEnsemble(MemberPredictions):
     """Several trained classifiers averaged after calibration; `threshold` defaults to the logit-space mean of
-    theirs (of the frame decoder), and `decoder="filter"` uses the first classifier's temporal filter."""
+    theirs (of the frame decoder), and its decoders use the first classifier's fitted decoder states (its temporal
+    filter)."""
 
     model_name = "ensemble"
 
@@ -45,8 +46,8 @@ class ModelEnsemble(MemberPredictions):
         if len(cameras) > 1:
             raise ConfigError("the classifiers of an ensemble must read the same cameras; they read "
                               + " / ".join(", ".join(names) for names in sorted(cameras)))
-        self.temporal_filter = self.classifiers[0].temporal_filter
-        registered_decoder(decoder).check_usable(self.temporal_filter)
+        self.decoder_states = self.classifiers[0].decoder_states
+        registered_decoder(decoder).check_usable(self.decoder_states.get(decoder))
         self.decoder = decoder
         if threshold is None:  # the logit-space mean of the classifiers' own
             own = [classifier.threshold_for("frame") for classifier in self.classifiers]
@@ -148,7 +149,7 @@ class ModelEnsemble(MemberPredictions):
 
 class EnsembleStream(DecodedStream):
     """Each classifier's own stream (a sequence model keeps its window), their networks pooled frame by frame and
-    decoded as `SuccessStream` decodes (decision/stream.py, with the ensemble's decoder, filter and threshold)."""
+    decoded as `SuccessStream` decodes (decision/stream.py, with the ensemble's decoder, its state and threshold)."""
 
     def __init__(self, ensemble: ModelEnsemble) -> None:
         self.ensemble = ensemble

@@ -1,7 +1,7 @@
 """What a classifier and an ensemble of classifiers predict from their members' calibrated probabilities.
 
-Both keep members (networks, or every network of every classifier), a decoder, a
-temporal filter and a threshold per decoder; from `member_probabilities` alone the
+Both keep members (networks, or every network of every classifier), a decoder, the
+decoders' fitted states and a threshold per decoder; from `member_probabilities` alone the
 answers are the same for both, so they are written once here.
 """
 
@@ -27,14 +27,14 @@ class EpisodePrediction:
 
 class MemberPredictions:
     """Mixed into `SuccessClassifier` and `ModelEnsemble`, which give `member_probabilities`, `decoder`,
-    `temporal_filter` and `threshold_for`."""
+    `decoder_states` and `threshold_for`."""
 
     def predict_proba(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         """P(success) per frame, as float32 (T,): the members' mean, decoded; frames are one episode in time order
         when filtering."""
         found = self._usable_decoder(decoder)
         return found.episode(self.member_probabilities(frames, batch_size).mean(axis=0),
-                             self.temporal_filter).astype(np.float32)
+                             self.decoder_states.get(found.name)).astype(np.float32)
 
     def predict_uncertainty(self, frames, batch_size: int = 64) -> np.ndarray:
         """The members' spread (standard deviation) of P(success) per frame; zeros for one network."""
@@ -43,17 +43,16 @@ class MemberPredictions:
     def predict_uncertain(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         """Frames on which the members decide differently (never, with one network): the ones to label first."""
         found = self._usable_decoder(decoder)
-        return members_disagree(self.member_probabilities(frames, batch_size), found.name, self.temporal_filter,
-                                self.threshold_for(found.name))
+        return members_disagree(self.member_probabilities(frames, batch_size), found.name,
+                                self.decoder_states.get(found.name), self.threshold_for(found.name))
 
     def predict_episode(self, frames, batch_size: int = 64, decoder: str | None = None) -> EpisodePrediction:
         """P(success), the members' spread and the uncertain flag of every frame from one pass of the members."""
         found = self._usable_decoder(decoder)
-        members = self.member_probabilities(frames, batch_size)
-        return EpisodePrediction(found.episode(members.mean(axis=0), self.temporal_filter).astype(np.float32),
+        members, state = self.member_probabilities(frames, batch_size), self.decoder_states.get(found.name)
+        return EpisodePrediction(found.episode(members.mean(axis=0), state).astype(np.float32),
                                  members.std(axis=0).astype(np.float32),
-                                 members_disagree(members, found.name, self.temporal_filter,
-                                                  self.threshold_for(found.name)))
+                                 members_disagree(members, found.name, state, self.threshold_for(found.name)))
 
     def predict(self, frames, batch_size: int = 64, decoder: str | None = None) -> np.ndarray:
         """Success decision per frame: P(success) >= the threshold of the decoder used."""
@@ -62,5 +61,5 @@ class MemberPredictions:
 
     def _usable_decoder(self, decoder: str | None):
         found = registered_decoder(decoder or self.decoder)
-        found.check_usable(self.temporal_filter)
+        found.check_usable(self.decoder_states.get(found.name))
         return found

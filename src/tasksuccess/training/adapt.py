@@ -68,10 +68,10 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
     target_frame_probabilities = [members.mean(axis=0) for members in target_members] if target else None
     records, held_out_of = {}, {}
     for name in decoder_names():
-        decoder = registered_decoder(name)
-        if not decoder.usable(classifier.temporal_filter):
+        decoder, state = registered_decoder(name), classifier.decoder_states.get(name)
+        if not decoder.usable(state):
             continue
-        episode = partial(decoder.episode, temporal_filter=classifier.temporal_filter)
+        episode = partial(decoder.episode, state=state)
         held_out_of[name] = HeldOut(labels_in_order, np.concatenate([episode(held_out_probabilities[frames])
                                                                      for frames in held_out_demos]), success_fraction)
         target_probabilities = (np.concatenate([episode(probabilities) for probabilities in target_frame_probabilities])
@@ -90,8 +90,9 @@ def choose_thresholds(classifier: SuccessClassifier, rule, target: list[Demo] | 
 
 def record_target_agreement(classifier: SuccessClassifier, target_members: list[np.ndarray]) -> None:
     """The share of target frames the members decide differently on, kept in model.json; a warning when many."""
-    uncertain = np.concatenate([members_disagree(members, classifier.decoder, classifier.temporal_filter,
-                                                 classifier.threshold) for members in target_members])
+    state = classifier.decoder_states.get(classifier.decoder)
+    uncertain = np.concatenate([members_disagree(members, classifier.decoder, state, classifier.threshold)
+                                for members in target_members])
     message = unsure_warning(float(uncertain.mean()), len(classifier.networks), uncertain.size)
     classifier.training.target_agreement = {"decoder": classifier.decoder, "frames": int(uncertain.size),
                                             "members_disagree_on": float(uncertain.mean()),
@@ -150,8 +151,10 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
         set_target_batch_norm(adapted, target)
     if calibration:
         shift_calibration_to_target(adapted, target, trained.data.success_fraction)
-    if trained.config.get("decoder") == "auto" and adapted.temporal_filter is not None:
-        adapted.decoder = auto_decoder(True)  # what fit would have chosen with these target demos
+    if trained.config.get("decoder") == "auto":  # what fit would have chosen with these target demos, if it can
+        with_target = auto_decoder(True)
+        if registered_decoder(with_target).usable(adapted.decoder_states.get(with_target)):
+            adapted.decoder = with_target
     adapted.training.calibration = adapted.calibration.to_dict()
     choose_thresholds(adapted, threshold_rule, target)
     adapted.training.batch_norm_statistics = "target frames (AdaBN)" if batch_norm else trained.batch_norm_statistics

@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from tasksuccess.decision.calibration import fit_calibration, log_loss, sigmoid, success_logits
-from tasksuccess.decision.temporal_filter import TemporalFilter
+from tasksuccess.decision.decoders import fit_decoders
 from tasksuccess.decision.threshold_rules import rules_needing_target
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import demo_format
@@ -521,16 +521,18 @@ def train_members(spec, config: TrainConfig, model_config: ModelConfig, data: Pr
 def assemble_classifier(spec, config: TrainConfig, model_config: ModelConfig, preprocessing: Preprocessing,
                         trained: Trained, data: Prepared, train: list[Demo], extra: list[Demo],
                         target: list[Demo] | None) -> SuccessClassifier:
-    """The shipped classifier: members, calibration, BatchNorm statistics, filter and thresholds, and its record.
+    """The shipped classifier: members, calibration, BatchNorm statistics, fitted decoder states and thresholds, and
+    its record.
 
-    The filter's switching counts come from every labelled episode, extra ones too (a rollout's success -> failure
-    switches, which expert demos never have); the target prior stays the expert demos' own."""
+    The decoders are fitted on every labelled episode, extra ones too (the filter's switching counts then see a
+    rollout's success -> failure switches, which expert demos never have); the target prior stays the expert demos'
+    own."""
     runs, members = trained.runs, trained.members
     logits, labels, demo_of_frame = held_out_predictions(runs, data)
     calibration = fit_calibration(logits, labels, config.calibration)
     classifier = SuccessClassifier(members, spec.name, preprocessing, model_config=model_config,
                                    calibration=calibration,
-                                   temporal_filter=TemporalFilter.from_labels([demo.success for demo in [*train, *extra]]),
+                                   decoder_states=fit_decoders([demo.success for demo in [*train, *extra]]),
                                    decoder=(auto_decoder(bool(target)) if config.decoder in ("auto", DECODER_BY_EVIDENCE)
                                             else config.decoder),
                                    device=trained.device, precision=config.precision,
