@@ -31,9 +31,9 @@ class Preprocessing:
     def resize(self, frames: np.ndarray) -> torch.Tensor:
         """uint8 T x H x W x 3 -> uint8 T x 3 x S x S, the compact form training keeps in memory."""
         frames = as_frame_batch(frames)
+        if frames.shape[1:3] == (self.image_size, self.image_size):  # numpy's copy: no PyTorch threads for a frame
+            return torch.from_numpy(np.ascontiguousarray(frames.transpose(0, 3, 1, 2)))
         tensor = torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2)
-        if tensor.shape[-2:] == (self.image_size, self.image_size):
-            return tensor.contiguous()
         resized = []
         for start in range(0, len(tensor), 256):
             chunk = tensor[start : start + 256].float()

@@ -108,8 +108,9 @@ class Backend:
 
     Every backend takes `threads` (None: the library's default), how many cores it computes on: 1 beside other
     busy processes (a simulator, a learner) keeps it from collapsing (benchmarks/README.md, "Inference backends").
-    Frames come as float32 B x 3 x S x S in [0, 1] (B x V x 3 x S x S for V cameras),
-    as `Preprocessing.scale` gives them. A backend that snapshots the networks
+    Frames come as their uint8 pixels, B x 3 x S x S (B x V x 3 x S x S for V cameras), as
+    `Preprocessing.resize_views` gives them, and each backend scales them to [0, 1] where it runs fastest (PyTorch's
+    through `Preprocessing.scale`, OpenVINO's inside its graph). A backend that snapshots the networks
     (an export, a compilation) does not see later changes to them; `use_backend` again.
     """
 
@@ -127,8 +128,8 @@ class Backend:
         """What the members compute in: "fp32" or "bf16"."""
         raise NotImplementedError
 
-    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
-        """Per member, float32 on the CPU: the class logits (B x 2) of a frame model, the frame embeddings
+    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+        """Per member of uint8 `pixels`, float32 on the CPU: the class logits (B x 2) of a frame model, the frame embeddings
         (B x E) of a window model."""
         raise NotImplementedError
 

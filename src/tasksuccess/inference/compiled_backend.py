@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 from tasksuccess.inference.rewrites import inference_copy
 
@@ -26,7 +27,7 @@ class CompiledBackend(Backend):
     def precision(self) -> str:
         return "bf16" if self.dtype == torch.bfloat16 else "fp32"
 
-    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
-        images = images.to(self.members.device, self.dtype)
+    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+        images = Preprocessing.scale(pixels).to(self.members.device, self.dtype)
         with torch.inference_mode():
             return [network(images)["logits"].float().cpu() for network in self.networks]

@@ -6,6 +6,7 @@ import numpy as np
 import torch
 
 from tasksuccess.core.errors import ConfigError, ModelFileError
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 
 
@@ -36,6 +37,6 @@ class OnnxRuntimeBackend(Backend):
     def precision(self) -> str:
         return "fp32"
 
-    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
-        feed = {"images": np.ascontiguousarray(images.cpu().numpy(), dtype=np.float32)}
+    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+        feed = {"images": np.ascontiguousarray(Preprocessing.scale(pixels).numpy(), dtype=np.float32)}
         return list(torch.from_numpy(self.session.run(["member_logits"], feed)[0]))

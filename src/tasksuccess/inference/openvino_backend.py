@@ -49,6 +49,18 @@ def native_bf16(core) -> bool:
     return "BF16" in core.get_property("CPU", "OPTIMIZATION_CAPABILITIES")
 
 
+def reading_pixels(openvino, model):
+    """`model` taking the frames' uint8 pixels and scaling them to [0, 1] itself, as `Preprocessing.scale` does: in
+    the graph, the conversion runs on OpenVINO's own threads instead of PyTorch's beside them (a stream's per-frame
+    cost was as much PyTorch's copies as the network)."""
+    from openvino.preprocess import PrePostProcessor
+
+    steps = PrePostProcessor(model)
+    steps.input("images").tensor().set_element_type(openvino.Type.u8)
+    steps.input("images").preprocess().convert_element_type(openvino.Type.f32).scale(255.0)
+    return steps.build()
+
+
 @register_backend("openvino")
 class OpenVinoBackend(Backend):
     """Every member in one compiled graph (a snapshot of the networks when prepared), for batch 1 latency."""
@@ -68,7 +80,7 @@ class OpenVinoBackend(Backend):
         if threads:
             config["INFERENCE_NUM_THREADS"] = int(threads)
         try:
-            model = self.prepared_model(core, members.onnx())
+            model = reading_pixels(openvino, self.prepared_model(core, members.onnx()))
             self.compiled = core.compile_model(model, "CPU", config)
         except RuntimeError as error:
             raise ModelFileError(f"OpenVINO cannot run the exported model ({error})") from None
@@ -82,7 +94,6 @@ class OpenVinoBackend(Backend):
     def precision(self) -> str:
         return self._precision
 
-    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
-        feed = np.ascontiguousarray(images.cpu().numpy(), dtype=np.float32)
-        result = self.request.infer({"images": feed})
+    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+        result = self.request.infer({"images": np.ascontiguousarray(pixels.numpy(), dtype=np.uint8)})
         return list(torch.from_numpy(np.array(result["member_logits"], dtype=np.float32)))

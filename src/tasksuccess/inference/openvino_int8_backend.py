@@ -121,5 +121,5 @@ class OpenVinoInt8Backend(OpenVinoBackend):
         with torch.inference_mode():
             reference = [network.eval()(self.quantisation_inputs.to(members.device))["logits"].float().cpu()
                          for network in members.networks]
-        decisions = [members.decisions(outputs) for outputs in (reference, self.frame_outputs(self.quantisation_inputs))]
+        decisions = [members.decisions(outputs) for outputs in (reference, self.frame_outputs(torch.as_tensor(members.quantisation_frames)))]
         return float((decisions[0] == decisions[1]).mean())

@@ -5,6 +5,7 @@ from __future__ import annotations
 import torch
 
 from tasksuccess.core.hardware import autocast
+from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 from tasksuccess.models.backbone import FeatureNetwork
 
@@ -31,9 +32,9 @@ class TorchBackend(Backend):
     def _autocast(self):
         return autocast(torch.device(self.members.device), self.members.dtype())
 
-    def frame_outputs(self, images: torch.Tensor) -> list[torch.Tensor]:
+    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
         members = self.members
-        images = images.to(members.device)
+        images = Preprocessing.scale(pixels).to(members.device)
         shared, outputs = {}, []
         with torch.inference_mode(), self._autocast():
             for network in members.networks:

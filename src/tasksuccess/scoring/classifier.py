@@ -204,7 +204,7 @@ class SuccessClassifier(MemberPredictions):
             return np.zeros((len(self.networks), 0))
         outputs = [[] for _ in self.networks]
         for start in range(0, count, batch_size):
-            for member, logits in zip(outputs, self.backend.frame_outputs(Preprocessing.scale(resized(start)))):
+            for member, logits in zip(outputs, self.backend.frame_outputs(resized(start))):
                 member.append(logits)
         per_member = [torch.cat(member) for member in outputs]
         if self.reads == "window":
@@ -323,7 +323,7 @@ class SuccessStream(DecodedStream):
 
     def _embeddings(self, frames: np.ndarray) -> list[torch.Tensor]:
         classifier = self.classifier
-        return classifier.backend.frame_outputs(Preprocessing.scale(classifier.preprocessing.resize(frames)))
+        return classifier.backend.frame_outputs(classifier.preprocessing.resize(frames))
 
     def _window_logits(self, frame: np.ndarray) -> np.ndarray:
         """Every member's success logit of the window that ends at this frame."""
