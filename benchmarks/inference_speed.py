@@ -5,7 +5,9 @@ PyTorch fp32 and bf16, ONNX Runtime, OpenVINO, optionally torch.compile), for on
 network and for ensembles (`--members 1 3`: fit's default is 3), at batch 1 (one
 `predict_proba` call per frame), batch 32, and "stream" (one
 `classifier.stream().update(frame)` per frame, what `SuccessReward` calls each
-step); `--busy N` also times the stream beside N processes that each keep a core
+step) beside "bare" (the engine's own call on a ready one-frame input, with nothing of
+the library around it: OpenVINO's infer request, ONNX Runtime's session, the networks'
+forward; "stream / bare" is what the library's stream keeps of it); `--busy N` also times the stream beside N processes that each keep a core
 busy, with the backend on every core, on one (`threads=1`) and on the free ones (`threads="auto"`, prepared beside them). Each figure is the
 median of `--rounds` rounds that visit every variant in turn. Frames are already at
 the model's input size (as `make_env(size=160)` gives); a sequence model's time
@@ -65,7 +67,34 @@ def build_classifier(name: str, image_size: int, members: int) -> SuccessClassif
     return SuccessClassifier(networks, model, Preprocessing(config.image_size), model_config=config)
 
 
+def bare_call(classifier: SuccessClassifier, frame: np.ndarray):
+    """The backend's engine called on one frame already in its input form (uint8 pixels for OpenVINO, which scales
+    inside its graph; float [0, 1] elsewhere)."""
+    backend, pixels = classifier.backend, classifier.preprocessing.resize(frame[None])
+    if backend.name.startswith("openvino"):
+        feed = {"images": np.ascontiguousarray(pixels.numpy())}
+        return lambda: backend.request.infer(feed)
+    images = Preprocessing.scale(pixels)
+    if backend.name == "onnxruntime":
+        feed = {"images": np.ascontiguousarray(images.numpy())}
+        return lambda: backend.session.run(["member_logits"], feed)
+    networks = backend.networks if backend.name == "compiled" else classifier.networks
+    bf16 = backend.precision == "bf16"
+
+    def forward():
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            return [network.eval()(images) for network in networks]
+    return forward
+
+
 def images_per_second(classifier: SuccessClassifier, frames: np.ndarray, batch) -> float:
+    if batch == "bare":
+        call = bare_call(classifier, frames[0])
+        call()  # warm-up
+        started = time.perf_counter()
+        for _ in frames:
+            call()
+        return len(frames) / (time.perf_counter() - started)
     if batch == "stream":
         stream = classifier.stream()
         stream.update(frames[0])  # warm-up
@@ -128,7 +157,8 @@ def speed_rows(models: list[str], image_size: int, frame_count: int, members_lis
         for _ in range(rounds):
             for members, backend, threads, classifier in variants:
                 torch.set_num_threads(DEFAULT_THREADS if threads in (None, "auto") else threads)
-                batches = ["stream, busy"] if threads else [1, 32, "stream"] + (["stream, busy"] if busy else [])
+                batches = (["stream, busy"] if threads else [1, 32, "stream"] + (["bare"] if classifier.reads == "frame" else [])
+                           + (["stream, busy"] if busy else []))
                 for batch in batches:
                     if batch == "stream, busy":
                         with busy_cpu(busy):
@@ -141,14 +171,17 @@ def speed_rows(models: list[str], image_size: int, frame_count: int, members_lis
                     if threads == "auto":
                         auto_threads[(members, backend)] = classifier.backend.options["threads"]
         torch.set_num_threads(DEFAULT_THREADS)
-        baseline = {batch: float(np.median(rates[(1, "torch", "fp32", None, batch)])) for batch in (1, 32, "stream")}
+        baseline = {batch: float(np.median(rates[(1, "torch", "fp32", None, batch)]))
+                    for batch in (1, 32, "stream", "bare") if (1, "torch", "fp32", None, batch) in rates}
         baseline["stream, busy"] = baseline["stream"]
         for (members, backend, precision, threads, batch), measured in rates.items():
             rate = float(np.median(measured))
+            bare = rates.get((members, backend, precision, None, "bare"))
             rows.append({"model": name, "input": size, "members": members, "precision": precision, "backend": backend,
                          "threads": (f"auto ({auto_threads[(members, backend)]})" if threads == "auto"
                                      else threads or DEFAULT_THREADS), "batch": batch, "ms / image": 1000 / rate,
-                         "images / s": rate, "x eager fp32, 1 net, quiet": rate / baseline[batch]})
+                         "images / s": rate, "x eager fp32, 1 net, quiet": rate / baseline[batch],
+                         "stream / bare": rate / float(np.median(bare)) if batch == "stream" and bare else ""})
     return rows
 
 
@@ -186,8 +219,8 @@ def accuracy_rows(out: Path, tasks: list[str], epochs: int) -> list[dict]:
             classifier = fit(model, train, target=[demo.without_labels() for demo in target], image_size=160,
                              epochs=epochs, seed=0, progress=False)
             row = {"task": task, "model": model, "epochs": epochs, "threshold": classifier.threshold,
-                   "train images / s": classifier.training["image_passes"] / classifier.training["seconds"],
-                   "bf16 check agreement": classifier.training["bf16_check"].get("decision_agreement")}
+                   "train images / s": classifier.training.image_passes / classifier.training.seconds,
+                   "bf16 check agreement": classifier.training.bf16_decision_agreement}
             for precision in ("fp32", "bf16"):
                 classifier.precision = precision
                 pooled = evaluate(classifier, test, progress=False).pooled

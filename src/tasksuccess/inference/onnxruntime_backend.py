@@ -6,7 +6,6 @@ import numpy as np
 import torch
 
 from tasksuccess.core.errors import ConfigError, ModelFileError
-from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.inference.backends import Backend, BackendInput, register_backend
 
 
@@ -38,5 +37,6 @@ class OnnxRuntimeBackend(Backend):
         return "fp32"
 
     def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
-        feed = {"images": np.ascontiguousarray(Preprocessing.scale(pixels).numpy(), dtype=np.float32)}
+        # numpy's division, the same numbers as Preprocessing.scale, without PyTorch's threads for one frame
+        feed = {"images": np.ascontiguousarray(pixels.numpy()).astype(np.float32) / np.float32(255.0)}
         return list(torch.from_numpy(self.session.run(["member_logits"], feed)[0]))
