@@ -325,7 +325,8 @@ def test_a_model_reads_new_data_as_it_read_its_training_data(tmp_path, capsys):
 
 def test_every_reader_option_of_every_format_is_a_flag_that_reaches_its_reader(tmp_path, monkeypatch):
     """The flags come from the format registry: each option a reader takes is offered, with that format's help."""
-    from tasksuccess.cli import _reader_options, build_parser
+    from tasksuccess.cli import build_parser
+    from tasksuccess.cli.common import reader_options_given
     from tasksuccess.demos import format_names
     from tasksuccess.demos.formats import demo_format, reader_options
 
@@ -334,7 +335,7 @@ def test_every_reader_option_of_every_format_is_a_flag_that_reaches_its_reader(t
         for name in entry.options(entry.read):
             assert f"{entry.name}" in offered[name].help and entry.option_help[name] in offered[name].help
             args = build_parser().parse_args(["demos", "show", "x", "--" + name.replace("_", "-"), "7"])
-            assert _reader_options(args)[name] == offered[name].type("7")
+            assert reader_options_given(args)[name] == offered[name].type("7")
     assert demo_format("video").options(demo_format("video").read) == ["fps"]
 
 

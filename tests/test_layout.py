@@ -62,7 +62,7 @@ LAYERS = [
     ("rewards and labelling", ["tasksuccess.reward.*", "tasksuccess.label.*"]),
     ("experiments", ["tasksuccess.experiments.*"]),
     ("public API", ["tasksuccess", "tasksuccess.classifier", "tasksuccess.ensemble"]),
-    ("command line", ["tasksuccess.cli", "tasksuccess.__main__"]),
+    ("command line", ["tasksuccess.cli.*", "tasksuccess.__main__"]),
 ]
 
 
@@ -134,7 +134,7 @@ def import_cycles() -> list[list[str]]:
 def test_the_import_graph_sees_imports_inside_functions_and_for_types():
     assert "tasksuccess.evaluation.plots" in GRAPH["tasksuccess.evaluation.evaluate"]  # inside a method
     assert "tasksuccess.evaluation.evaluate" in GRAPH["tasksuccess.label.overlay"]  # under if TYPE_CHECKING
-    assert "tasksuccess.sim" in GRAPH["tasksuccess.cli"]  # from tasksuccess import sim: the module
+    assert "tasksuccess.sim" in GRAPH["tasksuccess.cli.demos"]  # from tasksuccess import sim: the module
 
 
 def test_no_import_cycle():

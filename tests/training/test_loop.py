@@ -164,3 +164,31 @@ def test_adapting_to_a_new_scene_calibrates_int8_on_its_frames_too(square_demos)
     assert {bytes(image.numpy().tobytes()) for image in adapted.quantisation_frames[half:]} <= scene_frames
     assert len(adapted.quantisation_frames) == QUANTISATION_FRAMES
     assert torch.equal(classifier.quantisation_frames, before), "the original is left as it was"
+
+
+@pytest.mark.parametrize("threads, expected", [(1, 1), ("auto", 1)])
+def test_fit_computes_on_its_threads_and_leaves_the_process_setting_alone(monkeypatch, square_demos, threads, expected):
+    from tasksuccess.core import hardware
+
+    monkeypatch.setattr(hardware, "free_cores", lambda: 1)
+    seen, original = [], fit_module.train_one_epoch
+
+    def counted(*args, **kwargs):
+        seen.append(torch.get_num_threads())
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(fit_module, "train_one_epoch", counted)
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        classifier = fit("fcn", square_demos, epochs=1, image_size=64, width=4, progress=False, threads=threads)
+        assert set(seen) == {expected} and torch.get_num_threads() == 2
+        assert classifier.training["threads"] == expected and classifier.training.config["threads"] == threads
+    finally:
+        torch.set_num_threads(before)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 2.5, True, "two"])
+def test_fit_refuses_threads_that_are_not_a_whole_number_of_cores(square_demos, threads):
+    with pytest.raises(ConfigError, match="threads must be a whole number of cores"):
+        fit("fcn", square_demos, epochs=1, progress=False, threads=threads)

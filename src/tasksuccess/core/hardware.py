@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import numbers
 import os
 import time
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 
@@ -96,3 +98,35 @@ def busy_elsewhere(samples: int = 5, interval: float = 0.01, loadavg: Path = Pat
         return os.getloadavg()[0]
     except OSError:
         return 0.0
+
+
+AUTO_THREADS = "auto"
+
+
+def check_threads(threads) -> None:
+    """Refuse `threads` unless it is None, "auto" or a whole number of cores, before a backend quietly drops it
+    (0, True) or fails deep inside a runtime (-1, "two")."""
+    whole = isinstance(threads, numbers.Integral) and not isinstance(threads, bool)
+    if threads is not None and threads != AUTO_THREADS and not (whole and threads >= 1):
+        raise ConfigError(f"threads must be a whole number of cores, at least 1, or 'auto', got {threads!r}")
+
+
+def resolve_threads(threads) -> int | None:
+    """The cores to compute on: None (the runtime's own default, every core), "auto" (`free_cores` now) or a number."""
+    check_threads(threads)
+    return free_cores() if threads == AUTO_THREADS else None if threads is None else int(threads)
+
+
+@contextmanager
+def torch_threads(threads: int | None):
+    """PyTorch on `threads` cores inside the block only: its thread count is one setting per process, and a backend
+    or a fit that set it for good would change every other user's (a learner's, another classifier's)."""
+    if threads is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)

@@ -8,6 +8,7 @@ from tasksuccess.decision.calibration import METHODS as CALIBRATION_METHODS
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.threshold_rules import AUTO, parse_threshold, threshold_rule_names
 from tasksuccess.core.errors import ConfigError
+from tasksuccess.core.hardware import check_threads
 from tasksuccess.models.registry import ModelSpec, model_names, model_spec
 from tasksuccess.core.option_fields import MAX_SEED, check_options, option
 from tasksuccess.training.defaults import DECODER_BY_EVIDENCE
@@ -67,6 +68,8 @@ class TrainConfig:
                                     "auto (bf16 where the hardware is fast at it and, for inference, where it keeps "
                                     "fp32's decisions), fp32 or bf16", ("auto", "fp32", "bf16"))
     device: str = option("auto", "auto, cpu, cuda or cuda:N")
+    threads: int | str | None = option(None, "CPU cores training computes on: every core (the default), auto (those "
+                                             "other processes leave free when training starts) or a number")
     seed: int = option(0, "seed of every random choice", minimum=0, maximum=MAX_SEED)
     progress: bool = option(True, "show progress bars")
 
@@ -74,6 +77,9 @@ class TrainConfig:
         if isinstance(self.augment, bool):
             self.augment = "on" if self.augment else "off"
         self.ensemble = _parse_ensemble(self.ensemble)
+        if isinstance(self.threads, str) and self.threads.isdigit():  # from the command line
+            self.threads = int(self.threads)
+        check_threads(self.threads)
         self.threshold_rule = parse_threshold(self.threshold_rule)
         check_options(self, "training option")
         if self.folds == 1:

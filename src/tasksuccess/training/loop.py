@@ -28,7 +28,7 @@ from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import demo_format
 from tasksuccess.demos.lazy import in_memory
 from tasksuccess.core.errors import ConfigError, DataError, DataWarning
-from tasksuccess.core.hardware import autocast, resolve_device, resolve_precision
+from tasksuccess.core.hardware import autocast, resolve_device, resolve_precision, resolve_threads, torch_threads
 from tasksuccess.core.metrics import roc_auc
 from tasksuccess.persistence.model_checks import non_finite_weight
 from tasksuccess.models.backbone import BackboneConfig
@@ -412,11 +412,14 @@ def fit(
     seed_everything(config.seed)
     device = resolve_device(config.device)
     dtype = resolve_precision(config.precision, device)
-    data = prepare(train, extra, target, target_validation, config, preprocessing, model_config.camera_names())  # step 1
-    trained = train_members(spec, config, model_config, data, device, dtype, embedder_state)  # step 2
-    classifier = assemble_classifier(spec, config, model_config, preprocessing, trained, data, train, extra,
-                                     target)  # step 3
-    classifier.training.update(memory=memory, **({"embedder": embedder_record} if embedder_record else {}))
+    threads = resolve_threads(config.threads)
+    with torch_threads(threads):
+        data = prepare(train, extra, target, target_validation, config, preprocessing, model_config.camera_names())  # 1
+        trained = train_members(spec, config, model_config, data, device, dtype, embedder_state)  # step 2
+        classifier = assemble_classifier(spec, config, model_config, preprocessing, trained, data, train, extra,
+                                         target)  # step 3
+    classifier.training.update(memory=memory, threads=threads or torch.get_num_threads(),
+                               **({"embedder": embedder_record} if embedder_record else {}))
     return classifier
 
 
