@@ -1,4 +1,4 @@
-"""Small demos the tests build themselves."""
+"""Fixtures the tests share; what they build comes from tests/helpers."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pytest
+from helpers.browser import chromium_path
+from helpers.demos import square_demo
 
 from tasksuccess.demos.demo import Demo
 
@@ -34,16 +35,6 @@ def pytest_collection_modifyitems(items):
     items.sort(key=lambda item: item.path not in slow_files)  # stable: each file keeps its own order
 
 
-def square_demo(index: int, frames: int = 24, size: int = 64, success_from: int | None = None, seed: int = 0) -> Demo:
-    """A noisy scene in which a bright square appears once the task has succeeded."""
-    rng = np.random.default_rng([seed, index])
-    images = rng.integers(0, 60, (frames, size, size, 3), dtype=np.uint8)
-    success_from = frames * 3 // 4 if success_from is None else success_from
-    labels = np.arange(frames) >= success_from
-    images[labels, size // 4 : size // 2, size // 4 : size // 2] = 230
-    return Demo(images, labels, fps=10.0, task="square", condition="train", name=f"demo_{index:03d}")
-
-
 @pytest.fixture
 def square_demos() -> list[Demo]:
     return [square_demo(index) for index in range(5)]
@@ -55,6 +46,16 @@ def five_demos() -> tuple[list[Demo], list[Demo]]:
     from tasksuccess.demos.synthetic import synthesize
 
     return synthesize(5, condition="train", seed=0, size=64), synthesize(5, condition="train", seed=100, size=64)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Headless Chromium driven by Playwright (every test on this fixture is marked browser)."""
+    playwright = pytest.importorskip("playwright.sync_api")
+    with playwright.sync_playwright() as driver:
+        launched = driver.chromium.launch(executable_path=chromium_path(), args=["--no-sandbox", "--disable-gpu"])
+        yield launched
+        launched.close()
 
 
 @pytest.fixture

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import square_demo
-from PIL import Image
+from helpers.demos import square_demo
+from helpers.images import write_frames
 
 from tasksuccess.cli import main
 from tasksuccess.demos import write_demos
@@ -41,9 +41,7 @@ def shared(tmp_path_factory) -> Shared:
     demos = [square_demo(index, frames=12) for index in range(3)]
     write_demos(demos, root / "data")
     fit("fcn", demos, image_size=64, epochs=1, folds=2, progress=False).save(root / "model")
-    (root / "frames").mkdir()
-    for index, frame in enumerate(demos[0].frames):
-        Image.fromarray(frame).save(root / "frames" / f"frame_{index:03d}.png")
+    write_frames(root / "frames", demos[0].frames, "frame_{:03d}.png")
     return Shared(root, root / "data", root / "model", root / "frames")
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import torch
 from catalogue import Catalogue, demo_copy, fail_on, first_demo, first_frame, model_copy, predict_with, show
 from catalogue import shared  # noqa: F401 (the fixture)
-from conftest import square_demo
+from helpers.demos import square_demo
 from PIL import Image
 from safetensors.torch import load_file, save_file
 

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 import socket
 from pathlib import Path
 
-import pyarrow as pa
-import pyarrow.parquet as pq
 from catalogue import Catalogue, show
 from catalogue import shared  # noqa: F401 (the fixture)
-from conftest import square_demo
+from helpers.demos import square_demo
+from helpers.lerobot import edit_info, edit_parquet
 
 from tasksuccess.demos import write_demos
 
@@ -32,19 +30,6 @@ def dataset(tmp: Path, shared) -> Path:
     return tmp / "dataset"
 
 
-def edit_info(root: Path, **changes) -> Path:
-    """Change these keys of the dataset's meta/info.json (None: remove the key); its path."""
-    path = root / "meta" / "info.json"
-    info = json.loads(path.read_text())
-    for key, value in changes.items():
-        if value is None:
-            info.pop(key)
-        else:
-            info[key] = value
-    path.write_text(json.dumps(info))
-    return path
-
-
 def with_info(tmp: Path, shared, **changes):
     """`demos show` of a dataset whose meta/info.json has these keys changed."""
     root = dataset(tmp, shared)
@@ -54,11 +39,7 @@ def with_info(tmp: Path, shared, **changes):
 def with_parquet(tmp: Path, shared, file: str, change):
     """`demos show` of a dataset whose parquet `file` has `change(columns)` applied."""
     root = dataset(tmp, shared)
-    path = root / file
-    columns = pq.read_table(path).to_pydict()
-    change(columns)
-    pq.write_table(pa.table(columns), path)
-    return show(root)[0], path
+    return show(root)[0], edit_parquet(root / file, change)
 
 
 DATA = "data/chunk-000/file-000.parquet"

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import io
 import json
 import struct
 
 import numpy as np
 from catalogue import Catalogue, show
 from catalogue import shared  # noqa: F401 (the fixture)
-from PIL import Image
+from helpers.images import image_bytes
 
 from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc
 
@@ -19,9 +18,8 @@ case = catalogue.case
 
 
 def png(value: int, size: tuple[int, int] = (16, 16)) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(np.full((*size, 3), value, np.uint8)).save(buffer, format="PNG")
-    return buffer.getvalue()
+    """A flat grey frame as PNG bytes."""
+    return image_bytes(np.full((*size, 3), value, np.uint8))
 
 
 def steps(count: int = 4, **replaced) -> dict:

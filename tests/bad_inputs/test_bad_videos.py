@@ -8,57 +8,21 @@ read as "never succeeds" or as a guess.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
-import av
-import numpy as np
 from catalogue import Catalogue, show
 from catalogue import shared  # noqa: F401 (the fixture)
-
-from tasksuccess.demos.video_files import write_video
+from helpers.files import write_csv
+from helpers.images import smooth_frames
+from helpers.videos import clip_folder, write_mime_demo, write_turned_video
 
 catalogue = Catalogue()
 case = catalogue.case
 
 
-def frames(count: int, size: int = 32) -> np.ndarray:
-    """A square that moves one step per frame over a gradient: cheap to encode, every frame different."""
-    y, x = np.mgrid[0:size, 0:size]
-    images = np.zeros((count, size, size, 3), dtype=np.uint8)
-    images[..., 0], images[..., 1], images[..., 2] = (x * 7) % 256, (y * 7) % 256, 80
-    for index in range(count):
-        images[index, 10:18, index % (size - 8) : index % (size - 8) + 8] = 250
-    return images
-
-
-def clip_folder(tmp: Path, count: int = 90, fps: float = 30, labels: list | None = None) -> Path:
-    """A video folder holding clip.mp4 (`count` frames at `fps`: 3 s by default) and, when given, labels.csv."""
-    root = tmp / "videos"
-    root.mkdir()
-    write_video(root / "clip.mp4", frames(count), fps=fps)
-    if labels is not None:
-        write_rows(root / "labels.csv", labels)
-    return root
-
-
-def write_rows(path: Path, rows: list) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as file:
-        csv.writer(file).writerows(rows)
-
-
 def labelled(tmp: Path, *rows: list, header=("demo", "first_success_frame")):
-    root = clip_folder(tmp, labels=[list(header), *rows])
+    root = clip_folder(tmp / "videos", 90, 30, [list(header), *rows])
     return show(root)[0], root / "labels.csv"
-
-
-def mime_demo(tmp: Path, count: int = 20) -> Path:
-    """A MIME demo folder: a 10 fps Kinect video of `count` frames and a joint-angle stream."""
-    folder = tmp / "4" / "4329Aug02"
-    folder.mkdir(parents=True)
-    write_video(folder / "rd_kinect_rgb.mp4", frames(count), fps=10)
-    (folder / "joint_angles.txt").write_text("".join(repr({"left_s0": index * 0.01}) + "\n" for index in range(200)))
-    return folder
 
 
 # ---- labels.csv ----------------------------------------------------------------------------------
@@ -107,7 +71,7 @@ def first_success_dropped_by_resampling(tmp, shared, monkeypatch):
 
 @case("line 2 has 3 cells for 2 columns")
 def decimal_comma(tmp, shared, monkeypatch):
-    root = clip_folder(tmp)
+    root = clip_folder(tmp / "videos", 90, 30)
     (root / "labels.csv").write_text("demo,first_success_s\nclip,1,5\n")
     return show(root)[0], root / "labels.csv"
 
@@ -119,7 +83,7 @@ def row_without_a_demo(tmp, shared, monkeypatch):
 
 @case("is empty; it needs a header row")
 def empty_labels_file(tmp, shared, monkeypatch):
-    root = clip_folder(tmp)
+    root = clip_folder(tmp / "videos", 90, 30)
     (root / "labels.csv").write_text("")
     return show(root)[0], root / "labels.csv"
 
@@ -161,8 +125,8 @@ def success_end_in_another_unit(tmp, shared, monkeypatch):
 
 
 def per_frame(tmp: Path, rows: list, *extra: str):
-    root = clip_folder(tmp)
-    write_rows(root / "clip.csv", [["frame", "success"], *rows])
+    root = clip_folder(tmp / "videos", 90, 30)
+    write_csv(root / "clip.csv", [["frame", "success"], *rows])
     return [*show(root)[0], *extra], root / "clip.csv"
 
 
@@ -198,43 +162,34 @@ def per_frame_frame_not_whole(tmp, shared, monkeypatch):
 def tilted_display_matrix(tmp, shared, monkeypatch):
     root = tmp / "videos"
     root.mkdir()
-    with av.open(str(root / "tilted.mp4"), mode="w") as container:
-        stream = container.add_stream("libx264", rate=10)
-        stream.width = stream.height = 32
-        stream.pix_fmt = "yuv420p"
-        stream.set_display_rotation(45)
-        for image in frames(3):
-            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
+    write_turned_video(root / "tilted.mp4", smooth_frames(1, size=32)[0], 45, frames=3)
     return show(root)[0], root / "tilted.mp4"
 
 
 @case("fps must be a positive finite number, got nan")
 def video_fps_nan(tmp, shared, monkeypatch):
-    return [*show(clip_folder(tmp))[0], "--fps", "nan"], "nan"
+    return [*show(clip_folder(tmp / "videos", 90, 30))[0], "--fps", "nan"], "nan"
 
 
 @case("fps must be a positive finite number, got inf")
 def video_fps_inf(tmp, shared, monkeypatch):
-    return [*show(clip_folder(tmp))[0], "--fps", "inf"], "inf"
+    return [*show(clip_folder(tmp / "videos", 90, 30))[0], "--fps", "inf"], "inf"
 
 
 @case("fps must be a positive finite number, got nan")
 def predict_a_video_at_fps_nan(tmp, shared, monkeypatch):
-    root = clip_folder(tmp, count=12)
+    root = clip_folder(tmp / "videos", 12, 30)
     return ["predict", str(shared.model), str(root / "clip.mp4"), "--fps", "nan"], "nan"
 
 
 @case("fps must be a positive finite number, got inf")
 def mime_fps_inf(tmp, shared, monkeypatch):
-    return [*show(mime_demo(tmp))[0], "--fps", "inf"], "inf"
+    return [*show(write_mime_demo(tmp / "4" / "4329Aug02"))[0], "--fps", "inf"], "inf"
 
 
 @case("fps must be a positive finite number, got nan")
 def mime_fps_nan(tmp, shared, monkeypatch):
-    return [*show(mime_demo(tmp))[0], "--fps", "nan", "--success-rule", "frame:5"], "nan"
+    return [*show(write_mime_demo(tmp / "4" / "4329Aug02"))[0], "--fps", "nan", "--success-rule", "frame:5"], "nan"
 
 
 # ---- MIME success rules past the video's end ---------------------------------------------------
@@ -242,19 +197,19 @@ def mime_fps_nan(tmp, shared, monkeypatch):
 
 @case("success rule 'frame:1000' is past the video's last frame (it has 20 frames")
 def mime_frame_rule_past_the_end(tmp, shared, monkeypatch):
-    folder = mime_demo(tmp)
+    folder = write_mime_demo(tmp / "4" / "4329Aug02")
     return [*show(folder)[0], "--success-rule", "frame:1000"], folder
 
 
 @case("success rule 'time:5' puts the first success at 5 s, after the video's last frame")
 def mime_time_rule_past_the_end(tmp, shared, monkeypatch):
-    folder = mime_demo(tmp)
+    folder = write_mime_demo(tmp / "4" / "4329Aug02")
     return [*show(folder)[0], "--success-rule", "time:5"], folder
 
 
 @case("success rule 'frame:2.5': the frame must be a whole number")
 def mime_frame_rule_not_whole(tmp, shared, monkeypatch):
-    folder = mime_demo(tmp)
+    folder = write_mime_demo(tmp / "4" / "4329Aug02")
     return [*show(folder)[0], "--success-rule", "frame:2.5"], "frame:2.5"
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.core.errors import DataError
 from tasksuccess.experiments.make_demo import MARKER, prepare_output

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import square_demo
+from helpers.demos import square_demo
 from tasksuccess import adapt_to_target, fit
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.ensemble import ModelEnsemble

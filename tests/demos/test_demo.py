@@ -52,12 +52,3 @@ def test_a_demo_carries_other_cameras_checked_like_its_frames():
         Demo(frames, None, views={"wrist": np.ones((3, 6, 6, 3), np.uint8)})
     with pytest.raises(DataError, match="name of the main camera"):
         Demo(frames, None, views={"main": frames})
-
-
-def test_the_folder_format_refuses_a_demo_with_several_cameras_rather_than_drop_one(tmp_path):
-    from tasksuccess.demos import write_demos
-
-    demo = Demo(np.zeros((2, 8, 8, 3), np.uint8), np.array([0, 1], bool), name="d", views={"wrist": np.zeros((2, 8, 8, 3), np.uint8)})
-    with pytest.raises(DataError, match="holds one camera"):
-        write_demos([demo], tmp_path / "out")
-    assert not (tmp_path / "out").exists()

@@ -1,12 +1,15 @@
+"""The Kitchen layout: Non-success/ and Success/ folders of numbered frames, read in frame order and written safely."""
+
 import json
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from tasksuccess.demos import read_demos
-from tasksuccess.demos.kitchen import natural_key, read_demo, write_demos
 from tasksuccess.core.errors import DataError, DataWarning
+from tasksuccess.demos import read_demos
+from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.kitchen import natural_key, read_demo, write_demos
 
 
 def save_frame(path, value, size=(12, 10), mode="RGB"):
@@ -193,3 +196,11 @@ def test_demo_folders_named_like_labels_are_still_demos(tmp_path):
     demos = read_demos(tmp_path / "root")
     assert [demo.name for demo in demos] == ["failure_000", "success_1"]
     assert all(list(demo.success) == [False, True] for demo in demos)
+
+
+def test_the_kitchen_format_refuses_a_demo_with_several_cameras_rather_than_drop_one(tmp_path):
+    demo = Demo(np.zeros((2, 8, 8, 3), np.uint8), np.array([0, 1], bool), name="d",
+                views={"wrist": np.zeros((2, 8, 8, 3), np.uint8)})
+    with pytest.raises(DataError, match="holds one camera"):
+        write_demos([demo], tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from helpers.demos import square_demo
+from helpers.images import image_folders
+from helpers.videos import square_videos
 
-from conftest import square_demo
-from tasksuccess.demos import read_demos, write_demos
-from tasksuccess.demos.images import write_image
-from tasksuccess.demos.labels_file import UNLABELLED, set_first_success
-from tasksuccess.demos.video_files import write_video
 from tasksuccess.core.errors import DataError
+from tasksuccess.demos import read_demos, write_demos
+from tasksuccess.demos.labels_file import UNLABELLED, set_first_success
 
 
 def test_set_first_success_adds_changes_and_removes_one_row(tmp_path):
@@ -33,18 +33,14 @@ def test_set_first_success_replaces_a_time_with_a_frame_and_keeps_the_rest(tmp_p
 
 
 def test_a_video_folder_labelled_part_way_reads_the_rest_as_unlabelled(tmp_path):
-    for index in range(2):
-        write_video(tmp_path / f"demo_{index}.mp4", square_demo(index, frames=10, size=32).frames, 10.0)
+    square_videos(tmp_path, count=2, frames=10, size=32)
     set_first_success(tmp_path, "demo_1", 4)
     first, second = read_demos(tmp_path)
     assert not first.labelled and second.success_index == 4
 
 
 def test_a_folder_of_image_folders_is_one_demo_each_labelled_by_labels_csv(tmp_path):
-    for index in range(3):
-        (tmp_path / f"take_{index}").mkdir()
-        for number, frame in enumerate(square_demo(index, frames=11, size=16).frames):
-            write_image(tmp_path / f"take_{index}" / f"{number}.png", frame)
+    image_folders(tmp_path, count=3, frames=11, size=16)
     set_first_success(tmp_path, "take_0", 10)  # frame numbers follow the names' natural order: 10.png after 9.png
     set_first_success(tmp_path, "take_2", None)
     demos = read_demos(tmp_path)

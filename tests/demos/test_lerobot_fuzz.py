@@ -10,7 +10,6 @@ reordered or cut), then reads every camera of every episode.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import json
 import shutil
@@ -21,15 +20,15 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
+from helpers.files import file_digests
+from helpers.fuzz import mutated
+from helpers.images import image_bytes, smooth_frames
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from PIL import Image
-from test_reader_fuzz import mutated
-from test_video import smooth_frames
 
+from tasksuccess.core.errors import TaskSuccessError
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.video_files import write_video
-from tasksuccess.core.errors import TaskSuccessError
 
 TOP, WRIST = "observation.images.top", "observation.images.wrist"
 LENGTHS = (4, 3)
@@ -38,12 +37,6 @@ DATA = "data/chunk-000/file-000.parquet"
 EPISODES = "meta/episodes/chunk-000/file-000.parquet"
 TASKS = "meta/tasks.parquet"
 PARQUETS = (DATA, EPISODES, TASKS)
-
-
-def _png(frame: np.ndarray) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(frame).save(buffer, format="PNG")
-    return buffer.getvalue()
 
 
 def _write(path: Path, columns: dict) -> None:
@@ -66,7 +59,7 @@ def write_dataset(root: Path) -> None:
                          "timestamp": [t / 10 for t in frame_index], "index": list(range(len(episodes))),
                          "task_index": [0] * len(episodes),
                          "next.success": [t >= 2 for t in frame_index],
-                         WRIST: [{"bytes": _png(frame), "path": None} for frame in frames]})
+                         WRIST: [{"bytes": image_bytes(frame), "path": None} for frame in frames]})
     write_video(root / "videos" / TOP / "chunk-000" / "file-000.mp4", frames, fps=10)
     _write(root / EPISODES, {"episode_index": [0, 1], "length": list(LENGTHS), "data/chunk_index": [0, 0],
                              "data/file_index": [0, 0], f"videos/{TOP}/chunk_index": [0, 0],
@@ -156,11 +149,6 @@ def dataset_change(draw, base: Path) -> tuple[str, bytes]:
     return target, original if content is None else content
 
 
-def tree(root: Path) -> dict[str, str]:
-    return {str(path.relative_to(root)): hashlib.sha256(path.read_bytes()).hexdigest()
-            for path in sorted(root.rglob("*")) if path.is_file()}
-
-
 @settings(max_examples=200, derandomize=True, deadline=None, database=None)
 @given(data=st.data())
 def test_the_lerobot_reader_survives_random_and_mutated_metadata_and_parquet(base, data):
@@ -169,13 +157,13 @@ def test_the_lerobot_reader_survives_random_and_mutated_metadata_and_parquet(bas
         root = Path(folder) / "dataset"
         shutil.copytree(base, root)
         (root / target).write_bytes(content)
-        before = tree(root)
+        before = file_digests(root)
         try:
             demos = read_demos(root, camera="all")
         except TaskSuccessError as error:
             assert "\n" not in str(error), str(error)
             demos = None
-        assert tree(root) == before  # reading changes nothing
+        assert file_digests(root) == before  # reading changes nothing
     for demo in demos or []:
         assert demo.frames.dtype == np.uint8 and demo.frames.ndim == 4 and demo.frames.shape[-1] == 3
         assert len(demo) >= 1 and demo.cameras[0] in (TOP, WRIST) and set(demo.cameras) <= {TOP, WRIST}

@@ -1,32 +1,11 @@
+"""The MIME reader: a demo folder's videos, labelled by a success rule or by the gripper and joint streams."""
+
 import numpy as np
 import pytest
-from test_video import smooth_frames
+from helpers.videos import write_mime_demo
 
-from tasksuccess.demos import detect_format, read_demos
-from tasksuccess.demos.video_files import write_video
 from tasksuccess.core.errors import ConfigError, DataError
-
-JOINTS = ["left_s0", "left_s1", "right_s0", "right_s1"]
-
-
-def write_mime_demo(folder, seconds: float = 2.0, fps: int = 10, still_from: float = 1.5, release_at: float = 1.2):
-    """A MIME demo folder: videos, joint angles moving until `still_from`, the left gripper opening at `release_at`."""
-    folder.mkdir(parents=True)
-    frames = smooth_frames(int(seconds * fps))
-    for name in ("rd_kinect_rgb.mp4", "hd_kinect_rgb.mp4", "RD_sk_left_rgb.mp4", "RD_sk_right_rgb.mp4"):
-        write_video(folder / name, frames if name.startswith("rd") else frames[:, ::-1].copy(), fps=fps)
-    samples = int(seconds * 100)
-    lines = []
-    for index in range(samples):
-        angle = min(index, int(still_from * 100)) * 0.01
-        lines.append(repr({name: angle * (offset + 1) for offset, name in enumerate(JOINTS)}))
-        if index == 3:
-            lines.append(repr({"left_gripper_finger": 0.5}))  # a line of gripper-finger keys only: skipped
-    (folder / "joint_angles.txt").write_text("\n".join(lines) + "\n")
-    left = [0.0 if index < release_at * 100 else 100.0 for index in range(samples)]
-    (folder / "left_gripper.txt").write_text("\n".join(f"{value:g}" for value in left) + "\n")
-    (folder / "right_gripper.txt").write_text("\n".join("50" for _ in range(samples)) + "\n")
-    return folder
+from tasksuccess.demos import detect_format, read_demos
 
 
 @pytest.fixture

@@ -2,50 +2,26 @@
 
 from __future__ import annotations
 
-import io
 import json
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from helpers.fuzz import mutated
+from helpers.images import image_bytes
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from PIL import Image
 
 from tasksuccess.demos import read_demos
 from tasksuccess.core.errors import TaskSuccessError
 
 
-def _encoded(format: str, value: int) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(np.full((16, 16, 3), value, np.uint8)).save(buffer, format=format)
-    return buffer.getvalue()
-
-
 VALID = {
-    "png": _encoded("PNG", 40),
-    "jpg": _encoded("JPEG", 200),
+    "png": image_bytes(np.full((16, 16, 3), 40, np.uint8)),
+    "jpg": image_bytes(np.full((16, 16, 3), 200, np.uint8), "JPEG"),
     "json": json.dumps({"fps": 10, "task": "fuzz", "condition": "train", "note": [1, 2]}).encode(),
 }
 TARGETS = ("Non-success/Im0001.png", "Success/Im0003.jpg", "demo.json")
-
-
-@st.composite
-def mutated(draw, original: bytes) -> bytes:
-    data = bytearray(original)
-    for _ in range(draw(st.integers(0, 8))):
-        position = draw(st.integers(0, max(0, len(data) - 1)))
-        action = draw(st.sampled_from(("replace", "insert", "delete")))
-        byte = draw(st.integers(0, 255))
-        if action == "replace" and data:
-            data[position] = byte
-        elif action == "insert":
-            data.insert(position, byte)
-        elif data:
-            del data[position]
-    if draw(st.booleans()):
-        data = data[: draw(st.integers(0, len(data)))]
-    return bytes(data)
 
 
 @st.composite

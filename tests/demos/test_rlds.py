@@ -1,3 +1,5 @@
+"""The RLDS reader: TFDS version folders of tfrecord shards, their cameras, splits, labels and bad shards."""
+
 import io
 import json
 import struct
@@ -5,21 +7,15 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers.images import image_bytes, smooth_frames
 from PIL import Image
-from test_video import smooth_frames
 
 from tasksuccess.cli import main
-from tasksuccess.demos import detect_format, read_demos
-from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc, parse_example
 from tasksuccess.core.errors import ConfigError, DataError, DataWarning
+from tasksuccess.demos import detect_format, read_demos
+from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc
 
 PKG = "tensorflow_datasets.core.features."
-
-
-def png(frame) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(frame).save(buffer, format="PNG")
-    return buffer.getvalue()
 
 
 def image_feature() -> dict:
@@ -47,7 +43,7 @@ def features_json(cameras=("image",)) -> dict:
 def episode(length: int, first_reward: int | None, terminal: bool, **extra) -> bytes:
     frames = smooth_frames(length)
     reward = [float(first_reward is not None and t >= first_reward) for t in range(length)]
-    return encode_example({"steps/observation/image": [png(frame) for frame in frames],
+    return encode_example({"steps/observation/image": [image_bytes(frame) for frame in frames],
                            "steps/observation/state": [0.5] * length,
                            "steps/reward": reward,
                            "steps/is_first": [int(t == 0) for t in range(length)],
@@ -70,57 +66,6 @@ def write_dataset(root):
                                "toy-train.tfrecord-00001-of-00002": encode_record(episode(7, 2, True))})
 
 
-def test_the_protobuf_decoder_reads_what_was_encoded():
-    parsed = parse_example(encode_example({"a": [b"x", b"yz"], "b": [1.5, -2.0], "c": [3, 0, 300, -1]}))
-    assert parsed == {"a": [b"x", b"yz"], "b": [1.5, -2.0], "c": [3, 0, 300, -1]}
-
-
-def test_the_protobuf_decoder_reads_what_protobuf_itself_serialises():
-    """tf.train.Example's schema built at run time, so the hand parser is checked against the real encoder."""
-    pytest.importorskip("google.protobuf")
-    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
-
-    file = descriptor_pb2.FileDescriptorProto(name="example_for_test.proto", package="tensorflow", syntax="proto3")
-    kinds = descriptor_pb2.FieldDescriptorProto
-    repeated, optional = kinds.LABEL_REPEATED, kinds.LABEL_OPTIONAL
-    for name, kind in (("BytesList", kinds.TYPE_BYTES), ("FloatList", kinds.TYPE_FLOAT),
-                       ("Int64List", kinds.TYPE_INT64)):
-        message = file.message_type.add(name=name)
-        message.field.add(name="value", number=1, label=repeated, type=kind)
-    feature = file.message_type.add(name="Feature")
-    feature.oneof_decl.add(name="kind")
-    for number, name in ((1, "BytesList"), (2, "FloatList"), (3, "Int64List")):
-        feature.field.add(name=name.lower(), number=number, label=optional, type=kinds.TYPE_MESSAGE,
-                          type_name=f".tensorflow.{name}", oneof_index=0)
-    features = file.message_type.add(name="Features")
-    entry = features.nested_type.add(name="FeatureEntry")
-    entry.options.map_entry = True
-    entry.field.add(name="key", number=1, label=optional, type=kinds.TYPE_STRING)
-    entry.field.add(name="value", number=2, label=optional, type=kinds.TYPE_MESSAGE, type_name=".tensorflow.Feature")
-    features.field.add(name="feature", number=1, label=repeated, type=kinds.TYPE_MESSAGE,
-                       type_name=".tensorflow.Features.FeatureEntry")
-    example = file.message_type.add(name="Example")
-    example.field.add(name="features", number=1, label=optional, type=kinds.TYPE_MESSAGE,
-                      type_name=".tensorflow.Features")
-    pool = descriptor_pool.DescriptorPool()
-    pool.Add(file)
-    Example = message_factory.GetMessageClass(pool.FindMessageTypeByName("tensorflow.Example"))
-
-    message = Example()
-    message.features.feature["image"].byteslist.value.extend([b"\x89PNG", b""])
-    message.features.feature["reward"].floatlist.value.extend([0.0, 1.0, -0.25])
-    message.features.feature["is_last"].int64list.value.extend([0, 1, -5, 2**40])
-    message.features.feature["empty"].int64list.SetInParent()
-    assert parse_example(message.SerializeToString()) == {"image": [b"\x89PNG", b""], "reward": [0.0, 1.0, -0.25],
-                                                          "is_last": [0, 1, -5, 2**40], "empty": []}
-
-
-def test_a_field_that_runs_past_its_message_is_refused_not_cut():
-    data = encode_example({"steps/reward": [1.0, 0.0]})
-    with pytest.raises(ValueError, match="runs past the end"):
-        parse_example(data[:-3])
-
-
 def test_episodes_read_in_shard_order_with_lossless_frames_and_each_label_rule(tmp_path):
     root = write_dataset(tmp_path / "toy" / "1.0.0")
     assert detect_format(root) == "rlds"
@@ -135,17 +80,12 @@ def test_episodes_read_in_shard_order_with_lossless_frames_and_each_label_rule(t
     assert read_demos(root, fps=5)[0].fps == 5
 
 
-def jpeg(frame, **options) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(frame).save(buffer, format="JPEG", quality=75, **options)
-    return buffer.getvalue()
-
-
 def test_jpeg_steps_decode_as_tensorflow_decodes_them_not_as_pillow_does(tmp_path):
     """TF's decode_jpeg: libjpeg-turbo's fast integer DCT with fancy upsampling (benchmarks/rlds_jpeg_decode.py)."""
     simplejpeg = pytest.importorskip("simplejpeg")
     frames = smooth_frames(3)
-    encoded = [jpeg(frame) for frame in frames[:2]] + [jpeg(frames[2].mean(axis=-1).astype(np.uint8))]  # gray too
+    encoded = [image_bytes(frame, "JPEG", quality=75) for frame in frames[:2]]
+    encoded.append(image_bytes(frames[2].mean(axis=-1).astype(np.uint8), "JPEG", quality=75))  # gray too
     record = encode_example({"steps/observation/image": encoded, "steps/reward": [0.0, 0.0, 1.0]})
     root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
     (demo,) = read_demos(root)
@@ -185,7 +125,7 @@ def test_a_corrupt_or_truncated_tfrecord_is_named(tmp_path):
 
 def two_camera_folder(root, cameras: dict[str, np.ndarray]):
     """One episode with the given cameras (name -> frames), features.json sorted by name as TFDS writes it."""
-    record = encode_example({**{f"steps/observation/{name}": [png(frame) for frame in frames]
+    record = encode_example({**{f"steps/observation/{name}": [image_bytes(frame) for frame in frames]
                                 for name, frames in cameras.items()},
                              "steps/reward": [0.0] * (len(next(iter(cameras.values()))) - 2) + [1.0, 1.0]})
     return write_folder(root, {"toy-train.tfrecord-00000-of-00001": encode_record(record)},
@@ -320,8 +260,8 @@ def test_a_huge_record_length_is_a_named_error_not_a_memory_error(tmp_path):
 
 
 def test_steps_whose_images_have_two_sizes_are_named(tmp_path):
-    frames = [png(frame) for frame in smooth_frames(4)]
-    frames[2] = png(np.zeros((8, 10, 3), np.uint8))
+    frames = [image_bytes(frame) for frame in smooth_frames(4)]
+    frames[2] = image_bytes(np.zeros((8, 10, 3), np.uint8))
     record = encode_example({"steps/observation/image": frames, "steps/reward": [0.0] * 4})
     root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
     height, width = smooth_frames(1).shape[1:3]
@@ -331,7 +271,7 @@ def test_steps_whose_images_have_two_sizes_are_named(tmp_path):
 
 
 def test_rewards_that_do_not_match_the_steps_are_refused(tmp_path):
-    record = encode_example({"steps/observation/image": [png(frame) for frame in smooth_frames(6)],
+    record = encode_example({"steps/observation/image": [image_bytes(frame) for frame in smooth_frames(6)],
                              "steps/reward": [0.0, 1.0, 1.0]})
     root = write_folder(tmp_path / "toy" / "1.0.0", {"toy-train.tfrecord-00000-of-00001": encode_record(record)})
     with pytest.raises(DataError, match="00001 episode 0: steps/reward has 3 values for 6 steps"):

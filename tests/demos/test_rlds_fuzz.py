@@ -10,7 +10,6 @@ The tests' own encoder builds the records, independent of the reader's.
 
 from __future__ import annotations
 
-import io
 import json
 import struct
 import tempfile
@@ -18,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.fuzz import mutated
+from helpers.images import image_bytes
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from PIL import Image
-from test_reader_fuzz import mutated
 
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.tfrecord import encode_field, encode_record, encode_varint, parse_example
@@ -36,20 +35,14 @@ def _frames(base: int) -> np.ndarray:
     return np.stack([np.full((8, 8, 3), base + 30 * step, np.uint8) for step in range(STEPS)])
 
 
-def _png(frame: np.ndarray) -> bytes:
-    buffer = io.BytesIO()
-    Image.fromarray(frame).save(buffer, format="PNG")
-    return buffer.getvalue()
-
-
 CAMERAS = {"image": [_frames(10), _frames(100)], "wrist_image": [_frames(20), _frames(120)]}  # per episode
 SUCCESS = [[False, False, True], [False, True, True]]
 TASK = "stack the blocks"
 
 
 def _episode(number: int) -> dict:
-    return {"steps/observation/wrist_image": [_png(frame) for frame in CAMERAS["wrist_image"][number]],
-            "steps/observation/image": [_png(frame) for frame in CAMERAS["image"][number]],
+    return {"steps/observation/wrist_image": [image_bytes(frame) for frame in CAMERAS["wrist_image"][number]],
+            "steps/observation/image": [image_bytes(frame) for frame in CAMERAS["image"][number]],
             "steps/reward": [0.0, float(number), 1.0],
             "steps/is_terminal": [0, 0, 1],
             "steps/language_instruction": [TASK.encode()] * STEPS}

@@ -3,33 +3,17 @@
 from __future__ import annotations
 
 import pytest
-from test_video import smooth_frames, write_csv, write_variable_rate_video
+from helpers.files import write_csv
+from helpers.images import image_folders
+from helpers.videos import clip_folder, write_variable_rate_video
 
-from tasksuccess.demos import read_demo, read_demos
-from tasksuccess.demos.images import write_image
-from tasksuccess.demos.labels_file import UNLABELLED, set_first_success
-from tasksuccess.demos.video_files import write_video
 from tasksuccess.core.errors import DataError
-
-
-def takes(root, frames: int = 10):
-    """A folder of two image folders (take_0, take_1) of `frames` frames each."""
-    for name in ("take_0", "take_1"):
-        (root / name).mkdir(parents=True)
-        for number, image in enumerate(smooth_frames(frames, size=16)):
-            write_image(root / name / f"{number}.png", image)
-    return root
-
-
-def clip(root, frames: int = 20, fps: float = 10):
-    """A video folder holding clip.mp4."""
-    root.mkdir()
-    write_video(root / "clip.mp4", smooth_frames(frames, size=32), fps=fps)
-    return root
+from tasksuccess.demos import read_demo, read_demos
+from tasksuccess.demos.labels_file import UNLABELLED, set_first_success
 
 
 def test_an_end_in_frames_stops_the_success_and_a_file_without_one_reads_as_before(tmp_path):
-    root = takes(tmp_path / "takes")
+    root = image_folders(tmp_path / "takes", frames=10, size=16)
     write_csv(root / "labels.csv", [["demo", "first_success_frame", "success_ends_frame"], ["take_0", "3", "7"],
                                     ["take_1", "4", ""]])
     first, second = read_demos(root)
@@ -43,7 +27,7 @@ def test_an_end_in_frames_stops_the_success_and_a_file_without_one_reads_as_befo
 
 
 def test_an_end_in_frames_or_seconds_names_the_videos_own_frames(tmp_path):
-    root = clip(tmp_path / "videos")
+    root = clip_folder(tmp_path / "videos", 20, 10)
     write_csv(root / "labels.csv", [["demo", "first_success_s", "success_ends_s"], ["clip", "0.5", "1.2"]])
     assert read_demo(root).success.tolist() == [False] * 5 + [True] * 7 + [False] * 8
     write_csv(root / "labels.csv", [["demo", "first_success_frame", "success_ends_frame"], ["clip", "5", "12"]])
@@ -82,7 +66,7 @@ def test_an_end_in_seconds_follows_the_timestamps_of_a_variable_rate_video(tmp_p
      r"give both in frames or both in seconds"),
 ])
 def test_an_end_that_cannot_be_read_is_refused_with_the_file_line_and_demo(tmp_path, rows, says):
-    root = takes(tmp_path / "takes")
+    root = image_folders(tmp_path / "takes", frames=10, size=16)
     write_csv(root / "labels.csv", [["demo", *rows[0]], ["take_0", *rows[1]]])
     with pytest.raises(DataError, match=rf"labels.csv: {says}"):
         read_demos(root)
@@ -96,14 +80,14 @@ def test_an_end_that_cannot_be_read_is_refused_with_the_file_line_and_demo(tmp_p
                       r"is shown until 2.000 s\)"),
 ])
 def test_an_end_in_seconds_that_is_not_a_time_after_the_start_in_the_video_is_refused(tmp_path, row, says):
-    root = clip(tmp_path / "videos")
+    root = clip_folder(tmp_path / "videos", 20, 10)
     write_csv(root / "labels.csv", [["demo", "first_success_s", "success_ends_s"], ["clip", *row]])
     with pytest.raises(DataError, match=rf"labels.csv: {says}"):
         read_demo(root)
 
 
 def test_a_success_between_the_frames_kept_by_resampling_is_refused(tmp_path):
-    root = clip(tmp_path / "videos")
+    root = clip_folder(tmp_path / "videos", 20, 10)
     write_csv(root / "labels.csv", [["demo", "first_success_frame", "success_ends_frame"], ["clip", "6", "7"]])
     assert read_demo(root).success.sum() == 1
     with pytest.raises(DataError, match=r"demo 'clip': success from frame 6 until frame 7 \(0.600 to 0.700 s\) "
@@ -131,7 +115,7 @@ def test_writing_an_end_keeps_the_other_rows_and_columns_and_the_column_goes_wit
 
 
 def test_an_end_written_is_read_back(tmp_path):
-    root = takes(tmp_path / "takes")
+    root = image_folders(tmp_path / "takes", frames=10, size=16)
     set_first_success(root, "take_0", 2, success_ends=6)
     set_first_success(root, "take_1", 5)
     first, second = read_demos(root)

@@ -1,75 +1,21 @@
+"""The video layout: a folder of videos labelled by labels.csv (by frame or by time) or per-frame CSVs, resampled
+frames keeping their labels, and the command line reading videos."""
+
 import csv
 import io
 
-import av
 import numpy as np
 import pytest
+from helpers.demos import square_demo
+from helpers.files import write_csv
+from helpers.images import smooth_frames
+from helpers.videos import write_variable_rate_video, write_video_folder
 
 from tasksuccess.cli import main
-from tasksuccess.demos import detect_format, read_demo, read_demos, video_files, write_demos
+from tasksuccess.core.errors import ConfigError, DataError
+from tasksuccess.demos import detect_format, read_demo, read_demos, write_demos
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.video_files import read_video, write_video
-from tasksuccess.core.errors import ConfigError, DataError
-
-
-def smooth_frames(count: int, size: int = 64) -> np.ndarray:
-    """A gradient scene with a square that moves one step per frame: easy on a codec, easy to tell frames apart."""
-    y, x = np.mgrid[0:size, 0:size]
-    frames = np.zeros((count, size, size, 3), dtype=np.uint8)
-    for index in range(count):
-        frames[index, ..., 0] = (x * 3) % 256
-        frames[index, ..., 1] = (y * 3) % 256
-        frames[index, ..., 2] = 80
-        left = (index * 2) % (size - 12)
-        frames[index, 20:32, left : left + 12] = 250
-    return frames
-
-
-def test_a_video_decodes_in_order_at_its_rate_within_the_codecs_error(tmp_path):
-    frames = smooth_frames(30, size=96)
-    write_video(tmp_path / "demo.mp4", frames, fps=15)
-    video = read_video(tmp_path / "demo.mp4")
-    assert video.frames.shape == frames.shape and video.fps == 15
-    np.testing.assert_allclose(video.times, np.arange(30) / 15, atol=1e-6)
-    assert np.abs(video.frames.astype(int) - frames).mean() < 4
-    # frame t is closer to source frame t than to its neighbours: the order is kept
-    errors = [[np.abs(video.frames[t].astype(int) - frames[s]).mean() for s in range(30)] for t in range(30)]
-    assert [int(np.argmin(row)) for row in errors] == list(range(30))
-
-
-def test_resampling_follows_the_clock_and_seeking_starts_at_a_time(tmp_path):
-    frames = smooth_frames(40)
-    write_video(tmp_path / "demo.mp4", frames, fps=20)
-    half = read_video(tmp_path / "demo.mp4", fps=10)
-    assert len(half.frames) == 20 and half.fps == 10
-    np.testing.assert_allclose(half.times, np.arange(20) / 10, atol=1e-9)
-    full = read_video(tmp_path / "demo.mp4")
-    np.testing.assert_array_equal(half.frames, full.frames[::2])
-    later = read_video(tmp_path / "demo.mp4", start=1.0, end=1.5)
-    assert len(later.frames) == 10 and later.times[0] == pytest.approx(1.0)
-    np.testing.assert_array_equal(later.frames, full.frames[20:30])
-
-
-def test_av1_decodes_where_ffmpeg_has_a_decoder_and_says_so_where_not(tmp_path, monkeypatch):
-    frames = smooth_frames(12)
-    write_video(tmp_path / "demo.mkv", frames, fps=10, codec="libsvtav1")
-    assert av.open(str(tmp_path / "demo.mkv")).streams.video[0].codec_context.codec.canonical_name == "av1"
-    assert read_video(tmp_path / "demo.mkv").frames.shape == frames.shape
-    monkeypatch.setattr(video_files, "_has_codec", lambda av, codec, mode: mode != "r")  # no decoder, encoders kept
-    with pytest.raises(DataError, match="no decoder for av1 video"):
-        read_video(tmp_path / "demo.mkv")
-
-
-def write_video_folder(root, lengths=(20, 24), fps=10):
-    root.mkdir()
-    for index, count in enumerate(lengths):
-        write_video(root / f"demo_{index}.mp4", smooth_frames(count), fps=fps)
-    return root
-
-
-def write_csv(path, rows):
-    with open(path, "w", newline="") as file:
-        csv.writer(file).writerows(rows)
 
 
 def test_first_success_in_seconds_or_frames_labels_every_later_frame(tmp_path):
@@ -201,75 +147,7 @@ def test_demos_carry_their_frame_times_before_and_after_resampling(tmp_path):
     np.testing.assert_allclose(read_demo(root, fps=10).times, np.arange(20) / 10, atol=1e-9)  # the ticks kept
 
 
-# ---- what a player does: display rotation and variable frame rates ---------------------------------
-
-
-def write_turned_video(path, image, degrees, mirror=False, frames=2):
-    """An H.264 mp4 of `image` whose display matrix says to turn it `degrees` counter-clockwise (then mirror it)."""
-    with av.open(str(path), mode="w") as container:
-        stream = container.add_stream("libx264", rate=10)
-        stream.width, stream.height, stream.pix_fmt = image.shape[1], image.shape[0], "yuv420p"
-        stream.set_display_rotation(degrees, hflip=mirror)
-        for _ in range(frames):
-            for packet in stream.encode(av.VideoFrame.from_ndarray(image, format="rgb24")):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
-    return path
-
-
-def cornered_image(height=120, width=160):
-    """Dark, with a red block at the top left and a green one at the bottom right: every turn and mirror differs."""
-    image = np.full((height, width, 3), 20, np.uint8)
-    image[:30, :40] = (250, 20, 20)
-    image[-24:, -16:] = (20, 250, 20)
-    return image
-
-
-@pytest.mark.skipif(not hasattr(av.video.stream.VideoStream, "set_display_rotation"),
-                    reason="this PyAV cannot write a display matrix")
-@pytest.mark.parametrize("degrees, mirror", [(-90, False), (90, False), (180, False), (0, True), (90, True),
-                                             (270, True)])
-def test_a_video_with_a_display_rotation_comes_back_as_a_player_shows_it(tmp_path, degrees, mirror):
-    image = cornered_image()
-    path = write_turned_video(tmp_path / "turned.mp4", image, degrees, mirror)
-    frames = read_video(path).frames
-    upright = np.rot90(image, degrees // 90)
-    upright = upright[:, ::-1] if mirror else upright
-    assert frames.shape[1:] == upright.shape
-    assert np.abs(frames[0].astype(int) - upright).mean() < 3
-
-
-@pytest.mark.skipif(not hasattr(av.video.stream.VideoStream, "set_display_rotation"),
-                    reason="this PyAV cannot write a display matrix")
-def test_a_phone_portrait_clip_is_read_120_wide_and_160_high_and_other_angles_are_refused(tmp_path):
-    # a phone stores portrait video sideways (160 x 120) with "turn 90 degrees clockwise" in the display matrix
-    path = write_turned_video(tmp_path / "portrait.mp4", cornered_image(), -90)
-    demo = read_demo(path, image_size=None)
-    assert demo.frames.shape == (2, 160, 120, 3)  # 160 high, 120 wide, as ffmpeg and players show it
-    assert demo.frames[0, :40, -30:, 0].mean() > 200  # the stored top-left corner is now the top right
-    assert demo.frames[0, -16:, :24, 1].mean() > 200  # the stored bottom-right corner is now the bottom left
-    with pytest.raises(DataError, match=r"tilted.mp4: the video's display matrix turns it by 45 degrees"):
-        read_video(write_turned_video(tmp_path / "tilted.mp4", cornered_image(), 45))
-
-
-def write_variable_rate_video(path, times):
-    """An H.264 mp4 whose frames are at `times` seconds (a millisecond clock), as a phone's variable rate gives."""
-    from fractions import Fraction
-
-    with av.open(str(path), mode="w") as container:
-        stream = container.add_stream("libx264", rate=10)
-        stream.width = stream.height = 32
-        stream.pix_fmt = "yuv420p"
-        stream.codec_context.time_base = Fraction(1, 1000)
-        for image, seconds in zip(smooth_frames(len(times), size=32), times):
-            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
-            frame.pts, frame.time_base = round(seconds * 1000), Fraction(1, 1000)
-            for packet in stream.encode(frame):
-                container.mux(packet)
-        for packet in stream.encode():
-            container.mux(packet)
-    return path
+# ---- what a phone does: variable frame rates ------------------------------------------------------
 
 
 def test_a_variable_frame_rate_is_measured_and_stated(tmp_path):
@@ -279,16 +157,6 @@ def test_a_variable_frame_rate_is_measured_and_stated(tmp_path):
     assert demo.metadata["variable_frame_rate"] is True and demo.metadata["frame_interval_s"] == [0.05, 0.2]
     steady = read_demo(write_clip_folder(tmp_path / "steady", {"webm": NTSC_AND_WEBM["webm"]}))
     assert steady.metadata["variable_frame_rate"] is False  # 66 and 67 ms: the millisecond clock's rounding
-
-
-def test_write_video_refuses_frames_a_codec_cannot_store_before_encoding(tmp_path):
-    with pytest.raises(DataError, match=r"odd.mp4: frames are 16x15; video frames need an even width and height"):
-        write_video(tmp_path / "odd.mp4", np.zeros((2, 15, 16, 3), np.uint8), fps=10)
-    with pytest.raises(DataError, match=r"flat.mp4: frames to write must be uint8 T x H x W x 3"):
-        write_video(tmp_path / "flat.mp4", np.zeros((2, 16, 16), np.uint8), fps=10)
-    with pytest.raises(ConfigError, match=r"fps must be a positive finite number, got nan"):
-        write_video(tmp_path / "nan.mp4", np.zeros((2, 16, 16, 3), np.uint8), fps=float("nan"))
-    assert not list(tmp_path.iterdir())  # nothing was started
 
 
 @pytest.mark.parametrize("fps", [float("nan"), float("inf"), 0, -1, True])
@@ -301,9 +169,6 @@ def test_a_frame_rate_that_is_not_a_positive_finite_number_is_refused(tmp_path, 
 
 
 def test_demos_show_states_a_variable_frame_rate_and_predict_writes_the_source_times(tmp_path, capsys):
-    from conftest import square_demo
-
-    from tasksuccess.cli import main
     from tasksuccess.training import fit
 
     times = [0, 0.1, 0.2, 0.3, 0.35, 0.4, 0.45, 0.5, 0.7, 0.9, 1.0, 1.1]
@@ -317,8 +182,3 @@ def test_demos_show_states_a_variable_frame_rate_and_predict_writes_the_source_t
     np.testing.assert_allclose([float(row["time_s"]) for row in rows], times, atol=1e-6)
 
 
-@pytest.mark.parametrize("start", [9e14, float("nan"), -1.0])
-def test_a_start_outside_the_video_is_one_error_not_an_overflow(tmp_path, start):
-    root = write_video_folder(tmp_path / "videos", lengths=(6,))
-    with pytest.raises(DataError, match="demo_0.mp4: cannot start reading at"):
-        read_video(root / "demo_0.mp4", start=start)

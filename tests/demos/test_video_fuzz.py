@@ -8,8 +8,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
 import pytest
+from helpers.images import smooth_frames
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
@@ -28,13 +28,8 @@ HEADERS = (("demo", "first_success_s"), ("demo", "first_success_frame"),
 @pytest.fixture(scope="module")
 def videos(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("videos")
-    y, x = np.mgrid[0:32, 0:32]
     for name, count in LENGTHS.items():
-        frames = np.zeros((count, 32, 32, 3), np.uint8)
-        frames[..., 0], frames[..., 1] = x * 7, y * 7
-        for index in range(count):
-            frames[index, 8:16, index : index + 8] = 250
-        write_video(folder / f"{name}.mp4", frames, fps=10)
+        write_video(folder / f"{name}.mp4", smooth_frames(count, size=32), fps=10)
     return folder
 
 

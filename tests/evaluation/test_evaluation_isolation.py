@@ -2,7 +2,7 @@
 
 import numpy as np
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.evaluation import evaluate
 from tasksuccess.training import fit

@@ -7,27 +7,20 @@ import csv
 import io
 import json
 import re
-import shutil
 import subprocess
 from html.parser import HTMLParser
 
 import numpy as np
 import pytest
+from helpers.browser import chromium_path
 from PIL import Image
 
 from tasksuccess.cli import main
 from tasksuccess.experiments import load_plan
 
 
-def chromium() -> str:
-    for name in ("chromium", "chromium-headless-shell", "chromium-browser"):
-        if shutil.which(name):
-            return shutil.which(name)
-    pytest.skip("no headless Chromium: install Debian's chromium package (make test installs it)")
-
-
 def browser(*arguments: str) -> str:
-    result = subprocess.run([chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+    result = subprocess.run([chromium_path(), "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
                              "--virtual-time-budget=10000", *arguments], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-2000:]
     return result.stdout

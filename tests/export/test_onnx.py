@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.core.errors import ConfigError, DataError

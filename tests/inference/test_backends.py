@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.classifier import SuccessClassifier, load
 from tasksuccess.demos.demo import Demo

@@ -11,7 +11,7 @@ import os
 import subprocess
 import sys
 
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.inference.openvino_backend import TELEMETRY_OPT_OUT, opt_out_of_telemetry
 from tasksuccess.training import fit

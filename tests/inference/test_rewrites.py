@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 from torch import nn
 
 from tasksuccess.inference.rewrites import PooledFirstBlock, inference_copy

@@ -11,9 +11,10 @@ from __future__ import annotations
 import json
 
 import pytest
+from helpers.label_page import post, raw_request
+from helpers.videos import square_videos
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
-from test_label_page import post, raw_request, video_folder
 
 from tasksuccess.demos.labels_file import END_FRAME, FRAME, read_labels_table
 from tasksuccess.label.label_folder import LOCK_FILE
@@ -25,7 +26,7 @@ LABEL_PATH = "/api/demo/0/label"
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    folder = video_folder(tmp_path_factory.mktemp("fuzz") / "videos", count=1, frames=FRAMES)
+    folder = square_videos(tmp_path_factory.mktemp("fuzz") / "videos", count=1, frames=FRAMES)
     with LabelServer(folder).start() as server:
         yield server, folder, (folder / LOCK_FILE).read_bytes()
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -15,79 +14,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.demos import square_demo
+from helpers.images import image_folders
+from helpers.label_page import call, files_of, open_page, post, wait_saved
+from helpers.videos import square_videos
 
-from conftest import square_demo
-from tasksuccess.demos import read_demos, write_demos
-from tasksuccess.demos.images import write_image
-from tasksuccess.demos.video_files import write_video
 from tasksuccess.core.errors import DataError
+from tasksuccess.demos import read_demos, write_demos
+from tasksuccess.demos.video_files import write_video
 from tasksuccess.label import label_folder
 from tasksuccess.label.label_folder import LOCK_FILE, LabelFolder
 from tasksuccess.label.server import LabelServer
 
 SCREENSHOTS = os.environ.get("TASKSUCCESS_SCREENSHOTS")  # a folder: the browser test saves its screenshot there too
-
-
-def chromium_path() -> str:
-    path = shutil.which("chromium") or shutil.which("chromium-headless-shell")
-    if path is None:
-        pytest.skip("no Chromium: install Debian's chromium package (make test installs it)")
-    return path
-
-
-@pytest.fixture(scope="module")
-def browser():
-    playwright = pytest.importorskip("playwright.sync_api")
-    with playwright.sync_playwright() as driver:
-        launched = driver.chromium.launch(executable_path=chromium_path(), args=["--no-sandbox", "--disable-gpu"])
-        yield launched
-        launched.close()
-
-
-def video_folder(folder: Path, count: int = 3, frames: int = 30) -> Path:
-    folder.mkdir()
-    for index in range(count):
-        write_video(folder / f"demo_{index}.mp4", square_demo(index, frames=frames, size=64).frames, 10.0)
-    return folder
-
-
-def image_folders(root: Path, count: int = 2, frames: int = 12) -> Path:
-    """Raw recordings: one folder of numbered frames per demo, no labels."""
-    for index in range(count):
-        demo = square_demo(index, frames=frames, size=32)
-        (root / f"take_{index}").mkdir(parents=True)
-        for number, frame in enumerate(demo.frames):
-            write_image(root / f"take_{index}" / f"frame{number}.png", frame)
-    return root
-
-
-def files_of(folder: Path) -> dict[str, tuple[str, int]]:
-    """Every file under `folder`: its content digest and modification time."""
-    return {str(path.relative_to(folder)): (hashlib.sha256(path.read_bytes()).hexdigest(), path.stat().st_mtime_ns)
-            for path in sorted(folder.rglob("*")) if path.is_file()}
-
-
-def call(server: LabelServer, path: str, body: dict | None = None, headers: dict | None = None):
-    """(status, JSON answer) of one request to the page's server."""
-    data = None if body is None else json.dumps(body).encode()
-    request = urllib.request.Request(server.url.rstrip("/") + path, data=data, headers={
-        **({"Content-Type": "application/json"} if body is not None else {}), **(headers or {})})
-    try:
-        with urllib.request.urlopen(request) as response:
-            return response.status, json.loads(response.read())
-    except urllib.error.HTTPError as error:
-        return error.code, json.loads(error.read())
-
-
-def open_page(browser, server: LabelServer):
-    page = browser.new_page(viewport={"width": 1200, "height": 900})
-    page.goto(server.url)
-    page.wait_for_selector("body[data-ready='1']")
-    return page
-
-
-def wait_saved(page, text: str) -> None:
-    page.wait_for_function("text => document.getElementById('status').textContent === text", arg=f"saved: {text}")
 
 
 def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_back(tmp_path, browser):
@@ -157,7 +96,7 @@ def test_two_demos_marked_with_the_keyboard_are_written_to_labels_csv_and_read_b
 
 
 def test_the_model_curve_suggests_a_frame_that_a_keypress_accepts(tmp_path, browser):
-    folder = video_folder(tmp_path / "videos", count=1)
+    folder = square_videos(tmp_path / "videos", count=1)
 
     class Certain:  # a stand-in model: sure of success from frame 12 on
         display_name, decoder = "stand-in", "frame"
@@ -199,7 +138,7 @@ def test_image_folders_get_labels_csv_and_a_kitchen_copy_when_asked(tmp_path):
 
 
 def test_a_users_labels_csv_keeps_its_other_rows_and_columns_and_a_copy_of_how_it_was(tmp_path):
-    folder = video_folder(tmp_path / "videos")
+    folder = square_videos(tmp_path / "videos")
     written = "demo,first_success_s,first_success_frame,notes\ndemo_2,1.5,,by hand\ndemo_0,,3,old\n"
     (folder / "labels.csv").write_text(written)
     with LabelServer(folder).start() as server:
@@ -214,7 +153,7 @@ def test_a_users_labels_csv_keeps_its_other_rows_and_columns_and_a_copy_of_how_i
 
 
 def test_a_folder_that_cannot_be_written_is_shown_read_only_and_nothing_is_written(tmp_path, browser, monkeypatch):
-    folder = video_folder(tmp_path / "videos", count=2)
+    folder = square_videos(tmp_path / "videos", count=2)
     before = files_of(folder)
     monkeypatch.setattr(label_folder, "folder_is_writable", lambda path: False)  # root ignores chmod; the probe is the test
     with LabelServer(folder).start() as server:
@@ -244,7 +183,7 @@ def test_demos_labelled_another_way_are_shown_not_changed(tmp_path):
 
 
 def test_a_second_page_on_one_folder_is_refused_and_a_dead_pages_lock_is_taken_over(tmp_path):
-    folder = video_folder(tmp_path / "videos", count=1)
+    folder = square_videos(tmp_path / "videos", count=1)
     with LabelServer(folder) as first:
         with pytest.raises(DataError, match=f"already open in another labelling page .*{first.url}"):
             LabelServer(folder)
@@ -264,7 +203,7 @@ def test_bad_folders_and_requests_get_clear_answers(tmp_path):
         LabelFolder(empty)
     with pytest.raises(DataError, match="no such folder"):
         LabelFolder(tmp_path / "missing")
-    folder = video_folder(tmp_path / "videos", count=1)
+    folder = square_videos(tmp_path / "videos", count=1)
     with pytest.raises(DataError, match="inside the folder being labelled"):
         LabelFolder(image_folders(tmp_path / "takes"), reorganise_into=tmp_path / "takes" / "out")
     with LabelServer(folder).start() as server:
@@ -281,7 +220,7 @@ def test_bad_folders_and_requests_get_clear_answers(tmp_path):
 
 
 def test_the_command_prints_its_address_serves_and_stops_on_ctrl_c(tmp_path):
-    folder = video_folder(tmp_path / "videos", count=1)
+    folder = square_videos(tmp_path / "videos", count=1)
     process = subprocess.Popen([sys.executable, "-m", "tasksuccess", "label", str(folder)], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
@@ -305,46 +244,11 @@ CONTENT_SECURITY_POLICY = ("default-src 'none'; script-src 'self'; style-src 'se
                            "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 
 
-def raw_request(server: LabelServer, request: bytes, end_body: bool = True, timeout: float = 10):
-    """(status, headers, body) of one request written byte for byte; the socket's timeout catches a hang.
-
-    With `end_body` the request ends where its bytes do, whatever its Content-Length claims; without it the
-    connection stays open, as a browser's does, so a server that waits for more bytes hangs.
-    """
-    import socket
-
-    with socket.create_connection((server.http.server_address[0], server.port), timeout=timeout) as connection:
-        connection.sendall(request)
-        if end_body:
-            connection.shutdown(socket.SHUT_WR)
-        answer = b""
-        while chunk := connection.recv(65536):
-            answer += chunk
-    head, _, body = answer.partition(b"\r\n\r\n")
-    lines = head.decode("latin-1").split("\r\n")
-    headers = dict(line.split(": ", 1) for line in lines[1:])
-    return int(lines[0].split()[1]), headers, body
-
-
-def post(server: LabelServer, body: bytes, headers: dict | None = None, path: str = "/api/demo/0/label",
-         end_body: bool = True):
-    """A POST to the label API with these headers, Host, a JSON Content-Type and the body's Content-Length unless
-    given (a header given as None is left out)."""
-    headers = {"Host": f"127.0.0.1:{server.port}", "Content-Type": "application/json",
-               "Content-Length": str(len(body)), **(headers or {})}
-    head = f"POST {path} HTTP/1.1\r\n" + "".join(f"{name}: {value}\r\n" for name, value in headers.items()
-                                                   if value is not None)
-    return raw_request(server, head.encode("latin-1") + b"\r\n" + body, end_body, timeout=5)
-
-
 def test_a_hostile_model_name_and_demo_file_name_are_shown_as_text_and_run_no_script(tmp_path, browser):
     from tasksuccess.demos.synthetic import synthesize
     from tasksuccess.training import fit
 
-    folder = tmp_path / "videos"
-    folder.mkdir()
-    write_video(folder / f"{HOSTILE_FILE_NAME}.mp4", square_demo(0, frames=12, size=64).frames, 10.0)
-    write_video(folder / "demo_1.mp4", square_demo(1, frames=12, size=64).frames, 10.0)
+    folder = square_videos(tmp_path / "videos", frames=12, names=[HOSTILE_FILE_NAME, "demo_1"])
     fit("fcn", synthesize(3, size=64, seed=0), epochs=1, image_size=64, width=4, folds=2, progress=False,
         seed=0).save(tmp_path / "model")
     description = json.loads((tmp_path / "model" / "model.json").read_text())
@@ -369,7 +273,7 @@ def test_a_hostile_model_name_and_demo_file_name_are_shown_as_text_and_run_no_sc
 def test_every_answer_forbids_inline_scripts_and_other_origins_and_the_page_has_none(tmp_path):
     import re
 
-    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    folder = square_videos(tmp_path / "videos", count=1, frames=4)
     with LabelServer(folder).start() as server:
         for path in ("/", "/page.js", "/page.css", "/api/state", "/api/demo/0/frame/0", "/api/demo/9", "/nothing"):
             request = urllib.request.Request(server.url.rstrip("/") + path)
@@ -402,7 +306,7 @@ def test_every_answer_forbids_inline_scripts_and_other_origins_and_the_page_has_
     ({"first_success_frame": 10 ** 30}, "(0 to 3)"),
 ])
 def test_marks_of_the_wrong_type_with_unknown_keys_or_contradicting_themselves_are_refused(tmp_path, body, says):
-    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    folder = square_videos(tmp_path / "videos", count=1, frames=4)
     with LabelServer(folder).start() as server:
         status, headers, answer = post(server, json.dumps(body).encode())
         assert status == 400 and says in json.loads(answer)["error"], answer
@@ -424,7 +328,7 @@ def test_marks_of_the_wrong_type_with_unknown_keys_or_contradicting_themselves_a
     ({"Content-Length": "9000"}, b"[" * 4500 + b"]" * 4500, 400, "not JSON"),
 ])
 def test_a_post_without_a_sound_content_length_or_json_body_is_refused_at_once(tmp_path, headers, body, status, says):
-    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    folder = square_videos(tmp_path / "videos", count=1, frames=4)
     (folder / "labels.csv").write_text("demo,first_success_frame\ndemo_0,2\n")
     before = files_of(folder)
     with LabelServer(folder).start() as server:
@@ -437,7 +341,7 @@ def test_a_post_whose_body_stops_coming_is_answered_when_the_timeout_ends(tmp_pa
     from tasksuccess.label import server as label_server
 
     monkeypatch.setattr(label_server, "REQUEST_TIMEOUT_S", 0.5)
-    folder = video_folder(tmp_path / "videos", count=1, frames=4)
+    folder = square_videos(tmp_path / "videos", count=1, frames=4)
     with LabelServer(folder).start() as server:
         status, _, answer = post(server, b'{"never": true}', {"Content-Length": "30"}, end_body=False)
         assert status == 408 and "did not come within 0.5 s" in json.loads(answer)["error"]
@@ -445,7 +349,7 @@ def test_a_post_whose_body_stops_coming_is_answered_when_the_timeout_ends(tmp_pa
 
 
 def test_a_mark_that_will_be_refused_writes_nothing(tmp_path):
-    folder = video_folder(tmp_path / "videos", count=2, frames=4)
+    folder = square_videos(tmp_path / "videos", count=2, frames=4)
     with LabelServer(folder).start() as server:
         assert call(server, "/api/demo/0/label", {"first_success_frame": 2})[0] == 200
         with open(folder / "labels.csv", "a") as file:  # the user edits the file while the page runs
@@ -495,15 +399,8 @@ class Doubtful:
         return self.member_probabilities(demo).mean(axis=0)
 
 
-def named_videos(folder: Path, names: list[str], frames: int = 8) -> Path:
-    folder.mkdir()
-    for index, name in enumerate(names):
-        write_video(folder / f"{name}.mp4", square_demo(index, frames=frames, size=32).frames, 10.0)
-    return folder
-
-
 def test_with_a_model_the_overview_ranks_unlabelled_episodes_by_doubt_with_reasons_and_keeps_that_order(tmp_path):
-    folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", "labelled", "split"])
+    folder = square_videos(tmp_path / "rollouts", frames=8, size=32, names=["demo_0", "flipping", "labelled", "split"])
     (folder / "labels.csv").write_text("demo,first_success_frame\nlabelled,3\n")
     with LabelServer(folder, model=Doubtful()).start() as server:
         demos = call(server, "/api/state")[1]["demos"]
@@ -527,7 +424,7 @@ def test_the_curve_of_a_ranked_episode_comes_from_the_ranking_pass_not_a_second_
             Counting.passes += 1
             return super().member_probabilities(demo)
 
-    folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", "split"])
+    folder = square_videos(tmp_path / "rollouts", frames=8, size=32, names=["demo_0", "flipping", "split"])
     with LabelServer(folder, model=Counting()).start() as server:
         curves = [call(server, f"/api/demo/{index}/curve")[1] for index in range(3)]
     assert Counting.passes == 3  # one pass per episode, while ranking
@@ -537,7 +434,7 @@ def test_the_curve_of_a_ranked_episode_comes_from_the_ranking_pass_not_a_second_
 
 
 def test_the_page_opens_the_most_doubtful_unlabelled_episode_shows_why_and_steps_in_that_order(tmp_path, browser):
-    folder = named_videos(tmp_path / "rollouts", ["demo_0", "flipping", HOSTILE_FILE_NAME, "split"])
+    folder = square_videos(tmp_path / "rollouts", frames=8, size=32, names=["demo_0", "flipping", HOSTILE_FILE_NAME, "split"])
     (folder / "labels.csv").write_text("demo,first_success_frame\nflipping,3\n")
     before = files_of(folder)
     with LabelServer(folder, model=Doubtful()).start() as server:

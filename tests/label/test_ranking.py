@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from conftest import square_demo
+from helpers.demos import square_demo
 from tasksuccess.label.ranking import flips_of, rank_episodes
 
 

@@ -5,14 +5,16 @@ from __future__ import annotations
 import json
 
 import pytest
-from test_label_page import browser, call, files_of, image_folders, open_page, post, video_folder, wait_saved  # noqa: F401
+from helpers.images import image_folders
+from helpers.label_page import call, files_of, open_page, post, wait_saved
+from helpers.videos import square_videos
 
 from tasksuccess.demos import read_demos
 from tasksuccess.label.server import LabelServer
 
 
 def test_an_end_is_written_shown_and_cleared_through_the_api(tmp_path):
-    folder = video_folder(tmp_path / "videos", count=2, frames=10)
+    folder = square_videos(tmp_path / "videos", count=2, frames=10)
     with LabelServer(folder).start() as server:
         status, answer = call(server, "/api/demo/0/label", {"first_success_frame": 3, "success_ends_frame": 7})
         assert status == 200 and answer["label"] == {"first_success_frame": 3, "success_ends_frame": 7,
@@ -42,7 +44,7 @@ def test_an_end_is_written_shown_and_cleared_through_the_api(tmp_path):
     ({"first_success_frame": 3, "success_ends_frame": 10 ** 30}, "is not in the demo (4 to 9"),
 ])
 def test_an_end_of_the_wrong_type_or_out_of_place_is_refused_and_nothing_is_written(tmp_path, body, says):
-    folder = video_folder(tmp_path / "videos", count=1, frames=10)
+    folder = square_videos(tmp_path / "videos", count=1, frames=10)
     (folder / "labels.csv").write_text("demo,first_success_frame,success_ends_frame\ndemo_0,2,5\n")
     before = files_of(folder)
     with LabelServer(folder).start() as server:
@@ -69,7 +71,7 @@ SPAN_PIXELS = """([from, to]) => {
 
 
 def test_a_start_and_an_end_marked_on_the_page_reach_labels_csv_and_the_span_is_drawn_between_them(tmp_path, browser):
-    folder = video_folder(tmp_path / "videos", count=1, frames=30)
+    folder = square_videos(tmp_path / "videos", count=1, frames=30)
     with LabelServer(folder).start() as server:
         page = open_page(browser, server)
         assert page.is_disabled("#mark-end")  # no start yet: nothing to end

@@ -3,7 +3,7 @@
 import gymnasium
 import numpy as np
 import pytest
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.core.errors import ConfigError, DataError

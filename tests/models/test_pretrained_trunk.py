@@ -3,7 +3,7 @@ import json
 import pytest
 import timm
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess import load
 from tasksuccess.core.errors import ConfigError

@@ -11,7 +11,6 @@ new columns; a run that fails must say so in one line and leave no copy.
 
 from __future__ import annotations
 
-import hashlib
 import io
 import json
 import shutil
@@ -22,7 +21,9 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from conftest import square_demo
+from helpers.demos import square_demo
+from helpers.files import file_digests
+from helpers.fuzz import mutated
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
@@ -61,27 +62,6 @@ JSON_VALUES = st.recursive(
 )
 ELEMENTS = (st.integers(-(2**63), 2**63 - 1), st.integers(-2, 9), st.floats(), st.text(max_size=4), st.booleans(),
             st.lists(st.floats(), max_size=2), st.lists(st.booleans(), max_size=2))
-
-
-def tree(root: Path) -> dict[str, str]:
-    return {str(path.relative_to(root)): hashlib.sha256(path.read_bytes()).hexdigest()
-            for path in sorted(root.rglob("*")) if path.is_file()}
-
-
-@st.composite
-def flipped(draw, original: bytes) -> bytes:
-    """The bytes with a few replaced, inserted or deleted, and perhaps cut short."""
-    data = bytearray(original)
-    for _ in range(draw(st.integers(1, 6))):
-        position = draw(st.integers(0, max(0, len(data) - 1)))
-        action, byte = draw(st.sampled_from(("replace", "insert", "delete"))), draw(st.integers(0, 255))
-        if action == "insert" or not data:
-            data.insert(position, byte)
-        elif action == "replace":
-            data[position] = byte
-        else:
-            del data[position]
-    return bytes(data[: draw(st.integers(0, len(data)))] if draw(st.booleans()) else data)
 
 
 @st.composite
@@ -125,7 +105,7 @@ def json_edit(draw, original: dict):
 def dataset_change(draw, base: Path) -> tuple[str, bytes]:
     target = draw(st.sampled_from((INFO, STATS, STATS, EPISODES, EPISODES, DATA)))
     original = (base / target).read_bytes()
-    kinds = [st.binary(max_size=128), flipped(original)]
+    kinds = [st.binary(max_size=128), mutated(original, fewest=1, most=6)]
     if target.endswith(".json"):
         kinds += [json_edit(json.loads(original))] * 3  # JSON values most often: they reach the checks
     else:
@@ -169,7 +149,7 @@ def test_relabel_survives_damaged_metadata_and_odd_options(base, model, data):
         root, out = Path(folder) / "dataset", Path(folder) / "copy"
         shutil.copytree(base, root)
         (root / target).write_bytes(content)
-        before = tree(root)
+        before = file_digests(root)
         try:
             done = relabel_lerobot(model, root, out, progress=False, log=lambda line: None, **options)
         except TaskSuccessError as error:
@@ -177,7 +157,7 @@ def test_relabel_survives_damaged_metadata_and_odd_options(base, model, data):
             assert "\n" not in str(error), str(error)
             assert no_copy_beside(out)
             done = None
-        assert tree(root) == before  # the source is only read
+        assert file_digests(root) == before  # the source is only read
         if done is not None:
             event("a copy")
             demos = read_demos(out, labels="next.success")

@@ -8,10 +8,9 @@ import pytest
 
 pytest.importorskip("metaworld")
 
-from tasksuccess.classifier import SuccessClassifier  # noqa: E402
+from helpers.classifiers import untrained_classifier  # noqa: E402
+
 from tasksuccess.core.errors import ConfigError, DataError  # noqa: E402
-from tasksuccess.models import model_spec  # noqa: E402
-from tasksuccess.core.preprocessing import Preprocessing  # noqa: E402
 from tasksuccess.reward import RewardFunction, SuccessReward, reward_names  # noqa: E402
 from tasksuccess.reward.function import reward_description  # noqa: E402
 from tasksuccess.sim import generate, make_env  # noqa: E402
@@ -152,9 +151,7 @@ def test_the_default_camera_is_the_one_the_classifier_learned_from(classifier):
 @pytest.fixture(scope="module")
 def untrained():
     """An untrained fcn: enough to see what the wrappers refuse and what they score, with no training."""
-    spec = model_spec("fcn")
-    config = spec.make_config(image_size=SIZE, width=4)
-    return SuccessClassifier(spec.build(config), "fcn", Preprocessing(SIZE), model_config=config)
+    return untrained_classifier("fcn", SIZE, width=4)
 
 
 class Still(gymnasium.Env):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv
 
-from conftest import square_demo
+from helpers.classifiers import untrained_classifier
+from helpers.demos import square_demo
 from tasksuccess.core.errors import ConfigError
 from tasksuccess.reward import SuccessReward, SuccessRewardVector
 from tasksuccess.training import fit
@@ -150,14 +151,7 @@ def test_a_masked_reset_restarts_only_the_streams_it_resets(classifiers):
 
 
 def test_the_batched_call_gives_each_streams_own_numbers_for_a_sequence_model():
-    from tasksuccess.classifier import SuccessClassifier
-    from tasksuccess.models.registry import model_spec
-    from tasksuccess.core.preprocessing import Preprocessing
-
-    spec = model_spec("attention-rnn")
-    config = spec.make_config(image_size=SIZE, window=4)
-    classifier = SuccessClassifier([spec.build(config)], "attention-rnn", Preprocessing(SIZE), model_config=config,
-                                   precision="fp32")
+    classifier = untrained_classifier("attention-rnn", SIZE, precision="fp32", window=4)
     episodes = [square_demo(index, frames=7, size=SIZE).frames for index in range(3)]
     alone = [classifier.stream() for _ in episodes]
     together = [classifier.stream() for _ in episodes]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import timm
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 from safetensors import safe_open
 from safetensors.torch import save_file
 

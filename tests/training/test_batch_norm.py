@@ -2,7 +2,7 @@ import contextlib
 
 import numpy as np
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 from torch import nn
 
 from tasksuccess.core.preprocessing import Preprocessing

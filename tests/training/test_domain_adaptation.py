@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import build_network, model_spec

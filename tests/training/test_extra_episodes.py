@@ -4,7 +4,7 @@ given no timing target (t/(T-1) of an expert demo means nothing in a policy's ep
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.demos.demo import Demo
 from tasksuccess.core.errors import DataError

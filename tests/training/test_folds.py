@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 import tasksuccess.training.loop as loop
 from tasksuccess.core.errors import ConfigError

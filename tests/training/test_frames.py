@@ -1,6 +1,6 @@
 import numpy as np
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training.frames import FrameSet, epoch_batches, split_validation

@@ -2,7 +2,7 @@
 
 import numpy as np
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.training.frames import FrameSet

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.training import fit
 from tasksuccess.training.adapt import adapt_to_target

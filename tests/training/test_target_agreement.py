@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.decision import disagreement
 from tasksuccess.core.errors import DataWarning

@@ -2,7 +2,7 @@ import contextlib
 
 import pytest
 import torch
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.core.errors import ConfigError
 from tasksuccess.models import build_network, model_spec

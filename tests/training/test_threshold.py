@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import square_demo
+from helpers.demos import square_demo
 
 from tasksuccess.core.errors import ConfigError
 from tasksuccess.training import fit
