@@ -309,16 +309,16 @@ def decided(root: Path, data: Path, variant: str, task: str, seed: int, look: st
         classifier.decoder_states["filter"] = TemporalFilter.from_dict(settings)
     if chosen.thresholds_from_demos:
         held_out = classifier.training["out_of_fold"]
-        demo_frames = np.asarray(held_out["demos"]) < classifier.training["data"]["demos"]  # extras come after
+        demo_frames = np.asarray(held_out["demos"]) < classifier.training.data.demos  # extras come after
         classifier.training["out_of_fold"] = {key: np.asarray(value)[demo_frames].tolist()
                                               if key in ("logits", "labels", "demos") else value
                                               for key, value in held_out.items()}
     if chosen.filter_at_full_rate:
         pool = record_rollouts(root, task, seed, look, pool=True)
         marked = [as_marked(pool[policy][int(index)][1])
-                  for policy, index in (name.rsplit("-", 1) for name in classifier.training["extra_data"]["names"])]
+                  for policy, index in (name.rsplit("-", 1) for name in classifier.training.extra_data.names)]
         classifier.decoder_states["filter"] = TemporalFilter.from_labels([demo.success for demo in train] + marked)
-    choose_thresholds(classifier, classifier.training["config"]["threshold_rule"],
+    choose_thresholds(classifier, classifier.training.config["threshold_rule"],
                       [demo.without_labels() for demo in target])
     if chosen.decoder is not None:
         classifier.decoder = chosen.decoder

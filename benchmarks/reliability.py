@@ -98,15 +98,15 @@ def model_of(name: str) -> tuple[str, dict]:
 
 def record_of(classifier, target, test, seconds: float) -> dict:
     """What scoring needs: out-of-fold predictions and raw member logits on the target and test demos."""
-    held_out = classifier.training["out_of_fold"]
+    held_out = classifier.training.out_of_fold
     clock = time.perf_counter()
     test_logits = [classifier.member_logits(demo.frames).tolist() for demo in test]
     test_seconds_per_image = (time.perf_counter() - clock) / sum(len(demo) for demo in test)
     return {
-        "oof_logits": np.asarray(held_out["logits"]).tolist(),
-        "oof_labels": np.asarray(held_out["labels"]).astype(int).tolist(),
-        "oof_demos": np.asarray(held_out["demos"]).tolist(),
-        "success_fraction": classifier.training["data"]["success_fraction"],
+        "oof_logits": np.asarray(held_out.logits).tolist(),
+        "oof_labels": np.asarray(held_out.labels).astype(int).tolist(),
+        "oof_demos": np.asarray(held_out.demos).tolist(),
+        "success_fraction": classifier.training.data.success_fraction,
         "filter": classifier.decoder_states["filter"].to_dict(),
         "target_logits": [classifier.member_logits(demo.frames).tolist() for demo in target],
         "test_logits": test_logits,

@@ -57,7 +57,7 @@ def timed_fit(train, target, size: int, epochs: int, precision: str, fused: bool
         classifier = loop.fit("t-fcn", train, target=target, image_size=size, epochs=epochs, patience=epochs,
                               precision=precision, seed=0, progress=False)
         total = time.perf_counter() - started
-    return {"images / s": classifier.training["image_passes"] / classifier.training["seconds"],
+    return {"images / s": classifier.training.image_passes / classifier.training.seconds,
             "steps share": steps[0] / total, "fit s": total}
 
 

@@ -369,7 +369,7 @@ def test_train_adds_the_labelled_rollouts_of_a_folder(tmp_path, capsys, data_fol
     code, out, err = run_cli(capsys, *train, "--out", str(tmp_path / "added"), "--add", str(rollouts))
     assert code == 0 and f"added 2 labelled episodes of 3 from {rollouts}" in out, err
     added = load(tmp_path / "added")
-    assert added.training["extra_data"]["names"] == ["episode_0", "episode_2"]
+    assert added.training.extra_data.names == ["episode_0", "episode_2"]
     frames = square_demo(7).frames
     assert not np.array_equal(load(tmp_path / "plain").predict_proba(frames), added.predict_proba(frames))
 

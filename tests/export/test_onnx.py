@@ -11,6 +11,7 @@ from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.core.hardware import cpu_has_fast_bf16
 from tasksuccess.models import model_spec
 from tasksuccess.core.preprocessing import Preprocessing
+from tasksuccess.core.training_record import Bf16Check
 from tasksuccess.training import fit
 
 onnxruntime = pytest.importorskip("onnxruntime")
@@ -74,7 +75,7 @@ def test_sequence_models_are_not_exported(tmp_path):
 @pytest.mark.slow
 def test_bf16_keeps_fp32s_decisions_and_auto_uses_it_only_where_training_measured_so(trained):
     classifier, folder, demos = trained
-    check = classifier.training["bf16_check"]
+    check = classifier.training.bf16_check
     frames = np.concatenate([demo.frames for demo in demos])
     classifier.precision = "fp32"
     full = classifier.predict(frames)
@@ -82,10 +83,10 @@ def test_bf16_keeps_fp32s_decisions_and_auto_uses_it_only_where_training_measure
     assert np.mean(classifier.predict(frames) == full) >= 0.98
     classifier.precision = "auto"
     if cpu_has_fast_bf16():
-        assert check["checked"] and 0.0 <= check["decision_agreement"] <= 1.0
-    classifier.training["bf16_check"] = {"checked": True, "decision_agreement": 0.5}
+        assert check.checked and 0.0 <= check.decision_agreement <= 1.0
+    classifier.training.bf16_check = Bf16Check(checked=True, decision_agreement=0.5)
     assert classifier.inference_dtype is None  # bf16 changed decisions: auto stays in fp32
-    classifier.training["bf16_check"] = check
+    classifier.training.bf16_check = check
     assert load(folder).precision == "auto" and load(folder, precision="bf16").precision == "bf16"
     with pytest.raises(ConfigError, match="precision"):
         classifier.precision = "fp16"

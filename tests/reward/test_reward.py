@@ -137,7 +137,7 @@ def test_the_environment_can_observe_from_several_cameras():
 
 
 def test_the_default_camera_is_the_one_the_classifier_learned_from(classifier):
-    assert classifier.training["data"]["cameras"] == ["main"]
+    assert classifier.training.data.cameras == ["main"]
     main, top = np.zeros((SIZE, SIZE, 3), dtype=np.uint8), np.full((SIZE, SIZE, 3), 255, dtype=np.uint8)
 
     class Cameras(gymnasium.Env):

@@ -42,7 +42,7 @@ def test_a_frozen_backbone_is_shared_unchanged_computed_once_and_saved_once(tmp_
     assert len(classifier.networks) == 3 and len(backbones) == 1
     after = classifier.network.backbone.model.state_dict()
     assert all(torch.equal(after[key], value) for key, value in state.items() if key in after)  # training left it alone
-    record = classifier.training["backbone"]["weights"]
+    record = classifier.training.backbone.weights
     assert record["source"] == "file" and record["sha256"] and "sha256:" in classifier.display_name
 
     classifier.save(tmp_path / "model")
@@ -75,14 +75,14 @@ def test_training_computes_each_frames_features_once_and_the_disk_cache_serves_a
     frames = sum(len(demo) for demo in square_demos)
     first = fit("nasnet", square_demos, random_init=True, feature_cache=str(tmp_path / "cache"), folds=2, **SMALL)
     assert computed == [frames]  # every fold and epoch reads the same features
-    assert first.training["backbone"]["feature_cache"] | {"folder": None} == {"folder": None, "hits": 0, "computed": frames}
+    assert first.training.backbone["feature_cache"] | {"folder": None} == {"folder": None, "hits": 0, "computed": frames}
     second = fit("nasnet", square_demos, random_init=True, feature_cache=str(tmp_path / "cache"), folds=2, **SMALL)
-    assert second.training["backbone"]["feature_cache"]["hits"] == frames
-    assert second.training["backbone"]["feature_cache"]["computed"] == 0
+    assert second.training.backbone["feature_cache"]["hits"] == frames
+    assert second.training.backbone["feature_cache"]["computed"] == 0
     np.testing.assert_array_equal(second.predict_proba(square_demos[0].frames), first.predict_proba(square_demos[0].frames))
     other_seed = fit("nasnet", square_demos, random_init=True, feature_cache=str(tmp_path / "cache"), **ONE_NETWORK,
                      **SMALL, seed=1)
-    assert other_seed.training["backbone"]["feature_cache"]["hits"] == 0  # other random weights, other features
+    assert other_seed.training.backbone["feature_cache"]["hits"] == 0  # other random weights, other features
 
 
 def test_spatial_mlp_reads_two_camera_views(offline):
@@ -109,13 +109,13 @@ def test_spatial_mlp_reads_two_camera_views(offline):
 
 def test_spatial_mlp_trains_with_lerobots_optimiser_unless_told_otherwise(offline, square_demos):
     config = fit("spatial-mlp", square_demos, random_init=True, image_size=64, epochs=1, progress=False,
-                 **ONE_NETWORK).training["config"]
+                 **ONE_NETWORK).training.config
     assert (config["optimizer"], config["learning_rate"], config["weight_decay"], config["gradient_clip"]) == \
         ("adamw", 1e-4, 0.01, 1.0)
     told = fit("spatial-mlp", square_demos, random_init=True, image_size=64, epochs=1, progress=False, learning_rate=1e-3,
                **ONE_NETWORK)
-    assert told.training["config"]["learning_rate"] == 1e-3 and told.training["config"]["optimizer"] == "adamw"
-    assert fit("nasnet", square_demos, random_init=True, **SMALL, **ONE_NETWORK).training["config"]["optimizer"] == "adam"
+    assert told.training.config["learning_rate"] == 1e-3 and told.training.config["optimizer"] == "adamw"
+    assert fit("nasnet", square_demos, random_init=True, **SMALL, **ONE_NETWORK).training.config["optimizer"] == "adam"
 
 
 def test_last_stage_finetuning_changes_only_the_last_stage(offline, square_demos, weights_file):

@@ -40,7 +40,7 @@ def test_layers_off_the_forward_path_keep_their_statistics():
 def test_domain_adaptation_models_end_with_target_statistics(square_demos):
     target = [square_demo(index, seed=9) for index in range(2)]
     classifier = fit("adda", square_demos, target=target, epochs=1, image_size=64, progress=False)
-    assert classifier.training["batch_norm_statistics"] == "target frames (AdaBN)"
+    assert classifier.training.batch_norm_statistics == "target frames (AdaBN)"
     before = {key: value.clone() for key, value in classifier.network.state_dict().items() if "running" in key}
     target_images = torch.cat([Preprocessing(64).resize(demo.frames) for demo in target])
     recalibrate_batch_norm(classifier.network, target_images, np.arange(len(target_images)), torch.device("cpu"), contextlib.nullcontext)

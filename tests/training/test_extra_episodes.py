@@ -38,10 +38,10 @@ def test_a_labelled_rollout_reaches_training_and_the_same_seed_reproduces_the_mo
     assert not np.array_equal(flipped.predict_proba(frames), added.predict_proba(frames))
 
     training = added.training
-    assert training["data"]["names"] == [demo.name for demo in square_demos]
-    assert training["extra_data"]["names"] == ["rollout_000", "rollout_001"] and plain.training["extra_data"] is None
-    assert training["members"] == 2 and len(training["out_of_fold"]["labels"]) == 7 * 24  # rollouts held out too
-    held_out = sorted(name for fold in training["validation"]["folds"] for name in fold["held_out"])
+    assert training.data.names == [demo.name for demo in square_demos]
+    assert training.extra_data.names == ["rollout_000", "rollout_001"] and plain.training.extra_data is None
+    assert training["members"] == 2 and len(training.out_of_fold.labels) == 7 * 24  # rollouts held out too
+    held_out = sorted(name for fold in training.validation["folds"] for name in fold["held_out"])
     assert held_out == sorted([demo.name for demo in square_demos] + ["rollout_000", "rollout_001"])
     # expert demos never undo success
     assert added.decoder_states["filter"].to_failure > plain.decoder_states["filter"].to_failure

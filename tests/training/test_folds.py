@@ -53,5 +53,5 @@ def test_out_of_fold_predictions_never_come_from_a_network_that_trained_on_that_
     for network, frames in validated.items():
         assert frames and trained[network].isdisjoint(frames)
     assert sorted(set().union(*validated.values())) == list(range(sum(len(demo) for demo in square_demos)))
-    for fold in classifier.training["validation"]["folds"]:
+    for fold in classifier.training.validation["folds"]:
         assert set(fold["held_out"]).isdisjoint(fold["trained_on"])

@@ -28,7 +28,7 @@ def test_validation_frames_are_never_trained_on(monkeypatch, square_demos):
     classifier = fit("fcn", square_demos, seed=5, validation="holdout", **FAST)
     _, validation, summary = split_validation(square_demos, 0.2, seed=5)
     assert trained and set(trained).isdisjoint(validation.tolist())
-    assert classifier.training["validation"]["folds"][0]["held_out"] == summary["demos"]
+    assert classifier.training.validation["folds"][0]["held_out"] == summary["demos"]
     assert len(classifier.networks) == 1
 
 
@@ -47,7 +47,7 @@ def test_best_epoch_weights_are_restored(square_demos, validation):
     classifier = fit("fcn", square_demos, epochs=4, image_size=64, width=8, progress=False, seed=0, validation=validation)
     history = classifier.training["history"]
     best = min(history, key=lambda record: record["score"])
-    assert classifier.training["best_epoch"] == best["epoch"]
+    assert classifier.training.best_epoch == best["epoch"]
     assert best["score"] == pytest.approx(best["val_log_loss" if validation == "folds" else "val_loss"])
     again = fit("fcn", square_demos, epochs=best["epoch"], image_size=64, width=8, progress=False, seed=0,
                 validation=validation)
@@ -73,13 +73,13 @@ def test_timing_loss_is_mse_on_task_completion_proportion():
 def test_training_records_what_it_did(square_demos):
     classifier = fit("t-fcn", square_demos, **FAST)
     training = classifier.training
-    assert training["data"]["demos"] == 5 and training["data"]["frames"] == 120
-    trained_frames = sum(fold["train_frames"] for fold in training["validation"]["folds"])
-    assert training["image_passes"] == trained_frames * training["epochs_run"]
+    assert training.data.demos == 5 and training.data.frames == 120
+    trained_frames = sum(fold["train_frames"] for fold in training.validation["folds"])
+    assert training.image_passes == trained_frames * training["epochs_run"]
     assert trained_frames == (3 + 3 + 4) * 24  # three folds of five demos of 24 frames hold out 2, 2 and 1
-    assert classifier.model_config.image_size == 64 and training["config"]["epochs"] == 2
+    assert classifier.model_config.image_size == 64 and training.config["epochs"] == 2
     assert {"class_loss", "timing_loss", "val_loss", "val_log_loss", "val_roc_auc", "score"} <= set(training["history"][0])
-    assert training["members"] == 3 and len(training["out_of_fold"]["logits"]) == 120
+    assert training["members"] == 3 and len(training.out_of_fold.logits) == 120
 
 
 @pytest.mark.parametrize("balance, augment", [("sample", True), ("none", "strong")])
@@ -87,7 +87,7 @@ def test_other_class_balancing_and_augmentation_train(square_demos, balance, aug
     classifier = fit("fcn", square_demos, class_balance=balance, augment=augment, epochs=1, image_size=64, width=8,
                      progress=False)
     assert classifier.training["epochs_run"] == 1
-    assert classifier.training["config"]["augment"] == ("on" if augment is True else augment)
+    assert classifier.training.config["augment"] == ("on" if augment is True else augment)
 
 
 def test_retrained_ensembles_and_weight_averages_train(square_demos):
@@ -123,8 +123,8 @@ def test_a_plain_model_takes_batch_norm_statistics_and_threshold_from_target_dem
     target = [square_demo(index, seed=8) for index in range(2)]
     plain = fit("fcn", square_demos, **FAST)
     adapted = fit("fcn", square_demos, target=target, threshold_rule="target-prior", **FAST)
-    assert adapted.training["batch_norm_statistics"] == "target frames (AdaBN)"
-    assert adapted.training["threshold"]["rule"] == "target-prior"
+    assert adapted.training.batch_norm_statistics == "target frames (AdaBN)"
+    assert adapted.training.threshold.rule == "target-prior"
     running = [key for key in plain.network.state_dict() if key.endswith("running_mean")]
     assert not all(torch.equal(plain.network.state_dict()[key], adapted.network.state_dict()[key]) for key in running)
     kept = fit("fcn", square_demos, target=target, target_batch_norm="off", **FAST)

@@ -110,4 +110,4 @@ def test_a_sequence_model_trains_on_rewound_windows(monkeypatch):
     monkeypatch.setattr(samplers, "window_indices", recording)
     demos = [square_demo(index, frames=10) for index in range(3)]
     classifier = fit("transformer", demos, rewind=0.5, window=4, image_size=64, epochs=1, folds=2, progress=False)
-    assert max(turns_seen) > 0 and classifier.training["config"]["rewind"] == 0.5
+    assert max(turns_seen) > 0 and classifier.training.config["rewind"] == 0.5

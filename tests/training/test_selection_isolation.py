@@ -49,5 +49,5 @@ def test_the_decoder_chosen_by_evidence_reads_no_labels_of_the_new_scene(square_
     options = dict(epochs=2, image_size=64, progress=False, folds=2, decoder="evidence")
     first, second = (fit("t-fcn", square_demos, target=scene(flip), **options) for flip in (False, True))
     same_classifier(first, second)
-    assert first.decoder == second.decoder and first.training["decoder_choice"] == second.training["decoder_choice"]
-    assert first.training["decoder_choice"]["decoder"] == first.decoder
+    assert first.decoder == second.decoder and first.training.decoder_choice == second.training.decoder_choice
+    assert first.training.decoder_choice["decoder"] == first.decoder

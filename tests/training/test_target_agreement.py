@@ -30,7 +30,7 @@ def test_the_share_of_target_frames_the_members_decide_differently_on_is_kept_an
         warnings.simplefilter("always")
         adapted = adapt_to_target(trained, target)
     assert not [warning for warning in caught if "decide differently" in str(warning.message)]
-    record = adapted.training["target_agreement"]
+    record = adapted.training.target_agreement
     share = np.concatenate([adapted.predict_uncertain(demo) for demo in target]).mean()
     assert record["members_disagree_on"] == pytest.approx(share) and record["frames"] == 48
     assert record["unsure"] is False and record["decoder"] == adapted.decoder
@@ -38,7 +38,7 @@ def test_the_share_of_target_frames_the_members_decide_differently_on_is_kept_an
     monkeypatch.setattr(disagreement, "UNSURE_TARGET_SHARE", -1.0)
     with pytest.warns(DataWarning, match="decide differently on .* of the 48 target frames"):
         adapted = adapt_to_target(trained, target)
-    assert adapted.training["target_agreement"]["unsure"] is True
+    assert adapted.training.target_agreement["unsure"] is True
 
 
 def test_without_target_frames_nothing_is_claimed(trained):
