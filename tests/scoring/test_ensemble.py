@@ -57,7 +57,7 @@ def test_a_broken_ensemble_folder_is_refused_by_name(tmp_path, two_models):
     description = tmp_path / "ensemble" / ENSEMBLE_FILE
     data = json.loads(description.read_text())
     description.write_text(json.dumps({**data, "members": ["../elsewhere"]}))
-    with pytest.raises(ModelFileError, match=r"ensemble.json: member '../elsewhere' is not a folder inside"):
+    with pytest.raises(ModelFileError, match=r"ensemble.json: classifier '../elsewhere' is not a folder inside"):
         ts.load(tmp_path / "ensemble")
     description.write_text("{")
     with pytest.raises(ModelFileError, match="ensemble.json: not valid JSON"):
@@ -87,7 +87,7 @@ def test_the_command_line_combines_saved_models_and_predicts_with_them(tmp_path,
     rows = (tmp_path / "p.csv").read_text().splitlines()
     assert rows[0].startswith("frame,time_s,p_success") and len(rows) == len(demos[0]) + 1
     assert main(["export", str(tmp_path / "both"), "--out", str(tmp_path / "both.onnx")]) == 1
-    assert "exported member by member" in capsys.readouterr().err
+    assert "exported classifier by classifier" in capsys.readouterr().err
 
 
 def test_an_ensemble_adapts_member_by_member(two_models):

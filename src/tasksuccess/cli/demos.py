@@ -8,6 +8,7 @@ from tasksuccess.cli.common import (POSITIVE, SEED, Parser, add_format_options, 
                                     whole_number)
 from tasksuccess.core.errors import ConfigError
 from tasksuccess.core.safe_outputs import check_folder
+from tasksuccess.demos.conditions import PRESETS, RANDOM_PREFIX, TRAIN, UNSEEN
 from tasksuccess.evaluation.text_tables import format_table
 
 
@@ -97,7 +98,8 @@ def add_command(commands) -> None:
     synth = demos.add_parser("synth", help="write synthetic demos (no simulator) in the Kitchen folder format")
     synth.add_argument("--out", required=True, help="folder to write; must not exist or be empty")
     synth.add_argument("--demos", type=POSITIVE, default=10, help="number of demos (default: 10)")
-    synth.add_argument("--condition", default="train", help="train, unseen or random:SEED (default: train)")
+    synth.add_argument("--condition", default=TRAIN, help=f"{TRAIN}, {UNSEEN}, a preset ({', '.join(PRESETS)}) or "
+                       f"{RANDOM_PREFIX}SEED (default: {TRAIN})")
     synth.add_argument("--seed", type=SEED, default=0)
     synth.add_argument("--size", type=whole_number(16, 2048), default=96, help="frame width and height in pixels (default: 96)")
     add_writer_option(synth)

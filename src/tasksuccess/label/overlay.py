@@ -45,8 +45,8 @@ MIN_WIDTH = 320  # px: the chart is never narrower (at MIN_FRAME_HEIGHT); a narr
 MAX_FRAME_WIDTH, MAX_FRAME_HEIGHT = 3840, 2160  # px: a larger or long thin frame is scaled into this 4K box,
 # so the canvas stays one H.264 encodes (a frame of 8 x 3000 px would otherwise ask for 120,000 px)
 WINDOW_SECONDS = 10.0  # how much of the past the chart shows
-PREVIEW_FRAME_HEIGHT = 200  # px: the frame in a report's animated preview
-PREVIEW_FRAMES = 40  # at most, so a report holding many previews stays small
+PREVIEW_FRAME_HEIGHT = 200  # px: the frame in an animated preview of the experiment report
+PREVIEW_FRAMES = 40  # at most, so an experiment report holding many previews stays small
 VIDEO_TAG = {"comment": "tasksuccess overlay video"}  # in the container: a file --overwrite may replace
 
 Box = tuple[int, int, int, int]  # x0, y0, x1, y1, the last column and row excluded
@@ -290,8 +290,8 @@ def video_names(demo_names: Sequence[str]) -> list[str]:
 
 
 def write_preview(path: str | Path, demo: Demo, probabilities, threshold: float) -> Path:
-    """The overlay as a small animated WebP for a report page: the frame PREVIEW_FRAME_HEIGHT px tall, at most
-    PREVIEW_FRAMES frames spread over the episode, playing at the demo's speed, looping."""
+    """The overlay as a small animated WebP for the experiment report's page: the frame PREVIEW_FRAME_HEIGHT px
+    tall, at most PREVIEW_FRAMES frames spread over the episode, playing at the demo's speed, looping."""
     overlay = Overlay(demo.frames, probabilities, threshold, demo.success, demo.fps, frame_height=PREVIEW_FRAME_HEIGHT)
     step = math.ceil(len(overlay) / PREVIEW_FRAMES)
     shown = sorted({*range(0, len(overlay), step), len(overlay) - 1})

@@ -31,7 +31,8 @@ FORMAT_VERSION = 6
 OLDEST_READ = 3  # formats from this one on load; `upgraded` puts an older one in today's words
 WEIGHTS_FILE = "model.safetensors"
 CONFIG_FILE = "model.json"
-QUANTISATION_FILE = "quantisation_frames.npy"  # optional: what INT8 calibrates on (older folders lack it)
+# optional (older folders lack it): the quantisation frames, which INT8 quantises on
+QUANTISATION_FILE = "quantisation_frames.npy"
 
 
 def package_version() -> str:
@@ -71,7 +72,8 @@ def save_classifier(classifier, directory: str | Path, overwrite: bool = False) 
 
 
 def read_quantisation_frames(directory: Path, preprocessing: Preprocessing, cameras: list[str] | None):
-    """The training frames INT8 calibrates on, if the folder keeps them, checked against the model's input."""
+    """The quantisation frames (the training frames INT8 quantises on), if the folder keeps them, checked against the
+    model's input."""
     import torch
 
     path = directory / QUANTISATION_FILE

@@ -50,7 +50,7 @@ class SuccessClassifier(MemberPredictions):
     model.json under "training" (a dict of that shape given here is read into one).
     `backend` runs the members (inference/: "torch" as trained, `load`'s "auto" or what `use_backend` names).
     `quantisation_frames` (uint8, as `preprocessing.resize_views` gives them) are a few of its training frames that
-    INT8 quantisation calibrates on (inference/openvino_int8_backend.py); `fit` keeps them, None if unknown.
+    INT8 quantises on (inference/openvino_int8_backend.py); `fit` keeps them, None if unknown.
     """
 
     def __init__(

@@ -62,14 +62,16 @@ class ModelEnsemble(MemberPredictions):
 
     @property
     def model_config(self):
-        """A member's config, for callers that ask which cameras to pass (every member reads the same ones; one that
-        names none takes plain frames, which a member that names the main camera alone also takes)."""
+        """One classifier's config, for callers that ask which cameras to pass (every classifier of the ensemble reads
+        the same ones; one that names none takes plain frames, which a classifier that names the main camera alone
+        also takes)."""
         return min((classifier.model_config for classifier in self.classifiers),
                    key=lambda config: len(config.camera_names() or []))
 
     @property
     def preprocessing(self):
-        """The largest input size of the members: frames read at it serve every member, which resizes them itself."""
+        """The largest input size of the classifiers: frames read at it serve every classifier, which resizes them
+        itself."""
         return max((classifier.preprocessing for classifier in self.classifiers), key=lambda item: item.image_size)
 
     @property
@@ -79,7 +81,8 @@ class ModelEnsemble(MemberPredictions):
     @property
     def training(self) -> TrainingRecord:
         """The classifiers' trainings together: their time and image passes summed, the models (`extra["members"]`),
-        and what the first one learned from (its data is read again as theirs: every member reads the same cameras)."""
+        and what the first one learned from (its data is read again as theirs: every classifier reads the same
+        cameras)."""
         records = [classifier.training for classifier in self.classifiers]
         return TrainingRecord(seconds=sum(record.seconds or 0.0 for record in records),
                               image_passes=sum(record.image_passes or 0 for record in records),
@@ -98,7 +101,7 @@ class ModelEnsemble(MemberPredictions):
         return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
 
     def export_onnx(self, path, overwrite: bool = False):
-        raise ConfigError("an ensemble of models is exported member by member: export each saved model under "
+        raise ConfigError("an ensemble of models is exported classifier by classifier: export each saved model under "
                           "its members/ folder")
 
     def stream(self) -> EnsembleStream:
@@ -129,16 +132,16 @@ class ModelEnsemble(MemberPredictions):
             raise ModelFileError(f"{path}: ensemble format {description['format']!r}; this version reads "
                                  f"1 to {ENSEMBLE_FORMAT}")
         try:
-            members, thresholds = description["members"], description["thresholds"]
+            folders, thresholds = description["members"], description["thresholds"]
             decoder = description["decoder" if description["format"] == ENSEMBLE_FORMAT else "decode"]
         except KeyError as error:
             raise ModelFileError(f"{path}: not an ensemble description ({type(error).__name__}: {error})") from None
-        for name in members:
+        for name in folders:
             if not isinstance(name, str) or Path(name).is_absolute() or ".." in Path(name).parts:
-                raise ModelFileError(f"{path}: member {name!r} is not a folder inside the ensemble")
+                raise ModelFileError(f"{path}: classifier {name!r} is not a folder inside the ensemble")
         classifiers = [SuccessClassifier.load(Path(directory) / name, device=device, backend=backend, precision=precision,
                                               threads=threads)
-                       for name in members]
+                       for name in folders]
         try:
             ensemble = cls(classifiers, threshold=thresholds["frame"], decoder=decoder)
         except ConfigError as error:

@@ -137,8 +137,9 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
     if not target:
         raise ConfigError("adapting to a new scene needs unlabelled target demos")
     if isinstance(classifier, ModelEnsemble):  # each model adapts on its own; the threshold follows theirs
-        return ModelEnsemble([adapt_to_target(member, target, batch_norm=batch_norm, calibration=calibration,
-                                              threshold_rule=threshold_rule) for member in classifier.classifiers],
+        return ModelEnsemble([adapt_to_target(each_classifier, target, batch_norm=batch_norm, calibration=calibration,
+                                              threshold_rule=threshold_rule)
+                              for each_classifier in classifier.classifiers],
                              decoder=classifier.decoder)
     trained = classifier.training
     if calibration and trained.data.success_fraction is None:
@@ -160,7 +161,7 @@ def adapt_to_target(classifier: SuccessClassifier, target: list[Demo], *, batch_
     adapted.training.batch_norm_statistics = "target frames (AdaBN)" if batch_norm else trained.batch_norm_statistics
     adapted.training.target_data = DataSummary(demos=len(target), frames=int(sum(len(demo) for demo in target)),
                                                names=[demo.name for demo in target])
-    if adapted.quantisation_frames is not None:  # INT8 calibrates on the new scene's frames too
+    if adapted.quantisation_frames is not None:  # INT8 quantises on the quantisation frames: the new scene's too
         new_scene = FrameSet.from_demos(target, adapted.preprocessing, labelled=False,
                                         cameras=adapted.model_config.camera_names())
         adapted.quantisation_frames = with_new_target(adapted.quantisation_frames, new_scene,

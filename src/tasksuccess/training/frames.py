@@ -124,8 +124,8 @@ QUANTISATION_FRAMES = 64
 
 
 def quantisation_sample(frames: FrameSet, target_frames: FrameSet | None, seed: int) -> torch.Tensor:
-    """A few training frames kept with the model for INT8 calibration: half of them from the unlabelled target
-    frames when there are some (the look it will see), drawn with the seed; never a test frame."""
+    """The quantisation frames INT8 quantises on: a few training frames kept with the model, half of them from the
+    unlabelled target frames when there are some (the look it will see), drawn with the seed; never a test frame."""
     sets = [frames] + ([target_frames] if target_frames is not None and len(target_frames) else [])
     generator, per_set = np.random.default_rng(seed), QUANTISATION_FRAMES // len(sets)
     return torch.cat([frame_set.images[np.sort(generator.choice(len(frame_set), min(per_set, len(frame_set)),
