@@ -324,6 +324,34 @@ def ensemble_score(records: list[dict], rule) -> dict:
 ENSEMBLES = {"t-fcn + spatial-mlp-lite0": ("t-fcn", "spatial-mlp-lite0")}  # issue 22, part 4
 
 
+def paired_report(args, default_policy: dict) -> None:
+    """Each variant against `new` on the cells both ran, split by split, with the default decision policy: whether
+    it holds mean accuracy and how far its worst cell falls (issue 40, part 2's bar: within 0.3 points, no cell down
+    more than 1 point)."""
+    rows = []
+    for split in SPLITS:
+        results = load_results(results_root(args), split)
+        for variant in (name for name in VARIANTS if name != "new"):
+            for model in args.models:
+                other, new = (results.get(name, {}).get(model, {}) for name in (variant, "new"))
+                shared = sorted(set(other) & set(new))
+                if not shared:
+                    continue
+                batch_norm = policy_of(model, default_policy)[3]
+                accuracy = {name: np.array([score(records[cell][batch_norm], *policy_of(model, default_policy)[:3])
+                                            ["accuracy"] for cell in shared]) for name, records in (("new", new),
+                                                                                                 (variant, other))}
+                change = accuracy[variant] - accuracy["new"]
+                rows.append({"model": model, "variant": variant, "split": split, "cells": len(shared),
+                             "mean ACC new": accuracy["new"].mean(), "mean ACC variant": accuracy[variant].mean(),
+                             "change": change.mean(), "worst change": change.min(),
+                             "worst cell": shared[int(change.argmin())], "cells down > 1 pt": int((change < -0.01).sum())})
+    if rows:
+        print(format_table(rows, list(rows[0]), title=f"Settings {args.settings}: each variant against new on the "
+                                                      "cells both ran, default decision policy"))
+        print()
+
+
 def split_report(args, default_policy: dict) -> None:
     """Every variant and model on the chosen-on and the held-out split; decision policies ranked on the chosen-on
     split with their held-out figures beside them (which never chose anything)."""
@@ -594,6 +622,7 @@ def main() -> None:
     if args.settings == "quick":
         report(args, DEFAULT_POLICY)
     split_report(args, DEFAULT_POLICY)
+    paired_report(args, DEFAULT_POLICY)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,12 @@ library's) or its fused one. Every figure is the
 median of `--rounds` rounds that visit every variant in turn.
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/training_speed.py > benchmarks/training-speed-sixth.txt
+
+`--busy N` instead times the fp32 fit at the first size alone and beside N processes that each keep a core busy
+(inference_speed.py's `busy_cpu`), with fit's default threads (every core), `threads=1` and `threads="auto"`: the
+"x alone" column is each fit's time over the default's alone (issue 40: at most 2.5 beside one other job).
+
+    MUJOCO_GL=egl .venv/bin/python benchmarks/training_speed.py --busy 1 --sizes 96 --epochs 4
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from unittest import mock
 
 import numpy as np
 import torch
+from inference_speed import busy_cpu
 from reliability_data import load_cell
 
 import tasksuccess.training.loop as loop
@@ -39,7 +46,7 @@ def adam(fused: bool):
     return make
 
 
-def timed_fit(train, target, size: int, epochs: int, precision: str, fused: bool) -> dict:
+def timed_fit(train, target, size: int, epochs: int, precision: str, fused: bool, threads=None) -> dict:
     steps = [0.0]
     original = loop.train_one_epoch
 
@@ -55,10 +62,26 @@ def timed_fit(train, target, size: int, epochs: int, precision: str, fused: bool
         patches.enter_context(mock.patch.object(objectives, "make_optimizer", adam(fused)))
         started = time.perf_counter()
         classifier = loop.fit("t-fcn", train, target=target, image_size=size, epochs=epochs, patience=epochs,
-                              precision=precision, seed=0, progress=False)
+                              precision=precision, seed=0, progress=False, threads=threads)
         total = time.perf_counter() - started
     return {"images / s": classifier.training.image_passes / classifier.training.seconds,
             "steps share": steps[0] / total, "fit s": total}
+
+
+def busy_table(train, target, args) -> str:
+    """fit's seconds alone and beside `args.busy` busy processes, per threads setting, median of the rounds."""
+    measured: dict[tuple, list[float]] = {}
+    for _ in range(args.rounds):
+        for busy, threads in [(0, None)] + [(args.busy, threads) for threads in (None, 1, "auto")]:
+            with busy_cpu(busy):
+                result = timed_fit(train, target, args.sizes[0], args.epochs, "fp32", False, threads)
+            measured.setdefault((busy, threads), []).append(result["fit s"])
+    alone = float(np.median(measured[(0, None)]))
+    rows = [{"beside": f"{busy} busy" if busy else "alone", "threads": threads or "default (every core)",
+             "fit s": float(np.median(seconds)), "x alone": float(np.median(seconds)) / alone}
+            for (busy, threads), seconds in measured.items()]
+    return (f"{torch.get_num_threads()} threads, t-fcn fp32 at {args.sizes[0]} px on {args.task}, {args.epochs} epochs, "
+            f"median of {args.rounds} rounds\n" + format_table(rows, list(rows[0]), digits=2))
 
 
 def main() -> None:
@@ -68,8 +91,12 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--sizes", type=int, nargs="+", default=[96, 160])
     parser.add_argument("--data", default="runs/bench-reliability/data")
+    parser.add_argument("--busy", type=int, default=0, help="time fit alone and beside this many busy processes")
     args = parser.parse_args()
     train, target, _ = load_cell(Path(args.data), args.task, 0, "unseen")
+    if args.busy:
+        print(busy_table(train, target, args))
+        return
     precisions = ["fp32", "bf16"] if cpu_has_fast_bf16() else ["fp32"]
     variants = [(size, precision, fused) for size in args.sizes for precision in precisions for fused in (False, True)]
     measured: dict[tuple, list[dict]] = {}

@@ -192,3 +192,19 @@ def test_fit_computes_on_its_threads_and_leaves_the_process_setting_alone(monkey
 def test_fit_refuses_threads_that_are_not_a_whole_number_of_cores(square_demos, threads):
     with pytest.raises(ConfigError, match="threads must be a whole number of cores"):
         fit("fcn", square_demos, epochs=1, progress=False, threads=threads)
+
+
+def test_validating_every_other_epoch_chooses_among_the_validated_ones(monkeypatch, square_demos):
+    validated, original = [], fit_module.validate
+
+    def counted(run):
+        validated.append(run)
+        return original(run)
+
+    monkeypatch.setattr(fit_module, "validate", counted)
+    classifier = fit("fcn", square_demos, epochs=5, patience=10, validate_every=2, image_size=64, width=4,
+                     progress=False)
+    folds = len(classifier.training["validation"]["folds"])
+    assert len(validated) == 3 * folds  # epochs 2, 4 and the last, 5
+    assert classifier.training["best_epoch"] in (2, 4, 5)
+    assert [("score" in record) for record in classifier.training["history"]] == [False, True, False, True, True]

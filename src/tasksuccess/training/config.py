@@ -31,6 +31,8 @@ class TrainConfig:
     weight_decay: float = option(0.0, "weight decay (decoupled with adamw)", minimum=0)
     gradient_clip: float = option(0.0, "clip the gradient's norm to this (0: no clipping)", minimum=0)
     patience: int = option(10, "epochs without a better validation score before stopping", minimum=1)
+    validate_every: int = option(1, "validate the fold networks every this many epochs, and at the last; the epoch is "
+                                    "chosen among the validated ones", minimum=1)
     validation: str = option("folds", "folds: out-of-fold validation over demos (every demo held out once); "
                                       "holdout: early stopping on held-out demos (one network)", VALIDATIONS)
     folds: int = option(3, "number of folds, at most the number of demos (0: one per demo, at most 10)", minimum=0)

@@ -314,7 +314,8 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
                 for key, value in run_logs.items():
                     logs.setdefault(key, []).append(value)
             record = {"stage": stage.name, "epoch": epoch, **{key: float(np.mean(values)) for key, values in logs.items()}}
-            if validating:
+            validated = validating and (epoch % config.validate_every == 0 or epoch == epochs)
+            if validated:
                 results = []
                 for run in runs:
                     if data.target_frames is not None and run.objective.reads_target:
@@ -327,10 +328,10 @@ def train_runs(runs: list[FoldRun], data: Prepared, config: TrainConfig, device:
                     results.append(validate(run))
                 record.update(selection_score(runs, results, labels, config))
             history.append(record)
-            improved = validating and record["score"] < best_score - 1e-6
+            improved = validated and record["score"] < best_score - 1e-6
             if improved or not selects:
                 best_score, best_epochs[stage.name] = record.get("score", float("nan")), epoch
-                for run, result in zip(runs, results if validating else [None] * len(runs)):
+                for run, result in zip(runs, results if validated else [None] * len(runs)):
                     run.best_state = trained_state(run.evaluated)
                     run.best_logits = None if result is None else result["logits"]
             stale = 0 if improved else stale + 1
