@@ -81,6 +81,18 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     assert code == 0, err
 
 
+def test_predict_writes_the_progress_of_a_model_with_a_timing_path(tmp_path, capsys, data_folder):
+    code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn", "--trunk", "paper", "--out",
+                           str(tmp_path / "model"), "--epochs", "1", "--image-size", "64", "--width", "4",
+                           "--no-progress")
+    assert code == 0, err
+    code, out, err = run_cli(capsys, "predict", str(tmp_path / "model"), str(data_folder / "demo_000"))
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert code == 0 and out.splitlines()[0] == "frame,time_s,p_success,decision,uncertainty,uncertain,progress", err
+    expected = load(tmp_path / "model").predict_progress(read_demos(data_folder / "demo_000")[0])
+    np.testing.assert_allclose([float(row["progress"]) for row in rows], expected, atol=1e-5)
+
+
 def test_train_refuses_to_overwrite_a_model_folder(tmp_path, capsys, data_folder):
     (tmp_path / "model").mkdir()
     (tmp_path / "model" / "notes.txt").write_text("mine")

@@ -34,9 +34,16 @@ def test_the_onnx_file_gives_pytorchs_probabilities_at_any_batch_size(trained, t
     session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     for frames in (demos[0].frames[:1], demos[1].frames):
         images = Preprocessing.scale(classifier.preprocessing.resize(frames)).numpy()
-        member_logits, probability = session.run(None, {"images": images})
-        assert member_logits.shape == (len(classifier.networks), len(frames), 2)
-        np.testing.assert_allclose(probability, classifier.predict_proba(frames, decoder="frame"), atol=1e-4)
+        outputs = dict(zip([output.name for output in session.get_outputs()], session.run(None, {"images": images})))
+        assert outputs["member_logits"].shape == (len(classifier.networks), len(frames), 2)
+        np.testing.assert_allclose(outputs["success_probability"], classifier.predict_proba(frames, decoder="frame"),
+                                   atol=1e-4)
+        if classifier.has_progress:  # t-fcn's timing path, from the same pass
+            assert outputs["member_timing"].shape == (len(classifier.networks), len(frames))
+            np.testing.assert_allclose(np.clip(outputs["member_timing"].mean(axis=0), 0.0, 1.0),
+                                       classifier.predict_progress(frames), atol=1e-4)
+        else:
+            assert "member_timing" not in outputs
     metadata = {entry.key: json.loads(entry.value) for entry in onnx.load(str(path)).metadata_props}
     assert metadata["tasksuccess.preprocessing"] == {"image_size": 64}
     assert metadata["tasksuccess.thresholds"] == classifier.thresholds

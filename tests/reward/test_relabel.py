@@ -36,6 +36,7 @@ from tasksuccess.training import fit
 FRONT, WRIST = "observation.images.front", "observation.images.wrist"
 REWARD, SUCCESS = "next.reward", "next.success"
 PROBABILITY, UNCERTAINTY = "complementary_info.success_probability", "complementary_info.success_uncertainty"
+PROGRESS = "complementary_info.progress"
 EPISODES, FPS = 6, 10
 EPISODE_SCORES = scoring.episode_scores  # as the module has it, before a test wraps it
 DATA = "data/chunk-000/file-000.parquet"
@@ -345,6 +346,39 @@ def test_a_rerun_with_another_model_discards_the_stale_scores_and_another_reward
     assert done.reused == 2 and len(scored) == EPISODES - 2  # P(success) does not depend on the reward
     rewards = data_table(rewarded)
     np.testing.assert_allclose(rewards[REWARD].to_numpy(), 2 * table[PROBABILITY].to_numpy(), rtol=1e-6)
+
+
+def test_a_progress_reward_writes_the_progress_column_and_our_lerobot_reader_reads_the_copy(tmp_path, source, model):
+    timed = tmp_path / "t-fcn"
+    fit("t-fcn", read_demos(source), image_size=64, width=4, trunk="paper", epochs=1, precision="fp32",
+        progress=False).save(timed)
+    out, lines = tmp_path / "progress", []
+    code, printed = run_cli("relabel", timed, source, "--out", out, "--reward", "progress", "--no-progress")
+    assert code == 0 and "adding complementary_info.success_probability, complementary_info.success_uncertainty, " \
+                         "complementary_info.progress" in printed
+    assert "next.reward: progress with success_reward 1" in printed
+    classifier, table, seen = load(timed), data_table(out), 0
+    for demo in read_demos(out, labels="next.success"):  # the copy, read back as a LeRobotDataset
+        rows = table.filter(pc.equal(table["episode_index"], demo.metadata["episode_index"]))
+        progress, probability = classifier.predict_progress(demo), classifier.predict_proba(demo)
+        np.testing.assert_allclose(rows[PROGRESS].to_numpy(), progress, atol=1e-6)
+        called = probability >= classifier.threshold
+        np.testing.assert_allclose(rows[REWARD].to_numpy(), np.where(called, 1.0, progress), atol=1e-6)  # to 1
+        np.testing.assert_array_equal(demo.success, probability >= classifier.threshold)
+        seen += len(demo)
+    assert seen == len(table) and table.schema.field(PROGRESS).type == pa.float32()
+    assert json.loads((out / "meta/info.json").read_text())["features"][PROGRESS]["dtype"] == "float32"
+    assert json.loads(table.schema.metadata[b"huggingface"])["info"]["features"][PROGRESS]["dtype"] == "float32"
+    assert json.loads((out / "meta/stats.json").read_text())[PROGRESS]["count"] == [len(table)]
+
+    with pytest.raises(ConfigError, match="fcn has no timing path, so it gives no progress"):
+        relabel_lerobot(model, out, tmp_path / "refused", reward="progress", progress=False, log=lines.append)
+    assert nothing_written(tmp_path / "refused")
+    relabel_lerobot(model, out, tmp_path / "again", progress=False, log=lines.append)  # P(success) only
+    assert PROGRESS not in data_table(tmp_path / "again").column_names
+    assert ("replacing next.reward, next.success, complementary_info.success_probability, "
+            "complementary_info.success_uncertainty; removing complementary_info.progress (the model has no timing "
+            "path)") in lines
 
 
 # ---- what relabel trusts and refuses (issue 36) ---------------------------------------------------

@@ -201,13 +201,16 @@ def test_an_rgba_observation_is_scored_as_its_rgb(untrained):
     assert info["success_probability"] == pytest.approx(untrained.predict_proba(rgb)[0], abs=1e-6)
 
 
-def test_every_registered_reward_shape_gives_a_finite_reward_and_the_built_in_ones_their_numbers(untrained):
-    probabilities = (0.0, 0.39, 0.4, 1.0)
+def test_every_registered_reward_shape_gives_a_finite_reward_and_the_built_in_ones_their_numbers():
+    probabilities, progress = (0.0, 0.39, 0.4, 1.0), 0.25
+    timed = untrained_classifier("t-fcn", SIZE, width=4, trunk="paper")  # a timing path: every shape is allowed
     for name in reward_names():
-        function = RewardFunction(untrained, reward=name, success_reward=2.0, threshold=0.4)
-        assert all(math.isfinite(function.reward_of(p)) for p in probabilities) and reward_description(name)
-    numbers = {name: [RewardFunction(untrained, reward=name, success_reward=2.0, threshold=0.4).reward_of(p)
-                      for p in probabilities] for name in ("binary", "probability", "log-probability")}
+        function = RewardFunction(timed, reward=name, success_reward=2.0, threshold=0.4)
+        assert all(math.isfinite(function.reward_of(p, progress)) for p in probabilities) and reward_description(name)
+    numbers = {name: [RewardFunction(timed, reward=name, success_reward=2.0, threshold=0.4).reward_of(p, progress)
+                      for p in probabilities]
+               for name in ("binary", "probability", "log-probability", "progress", "progress+success")}
     assert numbers["binary"] == [0.0, 0.0, 2.0, 2.0] and numbers["probability"] == [0.0, 0.78, 0.8, 2.0]
     assert numbers["log-probability"] == [2.0 * math.log(1e-6), 2.0 * math.log(0.39), 2.0 * math.log(0.4), 0.0]
-    assert reward_names()[:3] == ["binary", "probability", "log-probability"]
+    assert numbers["progress"] == [0.5, 0.5, 2.0, 2.0] and numbers["progress+success"] == [0.25, 0.25, 2.25, 2.25]
+    assert reward_names()[:5] == ["binary", "probability", "log-probability", "progress", "progress+success"]

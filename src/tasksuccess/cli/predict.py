@@ -1,4 +1,5 @@
-"""`tasksuccess predict`: P(success) and the decision per frame of one demo, as CSV, and an overlay video."""
+"""`tasksuccess predict`: P(success) and the decision per frame of one demo (and the progress of a model with a timing
+path), as CSV, and an overlay video."""
 
 from __future__ import annotations
 
@@ -43,9 +44,12 @@ def predict(args: argparse.Namespace) -> None:
     demo = _one_demo(args, read_demos_at(args, args.path, classifier.preprocessing.image_size, like=classifier))
     scored = classifier.predict_episode(demo, batch_size=args.batch_size, decoder=decoder)
     probabilities, threshold, members = scored.probability, classifier.threshold_for(decoder), len(classifier.networks)
-    rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty", "uncertain"] if members > 1 else [])]
+    timed = scored.progress is not None  # a timing path: its progress from the same pass
+    rows = [PREDICTIONS_HEADER.split(",") + (["uncertainty", "uncertain"] if members > 1 else [])
+            + (["progress"] if timed else [])]
     rows += [[index, f"{time:.6f}", f"{probability:.6f}", int(probability >= threshold)]
              + ([f"{scored.spread[index]:.6f}", int(scored.uncertain[index])] if members > 1 else [])
+             + ([f"{scored.progress[index]:.6f}"] if timed else [])
              for index, (time, probability) in enumerate(zip(demo.frame_times, probabilities))]
     if not args.out:
         csv.writer(sys.stdout).writerows(rows)
@@ -74,7 +78,8 @@ def _one_demo(args: argparse.Namespace, demos):
 
 
 def add_command(commands) -> None:
-    predict_parser = commands.add_parser("predict", help="P(success) per frame of a demo or a folder of frames, as CSV")
+    predict_parser = commands.add_parser("predict", help="P(success) per frame of a demo or a folder of frames, as CSV "
+                                         "(and the progress, for a model with a timing path)")
     predict_parser.add_argument("model_dir")
     predict_parser.add_argument("path", help="a demo folder, a folder of frames or a video file")
     predict_parser.add_argument("--out", help="CSV file to write (default: standard output)")

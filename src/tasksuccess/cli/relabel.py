@@ -17,7 +17,8 @@ def relabel(args: argparse.Namespace) -> None:
                            ray_address=args.ray, backend=args.backend, precision=args.precision, threads=args.threads,
                            overwrite=args.overwrite, progress=not args.no_progress, log=print)
     print(f"relabelled {done.episodes} episodes, {done.frames} frames ({done.scored} scored now, {done.reused} by an "
-          f"earlier run); next.reward: {args.reward} x {args.success_reward:g}; copy written to {done.out}; "
+          f"earlier run); next.reward: {args.reward} with success_reward {args.success_reward:g}; copy written to "
+          f"{done.out}; "
           + UPLOAD_NOTE)
 
 
@@ -33,7 +34,8 @@ def add_command(commands) -> None:
     shapes = "; ".join(f"{name}: {reward_description(name)}" for name in reward_names())
     relabel_parser.add_argument("--reward", choices=reward_names(), default="binary",
                                 help=f"next.reward, with success_reward = --success-reward: {shapes} (default: binary)")
-    relabel_parser.add_argument("--success-reward", type=float, default=1.0, help="the reward's scale (default: 1)")
+    relabel_parser.add_argument("--success-reward", type=float, default=1.0,
+                                help="the reward's scale, or progress+success's bonus (default: 1)")
     relabel_parser.add_argument("--camera", help="camera feature(s) to score (default: the one the model learned from)")
     relabel_parser.add_argument("--workers", type=POSITIVE, default=1,
                                 help="episodes scored at once in local processes (default: 1)")

@@ -3,8 +3,10 @@
 The file takes `images`: float32 B x 3 x S x S (B x V x 3 x S x S for a model that
 reads V cameras), frames resized to S x S (bilinear, antialiased) and scaled to
 [0, 1], as `Preprocessing` does; the batch size is free. It gives `member_logits`
-(M x B x 2, each ensemble member's class logits) and `success_probability` (B, the
-members' mean calibrated P(success)). Its metadata holds the preprocessing, the
+(M x B x 2, each ensemble member's class logits), `success_probability` (B, the
+members' mean calibrated P(success)) and, for a model whose networks have a timing
+path (T-FCN), `member_timing` (M x B, each member's timing output t/(T-1), from the
+same pass: the progress is their mean clipped to [0, 1]). Its metadata holds the preprocessing, the
 calibration, the thresholds and the temporal filter as JSON, so the file alone is
 enough to decide. Sequence models (which read windows of frame embeddings) are
 not exported.
@@ -27,20 +29,25 @@ OPSET = 18
 
 class _Exported(nn.Module):
     """Every member on the same images (its paper blocks pooled first, inference/rewrites.py), their class logits
-    stacked and their calibrated mean."""
+    stacked and their calibrated mean, and their timing outputs stacked where they have a timing path."""
 
     def __init__(self, classifier) -> None:
         super().__init__()
         from tasksuccess.inference.rewrites import inference_copy
 
         self.members = nn.ModuleList(inference_copy(network) for network in classifier.networks)
+        self.timing = classifier.model_config.predicts_timing
         calibration = classifier.calibration
         self.scale, self.offset = float(calibration.scale), float(calibration.bias + calibration.shift)
 
     def forward(self, images: torch.Tensor):
-        logits = torch.stack([member(images)["logits"].float() for member in self.members])
+        outputs = [member(images) for member in self.members]
+        logits = torch.stack([output["logits"].float() for output in outputs])
         success = logits[..., 1] - logits[..., 0]
-        return logits, torch.sigmoid(self.scale * success + self.offset).mean(dim=0)
+        probability = torch.sigmoid(self.scale * success + self.offset).mean(dim=0)
+        if self.timing:
+            return logits, probability, torch.stack([output["timing"].float() for output in outputs])
+        return logits, probability
 
 
 def _input_shape(classifier) -> tuple[int, ...]:
@@ -55,14 +62,14 @@ def onnx_bytes(classifier) -> bytes:
         raise ConfigError(f"{classifier.model_name} reads windows of frames; only frame models export to ONNX")
     module = _Exported(classifier).eval()
     example = torch.rand(_input_shape(classifier))
+    outputs = {"member_logits": {1: "batch"}, "success_probability": {0: "batch"}}
+    if module.timing:
+        outputs["member_timing"] = {1: "batch"}
     buffer = io.BytesIO()
     with torch.inference_mode(False), torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # the TorchScript exporter: exact, and needs no onnxscript
-        torch.onnx.export(module, (example,), buffer, input_names=["images"],
-                          output_names=["member_logits", "success_probability"],
-                          dynamic_axes={"images": {0: "batch"}, "member_logits": {1: "batch"},
-                                        "success_probability": {0: "batch"}},
-                          opset_version=OPSET, dynamo=False)
+        torch.onnx.export(module, (example,), buffer, input_names=["images"], output_names=list(outputs),
+                          dynamic_axes={"images": {0: "batch"}, **outputs}, opset_version=OPSET, dynamo=False)
     return _with_metadata(buffer.getvalue(), classifier)
 
 

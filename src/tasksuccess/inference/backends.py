@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib.util
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy
 import torch
@@ -36,8 +36,9 @@ class BackendInput:
     `networks` is the classifier's own list: the eager PyTorch backend runs them as they are at each call (AdaBN
     counts at once), a backend that snapshots them (an export, a compilation) copies them when it is prepared.
     `dtype` says the autocast dtype inference runs in now (None: fp32), so a precision changed after the backend
-    was prepared counts where the backend computes eagerly. `onnx` gives the networks' ONNX export
-    (export/onnx.py), made only when a backend reads it. `decisions` turns every member's class logits
+    was prepared counts where the backend computes eagerly. `timing` says the networks have a timing path
+    (their forward returns `timing`), which every backend returns beside the logits. `onnx` gives the networks'
+    ONNX export (export/onnx.py), made only when a backend reads it. `decisions` turns every member's class logits
     (a list of N x 2 tensors) of a batch of frames into the classifier's frame decisions (N bools), which INT8
     compares before and after quantising. `quantisation_frames` are the frames INT8 measures activation ranges on
     (uint8, as `preprocessing.resize_views` gives them), None if unknown.
@@ -45,6 +46,7 @@ class BackendInput:
 
     networks: list[nn.Module]
     reads: str  # "frame" or "window"
+    timing: bool  # the networks' forward returns `timing` too (T-FCN's timing path)
     device: str
     dtype: Callable[[], torch.dtype | None]
     model_name: str  # for messages
@@ -102,6 +104,13 @@ def check_threads(threads) -> None:
         raise ConfigError(f"threads must be a whole number of cores, at least 1, or 'auto', got {threads!r}")
 
 
+class FrameOutputs(NamedTuple):
+    """What a backend gives of a batch of frames, per member, float32 on the CPU, from one pass of the networks."""
+
+    logits: list[torch.Tensor]  # B x 2 class logits of a frame model; B x E frame embeddings of a window model
+    timing: list[torch.Tensor] | None  # B, the timing path's t/(T-1); None where the networks have none
+
+
 class Backend:
     """Runs the members of one classifier (`members`, a `BackendInput`): prepared once, then called per batch of
     preprocessed frames.
@@ -128,9 +137,9 @@ class Backend:
         """What the members compute in: "fp32" or "bf16"."""
         raise NotImplementedError
 
-    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
-        """Per member of uint8 `pixels`, float32 on the CPU: the class logits (B x 2) of a frame model, the frame embeddings
-        (B x E) of a window model."""
+    def frame_outputs(self, pixels: torch.Tensor) -> FrameOutputs:
+        """Per member of uint8 `pixels`: the class logits (B x 2) of a frame model, the frame embeddings (B x E) of a
+        window model, and the timing output (B) of networks with a timing path (`members.timing`)."""
         raise NotImplementedError
 
     def window_logits(self, member: int, windows: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from tasksuccess.core.preprocessing import Preprocessing
-from tasksuccess.inference.backends import Backend, BackendInput, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, FrameOutputs, register_backend
 from tasksuccess.inference.rewrites import inference_copy
 
 
@@ -27,7 +27,9 @@ class CompiledBackend(Backend):
     def precision(self) -> str:
         return "bf16" if self.dtype == torch.bfloat16 else "fp32"
 
-    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+    def frame_outputs(self, pixels: torch.Tensor) -> FrameOutputs:
         images = Preprocessing.scale(pixels).to(self.members.device, self.dtype)
         with torch.inference_mode():
-            return [network(images)["logits"].float().cpu() for network in self.networks]
+            outputs = [network(images) for network in self.networks]
+        timing = [output["timing"].float().cpu() for output in outputs] if self.members.timing else None
+        return FrameOutputs([output["logits"].float().cpu() for output in outputs], timing)

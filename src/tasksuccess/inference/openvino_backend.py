@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from tasksuccess.core.errors import ConfigError, ModelFileError
-from tasksuccess.inference.backends import Backend, BackendInput, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, FrameOutputs, register_backend
 
 
 def cache_folder() -> Path:
@@ -94,6 +94,10 @@ class OpenVinoBackend(Backend):
     def precision(self) -> str:
         return self._precision
 
-    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+    def frame_outputs(self, pixels: torch.Tensor) -> FrameOutputs:
         result = self.request.infer({"images": np.ascontiguousarray(pixels.numpy(), dtype=np.uint8)})
-        return list(torch.from_numpy(np.array(result["member_logits"], dtype=np.float32)))
+
+        def per_member(output: str) -> list[torch.Tensor]:
+            return list(torch.from_numpy(np.array(result[output], dtype=np.float32)))
+
+        return FrameOutputs(per_member("member_logits"), per_member("member_timing") if self.members.timing else None)

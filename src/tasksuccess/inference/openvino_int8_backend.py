@@ -121,5 +121,6 @@ class OpenVinoInt8Backend(OpenVinoBackend):
         with torch.inference_mode():
             reference = [network.eval()(self.quantisation_inputs.to(members.device))["logits"].float().cpu()
                          for network in members.networks]
-        decisions = [members.decisions(outputs) for outputs in (reference, self.frame_outputs(torch.as_tensor(members.quantisation_frames)))]
+        quantised_logits = self.frame_outputs(torch.as_tensor(members.quantisation_frames)).logits
+        decisions = [members.decisions(outputs) for outputs in (reference, quantised_logits)]
         return float((decisions[0] == decisions[1]).mean())

@@ -6,7 +6,7 @@ import torch
 
 from tasksuccess.core.hardware import autocast
 from tasksuccess.core.preprocessing import Preprocessing
-from tasksuccess.inference.backends import Backend, BackendInput, register_backend
+from tasksuccess.inference.backends import Backend, BackendInput, FrameOutputs, register_backend
 from tasksuccess.models.backbone import FeatureNetwork
 
 
@@ -32,24 +32,27 @@ class TorchBackend(Backend):
     def _autocast(self):
         return autocast(torch.device(self.members.device), self.members.dtype())
 
-    def frame_outputs(self, pixels: torch.Tensor) -> list[torch.Tensor]:
+    def frame_outputs(self, pixels: torch.Tensor) -> FrameOutputs:
         members = self.members
         images = Preprocessing.scale(pixels).to(members.device)
-        shared, outputs = {}, []
+        shared, outputs, timing = {}, [], []
         with torch.inference_mode(), self._autocast():
             for network in members.networks:
                 network.eval()
                 if members.reads == "window":
-                    output = network.embed(images)
-                elif isinstance(network, FeatureNetwork) and network.frozen:
+                    outputs.append(network.embed(images).float().cpu())
+                    continue
+                if isinstance(network, FeatureNetwork) and network.frozen:
                     key = id(network.backbone)
                     if key not in shared:
                         shared[key] = network.features(images)
-                    output = network.classify(shared[key])["logits"]
+                    output = network.classify(shared[key])
                 else:
-                    output = network(images)["logits"]
-                outputs.append(output.float().cpu())
-        return outputs
+                    output = network(images)
+                outputs.append(output["logits"].float().cpu())
+                if members.timing:
+                    timing.append(output["timing"].float().cpu())
+        return FrameOutputs(outputs, timing if members.timing else None)
 
     def window_logits(self, member: int, windows: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
         network, device = self.members.networks[member], self.members.device

@@ -50,6 +50,7 @@ class FCNConfig(ModelConfig):
 
 @dataclass
 class TimingFCNConfig(FCNConfig):
+    predicts_timing: ClassVar[bool] = True  # the timing path: t/(T-1), the progress a classifier gives
     timing_weight: float = option(1.0, "weight of the timing MSE against cross-entropy", minimum=0)
     target_timing: bool = option(False, "train the timing path on the unlabelled target demos' frames too (their "
                                         "timing t/(T-1) needs no success label; needs target demos)")

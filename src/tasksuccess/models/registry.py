@@ -27,6 +27,7 @@ class ModelConfig:
 
     reads: ClassVar[str] = "frame"
     has_embedder: ClassVar[bool] = False  # reads the embeddings of a frame network it trains first (or is given)
+    predicts_timing: ClassVar[bool] = False  # its network's forward also returns `timing` (models/network.py)
     # What a model.json written before an option existed meant by leaving it out, where that is not today's default.
     absent_in_older_files: ClassVar[dict] = {}
 

@@ -1,14 +1,16 @@
 """`relabel_lerobot`: a copy of a LeRobotDataset whose rewards and success flags are a trained classifier's.
 
-Per frame the copy holds `next.reward` (the reward `RewardFunction` gives:
-binary, probability or log-probability, times `success_reward`), `next.success`
-(P(success) at or above the classifier's threshold for its decoder),
-`complementary_info.success_probability` (P(success) exactly as `predict_proba`
-gives it on the episode our reader reads, with the camera the model learned from)
-and, for a model of several networks, `complementary_info.success_uncertainty`
-(their spread, as `predict_uncertainty` gives it). One network has no spread, so
-that column is left out (and one left by an earlier relabel removed) rather than
-filled with zeros or NaN. Everything else is copied as it is (relabel_copy.py),
+Per frame the copy holds `next.reward` (the reward `RewardFunction` gives with the
+registered shape chosen: binary, probability, log-probability, progress or
+progress+success), `next.success` (P(success) at or above the classifier's threshold
+for its decoder), `complementary_info.success_probability` (P(success) exactly as
+`predict_proba` gives it on the episode our reader reads, with the camera the model
+learned from), for a model of several networks `complementary_info.success_uncertainty`
+(their spread, as `predict_uncertainty` gives it) and, for a model with a timing path,
+`complementary_info.progress` (as `predict_progress` gives it, from the same pass).
+One network has no spread, and a model without a timing path no progress, so such a
+column is left out (and one left by an earlier relabel removed) rather than filled
+with zeros or NaN. Everything else is copied as it is (relabel_copy.py),
 in the source's own layout: a v2.1 dataset gives a v2.1 copy, since laying its
 videos out as v3.0 would mean re-encoding or remuxing them.
 
@@ -53,6 +55,7 @@ from tasksuccess.reward.relabel_scoring import ScoringJob, check_ray_address, sc
 REWARD, SUCCESS = "next.reward", "next.success"
 PROBABILITY = "complementary_info.success_probability"
 UNCERTAINTY = "complementary_info.success_uncertainty"
+PROGRESS = "complementary_info.progress"
 STAGING_RECORD = "staging.json"  # in the work folder: the staging folder a run is assembling the copy in, and its pid
 
 
@@ -96,10 +99,10 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
     layout = read_layout(dataset)  # every episode's metadata and files checked by the reader, a bad one named
     threads = threads or _default_threads(workers, ray_address)
     classifier = load(model, backend=backend, precision=precision, threads=threads)
-    rewards = RewardFunction(classifier, reward, success_reward)
+    rewards = RewardFunction(classifier, reward, success_reward)  # a progress reward without a timing path: refused
     reading = reading_options(classifier, layout, camera)
     entries = find_demos(dataset, format="lerobot", **reading)  # the chosen camera's files checked too
-    columns, removed = _columns(len(classifier.networks), layout.info["features"])
+    columns, removed = _columns(classifier, layout.info["features"])
     replaced = [column.name for column in columns if column.name in layout.info["features"]]
     added = [column.name for column in columns if column.name not in layout.info["features"]]
     log(columns_line(replaced, added, removed))
@@ -122,8 +125,8 @@ def relabel_lerobot(model: str | Path, dataset: str | Path, out: str | Path, *, 
         try:
             with progress_bar(total=len(indices), desc="Relabelling", unit="episode", enabled=progress,
                               initial=len(done)) as bar:
-                for index, probability, uncertainty in scored(job, classifier, layout, pending, workers, ray_address):
-                    cache.save(index, probability, uncertainty)
+                for index, scores in scored(job, classifier, layout, pending, workers, ray_address):
+                    cache.save(index, scores)
                     bar.update(1)
         except BaseException:
             if not cache.done():  # nothing a rerun could resume from
@@ -152,12 +155,16 @@ def _remove_dead_staging(work: Path, out: Path) -> None:
     (work / STAGING_RECORD).unlink()
 
 
-def _columns(networks: int, features: dict) -> tuple[list[Column], list[str]]:
-    """The columns to write, and those to remove: a spread left by an earlier relabel, which one network cannot give."""
+def _columns(classifier, features: dict) -> tuple[list[Column], list[str]]:
+    """The columns to write, and those to remove: a spread or a progress left by an earlier relabel, which this model
+    cannot give (one network has no spread, a model without a timing path no progress)."""
     columns = [Column(REWARD, "float32"), Column(SUCCESS, "bool"), Column(PROBABILITY, "float32")]
-    if networks > 1:
-        return columns + [Column(UNCERTAINTY, "float32")], []
-    return columns, [UNCERTAINTY] if UNCERTAINTY in features else []
+    given = {UNCERTAINTY: len(classifier.networks) > 1, PROGRESS: classifier.has_progress}
+    columns += [Column(name, "float32") for name, gives in given.items() if gives]
+    return columns, [name for name, gives in given.items() if not gives and name in features]
+
+
+WHY_REMOVED = {UNCERTAINTY: "one network has no spread", PROGRESS: "the model has no timing path"}
 
 
 def columns_line(replaced: list[str], added: list[str], removed: list[str]) -> str:
@@ -165,7 +172,7 @@ def columns_line(replaced: list[str], added: list[str], removed: list[str]) -> s
     parts = [f"{verb} {', '.join(names)}" for verb, names in (("replacing", replaced), ("adding", added),
                                                               ("removing", removed)) if names]
     if removed:
-        parts[-1] += " (one network has no spread)"
+        parts[-1] += f" ({'; '.join(WHY_REMOVED[name] for name in removed)})"
     return "; ".join(parts)
 
 
@@ -235,10 +242,14 @@ def _trained_camera(classifier, layout: Layout, trained: list[str]) -> str:
 
 
 def _values(cache: ScoreCache, rewards: RewardFunction, index: int) -> dict[str, np.ndarray]:
-    """An episode's new columns, from its stored P(success): the reward and decision as `RewardFunction` gives them."""
-    probability, uncertainty = cache.load(index)
-    values = {REWARD: np.array([rewards.reward_of(float(value)) for value in probability], dtype=np.float32),
+    """An episode's new columns, from its stored scores: the reward and decision as `RewardFunction` gives them."""
+    scores = cache.load(index)
+    probability, progress = scores.probability, scores.progress
+    frames = [(float(value), None if progress is None else float(progress[frame]))
+              for frame, value in enumerate(probability)]
+    values = {REWARD: np.array([rewards.reward_of(*frame) for frame in frames], dtype=np.float32),
               SUCCESS: probability >= rewards.threshold, PROBABILITY: probability}
-    if uncertainty is not None:
-        values[UNCERTAINTY] = uncertainty
+    for name, column in ((UNCERTAINTY, scores.uncertainty), (PROGRESS, progress)):
+        if column is not None:
+            values[name] = column
     return values

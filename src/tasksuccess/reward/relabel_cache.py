@@ -1,9 +1,9 @@
 """Scored episodes kept while a relabel runs, so that a killed run redoes only the episodes it had not finished.
 
 A hidden folder beside the output (`.<out>.relabel-work`) holds one file per
-scored episode (its P(success) per frame and, for several networks, their
-spread), each written under a temporary name and renamed, and `key.json`: what
-the scores depend on (the model folder's files, the source dataset's files, how
+scored episode (its P(success) per frame, for several networks their spread,
+for a model with a timing path its progress), each written under a temporary
+name and renamed, and `key.json`: what the scores depend on (the model folder's files, the source dataset's files, how
 frames are read, the inference backend and precision). A rerun with the same key
 takes those files as done; one with another key (another model, an edited
 dataset, another camera) discards them first. The reward and the decision are not
@@ -25,10 +25,11 @@ import numpy as np
 
 from tasksuccess.core.errors import DataError
 from tasksuccess.core.safe_outputs import open_lock_file, replaced_file, write_text_atomically
+from tasksuccess.reward.relabel_scoring import EpisodeScores
 
 KEY_FILE = "key.json"
 LOCK_FILE = ".lock"
-SCORES_FORMAT = 1  # what an episode file holds; part of the key
+SCORES_FORMAT = 2  # what an episode file holds; part of the key (2: the progress too)
 
 
 def work_folder(out: Path) -> Path:
@@ -92,16 +93,18 @@ class ScoreCache:
     def done(self) -> set[int]:
         return {int(path.stem.split("_")[1]) for path in self.folder.glob("episode_*.npz")}
 
-    def save(self, index: int, probability: np.ndarray, uncertainty: np.ndarray | None) -> None:
-        arrays = {"probability": probability} if uncertainty is None else {"probability": probability,
-                                                                           "uncertainty": uncertainty}
+    def save(self, index: int, scores: EpisodeScores) -> None:
+        arrays = {name: values for name, values in (("probability", scores.probability),
+                                                    ("uncertainty", scores.uncertainty),
+                                                    ("progress", scores.progress)) if values is not None}
         with replaced_file(self._path(index)) as file:
             np.savez(file, **arrays)
 
-    def load(self, index: int) -> tuple[np.ndarray, np.ndarray | None]:
-        """(P(success), the spread or None) of a scored episode."""
+    def load(self, index: int) -> EpisodeScores:
+        """The scores of a scored episode (the spread and the progress None where it has none)."""
         with np.load(self._path(index)) as stored:
-            return stored["probability"], stored["uncertainty"] if "uncertainty" in stored else None
+            return EpisodeScores(stored["probability"], *(stored[name] if name in stored else None
+                                                          for name in ("uncertainty", "progress")))
 
     def remove(self) -> None:
         """The folder, once the copy is complete (the lock is held until then)."""

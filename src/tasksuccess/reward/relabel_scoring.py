@@ -41,7 +41,17 @@ TASKS_PER_WORKER = 4
 TASKS_IN_FLIGHT_PER_CORE = 2
 RAY_CONNECT_TIMEOUT_S = 3.0
 
-Scored = tuple[int, np.ndarray, np.ndarray | None]  # episode index, P(success) per frame, the members' spread or None
+
+@dataclass(frozen=True)
+class EpisodeScores:
+    """What a relabel keeps of a scored episode, per frame: all the copy's columns derive from it."""
+
+    probability: np.ndarray  # float32, P(success) as predict_proba gives it
+    uncertainty: np.ndarray | None  # float32, the members' spread as predict_uncertainty gives it; None: one network
+    progress: np.ndarray | None  # float32, as predict_progress gives it; None: no timing path
+
+
+Scored = tuple[int, EpisodeScores]  # episode index, its scores
 
 
 @dataclass(frozen=True)
@@ -57,15 +67,17 @@ class ScoringJob:
     threads: int | None
 
 
-def episode_scores(classifier, demo) -> tuple[np.ndarray, np.ndarray | None]:
-    """P(success) per frame as `predict_proba` gives it, and the members' spread as `predict_uncertainty` does (None
-    for one network), from one pass of the networks where calling both would run them twice."""
+def episode_scores(classifier, demo) -> EpisodeScores:
+    """P(success) per frame as `predict_proba` gives it, the members' spread as `predict_uncertainty` does, and the
+    progress as `predict_progress` does, from one pass of the networks where calling each would run them again."""
     single_camera = classifier.model_config.camera_names() is None  # its camera was settled once, for every episode
-    members = classifier.member_probabilities(demo.frames if single_camera else demo)
+    scores = classifier.member_scores(demo.frames if single_camera else demo)
+    members, progress = scores.probabilities, scores.progress
     decoder, state = registered_decoder(classifier.decoder), classifier.decoder_states.get(classifier.decoder)
     decoder.check_usable(state)
-    probability = decoder.episode(members.mean(axis=0), state).astype(np.float32)
-    return probability, members.std(axis=0).astype(np.float32) if len(members) > 1 else None
+    return EpisodeScores(decoder.episode(members.mean(axis=0), state).astype(np.float32),
+                         members.std(axis=0).astype(np.float32) if len(members) > 1 else None,
+                         None if progress is None else progress.astype(np.float32))
 
 
 def score_episodes(classifier, dataset: Path, episodes: list[int], reading: dict) -> Iterator[Scored]:
@@ -75,7 +87,7 @@ def score_episodes(classifier, dataset: Path, episodes: list[int], reading: dict
     demos = read_demos(dataset, format="lerobot", lazy=True, image_size=classifier.preprocessing.image_size,
                        episodes=",".join(map(str, episodes)), **reading)
     for demo in demos:
-        yield (int(demo.metadata["episode_index"]), *episode_scores(classifier, demo))
+        yield int(demo.metadata["episode_index"]), episode_scores(classifier, demo)
 
 
 def scored(job: ScoringJob, classifier, layout: Layout, episodes: list[int], workers: int,

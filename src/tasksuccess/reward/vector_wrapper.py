@@ -41,8 +41,8 @@ class SuccessRewardVector(gymnasium.vector.VectorWrapper):
 
     `info` holds, per sub-environment as gymnasium lays vector infos out (an array
     and a `_key` mask per key): `success_probability`, `success`,
-    `success_uncertainty` (ensembles), and the environment's own `env_reward` and
-    `env_success`.
+    `success_uncertainty` (ensembles), `progress` (models with a timing path), and the
+    environment's own `env_reward` and `env_success`.
     """
 
     def __init__(self, env, classifier, observation_key: str | None = None, camera: str | None = None,
@@ -76,8 +76,8 @@ class SuccessRewardVector(gymnasium.vector.VectorWrapper):
         if not len(which):
             return np.zeros(0)
         streams = [self.functions[index].stream for index in which]
-        members = streams[0].batch_member_probabilities(streams, frames)
-        return np.array([self.functions[index].advance(members[:, row]) for row, index in enumerate(which)])
+        scores = streams[0].batch_member_scores(streams, frames)
+        return np.array([self.functions[index].advance(scores.frame(row)) for row, index in enumerate(which)])
 
     def reset(self, *, seed=None, options=None):
         mask = None if options is None else options.get("reset_mask")  # read first: the vector env pops it

@@ -14,7 +14,11 @@ class SuccessReward(gymnasium.Wrapper):
     The frame is chosen as `ObservationFrame` says (the observation itself,
     `observation[observation_key]`, a dict's "image" or `env.render()`, and `camera`
     of a dict of cameras). The environment's own reward and success flag stay in
-    `info["env_reward"]` and `info["env_success"]`. For a gymnasium `VectorEnv`,
+    `info["env_reward"]` and `info["env_success"]`; `info` also holds the frame's
+    `success_probability`, `success` and, for a model with a timing path, its `progress`.
+    `reward` is a registered shape (reward/function.py: `binary`, `probability`,
+    `log-probability`, and for models with a timing path `progress` and
+    `progress+success`). For a gymnasium `VectorEnv`,
     `SuccessRewardVector` scores every sub-environment's frame in one call.
 
     Beside vectorised environments or a learner that keep the other cores busy,

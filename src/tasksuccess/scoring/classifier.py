@@ -19,6 +19,7 @@ from torch import nn
 
 from tasksuccess.decision.calibration import Calibration, success_logits
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
+from tasksuccess.decision.member_scores import MemberScores
 from tasksuccess.decision.stream import DecodedStream
 from tasksuccess.demos.demo import Demo
 from tasksuccess.core.errors import ConfigError, DataWarning, ModelFileError
@@ -30,7 +31,7 @@ from tasksuccess.models.backbone import weights_record_text
 from tasksuccess.models.registry import ModelConfig, model_spec
 from tasksuccess.models.sequence import gather_windows, window_indices
 from tasksuccess.core.preprocessing import Preprocessing, as_frame_batch, as_one_frame
-from tasksuccess.scoring.member_predictions import MemberPredictions
+from tasksuccess.scoring.member_predictions import MemberPredictions, no_progress_error
 from tasksuccess.core.training_record import TrainingRecord
 
 PRECISIONS = ("auto", "fp32", "bf16")
@@ -40,9 +41,11 @@ class SuccessClassifier(MemberPredictions):
     """Trained networks (one, or the members of an ensemble) with everything needed to decide.
 
     P(success) of a frame is the members' mean of their calibrated probabilities;
-    their spread is the uncertainty. `decoder` names the decoder (decision/decoders.py)
-    that turns them into what the classifier returns; `decoder="filter"` passes them
-    through a causal two-state filter over the episode. `decoder_states` holds the state
+    their spread is the uncertainty. A model whose networks have a timing path (T-FCN)
+    also gives each frame's progress (`predict_progress`), from the same pass.
+    `decoder` names the decoder (decision/decoders.py) that turns them into what the
+    classifier returns; `decoder="filter"` passes them through a causal two-state filter
+    over the episode. `decoder_states` holds the state
     each decoder that has one fitted from the training labels (decoder name -> state:
     "filter" -> its `TemporalFilter`); `thresholds` holds the decision threshold of each
     decoder; `threshold` is the one in use.
@@ -117,7 +120,7 @@ class SuccessClassifier(MemberPredictions):
     def backend_input(self) -> BackendInput:
         """What a backend is given to run the members (inference/backends.py): never the classifier itself.
         Its callables are partials, not lambdas, so that a classifier stays picklable."""
-        return BackendInput(networks=self.networks, reads=self.reads, device=self.device,
+        return BackendInput(networks=self.networks, reads=self.reads, timing=self.has_progress, device=self.device,
                             dtype=partial(getattr, self, "inference_dtype"), model_name=self.model_name,
                             onnx=partial(onnx_bytes, self), decisions=partial(frame_decisions, self),
                             quantisation_frames=self.quantisation_frames)
@@ -182,6 +185,16 @@ class SuccessClassifier(MemberPredictions):
         """What the networks read: "frame" (each frame alone) or "window" (the frames up to it)."""
         return self.model_config.reads
 
+    @property
+    def has_progress(self) -> bool:
+        """Whether the networks have a timing path, whose output is the progress a frame is given."""
+        return self.model_config.predicts_timing
+
+    def check_progress(self) -> None:
+        """A `ConfigError` naming the model unless it has a timing path."""
+        if not self.has_progress:
+            raise no_progress_error(self.display_name)
+
     def member_logits(self, frames, batch_size: int = 64) -> np.ndarray:
         """Raw success logits (logit[1] - logit[0]) of every member, float64 members x T.
 
@@ -189,6 +202,16 @@ class SuccessClassifier(MemberPredictions):
         a dict of camera name -> frames). For a model that reads windows, `frames` are
         one episode in time order, and frame t is read with the frames before it.
         """
+        return self.member_outputs(frames, batch_size)[0]
+
+    def member_scores(self, frames, batch_size: int = 64) -> MemberScores:
+        """Every member's calibrated P(success) and, with a timing path, timing output, from one pass."""
+        logits, timing = self.member_outputs(frames, batch_size)
+        return MemberScores(self.calibration.probability(logits), timing)
+
+    def member_outputs(self, frames, batch_size: int = 64) -> tuple[np.ndarray, np.ndarray | None]:
+        """Every member's raw success logits (as `member_logits`) and timing outputs (float64 members x T; None
+        without a timing path), from one pass of the networks."""
         if batch_size < 1:
             raise ConfigError(f"batch_size must be at least 1, got {batch_size}")
         if isinstance(frames, Demo):
@@ -201,17 +224,18 @@ class SuccessClassifier(MemberPredictions):
             views = self.preprocessing.resize_views(frames, cameras)
             count, resized = len(views), lambda start: views[start : start + batch_size]
         if not count:
-            return np.zeros((len(self.networks), 0))
-        outputs = [[] for _ in self.networks]
-        for start in range(0, count, batch_size):
-            for member, logits in zip(outputs, self.backend.frame_outputs(resized(start))):
-                member.append(logits)
-        per_member = [torch.cat(member) for member in outputs]
+            empty = np.zeros((len(self.networks), 0))
+            return empty, empty if self.has_progress else None
+        batches = [self.backend.frame_outputs(resized(start)) for start in range(0, count, batch_size)]
+        per_member = [torch.cat(member) for member in zip(*(batch.logits for batch in batches))]
+        timing = (self.checked_outputs(np.stack([torch.cat(member).double().numpy()
+                                                 for member in zip(*(batch.timing for batch in batches))]))
+                  if self.has_progress else None)
         if self.reads == "window":
             per_member = [torch.cat([self.window_logits(index, embeddings, ends)
                                      for ends in torch.arange(len(embeddings)).split(batch_size)])
                           for index, embeddings in enumerate(per_member)]
-        return self.checked_logits(np.stack([success_logits(logits.numpy()) for logits in per_member]))
+        return self.checked_outputs(np.stack([success_logits(logits.numpy()) for logits in per_member])), timing
 
     def window_logits(self, member: int, embeddings: torch.Tensor, ends: torch.Tensor) -> torch.Tensor:
         """Member `member`'s class logits of the frames `ends` of an episode (T x E frame embeddings), each read in
@@ -219,15 +243,12 @@ class SuccessClassifier(MemberPredictions):
         indices, padding = window_indices(ends, torch.arange(len(embeddings)), self.model_config.window)
         return self.backend.window_logits(member, gather_windows(embeddings, indices, padding), padding)
 
-    def checked_logits(self, logits: np.ndarray) -> np.ndarray:
-        """`logits`, once they are known to be finite (a broken model raises here, not in a decision later)."""
-        if not np.isfinite(logits).all():
+    def checked_outputs(self, outputs: np.ndarray) -> np.ndarray:
+        """`outputs` (logits, timing), once they are known to be finite (a broken model raises here, not in a
+        decision later)."""
+        if not np.isfinite(outputs).all():
             raise ModelFileError(f"{self.model_name}: the network gave NaN or infinite outputs; the model is broken")
-        return logits
-
-    def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
-        """Calibrated P(success) of every member, float64 members x T."""
-        return self.calibration.probability(self.member_logits(frames, batch_size))
+        return outputs
 
     def stream(self) -> SuccessStream:
         """A live view, one frame at a time, giving the same numbers as predict_proba on the episode."""
@@ -295,35 +316,34 @@ class SuccessStream(DecodedStream):
         self.history = ([deque(maxlen=classifier.model_config.window) for _ in classifier.networks]
                         if classifier.reads == "window" else [])
 
-    def member_probabilities(self, frame) -> np.ndarray:
-        """Every member's calibrated P(success) of this frame, before a decoder reads it (the episode's next frame)."""
+    def member_scores(self, frame) -> MemberScores:
+        """Every member's calibrated P(success) (and timing) of this frame, before a decoder reads it (the episode's
+        next frame)."""
         classifier = self.classifier
         if classifier.reads == "window":
-            return classifier.calibration.probability(self._window_logits(as_one_frame(frame)))
-        if classifier.model_config.camera_names() is None:
-            return classifier.member_probabilities(as_one_frame(frame))[:, 0]
-        if isinstance(frame, dict):  # one frame per camera
-            return classifier.member_probabilities({name: as_one_frame(view) for name, view in frame.items()})[:, 0]
-        return classifier.member_probabilities(as_one_frame(frame))[:, 0]
+            return MemberScores(classifier.calibration.probability(self._window_logits(as_one_frame(frame))), None)
+        if classifier.model_config.camera_names() is not None and isinstance(frame, dict):  # one frame per camera
+            return classifier.member_scores({name: as_one_frame(view) for name, view in frame.items()}).frame(0)
+        return classifier.member_scores(as_one_frame(frame)).frame(0)
 
-    def batch_member_probabilities(self, streams: list[SuccessStream], frames: list) -> np.ndarray:
+    def batch_member_scores(self, streams: list[SuccessStream], frames: list) -> MemberScores:
         """Members x N: each stream's next frame (`frames[i]` for `streams[i]`, streams of this classifier) with one
-        network call for all, the same numbers as each stream's `member_probabilities` gives (a window model's
-        streams each take their frame into their own history)."""
+        network call for all, the same numbers as each stream's `member_scores` gives (a window model's streams each
+        take their frame into their own history)."""
         classifier = self.classifier
         if classifier.reads == "window":
             embeddings = self._embeddings(np.concatenate([as_one_frame(frame) for frame in frames]))
-            return np.stack([classifier.calibration.probability(stream._window_logits_of([row[index : index + 1]
-                                                                                          for row in embeddings]))
-                             for index, stream in enumerate(streams)], axis=1)
+            return MemberScores(np.stack([classifier.calibration.probability(
+                stream._window_logits_of([row[index : index + 1] for row in embeddings]))
+                for index, stream in enumerate(streams)], axis=1), None)
         if classifier.model_config.camera_names() is not None and isinstance(frames[0], dict):
-            return classifier.member_probabilities({name: np.concatenate([as_one_frame(frame[name]) for frame in frames])
-                                                    for name in frames[0]})
-        return classifier.member_probabilities(np.concatenate([as_one_frame(frame) for frame in frames]))
+            return classifier.member_scores({name: np.concatenate([as_one_frame(frame[name]) for frame in frames])
+                                             for name in frames[0]})
+        return classifier.member_scores(np.concatenate([as_one_frame(frame) for frame in frames]))
 
     def _embeddings(self, frames: np.ndarray) -> list[torch.Tensor]:
         classifier = self.classifier
-        return classifier.backend.frame_outputs(classifier.preprocessing.resize(frames))
+        return classifier.backend.frame_outputs(classifier.preprocessing.resize(frames)).logits
 
     def _window_logits(self, frame: np.ndarray) -> np.ndarray:
         """Every member's success logit of the window that ends at this frame."""
@@ -336,4 +356,4 @@ class SuccessStream(DecodedStream):
         for index, (history, embedding) in enumerate(zip(self.history, embeddings)):
             history.append(embedding[0])
             logits.append(classifier.window_logits(index, torch.stack(list(history)), torch.tensor([len(history) - 1])))
-        return classifier.checked_logits(success_logits(torch.cat(logits).numpy()))
+        return classifier.checked_outputs(success_logits(torch.cat(logits).numpy()))

@@ -3,8 +3,9 @@
 Each classifier keeps its own preprocessing, calibration and BatchNorm statistics;
 the ensemble's P(success) of a frame is the mean of every network's calibrated
 P(success), and their spread is its uncertainty, as for the members of one
-classifier. Models that err in different ways on a new look then correct each
-other. It offers what a `SuccessClassifier` offers to evaluation, streaming and
+classifier; its progress, where every classifier has a timing path, is the mean
+of every network's timing output, clipped to [0, 1]. Models that err in different
+ways on a new look then correct each other. It offers what a `SuccessClassifier` offers to evaluation, streaming and
 the reward wrappers, and it saves as one folder: `ensemble.json` and each
 classifier's own saved folder under `members/`.
 """
@@ -18,12 +19,13 @@ import numpy as np
 
 from tasksuccess.decision.calibration import probability_logit, sigmoid
 from tasksuccess.decision.decoders import decoder_names, registered_decoder, threshold_of
+from tasksuccess.decision.member_scores import MemberScores
 from tasksuccess.decision.stream import DecodedStream
 from tasksuccess.demos.demo import MAIN_CAMERA
 from tasksuccess.core.errors import ConfigError, ModelFileError
 from tasksuccess.core.json_files import read_json
 from tasksuccess.core.safe_outputs import output_folder
-from tasksuccess.scoring.member_predictions import MemberPredictions
+from tasksuccess.scoring.member_predictions import MemberPredictions, timing_models
 from tasksuccess.scoring.classifier import SuccessClassifier
 from tasksuccess.core.training_record import TrainingRecord
 
@@ -96,9 +98,23 @@ class ModelEnsemble(MemberPredictions):
     def threshold_for(self, decoder: str) -> float:
         return threshold_of(self.thresholds, decoder)
 
-    def member_probabilities(self, frames, batch_size: int = 64) -> np.ndarray:
-        """Calibrated P(success) of every network of every classifier, networks x T."""
-        return np.concatenate([classifier.member_probabilities(frames, batch_size) for classifier in self.classifiers])
+    @property
+    def has_progress(self) -> bool:
+        """Whether every classifier's networks have a timing path: the ensemble's progress pools them all."""
+        return all(classifier.has_progress for classifier in self.classifiers)
+
+    def check_progress(self) -> None:
+        """A `ConfigError` naming the classifiers without a timing path, if any."""
+        without = [classifier.display_name for classifier in self.classifiers if not classifier.has_progress]
+        if without:
+            raise ConfigError(f"an ensemble gives progress only when every classifier has a timing path; "
+                              f"{', '.join(without)} {'has' if len(without) == 1 else 'have'} none (models that have "
+                              f"one: {', '.join(timing_models())})")
+
+    def member_scores(self, frames, batch_size: int = 64) -> MemberScores:
+        """Calibrated P(success) (and timing) of every network of every classifier, networks x T, from one pass."""
+        return MemberScores.concatenate([classifier.member_scores(frames, batch_size)
+                                         for classifier in self.classifiers])
 
     def export_onnx(self, path, overwrite: bool = False):
         raise ConfigError("an ensemble of models is exported classifier by classifier: export each saved model under "
@@ -164,9 +180,9 @@ class EnsembleStream(DecodedStream):
         for stream in self.streams:
             stream.reset()
 
-    def member_probabilities(self, frame) -> np.ndarray:
-        return np.concatenate([stream.member_probabilities(frame) for stream in self.streams])
+    def member_scores(self, frame) -> MemberScores:
+        return MemberScores.concatenate([stream.member_scores(frame) for stream in self.streams])
 
-    def batch_member_probabilities(self, streams: list[EnsembleStream], frames: list) -> np.ndarray:
-        return np.concatenate([own.batch_member_probabilities([stream.streams[index] for stream in streams], frames)
-                               for index, own in enumerate(self.streams)])
+    def batch_member_scores(self, streams: list[EnsembleStream], frames: list) -> MemberScores:
+        return MemberScores.concatenate([own.batch_member_scores([stream.streams[index] for stream in streams], frames)
+                                         for index, own in enumerate(self.streams)])
