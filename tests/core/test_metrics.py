@@ -7,9 +7,11 @@ from sklearn import metrics as sk
 from tasksuccess.core.metrics import (
     average_precision,
     binary_metrics,
+    pairs_ranked_right,
     precision_recall_curve,
     roc_auc,
     roc_curve,
+    value_order_correlation,
 )
 
 # Six frames, with a tie at 0.4 between a success and a non-success frame.
@@ -144,3 +146,27 @@ def test_accepts_integer_labels_and_returns_plain_python_numbers():
         if key != "confusion":
             assert type(value) in (int, float), key
     assert all(type(count) is int for count in result["confusion"].values())
+
+
+def test_voc_is_one_for_a_progress_in_frame_order_and_minus_one_reversed():
+    rising = np.array([0.0, 0.1, 0.15, 0.5, 0.9, 1.0])
+    assert value_order_correlation(rising) == 1.0 and value_order_correlation(rising**3) == 1.0  # ranks only
+    assert value_order_correlation(rising[::-1]) == -1.0
+    assert value_order_correlation(np.full(5, 0.3)) == 0.0  # a constant progress orders nothing
+    assert value_order_correlation([0.4]) is None
+
+
+def test_voc_is_spearmans_correlation_with_the_frame_index_ties_included():
+    from scipy.stats import spearmanr
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        progress = rng.integers(0, 4, 15) / 3.0  # many ties, as a clipped progress has
+        assert value_order_correlation(progress) == pytest.approx(spearmanr(progress, np.arange(15)).statistic)
+
+
+def test_pairs_ranked_right_count_a_tie_half_and_need_both_kinds():
+    # successful 0.9 beats 0.2 and 0.6; successful 0.6 beats 0.2 and ties 0.6: (3 + 0.5) / 4
+    assert pairs_ranked_right([0.9, 0.6], [0.2, 0.6]) == 0.875
+    assert pairs_ranked_right([0.1], [0.5, 0.7]) == 0.0 and pairs_ranked_right([1.0], [0.0]) == 1.0
+    assert pairs_ranked_right([], [0.5]) is None and pairs_ranked_right([0.5], []) is None

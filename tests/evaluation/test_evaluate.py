@@ -234,3 +234,72 @@ def test_the_report_says_how_right_the_decisions_are_on_the_frames_the_members_d
     assert report.uncertainty["accuracy_uncertain"] == pytest.approx(right[uncertain].mean())
     assert report.uncertainty["accuracy_certain"] == pytest.approx(right[~uncertain].mean())
     assert "decide differently ('uncertain')" in report.table()
+
+
+# name: (labels, P(success), progress); the last two episodes end unsuccessful: one fails (with a false call at its
+# last frame), one undoes the task.
+PROGRESS_EPISODES = {
+    "rises": ([0, 0, 1, 1], [0.1, 0.2, 0.7, 0.8], [0.1, 0.3, 0.6, 0.9]),  # VOC 1, return 0.1 + 0.3 + 1 + 1
+    "dips": ([0, 0, 0, 1, 1], [0.1, 0.1, 0.2, 0.4, 0.6], [0.2, 0.1, 0.4, 0.5, 0.8]),  # VOC 1 - 6 * 2 / 120 = 0.9
+    "fails": ([0, 0, 0, 0, 0, 0], [0.1, 0.1, 0.1, 0.1, 0.1, 0.6], [0.1, 0.2, 0.3, 0.3, 0.2, 0.1]),  # return 2.1
+    "undoes": ([0, 1, 0], [0.2, 0.9, 0.3], [0.3, 0.95, 0.85]),  # final progress 0.85, return 2.15
+}
+
+
+class TimedClassifier:
+    """One member with a timing path: the probabilities and progress stored for each demo, found by its length."""
+
+    model_name = "timed"
+    threshold = 0.5
+    decoder = "frame"
+    thresholds = {"frame": 0.5}
+    decoder_states = {}
+    has_progress = True
+
+    def member_scores(self, demo, batch_size):
+        from tasksuccess.decision.member_scores import MemberScores
+
+        _, probabilities, progress = next(episode for episode in PROGRESS_EPISODES.values()
+                                          if len(episode[0]) == len(demo))
+        return MemberScores(np.array([probabilities], dtype=np.float64), np.array([progress], dtype=np.float64))
+
+    def member_probabilities(self, demo, batch_size):
+        return self.member_scores(demo, batch_size).probabilities
+
+    def threshold_for(self, decoder):
+        return self.threshold
+
+
+def progress_demos() -> list[Demo]:
+    return [Demo(np.zeros((len(labels), 4, 4, 3), dtype=np.uint8), np.array(labels, dtype=bool), name=name)
+            for name, (labels, _, _) in PROGRESS_EPISODES.items()]
+
+
+def test_the_progress_is_measured_as_a_dense_reward(tmp_path):
+    report = evaluate(TimedClassifier(), progress_demos(), report_dir=tmp_path / "report", progress=False)
+    measures = report.progress
+    assert measures["voc"] == pytest.approx((1.0 + 0.9) / 2) and measures["voc_demos"] == 2
+    assert (measures["successful"], measures["unsuccessful"]) == (2, 2)
+    # final progress: 0.9 and 0.8 against 0.1 and 0.85: three of the four pairs right (0.8 < 0.85)
+    assert measures["final_progress_ranked_right"] == 0.75
+    # returns 2.4 and 2.2 against 2.1 and 2.15: every pair right
+    assert measures["return_ranked_right"] == 1.0
+    rows = {row["name"]: row for row in report.per_demo}
+    assert rows["rises"]["progress_return"] == pytest.approx(2.4)
+    assert rows["fails"]["progress_return"] == pytest.approx(2.1)
+    assert rows["undoes"]["final_progress"] == pytest.approx(0.85) and not rows["undoes"]["ends_in_success"]
+    saved = json.loads((tmp_path / "report" / "metrics.json").read_text())
+    assert saved["progress"] == pytest.approx(measures)
+    assert EvaluationReport.load(tmp_path / "report").progress == saved["progress"]
+    lines = (tmp_path / "report" / "probabilities.csv").read_text().splitlines()
+    assert lines[0].endswith(",probability,progress") and lines[1].endswith(",0.1,0.1")
+    table = (tmp_path / "report" / "table.txt").read_text()
+    assert "mean over the 2 demos that end in success) 0.950" in table
+    assert "ranked right: by final progress 0.750, by return of the progress reward 1.000" in table
+
+
+def test_a_model_without_a_timing_path_reports_the_progress_measures_as_n_a():
+    report = evaluate(FixedClassifier(), make_demos(), progress=False)
+    assert report.progress == {} and report.to_dict()["progress"] == {} and "voc" not in report.per_demo[0]
+    assert ("Progress as a dense reward (VOC, episode pairs ranked right): n/a, fixed has no timing path"
+            in report.table())

@@ -117,6 +117,21 @@ def test_the_report_writes_csv_json_and_markdown_with_the_same_numbers(tiny_expe
     assert f"| fcn | {fcn['accuracy']:.3f} | {fcn['f1']:.3f} | {fcn['average_precision']:.3f} |" in markdown
 
 
+def test_the_report_measures_the_progress_of_the_models_with_a_timing_path(tiny_experiment):
+    report = tiny_experiment.out / "report"
+    cells = {record["name"]: record["metrics"] for record in json.loads((report / "cells.json").read_text())}
+    timed, plain = cells["push-block__t-fcn__demos-3__seed-0"], cells["push-block__fcn__demos-3__seed-0"]
+    assert plain["voc"] is None and -1.0 <= timed["voc"] <= 1.0
+    markdown = (report / "tables.md").read_text()
+    assert "**The progress as a dense reward per model and task (3 training demos" in markdown
+    assert "| fcn | n/a | n/a | n/a | n/a | n/a | n/a |" in markdown
+    assert f"| t-fcn | {timed['voc']:.3f} |" in markdown
+    with open(report / "cells.csv", newline="") as file:
+        voc = {row["name"]: row["voc"] for row in csv.DictReader(file)}
+    assert voc["push-block__fcn__demos-3__seed-0"] == "" and float(voc["push-block__t-fcn__demos-3__seed-0"]) == \
+        pytest.approx(timed["voc"])
+
+
 def test_the_cli_rewrites_the_report_and_prints_the_tables(tiny_experiment, capsys):
     report = tiny_experiment.out / "report" / "report.html"
     report.unlink()

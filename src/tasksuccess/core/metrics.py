@@ -164,3 +164,42 @@ def expected_calibration_error(labels, probabilities, bins: int = 10) -> float:
     labels, _ = _validated(labels, probabilities)
     return float(sum(row["frames"] * abs(row["success_share"] - row["mean_probability"])
                      for row in reliability_bins(labels, probabilities, bins) if row["frames"]) / labels.size)
+
+
+# ---- a dense reward's order: progress over an episode, episodes against each other ------------------------------
+
+
+def _average_ranks(values: np.ndarray) -> np.ndarray:
+    """Ranks 1..n of `values`, tied values sharing the mean of their ranks (as Spearman's correlation ranks them)."""
+    order = np.argsort(values, kind="mergesort")
+    ranks = np.empty(len(values))
+    ranks[order] = np.arange(1, len(values) + 1)
+    _, group, counts = np.unique(values, return_inverse=True, return_counts=True)
+    return (np.bincount(group, ranks) / counts)[group]
+
+
+def value_order_correlation(progress) -> float | None:
+    """VOC (GVL, Ma et al. 2024): Spearman's rank correlation between an episode's predicted progress and its frame
+    index, in [-1, 1]: 1 when the progress rises with every frame, -1 when it falls with every one. A constant progress
+    orders nothing and counts 0; an episode of fewer than two frames has no order (None)."""
+    progress = np.asarray(progress, dtype=np.float64)
+    if progress.ndim != 1 or not np.isfinite(progress).all():
+        raise ValueError(f"progress must be 1-D and finite, got shape {progress.shape}")
+    if len(progress) < 2:
+        return None
+    ranks = _average_ranks(progress) - (len(progress) + 1) / 2.0  # centred, as the frames' ranks below
+    frames = np.arange(len(progress)) - (len(progress) - 1) / 2.0
+    if not ranks.any():
+        return 0.0
+    return float(np.sum(ranks * frames) / np.sqrt(np.sum(ranks**2) * np.sum(frames**2)))
+
+
+def pairs_ranked_right(successful, unsuccessful) -> float | None:
+    """The share of (successful, unsuccessful) episode pairs whose successful episode has the higher value (a final
+    progress, a return); a tie counts half, as ROC-AUC counts it. None without episodes of both kinds."""
+    successful, unsuccessful = (np.asarray(values, dtype=np.float64).reshape(-1)
+                                for values in (successful, unsuccessful))
+    if not successful.size or not unsuccessful.size:
+        return None
+    higher = successful[:, None] - unsuccessful[None, :]
+    return float(((higher > 0).sum() + 0.5 * (higher == 0).sum()) / higher.size)

@@ -12,9 +12,11 @@ import numpy as np
 
 from tasksuccess.decision.decoders import decoder_names, registered_decoder
 from tasksuccess.decision.disagreement import members_disagree
+from tasksuccess.decision.member_scores import progress_or_success
 from tasksuccess.demos.demo import Demo
 from tasksuccess.core.errors import ConfigError, DataError
-from tasksuccess.core.metrics import binary_metrics, brier_score, expected_calibration_error, reliability_bins, roc_auc
+from tasksuccess.core.metrics import (binary_metrics, brier_score, expected_calibration_error, pairs_ranked_right,
+                                      reliability_bins, roc_auc, value_order_correlation)
 from tasksuccess.evaluation.text_tables import format_table, format_value, write_json
 from tasksuccess.core.json_files import read_json
 from tasksuccess.core.safe_outputs import check_folder, output_folder
@@ -41,6 +43,8 @@ METRIC_COLUMNS = (
     ("tnr", "TNR"),
 )
 POOLED_ROW_NAME = "all frames (pooled)"
+# The measures of the progress as a dense reward (`EvaluationReport.progress`) that a summary keeps.
+PROGRESS_MEASURES = ("voc", "final_progress_ranked_right", "return_ranked_right")
 
 
 @dataclass
@@ -52,7 +56,17 @@ class EvaluationReport:
     name, task, condition, frames, success_index (first labelled success),
     predicted_success_index (first frame with p >= threshold) and
     detection_delay (predicted minus true first success, in frames and seconds;
-    None when either is missing).
+    None when either is missing), and for a model with a timing path the demo's
+    voc, final_progress and progress_return (the sum of the `progress` reward).
+
+    `progress` measures the progress as a dense reward (empty for a model without a
+    timing path): `voc`, the mean value-order correlation (GVL, Ma et al. 2024:
+    Spearman's rank correlation of the progress with the frame index) over the demos
+    whose final frame is labelled success (an episode that fails or undoes the task
+    should not rise to the end); and, when some demos end unsuccessful beside
+    successful ones, the share of (successful, unsuccessful) pairs ranked right by
+    final progress (`final_progress_ranked_right`) and by the return of the `progress`
+    reward (`return_ranked_right`; ties count half).
     """
 
     model_name: str
@@ -68,6 +82,8 @@ class EvaluationReport:
     calibration: dict = field(default_factory=dict)  # ECE, Brier score and reliability bins
     uncertainty: dict = field(default_factory=dict)  # members' spread, and how well it flags errors
     uncertainties: list[np.ndarray] | None = field(default=None, repr=False)
+    progress: dict = field(default_factory=dict)  # the progress as a dense reward; empty: no timing path
+    progresses: list[np.ndarray] | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """Everything but the per-frame arrays (those go to probabilities.csv), JSON-safe."""
@@ -82,6 +98,7 @@ class EvaluationReport:
             "decoders": self.decoders,
             "calibration": self.calibration,
             "uncertainty": self.uncertainty,
+            "progress": self.progress,
         }
 
     def table(self) -> str:
@@ -140,6 +157,7 @@ class EvaluationReport:
         sections = [metrics, note, detection, confusion_table]
         if len(self.decoders) > 1:
             sections.append(self._decoders_table())
+        sections.append(self._progress_section())
         reliability = self._reliability_lines()
         if reliability:
             sections.append("\n".join(reliability))
@@ -154,6 +172,25 @@ class EvaluationReport:
                          entry["detection_delays"].count(None)])
         return format_table(rows, ["Decoder", "Threshold", "ACC", "F1", "ROC-AUC", "Mean |delay| (frames)", "Missed"],
                             title="Each frame on its own against the causal temporal filter, all frames")
+
+    def _progress_section(self) -> str:
+        """The progress as a dense reward: VOC and the episode pairs ranked right, then per demo; n/a without a
+        timing path."""
+        if not self.progress:
+            return (f"Progress as a dense reward (VOC, episode pairs ranked right): n/a, {self.model_name} has no "
+                    "timing path")
+        progress = self.progress
+        lines = [f"Progress as a dense reward: VOC (Spearman of the progress against the frame index, mean over the "
+                 f"{progress['voc_demos']} demos that end in success) {format_value(progress['voc'])}",
+                 f"Episode pairs (one of the {progress['successful']} that end in success, one of the "
+                 f"{progress['unsuccessful']} that do not) ranked right: by final progress "
+                 f"{format_value(progress['final_progress_ranked_right'])}, by return of the progress reward "
+                 f"{format_value(progress['return_ranked_right'])}"]
+        rows = [[demo["name"], demo["frames"], "yes" if demo["ends_in_success"] else "no", demo["voc"],
+                 demo["final_progress"], demo["progress_return"]] for demo in self.per_demo]
+        return "\n".join(lines) + "\n\n" + format_table(
+            rows, ["Demo", "Frames", "Ends in success", "VOC", "Final progress", "Return"], digits=3,
+            title="Progress per demo (return: the sum of the progress reward, 1 on the frames called success)")
 
     def _reliability_lines(self) -> list[str]:
         lines = []
@@ -185,15 +222,15 @@ class EvaluationReport:
         write_json(self.to_dict(), directory / METRICS_FILE)
         with open(directory / PROBABILITIES_FILE, "w", newline="", encoding="utf-8") as file:
             writer = csv.writer(file)
-            writer.writerow(["demo_index", "demo", "frame", "label", "probability"]
-                            + (["uncertainty"] if self.uncertainties is not None else []))
+            extra = {name: values for name, values in (("uncertainty", self.uncertainties),
+                                                       ("progress", self.progresses)) if values is not None}
+            writer.writerow(["demo_index", "demo", "frame", "label", "probability", *extra])
             for index, (name, labels, probabilities) in enumerate(
                 zip(self.demo_names, self.labels, self.probabilities)
             ):
-                spread = self.uncertainties[index] if self.uncertainties is not None else None
                 for frame, (label, probability) in enumerate(zip(labels, probabilities)):
                     writer.writerow([index, name, frame, int(label), f"{float(probability):.6g}"]
-                                    + ([f"{float(spread[frame]):.6g}"] if spread is not None else []))
+                                    + [f"{float(values[index][frame]):.6g}" for values in extra.values()])
         (directory / TABLE_FILE).write_text(self.table() + "\n", encoding="utf-8")
         plot_probabilities_over_time(self, directory / PROBABILITIES_PLOT)
         plot_roc_pr(self, directory / ROC_PR_PLOT)
@@ -231,6 +268,7 @@ class EvaluationReport:
             decoders=data.get("decoders", data.get("decoding", {})),
             calibration=data.get("calibration", {}),
             uncertainty=data.get("uncertainty", {}),
+            progress=data.get("progress", {}),  # reports from before the progress measures have none
         )
 
 
@@ -306,8 +344,10 @@ def evaluate(
     its shape, with `seconds` and `image_passes`). predict_proba is called once per
     demo, from its first frame, so sequence models see each demo as they would
     live. Test time per image is the wall time of those calls over the number of
-    frames. When `report_dir` is given the report is saved there as well (checked
-    before the work: a folder holding anything but a report of ours is refused).
+    frames. A classifier with a timing path (`has_progress`) gives each frame's
+    progress from the same pass, and the report measures it as a dense reward. When
+    `report_dir` is given the report is saved there as well (checked before the work:
+    a folder holding anything but a report of ours is refused).
     """
     if report_dir is not None:
         check_folder(report_dir, "report", overwrite, option="--report")
@@ -328,11 +368,14 @@ def evaluate(
     truth = np.concatenate(all_labels)
     frame_probabilities = np.concatenate(scores.by_decoder["frame"])
     uncertainty = _uncertainty(classifier, scores, np.concatenate(all_probabilities) >= threshold, truth)
+    progress_rows = (_progress_rows(demos, scores.progress, all_probabilities, threshold) if scores.progress
+                     else [{} for _ in demos])
     report = EvaluationReport(
         model_name=model_name,
         threshold=threshold,
         pooled=binary_metrics(truth, np.concatenate(all_probabilities), threshold),
-        per_demo=[_demo_row(demo, probabilities, threshold) for demo, probabilities in zip(demos, all_probabilities)],
+        per_demo=[{**_demo_row(demo, probabilities, threshold), **row}
+                  for demo, probabilities, row in zip(demos, all_probabilities, progress_rows)],
         timing=_timing(scores.seconds, int(sum(len(demo) for demo in demos)), batch_size,
                        TrainingRecord.coerce(getattr(classifier, "training", None))),
         probabilities=all_probabilities,
@@ -345,6 +388,8 @@ def evaluate(
                      "bins": reliability_bins(truth, frame_probabilities)},
         uncertainty=uncertainty,
         uncertainties=scores.spreads if uncertainty else None,
+        progress=_progress_measures(progress_rows) if scores.progress else {},
+        progresses=scores.progress or None,
     )
     if report_dir is not None:
         report.save(report_dir, overwrite)
@@ -359,6 +404,7 @@ class _Scores:
     by_decoder: dict[str, list[np.ndarray]]  # decoder name -> per demo
     spreads: list[np.ndarray]
     uncertain: list[np.ndarray]  # frames on which the members decide differently, with the decoder in use
+    progress: list[np.ndarray]  # per demo, for a classifier with a timing path (else empty)
     seconds: float  # in the classifier's calls
 
 
@@ -366,14 +412,15 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
     """One pass, one demo in memory at a time: a lazily read data set is decoded once, demo by demo.
 
     A classifier with members is scored under every decoder it can use and has a threshold for (otherwise, what
-    predict_proba returns).
+    predict_proba returns), and one with a timing path gives its progress from the same pass.
     """
     has_members = hasattr(classifier, "member_probabilities")
+    has_progress = bool(getattr(classifier, "has_progress", False))
     states = getattr(classifier, "decoder_states", {})
     thresholds = getattr(classifier, "thresholds", None)
     decoded = ({name: [] for name in decoder_names() if registered_decoder(name).usable(states.get(name))
                 and (thresholds is None or name in thresholds)} if has_members else {"frame": []})
-    scores = _Scores([], decoded, [], [], 0.0)
+    scores = _Scores([], decoded, [], [], [], 0.0)
     unlabelled: list[str] = []
     seen: dict[str, int] = {}
     for index, demo in enumerate(progress_bar(demos, desc=f"Evaluating {model_name}", unit="demo", enabled=progress)):
@@ -384,7 +431,9 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
             continue
         start = time.perf_counter()
         if has_members:
-            members = np.asarray(classifier.member_probabilities(demo, batch_size=batch_size), dtype=np.float64)
+            members, progress = _member_scores(classifier, demo, batch_size, has_progress)
+            if progress is not None:
+                scores.progress.append(progress)
             probabilities = members.mean(axis=0)
             scores.spreads.append(members.std(axis=0))
             if hasattr(classifier, "threshold_for"):
@@ -406,6 +455,41 @@ def _scores(classifier, demos: Sequence[Demo], batch_size: int, model_name: str,
         raise DataError(f"evaluation needs labelled demos; {len(unlabelled)} of {len(demos)} have no labels: "
                         + ", ".join(unlabelled[:10]) + (" ..." if len(unlabelled) > 10 else ""))
     return scores
+
+
+def _member_scores(classifier, demo: Demo, batch_size: int,
+                   has_progress: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """The members' P(success) of a demo (members x T) and, with a timing path, its progress, from one pass."""
+    if not has_progress:
+        return np.asarray(classifier.member_probabilities(demo, batch_size=batch_size), dtype=np.float64), None
+    scores = classifier.member_scores(demo, batch_size=batch_size)
+    return scores.probabilities, scores.progress
+
+
+def _progress_rows(demos: list[_ScoredDemo], progress: list[np.ndarray], probabilities: list[np.ndarray],
+                   threshold: float) -> list[dict]:
+    """Per demo: whether its final frame is labelled success, the VOC of its progress, its final progress and the
+    return of the `progress` reward (the progress, 1 on the frames called success at `threshold`)."""
+    return [{"ends_in_success": bool(demo.success[-1]), "voc": value_order_correlation(values),
+             "final_progress": float(values[-1]),
+             "progress_return": float(np.sum(progress_or_success(values, called, threshold)))}
+            for demo, values, called in zip(demos, progress, probabilities)]
+
+
+def _progress_measures(rows: list[dict]) -> dict:
+    """VOC over the demos that end in success, and the (successful, unsuccessful) pairs ranked right by final
+    progress and by return (None without demos of both kinds)."""
+    successful = [row for row in rows if row["ends_in_success"]]
+    unsuccessful = [row for row in rows if not row["ends_in_success"]]
+    vocs = [row["voc"] for row in successful if row["voc"] is not None]
+
+    def ranked_right(key: str) -> float | None:
+        return pairs_ranked_right([row[key] for row in successful], [row[key] for row in unsuccessful])
+
+    return {"voc": float(np.mean(vocs)) if vocs else None, "voc_demos": len(vocs),
+            "successful": len(successful), "unsuccessful": len(unsuccessful),
+            "final_progress_ranked_right": ranked_right("final_progress"),
+            "return_ranked_right": ranked_right("progress_return")}
 
 
 def _demo_row(demo: _ScoredDemo, probabilities: np.ndarray, threshold: float) -> dict:

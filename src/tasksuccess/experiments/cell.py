@@ -25,7 +25,8 @@ from tasksuccess.experiments.plan import Cell
 
 RECORD_FILE = "record.json"
 PREVIEW_FILE = "preview.webp"
-# The metrics a cell keeps from its evaluation (pooled over every test frame, as the paper reports them).
+# The metrics a cell keeps from its evaluation (pooled over every test frame, as the paper reports them); beside them
+# its record's metrics hold PROGRESS_MEASURES (evaluation/evaluate.py), None for a model without a timing path.
 METRICS = ("accuracy", "precision", "recall", "f1", "average_precision", "roc_auc", "tpr", "tnr")
 
 
@@ -76,6 +77,7 @@ def run_cell(job: CellJob) -> dict:
 
 def _run_cell(job: CellJob) -> dict:
     from tasksuccess.evaluation import evaluate
+    from tasksuccess.evaluation.evaluate import PROGRESS_MEASURES
     from tasksuccess.evaluation.text_tables import json_safe, write_json
     from tasksuccess.experiments.data import cell_demos
     from tasksuccess.label.overlay import write_preview
@@ -97,7 +99,8 @@ def _run_cell(job: CellJob) -> dict:
             "name": cell.name,
             "fingerprint": job.fingerprint,
             "settings": job.settings,
-            "metrics": {key: evaluation_report.pooled[key] for key in METRICS},
+            "metrics": {**{key: evaluation_report.pooled[key] for key in METRICS},
+                        **{key: evaluation_report.progress.get(key) for key in PROGRESS_MEASURES}},
             "test_frames": evaluation_report.pooled["n_frames"],
             "calibration": {key: evaluation_report.calibration[key] for key in ("ece", "brier")},
             "threshold": {"value": float(classifier.threshold), "rule": classifier.training.threshold.rule,

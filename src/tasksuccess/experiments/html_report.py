@@ -29,7 +29,8 @@ MARKDOWN_FILE = "tables.md"
 CSV_FILE = "cells.csv"
 JSON_FILE = "cells.json"
 CSV_COLUMNS = ("name", "model", "task", "demos", "seed", "accuracy", "precision", "recall", "f1", "average_precision",
-               "roc_auc", "tpr", "tnr", "ece", "brier", "threshold", "threshold_rule", "decoder", "test_frames",
+               "roc_auc", "tpr", "tnr", "voc", "final_progress_ranked_right", "return_ranked_right", "ece", "brier",
+               "threshold", "threshold_rule", "decoder", "test_frames",
                "train_seconds", "train_seconds_per_image", "test_seconds_per_image", "cell_seconds", "finished_at",
                "model_folder")
 
@@ -126,8 +127,8 @@ def _figure_html(figure_id: str, caption: str, path: Path) -> str:
 
 
 # The page, top to bottom: (table id, figure id); a figure without a table gets its own heading.
-LAYOUT = (("accuracy", None), ("rates", None), ("paper", None), ("sweep", "sweep"), (None, "over-time"),
-          (None, "roc-pr"), ("timing", None), ("settings", None))
+LAYOUT = (("accuracy", None), ("rates", None), ("progress", None), ("paper", None), ("sweep", "sweep"),
+          (None, "over-time"), (None, "roc-pr"), ("timing", None), ("settings", None))
 
 
 def render_html(plan: Plan, tables: list[Table], figures: dict[str, tuple[str, str, Path]], cells: int,

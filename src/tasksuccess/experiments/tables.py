@@ -33,7 +33,14 @@ PAPER_RESULTS = {
 PAPER_DEMOS = 5
 PAPER_TEST_SECONDS = {"nasnet": 0.80, "fcn": 0.028, "t-fcn": 0.056}  # per image, on a GTX 750 Ti (the paper's)
 METRIC_LABELS = {"accuracy": "ACC", "f1": "F1", "average_precision": "AP", "tpr": "TPR", "tnr": "TNR",
-                 "roc_auc": "ROC-AUC", "precision": "Precision", "recall": "Recall"}
+                 "roc_auc": "ROC-AUC", "precision": "Precision", "recall": "Recall", "voc": "VOC",
+                 "final_progress_ranked_right": "Pairs-by-final", "return_ranked_right": "Pairs-by-return"}
+PROGRESS_NOTE = ("The progress (a timing path's output) as a dense reward: VOC is the mean value-order "
+                 "correlation (GVL, Ma et al. 2024: Spearman's rank correlation of the progress with the frame index) "
+                 "over the test demos that end in success; Pairs-by-final and Pairs-by-return, the share of "
+                 "(successful, unsuccessful) test demo pairs whose successful one has the higher final progress, and "
+                 "the higher return of the progress reward. n/a: a model without a timing path, or no test demo that "
+                 "ends unsuccessful.")
 
 
 @dataclass(frozen=True)
@@ -95,13 +102,14 @@ def _seeds(plan: Plan, index: dict, model: str, task: str, demos: int, metric: s
             if (model, task, demos, seed) in index]
 
 
-def metric_table(plan: Plan, records: list[dict], metrics: Sequence[str], table_id: str, title: str) -> Table:
+def metric_table(plan: Plan, records: list[dict], metrics: Sequence[str], table_id: str, title: str,
+                 note: str = "") -> Table:
     """One row per model; per task the metrics, then their mean over tasks (the paper's Table layout)."""
     index, demos = records_by_cell(records), plan.table_demos
     labels = [METRIC_LABELS[metric] for metric in metrics]
     columns = ["Model"] + [f"{task} {label}" for task in plan.data.tasks for label in labels] + [f"Mean {label}" for label in labels]
     table = Table(table_id, title, columns, groups=[("", 1)] + [(task, len(metrics)) for task in plan.data.tasks]
-                  + [("Mean over tasks", len(metrics))])
+                  + [("Mean over tasks", len(metrics))], note=note)
     for model in plan.models:
         row = [model]
         for task in plan.data.tasks:
@@ -109,6 +117,13 @@ def metric_table(plan: Plan, records: list[dict], metrics: Sequence[str], table_
         row += [spread(task_mean_per_seed(plan, index, model, demos, metric)) for metric in metrics]
         table.rows.append(row)
     return table
+
+
+def progress_table(plan: Plan, records: list[dict]) -> Table:
+    """The progress as a dense reward (VOC, the episode pairs ranked right) per model and task: the paper's layout."""
+    return metric_table(plan, records, ("voc", "final_progress_ranked_right", "return_ranked_right"), "progress",
+                        f"The progress as a dense reward per model and task ({plan.table_demos} training demos, "
+                        f"tested in the {plan.data.unseen!r} look)", PROGRESS_NOTE)
 
 
 def paper_table(plan: Plan, records: list[dict]) -> Table:
@@ -199,8 +214,10 @@ def all_tables(plan: Plan, records: list[dict]) -> list[Table]:
         metric_table(plan, records, ("accuracy", "f1", "average_precision"), "accuracy",
                      f"ACC, F1 and AP (PR-AUC) per model and task ({where})"),
         metric_table(plan, records, ("tpr", "tnr"), "rates", f"TPR and TNR per model and task ({where})"),
-        paper_table(plan, records),
     ]
+    if any(record["metrics"].get("voc") is not None for record in records):  # a model with a timing path
+        tables.append(progress_table(plan, records))
+    tables.append(paper_table(plan, records))
     if len(plan.demos) > 1:
         tables.append(sweep_table(plan, records))
     tables += [timing_table(plan, records), settings_table(plan, records)]
