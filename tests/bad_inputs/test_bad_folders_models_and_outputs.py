@@ -565,7 +565,7 @@ for command, value in [("predict", "0"), ("predict", "-1"), ("evaluate", "0")]:
     setup.__name__ = f"{command}_batch_size_{value}"
     case("error: argument --batch-size", code=2)(setup)
 
-for value in ["0", "-1", "2.5", "two"]:  # the API refuses the same (inference/backends.py, check_threads)
+for value in ["0", "-1", "2.5", "two"]:  # the API refuses the same (core/hardware.py, check_threads)
     def setup(tmp, shared, monkeypatch, value=value):
         return predict_with(shared.model, shared, "--threads", value)[0], "--threads"
 

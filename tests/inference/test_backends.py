@@ -139,14 +139,24 @@ def test_auto_runs_frame_models_in_openvino_and_window_models_in_pytorch(tmp_pat
         register_backend("auto")(type("Auto", (Backend,), {}))
 
 
-def test_threads_reach_the_backend_through_load(tmp_path):
+def threads_inside_each_call(classifier: SuccessClassifier, size: int = 32) -> list[int]:
+    """PyTorch's thread count while each network runs on a few frames."""
+    seen = []
+    for network in classifier.networks:
+        network.register_forward_pre_hook(lambda module, inputs: seen.append(torch.get_num_threads()))
+    classifier.predict_proba(np.zeros((2, size, size, 3), dtype=np.uint8))
+    return seen
+
+
+def test_threads_reach_the_backend_through_load_and_leave_the_process_setting_alone(tmp_path):
     random_classifier().save(tmp_path / "model")
     loaded = load(tmp_path / "model", threads=1)
     assert loaded.backend.name == "openvino" and loaded.backend.compiled.get_property("INFERENCE_NUM_THREADS") == 1
     before = torch.get_num_threads()
+    torch.set_num_threads(2)
     try:
-        load(tmp_path / "model", backend="torch", threads=1)
-        assert torch.get_num_threads() == 1
+        on_one = load(tmp_path / "model", backend="torch", threads=1)
+        assert set(threads_inside_each_call(on_one)) == {1} and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
 
@@ -160,13 +170,15 @@ def test_threads_that_are_not_a_whole_number_of_cores_are_refused_by_every_backe
 
 
 def test_threads_auto_runs_on_the_cores_other_processes_leave_free(monkeypatch):
-    from tasksuccess.inference import backends
+    from tasksuccess.core import hardware
 
-    monkeypatch.setattr(backends, "free_cores", lambda: 1)
+    monkeypatch.setattr(hardware, "free_cores", lambda: 1)
     before = torch.get_num_threads()
+    torch.set_num_threads(2)
     try:
         classifier = random_classifier().use_backend("torch", threads="auto")
-        assert torch.get_num_threads() == 1 and classifier.backend.options["threads"] == 1
+        assert classifier.backend.options["threads"] == 1
+        assert set(threads_inside_each_call(classifier)) == {1} and torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
 

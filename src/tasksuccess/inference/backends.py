@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from tasksuccess.core.errors import ConfigError, ModelFileError
-from tasksuccess.core.hardware import free_cores
+from tasksuccess.core.hardware import resolve_threads
 from tasksuccess.core.registry import Registry
 
 AUTO = "auto"
@@ -86,22 +86,13 @@ def auto_backend(members: BackendInput, **options) -> Backend:
 def make_backend(name: str, members: BackendInput, **options) -> Backend:
     """The backend `name` ("auto": `auto_backend`), prepared once for `members` (an export or a compilation
     happens here)."""
-    check_threads(options.get("threads"))
-    if options.get("threads") == AUTO:
-        options = {**options, "threads": free_cores()}
+    if "threads" in options:
+        options = {**options, "threads": resolve_threads(options["threads"])}
     if name == AUTO:
         return auto_backend(members, **options)
     backend = BACKENDS.get(name)(members, **options)
     backend.options = dict(options)  # what it was prepared with, for a copy run the same way (adapt)
     return backend
-
-
-def check_threads(threads) -> None:
-    """Refuse `threads` unless it is None, "auto" or a whole number of cores, before a backend quietly drops it
-    (0, True) or fails deep inside a runtime (-1, "two")."""
-    whole = isinstance(threads, (int, numpy.integer)) and not isinstance(threads, bool)
-    if threads is not None and threads != AUTO and not (whole and threads >= 1):
-        raise ConfigError(f"threads must be a whole number of cores, at least 1, or 'auto', got {threads!r}")
 
 
 class FrameOutputs(NamedTuple):

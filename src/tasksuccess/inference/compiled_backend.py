@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 
+from tasksuccess.core.hardware import torch_threads
 from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.inference.backends import Backend, BackendInput, FrameOutputs, register_backend
 from tasksuccess.inference.rewrites import inference_copy
@@ -17,8 +18,7 @@ class CompiledBackend(Backend):
 
     def __init__(self, members: BackendInput, threads: int | None = None) -> None:
         super().__init__(members)
-        if threads is not None:
-            torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
+        self.threads = threads  # set around each call only (core/hardware.py, torch_threads)
         self.dtype = members.dtype() or torch.float32
         self.networks = [torch.compile(inference_copy(network).to(self.dtype), dynamic=False)
                          for network in members.networks]
@@ -28,8 +28,8 @@ class CompiledBackend(Backend):
         return "bf16" if self.dtype == torch.bfloat16 else "fp32"
 
     def frame_outputs(self, pixels: torch.Tensor) -> FrameOutputs:
-        images = Preprocessing.scale(pixels).to(self.members.device, self.dtype)
-        with torch.inference_mode():
+        with torch_threads(self.threads), torch.inference_mode():
+            images = Preprocessing.scale(pixels).to(self.members.device, self.dtype)
             outputs = [network(images) for network in self.networks]
         timing = [output["timing"].float().cpu() for output in outputs] if self.members.timing else None
         return FrameOutputs([output["logits"].float().cpu() for output in outputs], timing)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from tasksuccess.core.hardware import autocast
+from tasksuccess.core.hardware import autocast, torch_threads
 from tasksuccess.core.preprocessing import Preprocessing
 from tasksuccess.inference.backends import Backend, BackendInput, FrameOutputs, register_backend
 from tasksuccess.models.backbone import FeatureNetwork
@@ -22,8 +22,7 @@ class TorchBackend(Backend):
 
     def __init__(self, members: BackendInput, threads: int | None = None) -> None:
         super().__init__(members)
-        if threads is not None:
-            torch.set_num_threads(int(threads))  # PyTorch's intra-op threads are one setting per process
+        self.threads = threads  # set around each call only (core/hardware.py, torch_threads)
 
     @property
     def precision(self) -> str:
@@ -34,9 +33,9 @@ class TorchBackend(Backend):
 
     def frame_outputs(self, pixels: torch.Tensor) -> FrameOutputs:
         members = self.members
-        images = Preprocessing.scale(pixels).to(members.device)
         shared, outputs, timing = {}, [], []
-        with torch.inference_mode(), self._autocast():
+        with torch_threads(self.threads), torch.inference_mode(), self._autocast():
+            images = Preprocessing.scale(pixels).to(members.device)
             for network in members.networks:
                 network.eval()
                 if members.reads == "window":
@@ -56,6 +55,6 @@ class TorchBackend(Backend):
 
     def window_logits(self, member: int, windows: torch.Tensor, padding: torch.Tensor) -> torch.Tensor:
         network, device = self.members.networks[member], self.members.device
-        with torch.inference_mode(), self._autocast():
+        with torch_threads(self.threads), torch.inference_mode(), self._autocast():
             network.eval()
             return network(windows.to(device), padding.to(device))["logits"].float().cpu()
