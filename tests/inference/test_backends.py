@@ -183,6 +183,15 @@ def test_threads_auto_runs_on_the_cores_other_processes_leave_free(monkeypatch):
         torch.set_num_threads(before)
 
 
+def test_load_runs_on_the_free_cores_by_default(tmp_path, monkeypatch):
+    from tasksuccess.core import hardware
+
+    random_classifier().save(tmp_path / "model")
+    monkeypatch.setattr(hardware, "free_cores", lambda: 1)
+    assert load(tmp_path / "model").backend.options["threads"] == 1
+    assert load(tmp_path / "model", threads=None).backend.options["threads"] is None
+
+
 def test_int8_says_how_many_decisions_it_keeps_and_reuses_its_quantised_graph(tmp_path, monkeypatch):
     from tasksuccess.inference.openvino_backend import cache_folder
 

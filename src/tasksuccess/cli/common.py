@@ -89,12 +89,14 @@ def add_inference_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--precision", choices=PRECISIONS,
                         help="inference precision (default: the model's own, saved at training)")
     parser.add_argument("--threads", type=threads,
-                        help="cores inference computes on: a number, or auto (the cores other processes leave free, "
-                             "read when the model loads); default: the backend's")
+                        help="cores inference computes on: auto (the cores other processes leave free, read when "
+                             "the model loads; every core on a quiet machine) or a number; default: auto (relabel: "
+                             "the cores divided among its workers)")
 
 
 def load_for_inference(args: argparse.Namespace):
     """The model of `model_dir`, run by the backend, precision and threads of add_inference_options' flags."""
     from tasksuccess.classifier import load
 
-    return load(args.model_dir, backend=args.backend, precision=args.precision, threads=args.threads)
+    return load(args.model_dir, backend=args.backend, precision=args.precision,
+                **({"threads": args.threads} if args.threads else {}))

@@ -189,9 +189,9 @@ def _networks(description: dict, spec, model_config, weights_path: Path) -> list
 
 
 def load_classifier(classifier_class, directory: str | Path, device: str = "cpu", backend: str = "auto",
-                    precision: str | None = None, threads: int | None = None):
-    """The `SuccessClassifier` (`classifier_class`) saved in `directory`, run by `backend` on `threads` cores (None:
-    the backend's default); `precision` overrides the saved one."""
+                    precision: str | None = None, threads: int | str | None = "auto"):
+    """The `SuccessClassifier` (`classifier_class`) saved in `directory`, run by `backend` on `threads` cores ("auto":
+    the free ones, None: the backend's default); `precision` overrides the saved one."""
     directory = Path(directory)
     config_path = directory / CONFIG_FILE
     description = read_description(directory)

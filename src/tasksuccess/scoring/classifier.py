@@ -279,7 +279,7 @@ class SuccessClassifier(MemberPredictions):
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
-             precision: str | None = None, threads: int | None = None) -> SuccessClassifier:
+             precision: str | None = None, threads: int | str | None = "auto") -> SuccessClassifier:
         return load_classifier(cls, directory, device, backend, precision, threads)
 
 

@@ -139,7 +139,7 @@ class ModelEnsemble(MemberPredictions):
 
     @classmethod
     def load(cls, directory: str | Path, device: str = "cpu", backend: str = "auto",
-             precision: str | None = None, threads: int | None = None) -> ModelEnsemble:
+             precision: str | None = None, threads: int | str | None = "auto") -> ModelEnsemble:
         path = Path(directory) / ENSEMBLE_FILE
         description = read_json(path, ModelFileError, want_object=True)
         if "format" not in description:
