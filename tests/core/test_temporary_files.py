@@ -26,6 +26,7 @@ from tasksuccess.inference.openvino_backend import import_openvino
 from tasksuccess.inference.openvino_int8_backend import save_to_cache
 from tasksuccess.core.safe_outputs import MANIFEST, open_lock_file, output_file, output_folder, write_text_atomically
 from tasksuccess.reward.relabel_cache import ScoreCache, work_folder
+from tasksuccess.reward.relabel_scoring import EpisodeScores
 from tasksuccess.training import fit
 from tasksuccess.training.backbone_features import FeatureCache
 
@@ -113,7 +114,7 @@ def test_relabel_work_files_follow_no_planted_link(tmp_path, outside):
     plant_links(work_folder(out), names, outside)
     before = outside_tree(outside)
     with ScoreCache(out, {"model": "m"}) as cache:
-        cache.save(0, np.linspace(0, 1, 5, dtype=np.float32), None)
+        cache.save(0, EpisodeScores(np.linspace(0, 1, 5, dtype=np.float32), None, None))
         assert cache.done() == {0}
     assert outside_tree(outside) == before
     assert_regular_file(work_folder(out) / "episode_000000.npz")

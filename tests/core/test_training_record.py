@@ -122,10 +122,15 @@ def test_a_model_json_without_a_training_record_loads_with_an_empty_one(tmp_path
         adapt_to_target(classifier, [square_demo(10).without_labels()])
 
 
+NEWER_KEYS = {"threads", "validate_every"}  # options and record keys added after the saved files were made
+
+
 def key_structure(value):
-    """The keys of every JSON object in `value`, in order, nested as they are; the values themselves left out."""
+    """The keys of every JSON object in `value`, in order, nested as they are; the values themselves left out, and the
+    keys newer than the saved files too."""
     if isinstance(value, dict):
-        return [(key, key_structure(item) if key != "bf16_check" else None) for key, item in value.items()]
+        return [(key, key_structure(item) if key != "bf16_check" else None) for key, item in value.items()
+                if key not in NEWER_KEYS]
     if isinstance(value, list):
         return [key_structure(item) for item in value if isinstance(item, (dict, list))]
     return None
