@@ -173,14 +173,16 @@ def speed_rows(models: list[str], image_size: int, frame_count: int, members_lis
         torch.set_num_threads(DEFAULT_THREADS)
         baseline = {batch: float(np.median(rates[(1, "torch", "fp32", None, batch)]))
                     for batch in (1, 32, "stream", "bare") if (1, "torch", "fp32", None, batch) in rates}
-        baseline["stream, busy"] = baseline["stream"]
+        if "stream" in baseline:
+            baseline["stream, busy"] = baseline["stream"]
         for (members, backend, precision, threads, batch), measured in rates.items():
             rate = float(np.median(measured))
             bare = rates.get((members, backend, precision, None, "bare"))
             rows.append({"model": name, "input": size, "members": members, "precision": precision, "backend": backend,
                          "threads": (f"auto ({auto_threads[(members, backend)]})" if threads == "auto"
                                      else threads or DEFAULT_THREADS), "batch": batch, "ms / image": 1000 / rate,
-                         "images / s": rate, "x eager fp32, 1 net, quiet": rate / baseline[batch],
+                         "images / s": rate,
+                         "x eager fp32, 1 net, quiet": rate / baseline[batch] if batch in baseline else "",
                          "stream / bare": rate / float(np.median(bare)) if batch == "stream" and bare else ""})
     return rows
 
