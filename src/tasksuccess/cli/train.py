@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import fields
 
-from tasksuccess.cli.common import SEED, add_format_options, read_demos_at
+from tasksuccess.cli.common import SEED, add_format_options, read_demos_at, threads
 from tasksuccess.core.safe_outputs import check_folder
 from tasksuccess.evaluation.text_tables import format_value
 
@@ -100,6 +100,8 @@ def _add_train_options(parser: argparse.ArgumentParser) -> None:
                 group.add_argument(flag, action="store_const", const=True, default=None, help=help_text(item))
             elif item.name == "seed":
                 group.add_argument(flag, type=SEED, default=None, help=help_text(item))
+            elif item.name == "threads":  # a number or auto, as inference's --threads
+                group.add_argument(flag, type=threads, default=None, help=help_text(item))
             elif isinstance(item.default, (int, float)) and not isinstance(item.default, bool) and item.name != "threshold_rule":
                 group.add_argument(flag, type=type(item.default), default=None, help=help_text(item))
             else:

@@ -79,8 +79,6 @@ class TrainConfig:
         if isinstance(self.augment, bool):
             self.augment = "on" if self.augment else "off"
         self.ensemble = _parse_ensemble(self.ensemble)
-        if isinstance(self.threads, str) and self.threads.isdigit():  # from the command line
-            self.threads = int(self.threads)
         check_threads(self.threads)
         self.threshold_rule = parse_threshold(self.threshold_rule)
         check_options(self, "training option")
