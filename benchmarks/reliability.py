@@ -74,6 +74,9 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
     "strong-augment": {"augment": "strong"},
     "ema": {"ema_decay": 0.98},
     "retrain": {"ensemble": 1},
+    # issue 40, part 4: the stem and first two blocks of the Lite0 trunk frozen, validation every other epoch (and
+    # PyTorch's fused Adam, the library's step since this variant was run)
+    "fast": {"frozen_trunk_stages": 3, "validate_every": 2},
     "folds-5": {"folds": 5},
     "size-96": {"image_size": 96},
     "augment-off": {"augment": "off"},

@@ -63,3 +63,29 @@ def test_a_t_fcn_on_it_trains_records_its_weights_and_loads_without_the_package(
 def test_an_unknown_trunk_is_refused():
     with pytest.raises(ConfigError, match="trunk"):
         model_spec("t-fcn").make_config(trunk="resnet50")
+
+
+def test_frozen_stages_keep_their_imagenet_weights_and_pass_no_gradient(offline):
+    network = build_network("t-fcn", 64, trunk="efficientnet-lite0", frozen_trunk_stages=3)
+    load_pretrained_trunks(network)
+    trunk = network.trunk
+    frozen, trained = [trunk.stem, *trunk.blocks[:2]], list(trunk.blocks[2:])
+    before = {name: value.clone() for name, value in trunk.state_dict().items()}
+    optimizer = torch.optim.Adam([parameter for parameter in network.parameters() if parameter.requires_grad], 0.1)
+    network.train()(torch.rand(4, 3, 64, 64))["logits"].sum().backward()
+    optimizer.step()
+    assert all(parameter.grad is None for stage in frozen for parameter in stage.parameters())
+    assert all(parameter.grad is not None for stage in trained for parameter in stage.parameters())
+    after = trunk.state_dict()
+    for name, value in before.items():
+        changed = not torch.equal(value, after[name])
+        if name.startswith(("stem.", "blocks.0.", "blocks.1.")):
+            # a frozen stage's weights stay; its BatchNorm statistics still follow the frames (AdaBN)
+            assert changed == name.endswith(("running_mean", "running_var", "num_batches_tracked")), name
+    assert any(not torch.equal(before[name], after[name]) for name in before if name.startswith("blocks.4."))
+
+
+def test_frozen_stages_need_a_pretrained_trunk_and_older_files_meant_none():
+    with pytest.raises(ConfigError, match="frozen_trunk_stages keeps a pretrained trunk"):
+        model_spec("fcn").make_config(frozen_trunk_stages=1)
+    assert model_spec("t-fcn").config.absent_in_older_files["frozen_trunk_stages"] == 0

@@ -18,7 +18,7 @@ from torch import nn
 
 from tasksuccess.core.errors import ConfigError
 from tasksuccess.models.cameras import camera_list, resolve_all_cameras
-from tasksuccess.models.pretrained_trunk import PRETRAINED_TRUNKS, PretrainedTrunk
+from tasksuccess.models.pretrained_trunk import MAX_FROZEN_STAGES, PRETRAINED_TRUNKS, PretrainedTrunk
 from tasksuccess.models.registry import ModelConfig, register_model
 from tasksuccess.core.option_fields import option
 
@@ -39,7 +39,17 @@ class FCNConfig(ModelConfig):
     cameras: str = option("", "camera views to read and fuse, comma-separated ('all': every view of the training "
                               "demos; empty: the main camera alone, the paper's network)")
     trunk: str = option("paper", TRUNK_HELP, TRUNK_CHOICES)
-    absent_in_older_files: ClassVar[dict] = {"trunk": "paper"}  # model.json written before the trunk option
+    frozen_trunk_stages: int = option(0, "a pretrained trunk's first stages kept at their ImageNet weights in training "
+                                         "(1: the stem, 2: it and the first block, ...; 0: every stage trains)",
+                                      minimum=0, maximum=MAX_FROZEN_STAGES)
+    # model.json written before these options: the paper trunk, every stage trained
+    absent_in_older_files: ClassVar[dict] = {"trunk": "paper", "frozen_trunk_stages": 0}
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.frozen_trunk_stages and self.trunk == "paper":
+            raise ConfigError("frozen_trunk_stages keeps a pretrained trunk's ImageNet weights; the paper trunk "
+                              "starts from random ones (choose a pretrained trunk, or 0)")
 
     def camera_names(self) -> list[str] | None:
         return camera_list(self.cameras)
@@ -118,7 +128,7 @@ class MultiViewTrunk(nn.Module):
 
 def make_trunk(config: FCNConfig) -> Trunk | PretrainedTrunk | MultiViewTrunk:
     """The paper's trunk (or a pretrained one), for a model that reads named cameras one shared by the views and fused."""
-    trunk = Trunk(config.width) if config.trunk == "paper" else PretrainedTrunk(config.trunk)
+    trunk = Trunk(config.width) if config.trunk == "paper" else PretrainedTrunk(config.trunk, config.frozen_trunk_stages)
     cameras = config.camera_names()
     return trunk if cameras is None else MultiViewTrunk(trunk, len(cameras))
 

@@ -23,12 +23,18 @@ from tasksuccess.models.packaged_weights import PACKAGED_WEIGHTS, map_by_positio
 
 PRETRAINED_TRUNKS = tuple(PACKAGED_WEIGHTS)
 STRIDE = 16  # the paper trunk's: four 2x2 pools
+MAX_FROZEN_STAGES = 4  # the stem and three blocks; Lite0 and Lite2 have five blocks up to stride 16
 
 
 class PretrainedTrunk(nn.Module):
-    """Images in [0, 1] -> the stride-16 map of an EfficientNet-Lite (its own mean and std inside)."""
+    """Images in [0, 1] -> the stride-16 map of an EfficientNet-Lite (its own mean and std inside).
 
-    def __init__(self, name: str) -> None:
+    `frozen_stages` of its first stages (the stem, then blocks) keep their ImageNet weights: no gradient flows
+    through them, which made a training step of `t-fcn` at 96 px 1.39x faster with the stem and two blocks frozen
+    (their maps are the largest). Their BatchNorm statistics still follow the frames, so AdaBN is unchanged.
+    """
+
+    def __init__(self, name: str, frozen_stages: int = 0) -> None:
         super().__init__()
         import timm
 
@@ -39,6 +45,8 @@ class PretrainedTrunk(nn.Module):
         self.stem = nn.Sequential(model.conv_stem, model.bn1)
         self.blocks = model.blocks[: int(last["module"].split(".")[1]) + 1]
         self.out_channels = int(last["num_chs"])
+        for stage in [self.stem, *self.blocks][:frozen_stages]:
+            stage.requires_grad_(False)
         data = timm.data.resolve_model_data_config(model)
         self.register_buffer("mean", torch.tensor(data["mean"]).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(data["std"]).view(1, 3, 1, 1), persistent=False)
