@@ -1,16 +1,19 @@
 """Does an agent learn from the learned reward? SAC on a Meta-World task with the simulator's reward or the classifier's.
 
-Five rewards, the same seeds and the same number of environment steps for each (every step also costs 1, see
+Rewards, the same seeds and the same number of environment steps for each (every step also costs 1, see
 `StepCost`):
 
+- `dense`: Meta-World's own hand-shaped reward, the one its users train SAC on (per control step in [0, 10], here
+  the mean over the held control steps / 10, so in [0, 1]; episodes run their length): the anchor;
 - `sim`: the simulator's own sparse success (1 on the step it succeeds, which ends the episode);
 - `learned-binary`: the classifier's call through `SuccessReward` (1 when it calls success, which ends the episode);
 - `learned-probability`: the classifier's P(success) every step (`reward="probability"`; episodes run their length);
-- `unseen-binary`, `unseen-probability`: as `learned-binary` and `learned-probability`, with the environment
-  rendered in an `unseen` look and the classifier adapted to it with 5 unlabelled demos of that look
-  (`adapt_to_target`).
+- `learned-progress`, `learned-progress+success`: the timing path's progress every step, and the same taken to 1
+  where the classifier calls success (`reward="progress"`, `"progress+success"`; episodes run their length);
+- `unseen-*`: as `learned-*`, with the environment rendered in an `unseen` look and the classifier adapted to it
+  with 5 unlabelled demos of that look (`adapt_to_target`).
 
-The classifier is the default `t-fcn` trained on 5 expert demos of the train look (96 px, 40 epochs, as `make demo`
+Per task (`--tasks`), the classifier is the default `t-fcn` trained on 5 expert demos of the train look (96 px, 40 epochs, as `make demo`
 trains) recorded at the environment's 5 frames/s: each action is held for 16 control steps, so an episode is 62
 steps (at 10 frames/s, 125 steps an episode, 12,000 steps taught SAC nothing even with the simulator's reward). The
 agent reads `make_env`'s `"state"` vector, never the image; the image is only the classifier's. The score is the
@@ -19,8 +22,8 @@ episodes every `--eval-every` steps. During training each run also counts the cl
 called success while the simulator did not, and episodes the simulator succeeded in that the classifier never called.
 
 Each run is one process on one thread (`torch.set_num_threads(1)`, the classifier loaded with `threads=1`, as the
-README advises beside a learner); `--workers` runs go at once. Finished runs are kept in `--out`/records/*.json, so a
-rerun does only what is missing. Needs `pip install 'tasksuccess[rl]'` (stable-baselines3).
+README advises beside a learner); `--workers` runs go at once. Finished runs are kept in `--out`/records/TASK/*.json,
+so a rerun does only what is missing. Needs `pip install 'tasksuccess[rl]'` (stable-baselines3).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/rl_learned_reward.py --out benchmarks/rl-learned-reward
 """
@@ -38,37 +41,51 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 
-REWARDS = ("sim", "learned-binary", "learned-probability", "unseen-binary", "unseen-probability")
-TASK, SIZE, FPS, EPOCHS, DEMOS, UNSEEN_SEED = "drawer-close", 96, 5.0, 40, 5, 1
+import tasksuccess  # noqa: F401 - first, so that PyTorch's OpenMP threads wait passively (tasksuccess/__init__.py)
+
+REWARDS = ("dense", "sim", "learned-binary", "learned-probability", "learned-progress", "learned-progress+success",
+           "unseen-binary", "unseen-probability", "unseen-progress", "unseen-progress+success")
+LEARNED_SHAPES = ("binary", "probability", "progress+success", "progress")  # the suffix a learned reward's name ends in
+SIZE, FPS, EPOCHS, DEMOS, UNSEEN_SEED = 96, 5.0, 40, 5, 1
 
 
-def prepare_classifiers(out: Path) -> None:
-    """The train-look classifier and its copy adapted to the unseen look, saved once in `out`/classifiers."""
+def classifier_folder(out: Path, task: str, look: str) -> Path:
+    return out / "classifiers" / task / look
+
+
+def prepare_classifiers(out: Path, task: str) -> None:
+    """The train-look classifier of `task` and its copy adapted to the unseen look, saved once in `out`/classifiers."""
     from tasksuccess import sim
     from tasksuccess.classifier import load
     from tasksuccess.training import adapt_to_target, fit
 
-    train_dir, unseen_dir = out / "classifiers" / "train", out / "classifiers" / "unseen"
+    train_dir, unseen_dir = classifier_folder(out, task, "train"), classifier_folder(out, task, "unseen")
     if not train_dir.exists():
-        demos = sim.generate(TASK, DEMOS, condition="train", seed=0, size=SIZE, fps=FPS)
+        demos = sim.generate(task, DEMOS, condition="train", seed=0, size=SIZE, fps=FPS)
         fit("t-fcn", demos, image_size=SIZE, epochs=EPOCHS, seed=0).save(train_dir)
     if not unseen_dir.exists():
-        target = sim.generate(TASK, DEMOS, condition="unseen", seed=UNSEEN_SEED, size=SIZE, fps=FPS)
+        target = sim.generate(task, DEMOS, condition="unseen", seed=UNSEEN_SEED, size=SIZE, fps=FPS)
         adapt_to_target(load(train_dir), [demo.without_labels() for demo in target]).save(unseen_dir)
 
 
-def make_training_env(reward: str, out: Path):
+def learned_shape(reward: str) -> str:
+    return next(shape for shape in LEARNED_SHAPES if reward.endswith("-" + shape))
+
+
+def make_training_env(reward: str, task: str, out: Path):
     from tasksuccess.classifier import load
     from tasksuccess.reward import SuccessReward
     from tasksuccess.sim import make_env
 
     unseen = reward.startswith("unseen")
-    env = make_env(TASK, condition="unseen" if unseen else "train", size=SIZE, fps=FPS, seed=UNSEEN_SEED)
+    env = make_env(task, condition="unseen" if unseen else "train", size=SIZE, fps=FPS, seed=UNSEEN_SEED)
     if reward == "sim":
         env = SimSuccessReward(env)
+    elif reward == "dense":
+        env = DenseReward(env)
     else:
-        classifier = load(out / "classifiers" / ("unseen" if unseen else "train"), threads=1)
-        kind = "probability" if reward.endswith("probability") else "binary"
+        classifier = load(classifier_folder(out, task, "unseen" if unseen else "train"), threads=1)
+        kind = learned_shape(reward)
         env = SuccessReward(env, classifier, reward=kind, terminate_on_success=kind == "binary")
     env = FalseRewardCounter(env)
     return StepCost(gymnasium.wrappers.TimeLimit(StateObservation(env), env.unwrapped.max_episode_steps))
@@ -81,6 +98,16 @@ class SimSuccessReward(gymnasium.Wrapper):
         observation, _, terminated, truncated, info = self.env.step(action)
         success = bool(info["success"])
         return observation, float(success), terminated or success, truncated, {**info, "env_success": success}
+
+
+class DenseReward(gymnasium.Wrapper):
+    """Meta-World's shaped reward, the anchor: the environment's sum over the held control steps (each in [0, 10])
+    as a mean per control step / 10, in [0, 1]; episodes run their length, as in Meta-World."""
+
+    def step(self, action):
+        observation, reward, terminated, truncated, info = self.env.step(action)
+        scaled = reward / (10.0 * self.env.unwrapped.simulator.stride)
+        return observation, scaled, terminated, truncated, {**info, "env_success": bool(info["success"])}
 
 
 class StepCost(gymnasium.RewardWrapper):
@@ -123,12 +150,12 @@ class FalseRewardCounter(gymnasium.Wrapper):
         return observation, reward, terminated, truncated, info
 
 
-def evaluate_policy(model, episodes: int, seed: int) -> float:
+def evaluate_policy(model, task: str, episodes: int, seed: int) -> float:
     """The simulator's success rate of the deterministic policy (train look: the state is the same in any look)."""
     from tasksuccess.sim import make_env
 
     wins = 0
-    with make_env(TASK, size=32, fps=FPS) as env:
+    with make_env(task, size=32, fps=FPS) as env:
         for episode in range(episodes):
             observation, _ = env.reset(seed=10_000 * (seed + 1) + episode)
             for _ in range(env.max_episode_steps):
@@ -142,21 +169,21 @@ def evaluate_policy(model, episodes: int, seed: int) -> float:
     return wins / episodes
 
 
-def run(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path, sac: dict) -> dict:
+def run(task: str, reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path, sac: dict) -> dict:
     import torch
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(1)
-    env = make_training_env(reward, out)
+    env = make_training_env(reward, task, out)
     counter = env.env.env.env  # StepCost -> TimeLimit -> StateObservation -> FalseRewardCounter
     curve = []
 
     class Evaluate(BaseCallback):
         def _on_step(self) -> bool:
             if self.num_timesteps % eval_every == 0:
-                curve.append((self.num_timesteps, evaluate_policy(self.model, eval_episodes, seed)))
-                print(f"{reward} seed {seed}: {self.num_timesteps} steps, success {curve[-1][1]:.2f}", flush=True)
+                curve.append((self.num_timesteps, evaluate_policy(self.model, task, eval_episodes, seed)))
+                print(f"{task} {reward} seed {seed}: {self.num_timesteps} steps, success {curve[-1][1]:.2f}", flush=True)
             return True
 
     started = time.perf_counter()
@@ -164,16 +191,22 @@ def run(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int,
     model.learn(total_timesteps=steps, callback=Evaluate())
     episodes = counter.episodes[:-1]  # the last one was cut short by the step budget
     env.close()
-    return {"reward": reward, "seed": seed, "steps": steps, "sac": sac, "curve": curve, "seconds": time.perf_counter() - started,
+    return {"task": task, "reward": reward, "seed": seed, "steps": steps, "sac": sac, "curve": curve, "seconds": time.perf_counter() - started,
             "episodes": len(episodes),
             "false_success_steps_per_episode": float(np.mean([e["false_success_steps"] for e in episodes])),
             "missed_success_episodes": int(sum(e["env_success"] and not e["called"] for e in episodes)),
             "env_success_episodes": int(sum(e["env_success"] for e in episodes))}
 
 
-def run_and_save(reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path, sac: dict) -> str:
-    path = out / "records" / f"{reward}-seed{seed}.json"
-    record = run(reward, seed, steps, eval_every, eval_episodes, out, sac)
+def record_path(out: Path, task: str, reward: str, seed: int) -> Path:
+    return out / "records" / task / f"{reward}-seed{seed}.json"
+
+
+def run_and_save(task: str, reward: str, seed: int, steps: int, eval_every: int, eval_episodes: int, out: Path,
+                 sac: dict) -> str:
+    path = record_path(out, task, reward, seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    record = run(task, reward, seed, steps, eval_every, eval_episodes, out, sac)
     temporary = path.with_suffix(".partial")
     temporary.write_text(json.dumps(record, indent=1))
     os.replace(temporary, path)
@@ -181,28 +214,32 @@ def run_and_save(reward: str, seed: int, steps: int, eval_every: int, eval_episo
 
 
 def summarise(out: Path, steps: int) -> str:
+    """One table of every task's finished runs at `steps`, and each task's learning curves (`out`/curves-TASK.png)."""
     from tasksuccess.evaluation.text_tables import format_table
 
-    records = [json.loads(path.read_text()) for path in sorted((out / "records").glob("*.json"))]
+    records = [json.loads(path.read_text()) for path in sorted((out / "records").glob("*/*.json"))]
     records = [record for record in records if record["steps"] == steps]
     rows = []
-    for reward in REWARDS:
-        mine = [record for record in records if record["reward"] == reward]
-        if not mine:
-            continue
-        final = [record["curve"][-1][1] for record in mine]
-        best = [max(score for _, score in record["curve"]) for record in mine]
-        rows.append({"reward": reward, "seeds": len(mine), "final success": f"{np.mean(final):.2f}",
-                     "per seed": " ".join(f"{value:.1f}" for value in final), "best": f"{np.mean(best):.2f}",
-                     "false success steps / episode": f"{np.mean([r['false_success_steps_per_episode'] for r in mine]):.2f}",
-                     "sim successes never called": f"{sum(r['missed_success_episodes'] for r in mine)} of "
-                                                   f"{sum(r['env_success_episodes'] for r in mine)}",
-                     "minutes / run": f"{np.mean([r['seconds'] for r in mine]) / 60:.1f}"})
-    plot(records, out / "curves.png")
+    for task in sorted({record["task"] for record in records}):
+        mine_of_task = [record for record in records if record["task"] == task]
+        for reward in REWARDS:
+            mine = [record for record in mine_of_task if record["reward"] == reward]
+            if not mine:
+                continue
+            final = [record["curve"][-1][1] for record in mine]
+            best = [max(score for _, score in record["curve"]) for record in mine]
+            rows.append({"task": task, "reward": reward, "seeds": len(mine), "final success": f"{np.mean(final):.2f}",
+                         "per seed": " ".join(f"{value:.1f}" for value in final), "best": f"{np.mean(best):.2f}",
+                         "false success steps / episode":
+                             f"{np.mean([r['false_success_steps_per_episode'] for r in mine]):.2f}",
+                         "sim successes never called": f"{sum(r['missed_success_episodes'] for r in mine)} of "
+                                                       f"{sum(r['env_success_episodes'] for r in mine)}",
+                         "minutes / run": f"{np.mean([r['seconds'] for r in mine]) / 60:.1f}"})
+        plot(task, mine_of_task, out / f"curves-{task}.png")
     return format_table(rows, list(rows[0])) if rows else "no finished runs"
 
 
-def plot(records: list[dict], path: Path) -> None:
+def plot(task: str, records: list[dict], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -223,8 +260,8 @@ def plot(records: list[dict], path: Path) -> None:
     axes.set_xlabel("environment steps")
     axes.set_ylabel("simulator success rate\n(deterministic policy; curves offset by 0.015)")
     axes.set_ylim(-0.05, 1.05)
-    axes.set_title(f"SAC on {TASK}: the simulator's reward or the learned one")
-    axes.legend(loc="lower right", fontsize=8)
+    axes.set_title(f"SAC on {task}: Meta-World's rewards or the learned ones")
+    axes.legend(loc="lower right", fontsize=7)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)
@@ -233,6 +270,7 @@ def plot(records: list[dict], path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("benchmarks/rl-learned-reward"))
+    parser.add_argument("--tasks", default="drawer-close")
     parser.add_argument("--steps", type=int, default=8_000, help="environment steps per run")
     parser.add_argument("--seeds", default="0,1,2")
     parser.add_argument("--rewards", default=",".join(REWARDS))
@@ -241,17 +279,25 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2, help="runs at once, one thread each")
     parser.add_argument("--learning-starts", type=int, default=1000, help="SAC: random steps before learning")
     parser.add_argument("--gamma", type=float, default=0.99, help="SAC's discount")
+    parser.add_argument("--report-only", action="store_true", help="the table and curves of the stored runs")
     args = parser.parse_args()
-    (args.out / "records").mkdir(parents=True, exist_ok=True)
     sac = {"learning_starts": args.learning_starts, "gamma": args.gamma}
-    prepare_classifiers(args.out)
-    jobs = [(reward, int(seed)) for seed in args.seeds.split(",") for reward in args.rewards.split(",")
-            if not (args.out / "records" / f"{reward}-seed{seed}.json").exists()]
-    print(f"{len(jobs)} runs to do, {args.workers} at once", flush=True)
-    with ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:  # fork after torch hangs
-        for path in pool.map(run_and_save, *zip(*jobs), *[[value] * len(jobs) for value in
-                                                         (args.steps, args.eval_every, args.eval_episodes, args.out, sac)]):
-            print("wrote", path, flush=True)
+    tasks, rewards = args.tasks.split(","), args.rewards.split(",")
+    unknown = sorted(set(rewards) - set(REWARDS))
+    if unknown:
+        parser.error(f"unknown rewards {unknown}; choose from {', '.join(REWARDS)}")
+    jobs = [(task, reward, int(seed)) for task in tasks for seed in args.seeds.split(",") for reward in rewards
+            if not record_path(args.out, task, reward, int(seed)).exists()]
+    if not args.report_only:
+        for task in tasks:
+            if any(job[0] == task and job[1] not in ("dense", "sim") for job in jobs):
+                prepare_classifiers(args.out, task)
+        print(f"{len(jobs)} runs to do, {args.workers} at once", flush=True)
+        with ProcessPoolExecutor(args.workers, mp_context=multiprocessing.get_context("spawn")) as pool:  # fork after torch hangs
+            for path in pool.map(run_and_save, *zip(*jobs), *[[value] * len(jobs) for value in
+                                                             (args.steps, args.eval_every, args.eval_episodes, args.out,
+                                                              sac)]):
+                print("wrote", path, flush=True)
     table = summarise(args.out, args.steps)
     (args.out / "table.md").write_text(table + "\n")
     print(table)
