@@ -24,6 +24,8 @@ def test_an_end_in_frames_stops_the_success_and_a_file_without_one_reads_as_befo
     assert first.success.tolist() == [False] * 3 + [True] * 7 and second.labelled and not second.success.any()
     write_csv(root / "labels.csv", [["demo", "first_success_frame", "success_ends_frame"], ["take_0", "3", "10"]])
     assert read_demos(root)[0].success.tolist() == [False] * 3 + [True] * 7  # the end at the frame count: the end
+    write_csv(root / "labels.csv", [["demo", "first_success_frame", "success_ends_frame"], ["take_0", "3.0", "7.0"]])
+    assert read_demos(root)[0].success.tolist() == [False] * 3 + [True] * 4 + [False] * 3  # "3.0" reads as 3
 
 
 def test_an_end_in_frames_or_seconds_names_the_videos_own_frames(tmp_path):

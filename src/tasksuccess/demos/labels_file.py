@@ -147,10 +147,11 @@ def first_success_frame(label: FirstSuccess, frames: int, where: Path, demo: str
     """A row's first success as a frame number checked against the demo's `frames`; None: never succeeds."""
     if not label.value:
         return None
-    if label.column != FRAME or not (label.value.isascii() and label.value.isdigit()):
+    number, _ = non_negative_number(label.value) if label.column == FRAME else (None, "")
+    if number is None or not number.is_integer():  # "7" and "7.0" alike, as the end reads them
         raise DataError(f"{where}: demo {demo!r}: {FRAME} must be a whole frame number from 0 or empty, "
                         f"got {label.column} {label.value!r}")
-    first = int(label.value)
+    first = int(number)
     if first >= frames:
         raise DataError(f"{where}: demo {demo!r}: {FRAME} {label.value} is past the demo's last frame "
                         f"(it has {frames} frames, 0 to {frames - 1})")
