@@ -375,6 +375,7 @@ def test_train_adds_the_labelled_rollouts_of_a_folder(tmp_path, capsys, data_fol
             write_image(rollouts / f"episode_{index}" / f"{number}.png", frame)
     set_first_success(rollouts, "episode_0", 20)
     set_first_success(rollouts, "episode_2", None)
+    (rollouts / "episode_1" / "5.png").write_bytes(b"not a png")  # the unlabelled one fails if it is ever decoded
     train = ["train", str(data_folder), "--model", "fcn", "--epochs", "1", "--image-size", "64", "--width", "8",
              "--folds", "2", "--no-progress"]
     assert run_cli(capsys, *train, "--out", str(tmp_path / "plain"))[0] == 0

@@ -4,12 +4,16 @@ import json
 
 import numpy as np
 import pytest
+from helpers.demos import square_demo
+from helpers.images import image_folders
 from PIL import Image
 
 from tasksuccess.core.errors import DataError, DataWarning
 from tasksuccess.demos import read_demos
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.formats import find_demos
 from tasksuccess.demos.kitchen import natural_key, read_demo, write_demos
+from tasksuccess.demos.labels_file import set_first_success
 
 
 def save_frame(path, value, size=(12, 10), mode="RGB"):
@@ -204,3 +208,15 @@ def test_the_kitchen_format_refuses_a_demo_with_several_cameras_rather_than_drop
     with pytest.raises(DataError, match="holds one camera"):
         write_demos([demo], tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_each_entry_says_whether_its_demo_is_labelled_before_it_is_decoded(tmp_path):
+    """Demo folders are labelled by their Success/ folders, a folder of frames by its labels.csv row, or not at all."""
+    write_demos([square_demo(0, frames=4, size=16)], tmp_path / "kitchen")
+    image_folders(tmp_path / "takes", count=3, frames=4, size=16)
+    set_first_success(tmp_path / "takes", "take_0", 2)
+    set_first_success(tmp_path / "takes", "take_2", None)
+    for root, expected in ((tmp_path / "kitchen", [True]), (tmp_path / "takes", [True, False, True]),
+                           (tmp_path / "takes" / "take_1", [False])):
+        entries = find_demos(root)
+        assert [entry.labelled for entry in entries] == [entry.load(None).labelled for entry in entries] == expected

@@ -6,7 +6,7 @@ import pytest
 from tasksuccess.demos import read_demo, read_demos, write_demos
 from tasksuccess.demos.demo import Demo
 from tasksuccess.demos.formats import find_demos
-from tasksuccess.demos.lazy import RESIZE_CHUNK, LazyDemos
+from tasksuccess.demos.lazy import RESIZE_CHUNK, DemoEntry, LazyDemos
 from tasksuccess.demos.video_files import write_video
 from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.core.preprocessing import Preprocessing
@@ -68,3 +68,13 @@ def test_every_format_states_its_frame_counts_before_decoding(tmp_path):
     for path in ("kitchen", "lerobot", "videos"):
         entries = find_demos(tmp_path / path)
         assert [entry.frames for entry in entries] == [len(entry.load(None)) for entry in entries] == [5, 6], path
+
+
+def test_is_labelled_decodes_only_the_demos_whose_entry_does_not_say():
+    def never(image_size):
+        raise AssertionError("decoded a demo whose entry says whether it is labelled")
+
+    demo = striped_demo(0, 4)
+    lazy = LazyDemos([DemoEntry("a", "a", never, labelled=True), DemoEntry("b", "b", never, labelled=False),
+                      DemoEntry("c", "c", lambda size: demo), DemoEntry("d", "d", lambda size: demo.without_labels())])
+    assert [lazy.is_labelled(index) for index in range(len(lazy))] == [True, False, True, False]

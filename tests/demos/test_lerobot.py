@@ -14,6 +14,7 @@ from helpers.lerobot import edit_info, edit_parquet
 
 from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.demos import Demo, detect_format, read_demos, write_demos
+from tasksuccess.demos.formats import find_demos
 from tasksuccess.demos.video_files import write_video
 
 TOP, WRIST = "observation.images.top", "observation.images.wrist"
@@ -300,3 +301,21 @@ def test_only_the_chosen_episodes_files_must_be_there(tmp_path):
     assert [demo.name for demo in read_demos(tmp_path / "dataset", episodes="1")] == ["episode_000001"]
     with pytest.raises(DataError, match="episode_000000.parquet: missing .*episode 0"):
         read_demos(tmp_path / "dataset")
+
+
+def test_each_entry_says_whether_its_episode_is_labelled_from_its_data_files_columns(tmp_path):
+    """labels=auto finds next.success or next.reward in the parquet's schema, with no row read; a file whose schema
+    cannot be read leaves it unknown, for decoding to name the file."""
+    write_v21(tmp_path / "v21")
+    edit_parquet(tmp_path / "v21" / "data" / "chunk-000" / "episode_000001.parquet", lambda c: c.pop("next.reward"))
+    written = two_camera_dataset(tmp_path / "v30")
+    for root, options, expected in ((tmp_path / "v21", {}, [True, False]), (written, {}, [True, True]),
+                                    (written, {"labels": "next.done"}, [True, True]),
+                                    (written, {"labels": "none"}, [False, False])):
+        entries = find_demos(root, **options)
+        assert [entry.labelled for entry in entries] == [entry.load(None).labelled for entry in entries] == expected
+    (written / "data" / "chunk-000" / "file-000.parquet").write_bytes(b"PAR1 not really")
+    entries = find_demos(written)
+    assert [entry.labelled for entry in entries] == [None, None]
+    with pytest.raises(DataError, match="not a readable parquet file"):
+        entries[0].load(None)

@@ -6,6 +6,7 @@ from helpers.videos import write_mime_demo
 
 from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.demos import detect_format, read_demos
+from tasksuccess.demos.formats import find_demos
 
 
 @pytest.fixture
@@ -64,3 +65,10 @@ def test_frame_and_time_rules_name_the_videos_own_frames_when_resampled(mime_tas
     np.testing.assert_allclose(timed.times, np.arange(8) / 4)  # the ticks kept, for predict's time column
     whole, = read_demos(demo, success_rule="time:0.49")  # within half a frame of frame 5: the frame shown then
     assert whole.success_index == 5 and whole.metadata["variable_frame_rate"] is False
+
+
+def test_each_entry_says_whether_its_demo_is_labelled_before_it_is_decoded(mime_task):
+    """A success rule labels every MIME demo; without one none is labelled."""
+    for options, expected in (({}, [False, False]), ({"success_rule": "frame:5"}, [True, True])):
+        entries = find_demos(mime_task, **options)
+        assert [entry.labelled for entry in entries] == [entry.load(None).labelled for entry in entries] == expected

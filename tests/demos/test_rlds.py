@@ -13,6 +13,7 @@ from PIL import Image
 from tasksuccess.cli import main
 from tasksuccess.core.errors import ConfigError, DataError, DataWarning
 from tasksuccess.demos import detect_format, read_demos
+from tasksuccess.demos.formats import find_demos
 from tasksuccess.demos.tfrecord import encode_example, encode_record, masked_crc
 
 PKG = "tensorflow_datasets.core.features."
@@ -286,3 +287,9 @@ def test_a_shard_with_fewer_episodes_than_dataset_info_states_is_refused(tmp_pat
                         {"toy-train.tfrecord-00000-of-00001": encode_record(episode(3, None, False))}, info=info)
     with pytest.raises(DataError, match="00001: holds 1 episodes but dataset_info.json says 2"):
         read_demos(root)
+
+
+@pytest.mark.parametrize("labels, labelled", [("reward", True), ("terminal", True), ("none", False)])
+def test_each_entry_says_whether_its_episode_is_labelled_before_it_is_decoded(tmp_path, labels, labelled):
+    entries = find_demos(write_dataset(tmp_path / "toy" / "1.0.0"), labels=labels)
+    assert [entry.labelled for entry in entries] == [entry.load(None).labelled for entry in entries] == [labelled] * 3

@@ -15,6 +15,7 @@ from tasksuccess.cli import main
 from tasksuccess.core.errors import ConfigError, DataError
 from tasksuccess.demos import detect_format, read_demo, read_demos, write_demos
 from tasksuccess.demos.demo import Demo
+from tasksuccess.demos.formats import find_demos
 from tasksuccess.demos.video_files import read_video, write_video
 
 
@@ -182,3 +183,11 @@ def test_demos_show_states_a_variable_frame_rate_and_predict_writes_the_source_t
     np.testing.assert_allclose([float(row["time_s"]) for row in rows], times, atol=1e-6)
 
 
+def test_each_entry_says_whether_its_video_is_labelled_before_it_is_decoded(tmp_path):
+    """By its row of labels.csv, by a <demo>.csv beside it, or not at all; a single video file as in its folder."""
+    root = write_video_folder(tmp_path / "videos", lengths=(4, 4, 4))
+    write_csv(root / "labels.csv", [["demo", "first_success_frame"], ["demo_0", "2"]])
+    write_csv(root / "demo_1.csv", [["frame", "success"], *[[t, int(t > 1)] for t in range(4)]])
+    for path, expected in ((root, [True, True, False]), (root / "demo_0.mp4", [True]), (root / "demo_2.mp4", [False])):
+        entries = find_demos(path)
+        assert [entry.labelled for entry in entries] == [entry.load(None).labelled for entry in entries] == expected

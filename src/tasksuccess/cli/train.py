@@ -41,14 +41,15 @@ def train(args: argparse.Namespace) -> None:
 
 def _labelled_episodes(args: argparse.Namespace, paths: list[str]):
     """The labelled episodes of each --add folder, decoded when training reads them: rollouts are labelled a few
-    at a time, so the unlabelled ones are left out, and a folder with none is refused."""
+    at a time, so the unlabelled ones are left out (told by what the format states, decoding only an episode it says
+    nothing of), and a folder with none is refused."""
     from tasksuccess.demos.lazy import LazyDemos
     from tasksuccess.core.errors import DataError
 
     entries = []
     for path in paths:
         episodes = read_demos_at(args, path)
-        labelled = [entry for entry, episode in zip(episodes.entries, episodes) if episode.labelled]
+        labelled = [entry for index, entry in enumerate(episodes.entries) if episodes.is_labelled(index)]
         if not labelled:
             raise DataError(f"{path}: holds no labelled episode ({len(episodes)} found); --add trains on labelled "
                             f"rollouts (mark some with: tasksuccess label {path})")

@@ -195,7 +195,7 @@ def demo_entry(folder: str | Path, first_success: FirstSuccess | None = None) ->
             metadata={key: value for key, value in metadata.items() if key not in _DEMO_KEYS},
         )
 
-    return DemoEntry(folder.name, str(folder), load, frames=len(paths))
+    return DemoEntry(folder.name, str(folder), load, frames=len(paths), labelled=labels is not None)
 
 
 def read_demo(folder: str | Path, image_size: int | None = None) -> Demo:

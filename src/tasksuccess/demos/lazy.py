@@ -1,9 +1,10 @@
 """Demos found on disk but decoded only when used, one at a time and at the size a model reads.
 
-A reader scans its layout into `DemoEntry`s (a name, a frame count when the
-format states it, and a `load(image_size)` that decodes). `LazyDemos` is the
-sequence of them: indexing decodes one demo and keeps nothing, so a data set
-larger than memory can still be shown, predicted and scored demo by demo.
+A reader scans its layout into `DemoEntry`s (a name; a frame count and whether
+it is labelled, when the format states them; and a `load(image_size)` that
+decodes). `LazyDemos` is the sequence of them: indexing decodes one demo and
+keeps nothing, so a data set larger than memory can still be shown, predicted
+and scored demo by demo.
 Frames are resized while they are decoded (`FrameCollector`), so a long
 high-resolution video never sits in memory at its full size.
 """
@@ -30,6 +31,7 @@ class DemoEntry:
     source: str  # the file or folder, for messages
     load: Callable[[int | None], Demo]  # image_size (None: as stored) -> the decoded demo
     frames: int | None = None  # how many frames, when the format says so without decoding
+    labelled: bool | None = None  # whether it has labels, when the format says so without decoding (None: unknown)
 
 
 class FrameCollector:
@@ -96,6 +98,12 @@ class LazyDemos(Sequence):
     @property
     def names(self) -> list[str]:
         return [entry.name for entry in self.entries]
+
+    def is_labelled(self, index: int) -> bool:
+        """Whether demo `index` has labels: its entry says so where its format knows, so only the others are decoded
+        (a folder of rollouts labelled a few at a time is not decoded whole to find them)."""
+        known = self.entries[index].labelled
+        return self[index].labelled if known is None else known
 
     def frame_count(self) -> int | None:
         """Frames in all demos, from the formats' own counts; None when a format gives none."""

@@ -46,6 +46,7 @@ INFO_FILE = Path("meta") / "info.json"
 VERSIONS = ("v2.1", "v3.0")
 CAMERA_DTYPES = ("video", "image")
 ALL_CAMERAS = "all"
+SUCCESS_COLUMN, REWARD_COLUMN = "next.success", "next.reward"  # the columns labels="auto" reads, in that order
 FORMAT_SPEC = re.compile(r"0?\d{0,2}d?")  # what LeRobot's templates use ({episode_index:06d}); no huge widths
 
 
@@ -429,14 +430,27 @@ def _labels(rows: dict, labels: str, path: Path, index: int) -> np.ndarray | Non
     if labels == "none":
         return None
     if labels == "auto":
-        if "next.success" in rows:
-            return _label_column(rows["next.success"], "next.success", False, path, index)
-        if "next.reward" in rows:
-            return _label_column(rows["next.reward"], "next.reward", True, path, index)
+        if SUCCESS_COLUMN in rows:
+            return _label_column(rows[SUCCESS_COLUMN], SUCCESS_COLUMN, False, path, index)
+        if REWARD_COLUMN in rows:
+            return _label_column(rows[REWARD_COLUMN], REWARD_COLUMN, True, path, index)
         return None
     if labels not in rows:
         raise ConfigError(f"no column {labels!r} in {path} to read labels from; columns: {', '.join(rows)}")
     return _label_column(rows[labels], labels, True, path, index)
+
+
+def _labelled(data: Path, labels: str, columns: dict) -> bool | None:
+    """Whether `_labels` finds labels in the episodes of the data file `data`, from its columns alone (its parquet
+    schema, cached in `columns`; no row is read); None when the schema cannot be read, for decoding to name why."""
+    if labels != "auto":
+        return labels != "none"  # a column named: its labels, or an error that names it
+    if data not in columns:
+        try:
+            columns[data] = set(_parquet().read_schema(data).names)
+        except Exception:  # noqa: BLE001 - pyarrow raises several kinds for a broken file
+            columns[data] = None
+    return None if columns[data] is None else bool({SUCCESS_COLUMN, REWARD_COLUMN} & columns[data])
 
 
 # Detected first (priority 10): meta/info.json is its own, and a dataset folder also holds mp4 videos.
@@ -453,7 +467,7 @@ def find_lerobot(path: Path, camera: str | None = None, episodes: str | None = N
     cameras = _cameras(info, camera, path)
     fps = float(info["fps"])
     listed = _episodes(path, info, cameras, episode_indices(episodes))
-    tasks, cache = _tasks(path, info), {}
+    tasks, cache, columns = _tasks(path, info), {}, {}
 
     def load(episode: _Episode, image_size: int | None) -> Demo:
         rows = _episode_rows(episode, info, cameras, cache)
@@ -469,5 +483,6 @@ def find_lerobot(path: Path, camera: str | None = None, episodes: str | None = N
                               "cameras": list(cameras)})
 
     return [DemoEntry(f"episode_{episode.index:06d}", f"{path} episode {episode.index}",
-                      lambda size, episode=episode: load(episode, size), frames=episode.length)
+                      lambda size, episode=episode: load(episode, size), frames=episode.length,
+                      labelled=_labelled(episode.data, labels, columns))
             for episode in listed]

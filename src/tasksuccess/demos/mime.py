@@ -194,4 +194,5 @@ def find_mime(path: Path, camera: str = "rd_kinect", success_rule: str | None = 
         raise ConfigError(f"unknown MIME camera {camera!r}; cameras: {', '.join(CAMERAS)}")
     return [DemoEntry(f"{folder.parent.name}-{folder.name}", str(folder),
                       lambda size, folder=folder: read_mime_demo(folder, camera, success_rule, fps, size),
-                      frames=video_frame_count(folder / CAMERAS[camera], fps)) for folder in folders]
+                      frames=video_frame_count(folder / CAMERAS[camera], fps), labelled=bool(success_rule))
+            for folder in folders]

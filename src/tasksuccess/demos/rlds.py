@@ -387,11 +387,11 @@ def find_rlds(path: Path, camera: str | None = None, split: str | None = None, e
                 key = _camera(example, camera, declared, where)
                 if camera is None and not entries:
                     _say_default_camera(path, _cameras(example, declared), key)
-                _labels(example, len(example[key]), labels, key, where)  # a bad reward is an error now, not later
+                labelled = _labels(example, len(example[key]), labels, key, where) is not None  # a bad reward: now
                 _task(example, where)
                 entries.append(DemoEntry(f"episode_{index:06d}", where,
                                          functools.partial(load, shard, offset, number, index),
-                                         frames=len(example[key])))
+                                         frames=len(example[key]), labelled=labelled))
             index += 1
         stated = lengths.get(shard.split, [])
         if shard.index is not None and len(stated) == shard.count and shard.index < shard.count \

@@ -128,6 +128,12 @@ def _per_frame_labels(path: Path, video: Video) -> np.ndarray:
     return labels[video.source_index]
 
 
+def _has_labels(path: Path, labels: dict | None) -> bool:
+    """Whether the video `path` is labelled, as `_read_one` finds its labels: a row of labels.csv (`labels`), else a
+    `<demo>.csv` beside it."""
+    return (labels is not None and path.stem in labels) or path.with_suffix(".csv").is_file()
+
+
 def _read_one(path: Path, fps: float | None, labels: dict | None, image_size: int | None) -> Demo:
     video = read_video(path, fps=fps, image_size=image_size)
     success = None
@@ -156,4 +162,4 @@ def find_video_demos(path: Path, fps: float | None = None) -> list[DemoEntry]:
         if unknown:
             raise DataError(f"{folder / LABELS_FILE}: names demo {unknown[0]!r}, which has no video in {folder}")
     return [DemoEntry(video.stem, str(video), lambda size, video=video: _read_one(video, fps, labels, size),
-                      frames=video_frame_count(video, fps)) for video in videos]
+                      frames=video_frame_count(video, fps), labelled=_has_labels(video, labels)) for video in videos]
