@@ -66,16 +66,9 @@ class Stage:
 
 
 def make_optimizer(parameters, config: TrainConfig) -> torch.optim.Optimizer:
-    """Adam (the paper's) or AdamW at the configured rate and weight decay; `parameters` may be groups with their own rates.
-
-    PyTorch's fused step (one kernel over every tensor instead of a loop) where every parameter is on the CPU or a
-    CUDA GPU: the same update, and fit ran 1.23-1.25x faster with it on the CPU (benchmarks/README.md, "Training
-    twice as fast")."""
+    """Adam (the paper's) or AdamW at the configured rate and weight decay; `parameters` may be groups with their own rates."""
     kind = torch.optim.AdamW if config.optimizer == "adamw" else torch.optim.Adam
-    groups = [dict(group, params=list(group["params"])) if isinstance(group, dict) else group for group in parameters]
-    tensors = [tensor for group in groups for tensor in (group["params"] if isinstance(group, dict) else [group])]
-    fused = all(tensor.device.type in ("cpu", "cuda") and tensor.is_floating_point() for tensor in tensors)
-    return kind(groups, lr=config.learning_rate, weight_decay=config.weight_decay, fused=fused)
+    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay)
 
 
 def domain_labels(source_count: int, target_count: int, device, inverted: bool = False) -> torch.Tensor:
