@@ -74,9 +74,13 @@ VARIANTS = {  # name -> training options on top of SETTINGS; "old" is the select
     "strong-augment": {"augment": "strong"},
     "ema": {"ema_decay": 0.98},
     "retrain": {"ensemble": 1},
-    # issue 40, part 4: the stem and first two blocks of the Lite0 trunk frozen, validation every other epoch (and
-    # PyTorch's fused Adam, the library's step since this variant was run)
+    # issue 40, part 4: the stem and first two blocks of the Lite0 trunk frozen, validation every other epoch (run
+    # with PyTorch's fused Adam step, which the library took for a while and then left: rerun with the library's
+    # own step, these options are t-fcn's defaults since, so "new" retrains them)
     "fast": {"frozen_trunk_stages": 3, "validate_every": 2},
+    # the options of new with the fused Adam step (the same update, rounded in another order), run while the library
+    # used it: how far a cell moves when nothing but the arithmetic's order changes, the per-cell comparison's noise
+    "fused-adam": {"frozen_trunk_stages": 0, "validate_every": 1},
     "folds-5": {"folds": 5},
     "size-96": {"image_size": 96},
     "augment-off": {"augment": "off"},
@@ -331,7 +335,7 @@ def paired_report(args, default_policy: dict) -> None:
     """Each variant against `new` on the cells both ran, split by split, with the default decision policy: whether
     it holds mean accuracy and how far its worst cell falls (issue 40, part 2's bar: within 0.3 points, no cell down
     more than 1 point)."""
-    rows = []
+    rows, cells = [], []
     for split in SPLITS:
         results = load_results(results_root(args), split)
         for variant in (name for name in VARIANTS if name != "new"):
@@ -349,9 +353,14 @@ def paired_report(args, default_policy: dict) -> None:
                              "mean ACC new": accuracy["new"].mean(), "mean ACC variant": accuracy[variant].mean(),
                              "change": change.mean(), "worst change": change.min(),
                              "worst cell": shared[int(change.argmin())], "cells down > 1 pt": int((change < -0.01).sum())})
+                cells += [{"model": model, "variant": variant, "split": split, "cell": cell, "ACC new": before,
+                           "ACC variant": after, "change": after - before}
+                          for cell, before, after in zip(shared, accuracy["new"], accuracy[variant])]
     if rows:
         print(format_table(rows, list(rows[0]), title=f"Settings {args.settings}: each variant against new on the "
                                                       "cells both ran, default decision policy"))
+        print()
+        print(format_table(cells, list(cells[0]), title="The same, cell by cell"))
         print()
 
 
@@ -617,14 +626,16 @@ def main() -> None:
     parser.add_argument("--old-for-all", action="store_true", help="the old selection for every model")
     parser.add_argument("--report-only", action="store_true")
     parser.add_argument("--no-report", action="store_true", help="train and store only")
+    parser.add_argument("--paired-only", action="store_true", help="report only each variant against new")
     args = parser.parse_args()
     if not args.report_only:
         run(args)
     if args.no_report:
         return
-    if args.settings == "quick":
+    if args.settings == "quick" and not args.paired_only:
         report(args, DEFAULT_POLICY)
-    split_report(args, DEFAULT_POLICY)
+    if not args.paired_only:
+        split_report(args, DEFAULT_POLICY)
     paired_report(args, DEFAULT_POLICY)
 
 

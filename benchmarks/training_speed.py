@@ -8,11 +8,13 @@ in training / training seconds). "steps" is the share of fit's time in training 
 (the rest: preparing the frames, validation, finishing the classifier). The settings,
 each adding one change to the one above:
 
-- `before`: what fit did before issue 40, part 4: PyTorch's for-loop Adam, validation every
-  epoch, every trunk stage trained;
-- `fused Adam`: PyTorch's fused step (the library's since);
+- `before`: what fit did before issue 40, part 4: PyTorch's for-loop Adam (the library's),
+  validation every epoch, every trunk stage trained;
+- `fused Adam`: PyTorch's fused step instead;
 - `validate every 2`: also `validate_every=2`;
-- `2 stages frozen`: also `frozen_trunk_stages=3` (the stem and two blocks), today's defaults.
+- `2 stages frozen`: also `frozen_trunk_stages=3` (the stem and two blocks);
+- `defaults`: the library's own (since issue 40, part 4: the for-loop step, t-fcn's
+  `validate_every=2` and `frozen_trunk_stages=3`).
 
 Every figure is the median of `--rounds` rounds that visit every setting in turn.
 
@@ -51,17 +53,17 @@ from tasksuccess.core.hardware import cpu_has_fast_bf16
 from tasksuccess.training.config import TrainConfig
 
 
-SETTINGS = {  # name -> (the library's Adam or the for-loop one, fit options)
+SETTINGS = {  # name -> (PyTorch's fused Adam step instead of the library's for-loop one, fit options)
     "before": (False, {"validate_every": 1, "frozen_trunk_stages": 0}),
     "fused Adam": (True, {"validate_every": 1, "frozen_trunk_stages": 0}),
     "validate every 2": (True, {"validate_every": 2, "frozen_trunk_stages": 0}),
-    "2 stages frozen": (True, {}),
+    "2 stages frozen": (True, {"validate_every": 2, "frozen_trunk_stages": 3}),
+    "defaults": (False, {}),  # the library's own, whatever they are
 }
 
 
-def timed_fit(train, target, size: int, epochs: int, precision: str, setting: str = "2 stages frozen",
-              threads=None) -> dict:
-    library_adam, options = SETTINGS[setting]
+def timed_fit(train, target, size: int, epochs: int, precision: str, setting: str = "defaults", threads=None) -> dict:
+    fused, options = SETTINGS[setting]
     steps = [0.0]
     original = loop.train_one_epoch
 
@@ -74,8 +76,8 @@ def timed_fit(train, target, size: int, epochs: int, precision: str, setting: st
 
     with ExitStack() as patches:
         patches.enter_context(mock.patch.object(loop, "train_one_epoch", counted))
-        if not library_adam:
-            patches.enter_context(mock.patch.object(objectives, "make_optimizer", for_loop_adam))
+        if fused:
+            patches.enter_context(mock.patch.object(objectives, "make_optimizer", fused_adam))
         started = time.perf_counter()
         classifier = loop.fit("t-fcn", train, target=target, image_size=size, epochs=epochs, patience=epochs,
                               precision=precision, seed=0, progress=False, threads=threads, **options)
@@ -84,9 +86,9 @@ def timed_fit(train, target, size: int, epochs: int, precision: str, setting: st
             "steps share": steps[0] / total, "fit s": total}
 
 
-def for_loop_adam(parameters, config):
+def fused_adam(parameters, config):
     kind = torch.optim.AdamW if config.optimizer == "adamw" else torch.optim.Adam
-    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay, foreach=False)
+    return kind(parameters, lr=config.learning_rate, weight_decay=config.weight_decay, fused=True)
 
 
 def step_table(sizes: list[int], rounds: int) -> str:

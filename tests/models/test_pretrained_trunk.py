@@ -88,4 +88,20 @@ def test_frozen_stages_keep_their_imagenet_weights_and_pass_no_gradient(offline)
 def test_frozen_stages_need_a_pretrained_trunk_and_older_files_meant_none():
     with pytest.raises(ConfigError, match="frozen_trunk_stages keeps a pretrained trunk"):
         model_spec("fcn").make_config(frozen_trunk_stages=1)
+    with pytest.raises(ConfigError, match="frozen_trunk_stages keeps a pretrained trunk"):
+        model_spec("t-fcn").make_config(trunk="paper", frozen_trunk_stages=2)
     assert model_spec("t-fcn").config.absent_in_older_files["frozen_trunk_stages"] == 0
+
+
+def test_t_fcn_trains_its_trunks_last_stages_and_validates_every_other_epoch_by_default():
+    from tasksuccess.training.loop import resolve_options
+
+    assert model_spec("t-fcn").make_config().frozen_trunk_stages == 3
+    assert model_spec("t-fcn").make_config(trunk="paper").frozen_trunk_stages == 0  # nothing pretrained to keep
+    assert model_spec("fcn").make_config(trunk="efficientnet-lite0").frozen_trunk_stages == 0  # not measured there
+    config, _, _, _ = resolve_options(model_spec("t-fcn"), None, None, None, {})
+    assert config.validate_every == 2
+    config, _, _, _ = resolve_options(model_spec("t-fcn"), None, None, None, {"validate_every": 1})
+    assert config.validate_every == 1
+    config, _, _, _ = resolve_options(model_spec("fcn"), None, None, None, {})
+    assert config.validate_every == 1

@@ -48,8 +48,11 @@ class FCNConfig(ModelConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.frozen_trunk_stages and self.trunk == "paper":
-            raise ConfigError("frozen_trunk_stages keeps a pretrained trunk's ImageNet weights; the paper trunk "
-                              "starts from random ones (choose a pretrained trunk, or 0)")
+            if self.frozen_trunk_stages == type(self).__dataclass_fields__["frozen_trunk_stages"].default:
+                self.frozen_trunk_stages = 0  # the model's default on a trunk with no ImageNet stages: none frozen
+            else:
+                raise ConfigError("frozen_trunk_stages keeps a pretrained trunk's ImageNet weights; the paper trunk "
+                                  "starts from random ones (choose a pretrained trunk, or 0)")
 
     def camera_names(self) -> list[str] | None:
         return camera_list(self.cameras)
@@ -233,9 +236,15 @@ class TFCNConfig(TimingFCNConfig):
     """
 
     trunk: str = option("efficientnet-lite0", TRUNK_HELP, TRUNK_CHOICES)
+    # issue 40, part 4: the stem and the first two blocks keep their ImageNet weights (a training step 1.42x faster
+    # at 96 px; on the paper trunk, none); with validate_every=2, fit 1.6x faster and accuracy held on both
+    # reliability splits (benchmarks/README.md, "Threads that sleep, and training faster")
+    frozen_trunk_stages: int = option(3, "a pretrained trunk's first stages kept at their ImageNet weights in training "
+                                         "(1: the stem, 2: it and the first block, ...; 0: every stage trains; the "
+                                         "paper trunk: none)", minimum=0, maximum=MAX_FROZEN_STAGES)
 
 
-@register_model("t-fcn", config=TFCNConfig, objective="supervised",
+@register_model("t-fcn", config=TFCNConfig, objective="supervised", training_defaults={"validate_every": 2},
                 description="FCN with a cross-linked timing path (class + timing losses), on a pretrained trunk")
 def build_timing_fcn(config: TimingFCNConfig) -> TimingFCN:
     return TimingFCN(config.width, make_trunk(config))
