@@ -43,7 +43,8 @@ def test_train_evaluate_predict_from_the_command_line(tmp_path, capsys, data_fol
     code, _, err = run_cli(capsys, "train", str(data_folder), "--model", "t-fcn", "--out", str(tmp_path / "narrow"),
                            "--epochs", "1", "--image-size", "64", "--width", "8", "--timing-weight", "0.5", "--no-progress")
     saved = json.loads((tmp_path / "narrow" / "model.json").read_text())["model_config"]
-    assert code == 0 and saved == {"image_size": 64, "width": 8, "cameras": "", "trunk": "efficientnet-lite0", "timing_weight": 0.5,
+    assert code == 0 and saved == {"image_size": 64, "width": 8, "cameras": "", "trunk": "efficientnet-lite0",
+                                   "frozen_trunk_stages": 3, "timing_weight": 0.5,
                                    "target_timing": False, "target_consistency": 0.0, "target_pseudo_labels": 0.0}, err
 
     code, out, _ = run_cli(capsys, "evaluate", str(tmp_path / "model"), str(data_folder), "--report", str(tmp_path / "eval"),

@@ -57,7 +57,7 @@ def test_a_t_fcn_on_it_trains_records_its_weights_and_loads_without_the_package(
     monkeypatch.setattr(PackagedWeights, "path", not_installed)  # loading reads the saved weights alone
     loaded = load(tmp_path / "model")
     frames = demos[0].frames[:5]
-    assert loaded.predict_proba(frames) == pytest.approx(trained.predict_proba(frames), abs=1e-6)
+    assert loaded.predict_proba(frames) == pytest.approx(trained.predict_proba(frames), abs=1e-5)  # fp32 rounding
 
 
 def test_an_unknown_trunk_is_refused():

@@ -78,7 +78,9 @@ def test_training_records_what_it_did(square_demos):
     assert training.image_passes == trained_frames * training["epochs_run"]
     assert trained_frames == (3 + 3 + 4) * 24  # three folds of five demos of 24 frames hold out 2, 2 and 1
     assert classifier.model_config.image_size == 64 and training.config["epochs"] == 2
-    assert {"class_loss", "timing_loss", "val_loss", "val_log_loss", "val_roc_auc", "score"} <= set(training["history"][0])
+    first, last = training["history"]  # t-fcn validates every other epoch, and the last
+    assert {"class_loss", "timing_loss"} <= set(first) and "val_loss" not in first
+    assert {"class_loss", "timing_loss", "val_loss", "val_log_loss", "val_roc_auc", "score"} <= set(last)
     assert training["members"] == 3 and len(training.out_of_fold.logits) == 120
 
 
