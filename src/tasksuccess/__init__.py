@@ -10,8 +10,8 @@ import os
 
 # Before anything loads PyTorch's OpenMP (libgomp reads this once, when it loads): threads that wait at a barrier
 # sleep instead of spinning, so a fit beside one busy process took 1.27x its time alone instead of 2.53x, and alone
-# no longer (benchmarks/README.md, "Graceful under load"). A user's own setting wins; where torch was imported first
-# it has no effect (docs/speed.md).
+# no longer (benchmarks/README.md, "Threads that sleep, and training faster"). A user's own setting wins; where torch
+# was imported first it has no effect (docs/training.md, "Threads").
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from tasksuccess.core.version import __version__  # noqa: F401 - tasksuccess.__version__

@@ -30,7 +30,7 @@ class PretrainedTrunk(nn.Module):
     """Images in [0, 1] -> the stride-16 map of an EfficientNet-Lite (its own mean and std inside).
 
     `frozen_stages` of its first stages (the stem, then blocks) keep their ImageNet weights: no gradient flows
-    through them, which made a training step of `t-fcn` at 96 px 1.39x faster with the stem and two blocks frozen
+    through them, which made a training step of `t-fcn` at 96 px 1.42x faster with the stem and two blocks frozen
     (their maps are the largest). Their BatchNorm statistics still follow the frames, so AdaBN is unchanged.
     """
 
